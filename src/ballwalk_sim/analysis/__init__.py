@@ -1,0 +1,1 @@
+"""Prediction vs measurement: comparison rows, return maps, metrics."""

@@ -1,0 +1,132 @@
+"""Shared CLI pieces: common options, scenario from arguments, output of results."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ballwalk_sim.jsonio import dumps
+from ballwalk_sim.plant import parse_param_overrides
+from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.sim.scenario import Scenario, parse_push
+
+
+def parse_range(text: str) -> list[float]:
+    """``START:STOP:N`` -> N evenly spaced values (inclusive); a single number -> [number]."""
+    from ballwalk_sim.errors import BallwalkError
+
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            return [float(parts[0])]
+        if len(parts) == 3:
+            start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if n < 1:
+                raise ValueError
+            if n == 1:
+                return [start]
+            return [start + (stop - start) * i / (n - 1) for i in range(n)]
+    except ValueError:
+        pass
+    raise BallwalkError(f"expected START:STOP:N or a number, got '{text}'")
+
+
+def add_plant_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="plant parameter override (repeatable; SI units; the controller keeps nominal)",
+    )
+    parser.add_argument("--model", default=None, help="MJCF path instead of the bundled model")
+    parser.add_argument(
+        "--controller", default=None, help="controller TOML instead of the bundled spec"
+    )
+
+
+def add_rollout_options(parser: argparse.ArgumentParser, steps: int) -> None:
+    """Options every `ballwalk rollout WALKER` takes."""
+    add_plant_options(parser)
+    parser.add_argument("--steps", type=int, default=steps, help="number of steps (impacts)")
+    parser.add_argument("--seed", type=int, default=0, help="RNG seed (noise, perturbations)")
+    parser.add_argument(
+        "--noise", type=float, default=0.0, metavar="SIGMA",
+        help="Gaussian actuator-torque noise, N m, per control period",
+    )
+    parser.add_argument(
+        "--push", default=None, metavar="STEP:IMPULSE",
+        help="horizontal impulsive push (N s, +x forward) at the given step",
+    )
+    parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    parser.add_argument("--out", type=Path, default=None, help="save the run folder here")
+    parser.add_argument("--video", type=Path, default=None, help="render an mp4/gif of the run")
+
+
+def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) -> Scenario:
+    """Build the Scenario that a rollout command describes."""
+    options = {k: v for k, v in options.items() if v is not None}
+    if getattr(args, "model", None):
+        options["model"] = str(args.model)
+    return Scenario(
+        walker=walker,
+        steps=args.steps,
+        seed=args.seed,
+        params=parse_param_overrides(args.param),
+        controller=args.controller,
+        noise_sigma=args.noise,
+        push=parse_push(args.push),
+        options=options,
+    )
+
+
+def print_json(obj: Any) -> None:
+    sys.stdout.write(dumps(obj) + "\n")
+
+
+def finish_rollout(args: argparse.Namespace, scenario: Scenario, result: RolloutResult,
+                   human: str) -> int:
+    """Save/render if asked, print JSON or the human summary; exit code 0 (status in output)."""
+    if args.out is not None:
+        from ballwalk_sim.sim.rundir import save_run
+
+        save_run(args.out, scenario, result)
+    if args.video is not None:
+        from ballwalk_sim.render import render_result_video
+
+        render_result_video(scenario, result, args.video)
+    if args.json:
+        print_json(result.to_json())
+    else:
+        print(human)
+    return 0
+
+
+def progress(iterable, **kwargs):
+    """tqdm progress on stderr (disabled when stderr is not a terminal unless forced)."""
+    from tqdm import tqdm
+
+    kwargs.setdefault("file", sys.stderr)
+    kwargs.setdefault("disable", None)
+    kwargs.setdefault("leave", False)
+    return tqdm(iterable, **kwargs)
+
+
+def format_table(headers: list[str], rows: list[list[Any]]) -> str:
+    """Fixed-width text table; floats with 6 significant digits, None as '-'."""
+
+    def cell(v: Any) -> str:
+        if v is None:
+            return "-"
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        return str(v)
+
+    cells = [[cell(v) for v in row] for row in rows]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)
+              for i, h in enumerate(headers)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(headers, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
+    return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""Running scenarios in MuJoCo: scenario data, step logs, run folders, batches."""

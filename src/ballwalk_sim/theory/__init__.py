@@ -1,0 +1,1 @@
+"""The papers' reduced models and what they predict (no MuJoCo stepping here)."""
