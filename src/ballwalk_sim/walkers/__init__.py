@@ -5,6 +5,8 @@ A walker module provides:
     MODEL: str                         bundled MJCF file name
     PARAMETERS: dict[str, Parameter]   named parameters (plant.Parameter)
     register_cli(commands)             add its sub-commands under 'stability', 'rollout', 'plan'
+    TRACK_BODY: str                    body the render camera tracks
+    make_plant(scenario) -> Plant      the (possibly perturbed) plant a scenario runs on
     run_scenario(scenario, record_trace=False) -> RolloutResult
     validate(out_dir, quick) -> ValidationSection
 """
