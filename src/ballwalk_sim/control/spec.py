@@ -76,7 +76,7 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         if not isinstance(value, str):
             raise BallwalkError(f"{where}: expected a string, got {value!r}")
         return value
-    if origin is tuple:
+    if origin is tuple or hint is tuple:
         if not isinstance(value, list | tuple):
             raise BallwalkError(f"{where}: expected an array, got {value!r}")
         try:
