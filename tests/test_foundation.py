@@ -66,8 +66,14 @@ def test_parameters_read_back_from_compiled_model(tiny_path):
 
 
 def test_overrides_change_the_compiled_plant_only(tiny_path):
-    over = {"mass": 3.5, "inertia": 0.4, "slope": 0.05, "timestep": 5e-4, "friction": 1.2,
-            "timeconst": 0.004}
+    over = {
+        "mass": 3.5,
+        "inertia": 0.4,
+        "slope": 0.05,
+        "timestep": 5e-4,
+        "friction": 1.2,
+        "timeconst": 0.004,
+    }
     p = plant_mod.load_plant(tiny_path, PARAMS, over)
     for name, value in over.items():
         assert p.param(name) == pytest.approx(value), name
@@ -110,8 +116,14 @@ def test_bad_plant_input_is_one_line_error(tmp_path, tiny_path):
 
 
 def test_scenario_hash_json_roundtrip():
-    a = Scenario("rimless-wheel", steps=10, seed=3, params={"hub_mass": 2.5},
-                 push=Push(4, 1.5), options={"tset": 0.7})
+    a = Scenario(
+        "rimless-wheel",
+        steps=10,
+        seed=3,
+        params={"hub_mass": 2.5},
+        push=Push(4, 1.5),
+        options={"tset": 0.7},
+    )
     b = Scenario.from_dict(json.loads(json.dumps(a.to_dict())))
     assert a == b and a.key() == b.key() and hash(a) == hash(b)
     assert a.with_(seed=4).key() != a.key()
@@ -177,9 +189,19 @@ def test_comparison_row_verdicts():
 
 def test_cli_errors_are_one_line():
     out = subprocess.run(
-        [sys.executable, "-m", "ballwalk_sim.cli", "validate", "--walker", "rimless-wheel",
-         "--quick", "--out", "/proc/version/sub"],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "ballwalk_sim.cli",
+            "validate",
+            "--walker",
+            "rimless-wheel",
+            "--quick",
+            "--out",
+            "/proc/version/sub",
+        ],
+        capture_output=True,
+        text=True,
     )
     assert out.returncode != 0
     assert "Traceback" not in out.stderr

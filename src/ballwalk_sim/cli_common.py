@@ -53,11 +53,16 @@ def add_rollout_options(parser: argparse.ArgumentParser, steps: int) -> None:
     parser.add_argument("--steps", type=int, default=steps, help="number of steps (impacts)")
     parser.add_argument("--seed", type=int, default=0, help="RNG seed (noise, perturbations)")
     parser.add_argument(
-        "--noise", type=float, default=0.0, metavar="SIGMA",
+        "--noise",
+        type=float,
+        default=0.0,
+        metavar="SIGMA",
         help="Gaussian actuator-torque noise, N m, per control period",
     )
     parser.add_argument(
-        "--push", default=None, metavar="STEP:IMPULSE",
+        "--push",
+        default=None,
+        metavar="STEP:IMPULSE",
         help="horizontal impulsive push (N s, +x forward) at the given step",
     )
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -86,8 +91,9 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(dumps(obj) + "\n")
 
 
-def finish_rollout(args: argparse.Namespace, scenario: Scenario, result: RolloutResult,
-                   human: str) -> int:
+def finish_rollout(
+    args: argparse.Namespace, scenario: Scenario, result: RolloutResult, human: str
+) -> int:
     """Save/render if asked, print JSON or the human summary; exit code 0 (status in output)."""
     if args.out is not None:
         from ballwalk_sim.sim.rundir import save_run
@@ -125,8 +131,9 @@ def format_table(headers: list[str], rows: list[list[Any]]) -> str:
         return str(v)
 
     cells = [[cell(v) for v in row] for row in rows]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h)
-              for i, h in enumerate(headers)]
+    widths = [
+        max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(headers)
+    ]
     lines = ["  ".join(h.rjust(w) for h, w in zip(headers, widths))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
     return "\n".join(lines)

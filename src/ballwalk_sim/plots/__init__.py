@@ -9,9 +9,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from ballwalk_sim.jsonio import write_json_atomic  # noqa: E402
+from ballwalk_sim.jsonio import write_json_atomic
 
 
 def new_figure(width: float = 6.4, height: float = 4.2):

@@ -29,7 +29,9 @@ def load_run(run_dir: Path) -> tuple[Scenario, dict, Trace]:
         scenario = Scenario.from_dict(json.loads((run_dir / "scenario.json").read_text()))
         result = json.loads((run_dir / "result.json").read_text())
     except FileNotFoundError as exc:
-        raise BallwalkError(f"{run_dir} is not a run folder (missing {Path(exc.filename).name})")
+        raise BallwalkError(
+            f"{run_dir} is not a run folder (missing {Path(exc.filename).name})"
+        ) from None
     except json.JSONDecodeError as exc:
         raise BallwalkError(f"{run_dir}: corrupt run file ({exc})") from None
     trace_path = run_dir / "trace.npz"
