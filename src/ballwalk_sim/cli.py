@@ -7,6 +7,7 @@ import importlib
 import os
 import sys
 
+import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
 from ballwalk_sim import __version__
 from ballwalk_sim.errors import BallwalkError
 
