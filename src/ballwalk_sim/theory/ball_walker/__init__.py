@@ -1,0 +1,1 @@
+"""Zheng & Yamane ball walker: linear model, LQR, collision QP, cyclic gait, swing-leg reset."""
