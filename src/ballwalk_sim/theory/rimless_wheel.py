@@ -1,0 +1,515 @@
+"""Underactuated rimless wheel with torso (Asano, seed 002, sections II-IV).
+
+Coordinates (the paper's): theta1 is the stance-leg angle from the floor normal, positive
+when the hub is ahead of the contact point (walking towards +x); theta2 is the absolute torso
+angle; the output is y = theta1 - theta2 = S^T theta with S = [1, -1]; u enters eq. (1) as S u.
+Impact at theta1 = alpha/2, theta2 = 0; after relabelling theta1 = -alpha/2. Speeds are the
+stance angular speed theta1_dot (rad/s), positive forward.
+
+Contents:
+- the paper's analytic prediction: R-bar (5), epsilon (15), quintic y_d (10), the closed-loop
+  linear stance dynamics (12)-(13), the restored energy (26) as an affine function of the
+  pre-impact speed, C2 C1 C0 (20)-(21) from one augmented matrix exponential (Van Loan; no ODE
+  solver), the equilibrium speed (22), Q-bar (33) and an integration-free validity verdict;
+- reference numeric step maps (scipy ``solve_ivp`` with events, not MuJoCo) for the linear
+  model (13) and for the nonlinear model (1) under exact output following, the latter with an
+  optional round foot (radius r, centre at l - r from the hub), a wheel inertia J about the hub
+  and a ground slope, so that MuJoCo can be compared with a model of exactly what it simulates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ballwalk_sim.analysis.step_map import (
+    StepMapError,
+    fixed_point_scalar,
+    iterate_stance_map,
+    qbar_finite_difference,
+    qbar_mean_first,
+)
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    """Physical parameters (SI). The paper's model is foot_radius = wheel_inertia = slope = 0.
+
+    M: mass at the hub (kg); l: leg length, hub to ground with a vertical spoke (m);
+    I: torso inertia about the hub joint (kg m^2); g: gravity (m/s^2); n_spokes: legs
+    (alpha = 2 pi / n_spokes); foot_radius: round foot radius (m); wheel_inertia: inertia of
+    the wheel about the hub (kg m^2); slope: ground incline (rad, downhill towards +x).
+    """
+
+    M: float = 2.0
+    l: float = 1.0
+    I: float = 1.0
+    g: float = 9.81
+    n_spokes: int = 8
+    foot_radius: float = 0.0
+    wheel_inertia: float = 0.0
+    slope: float = 0.0
+
+    @property
+    def alpha(self) -> float:
+        """Angle between adjacent spokes (rad)."""
+        return 2.0 * math.pi / self.n_spokes
+
+    def point_foot(self) -> WheelParams:
+        """The paper's model: point feet, massless wheel, level ground."""
+        return replace(self, foot_radius=0.0, wheel_inertia=0.0, slope=0.0)
+
+
+# --- the paper's closed forms ---------------------------------------------------------
+
+
+def total_inertia(p: WheelParams) -> float:
+    """I' = M l^2 + I, total inertia about the stance-leg end (kg m^2), eq. (15)."""
+    return p.M * p.l**2 + p.I
+
+
+def rbar(p: WheelParams) -> float:
+    """Impact transition R-bar = (M l^2 cos(alpha) + I) / (M l^2 + I), eq. (5)."""
+    return (p.M * p.l**2 * math.cos(p.alpha) + p.I) / total_inertia(p)
+
+
+def epsilon(p: WheelParams) -> float:
+    """Energy-loss coefficient epsilon = R-bar^2, eq. (15)."""
+    return rbar(p) ** 2
+
+
+def omega_hat(p: WheelParams) -> float:
+    """omega-hat = sqrt(g/l) sqrt(M l^2 / (M l^2 + I)) (rad/s), eq. (12)."""
+    return math.sqrt(p.g / p.l) * math.sqrt(p.M * p.l**2 / total_inertia(p))
+
+
+def quintic_coefficients(alpha: float, tset: float) -> np.ndarray:
+    """Coefficients a_k of y_d(t) = sum_k a_k t^k on [0, T_set), eq. (10) (k = 0..5)."""
+    T = tset
+    return np.array([-alpha / 2, 0.0, 0.0, 10 * alpha / T**3, -15 * alpha / T**4, 6 * alpha / T**5])
+
+
+def desired_output(t: float | np.ndarray, alpha: float, tset: float):
+    """(y_d, y_d_dot, y_d_ddot) of eq. (10) at time ``t`` since impact (rad, rad/s, rad/s^2)."""
+    t_arr = np.asarray(t, dtype=float)
+    s = np.clip(t_arr / tset, 0.0, 1.0)
+    y = alpha * (6 * s**5 - 15 * s**4 + 10 * s**3) - alpha / 2
+    yd = alpha / tset * (30 * s**4 - 60 * s**3 + 30 * s**2)
+    ydd = alpha / tset**2 * (120 * s**3 - 180 * s**2 + 60 * s)
+    after = t_arr >= tset
+    yd = np.where(after, 0.0, yd)
+    ydd = np.where(after, 0.0, ydd)
+    if np.ndim(t) == 0:
+        return float(y), float(yd), float(ydd)
+    return y, yd, ydd
+
+
+def _monomial_generator(n: int) -> np.ndarray:
+    """Generator of m_k = t^k / k! (k < n): d m_k / dt = m_{k-1}."""
+    H = np.zeros((n, n))
+    for k in range(1, n):
+        H[k, k - 1] = 1.0
+    return H
+
+
+def expm_small(A: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small dense matrix: scaling and squaring with Taylor order 10.
+
+    Used instead of ``scipy.linalg.expm``, whose LAPACK calls are slow under BLAS thread
+    contention on small shared machines; after scaling to a 1-norm <= 1/8 the truncation
+    error is below (1/8)^11 / 11! ~ 2e-18 relative.
+    """
+    norm = float(np.max(np.sum(np.abs(A), axis=0)))
+    s = max(0, math.ceil(math.log2(norm * 8.0))) if norm > 0.125 else 0
+    X = A / (2.0**s)
+    eye = np.eye(A.shape[0])
+    E = eye + X / 10.0
+    for k in range(9, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
+        E = eye + (X @ E) / k
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def _stance_generator(p: WheelParams, tset: float, n_int: int = 0) -> np.ndarray:
+    """Generator of Z = [theta1, theta1_dot, m0..m3, zeta_0..zeta_{n_int-1}] for eq. (13).
+
+    m_k = t^k / k! carry y_d_ddot (a cubic) as states; zeta_0' = theta1, zeta_k' = zeta_{k-1},
+    so zeta_k(T) = int_0^T (T - s)^k / k! theta1(s) ds (a linear functional of theta1).
+    """
+    a = quintic_coefficients(p.alpha, tset)
+    # y_d_ddot = sum_k (k+2)(k+1) a_{k+2} t^k, k = 0..3, and t^k = k! m_k
+    ydd = np.array([(k + 2) * (k + 1) * a[k + 2] * math.factorial(k) for k in range(4)])
+    b = p.I / total_inertia(p)
+    n = 6 + n_int
+    G = np.zeros((n, n))
+    G[0, 1] = 1.0
+    G[1, 0] = omega_hat(p) ** 2
+    G[1, 2:6] = b * ydd
+    for k in range(3):
+        G[3 + k, 2 + k] = 1.0
+    if n_int:
+        G[6, 0] = 1.0
+        for k in range(1, n_int):
+            G[6 + k, 5 + k] = 1.0
+    return G
+
+
+@dataclass(frozen=True)
+class StanceCoefficients:
+    """Affine maps from the post-impact speed v+ (rad/s) produced by one matrix exponential.
+
+    theta_T = th0 + th1 v+, theta_dot_T = om0 + om1 v+ at t = T_set (rad, rad/s);
+    J = j0 + j1 v+ is the integral of y_d_dot * theta1 over [0, T_set] (rad^2).
+    C2, C1, C0 as in eqs. (20)-(21) (functions of the pre-impact speed v-).
+    """
+
+    th0: float
+    th1: float
+    om0: float
+    om1: float
+    j0: float
+    j1: float
+    C2: float
+    C1: float
+    C0: float
+    phi_step: np.ndarray  # e^{G T/n}: propagates [theta1, theta1_dot, beta m0..m3] one sample
+    beta: float  # scale of the monomial states
+    samples: int  # n
+
+
+def stance_coefficients(p: WheelParams, tset: float, samples: int = 32) -> StanceCoefficients:
+    """C2, C1, C0 of eqs. (20)-(21) without an ODE solver (augmented matrix exponential).
+
+    eq. (26) needs J = int_0^T y_d_dot(s) theta1(s) ds. Expanding the quartic y_d_dot about
+    s = T, y_d_dot(s) = sum_k (-1)^k q^(k)(T) (T - s)^k / k!, so J = sum_k (-1)^k q^(k)(T)
+    zeta_k(T), where the zeta_k are repeated integrals of theta1 appended to the linear state
+    (Van Loan's construction): one exponential of an 11 x 11 matrix gives theta1(T),
+    theta1_dot(T) and J, each affine in v+. The exponential is taken over T / samples
+    (samples a power of two) and squared up, which also yields the one-sample propagator used
+    by the existence check. The monomial states are scaled by ``beta`` to balance the matrix.
+    """
+    if not tset > 0:
+        raise ValueError("T_set must be positive")
+    a = quintic_coefficients(p.alpha, tset)
+    qc = [(j + 1) * a[j + 1] for j in range(5)]  # y_d_dot = sum_j qc_j s^j
+    coef = np.array(
+        [
+            (-1) ** k * sum(qc[j] * math.perm(j, k) * tset ** (j - k) for j in range(k, 5))
+            for k in range(5)
+        ]
+    )
+    G = _stance_generator(p, tset, n_int=5)
+    beta = max(1.0, float(np.max(np.abs(G[1, 2:6]))) * tset)
+    G[1, 2:6] /= beta  # states beta * m_k
+    squarings = round(math.log2(samples))
+    E_step = expm_small(G * (tset / 2**squarings))
+    E = E_step
+    for _ in range(squarings):
+        E = E @ E
+    row = coef @ E[6:11, :6]  # J as a linear functional of Z0 (zeta(0) = 0)
+    # Z0 = [-alpha/2, v+, beta, 0, 0, 0]
+    h = p.alpha / 2
+    j1, j0 = row[1], -h * row[0] + beta * row[2]
+    th1, th0 = E[0, 1], -h * E[0, 0] + beta * E[0, 2]
+    om1, om0 = E[1, 1], -h * E[1, 0] + beta * E[1, 2]
+    R = rbar(p)
+    k = p.I * omega_hat(p) ** 2
+    # Delta E = -I omega_hat^2 J = -C1 v- - C0 with v+ = R v-, eqs. (26)-(27)
+    C1 = k * R * j1
+    C0 = k * j0
+    C2 = 0.5 * total_inertia(p) * (1.0 - epsilon(p))  # eq. (21)
+    return StanceCoefficients(
+        th0, th1, om0, om1, j0, j1, C2, C1, C0, E_step[:6, :6].copy(), beta, 2**squarings
+    )
+
+
+@dataclass(frozen=True)
+class AnalyticPrediction:
+    """The paper's analytic prediction at one T_set (speeds in rad/s)."""
+
+    tset: float
+    valid: bool
+    reason: str
+    rbar: float
+    C2: float
+    C1: float
+    C0: float
+    vminus_eq: float | None
+    vplus_eq: float | None
+    qbar: float | None
+    step_period: float | None
+
+    @property
+    def multiplier(self) -> float | None:
+        """lambda = Q-bar * R-bar, the multiplier of the pre-impact speed error (32)."""
+        return None if self.qbar is None else self.qbar * self.rbar
+
+
+def _free_reach_time(p: WheelParams, theta: float, omega: float) -> float | None:
+    """Time for the free linear motion theta'' = w^2 theta from (theta, omega) to reach alpha/2.
+
+    theta(t) = A e^{wt} + B e^{-wt}. Starting inside (-alpha/2, alpha/2) it reaches alpha/2
+    iff A > 0 (if it first moves back, its minimum 2 sqrt(AB) is positive); None otherwise.
+    """
+    w = omega_hat(p)
+    h = p.alpha / 2
+    if theta >= h:
+        return 0.0
+    A = 0.5 * (theta + omega / w)
+    B = 0.5 * (theta - omega / w)
+    if A <= 0 or theta <= -h:
+        return None
+    x = (h + math.sqrt(max(h * h - 4 * A * B, 0.0))) / (2 * A)  # A x + B / x = h, x = e^{wt}
+    return math.log(max(x, 1.0)) / w
+
+
+def analytic(p: WheelParams, tset: float) -> AnalyticPrediction:
+    """Steps (P1)-(P4) of section IV plus the integration-free existence check.
+
+    Invalid (no gait) when (22) has no real positive root, when the stance speed reaches
+    zero or the wheel falls back during [0, T_set], when the impact posture is reached before
+    T_set, or when the free fall after T_set never reaches the impact posture.
+    """
+    pp = p.point_foot() if (p.foot_radius or p.wheel_inertia or p.slope) else p
+    c = stance_coefficients(pp, tset)
+    R = rbar(pp)
+    disc = c.C1**2 - 4 * c.C2 * c.C0
+
+    def out(valid: bool, reason: str, vm=None, qbar=None, period=None) -> AnalyticPrediction:
+        return AnalyticPrediction(
+            tset,
+            valid,
+            reason,
+            R,
+            c.C2,
+            c.C1,
+            c.C0,
+            vm,
+            None if vm is None else R * vm,
+            qbar,
+            period,
+        )
+
+    if disc < 0:
+        return out(False, "no real root of (20): C1^2 - 4 C2 C0 < 0")
+    vm = (-c.C1 + math.sqrt(disc)) / (2 * c.C2)  # eq. (22)
+    if not vm > 0:
+        return out(False, "no positive root of (20)")
+    vp = R * vm
+    qbar = R - c.C1 / (total_inertia(pp) * vp)  # eq. (33)
+    # existence along [0, T_set]: sample the exact linear flow (matrix exponential, no ODE)
+    h = pp.alpha / 2
+    z = np.array([-h, vp, c.beta, 0.0, 0.0, 0.0])
+    n = c.samples
+    for i in range(1, n + 1):
+        z = c.phi_step @ z
+        if z[1] <= 0:
+            return out(False, f"stance speed reaches zero at t = {i * tset / n:.3g} s", vm, qbar)
+        if z[0] >= h and i < n:
+            return out(
+                False, f"impact posture reached before T_set (t = {i * tset / n:.3g} s)", vm, qbar
+            )
+        if z[0] <= -h:
+            return out(False, "wheel falls back before T_set", vm, qbar)
+    theta_T, omega_T = c.th0 + c.th1 * vp, c.om0 + c.om1 * vp
+    t_free = _free_reach_time(pp, theta_T, omega_T)
+    if t_free is None:
+        return out(False, "the impact posture is not reached after T_set (falls back)", vm, qbar)
+    return out(True, "", vm, qbar, tset + t_free)
+
+
+# --- reference numeric step maps (solve_ivp with events) --------------------------------
+
+
+@dataclass(frozen=True)
+class StanceResult:
+    """One simulated stance: pre-impact speed at the next impact and the stance duration."""
+
+    vminus: float
+    period: float
+
+
+class _Model:
+    """Closed-loop stance dynamics theta1'' = f(t, theta1, theta1') of one reference model."""
+
+    def __init__(self, p: WheelParams, tset: float, linear: bool, passive: bool = False):
+        self.p, self.tset, self.linear, self.passive = p, tset, linear, passive
+        self.r = p.foot_radius
+        self.d = p.l - p.foot_radius
+        self.J = p.wheel_inertia + (p.I if passive else 0.0)
+        self.Ic = 0.0 if passive else p.I  # torso inertia on the output-following channel
+        self.w2 = omega_hat(p) ** 2
+        self.b = p.I / total_inertia(p)
+
+    def m11(self, th: float) -> float:
+        """Wheel+hub inertia about the rolling contact (kg m^2)."""
+        p, r, d = self.p, self.r, self.d
+        return p.M * (r * r + d * d + 2 * r * d * math.cos(th)) + self.J
+
+    def accel(self, t: float, th: float, om: float) -> float:
+        p = self.p
+        ydd = 0.0 if self.passive else desired_output(t, p.alpha, self.tset)[2]
+        if self.linear:
+            return self.w2 * th + self.b * ydd  # eq. (12)
+        r, d, g, s = self.r, self.d, p.g, p.slope
+        # h1 = (1/2) dm11/dth om^2 + dV/dth; V = M g (cos(s) z - sin(s) x), rolling round foot
+        dm = -2 * p.M * r * d * math.sin(th)
+        dV = p.M * g * (-math.cos(s) * d * math.sin(th) - math.sin(s) * (r + d * math.cos(th)))
+        h1 = 0.5 * dm * om * om + dV
+        # (m11 + I) th'' + h1 = I y_d'' (torso channel eliminated with y = y_d), eq. (1)
+        return (self.Ic * ydd - h1) / (self.m11(th) + self.Ic)
+
+    def rbar(self) -> float:
+        """Impact ratio with the torso locked, angular momentum about the new contact."""
+        if self.linear:
+            return rbar(self.p)
+        return nonlinear_rbar(self.p)
+
+
+def nonlinear_rbar(p: WheelParams) -> float:
+    """R-bar of the round-foot wheel with hub inertia J and locked torso I (eq. (5) generalised).
+
+    Conservation of angular momentum about the new contact point:
+    R = [M((r + d c)^2 - d^2 s^2) + J + I] / [M((r + d c)^2 + d^2 s^2) + J + I],
+    c = cos(alpha/2), s = sin(alpha/2), d = l - r. Reduces to eq. (5) for r = J = 0.
+    """
+    r, d = p.foot_radius, p.l - p.foot_radius
+    c, s = math.cos(p.alpha / 2), math.sin(p.alpha / 2)
+    Jt = p.wheel_inertia + p.I
+    num = p.M * ((r + d * c) ** 2 - (d * s) ** 2) + Jt
+    den = p.M * ((r + d * c) ** 2 + (d * s) ** 2) + Jt
+    return num / den
+
+
+def simulate_stance(
+    model: _Model, vplus: float, rtol: float = 1e-11, atol: float = 1e-12, t_max: float = 20.0
+) -> StanceResult:
+    """Integrate one stance from theta1 = -alpha/2 with speed v+ to the next impact posture.
+
+    Raises StepMapError on early impact (before T_set), falling back, or no impact in t_max.
+    """
+    h = model.p.alpha / 2
+    T = 0.0 if model.passive else model.tset
+
+    def rhs(t, x):
+        return [x[1], model.accel(t, x[0], x[1])]
+
+    def hit(t, x):
+        return x[0] - h
+
+    hit.terminal, hit.direction = True, 1.0
+
+    def back(t, x):
+        return x[0] + h
+
+    back.terminal, back.direction = True, -1.0
+    x0 = [-h, vplus]
+    t0 = 0.0
+    if T > 0:
+        sol = solve_ivp(
+            rhs, (0.0, T), x0, method="DOP853", rtol=rtol, atol=atol, events=(hit, back)
+        )
+        if sol.status == 1:
+            if sol.t_events[0].size:
+                raise StepMapError("impact posture reached before T_set")
+            raise StepMapError("wheel falls back during the stance")
+        x0, t0 = sol.y[:, -1], T
+    sol = solve_ivp(
+        rhs, (t0, t0 + t_max), x0, method="DOP853", rtol=rtol, atol=atol, events=(hit, back)
+    )
+    if sol.status != 1 or not sol.t_events[0].size:
+        raise StepMapError("the impact posture is not reached (falls back)")
+    return StanceResult(float(sol.y_events[0][0][1]), float(sol.t_events[0][0]))
+
+
+@dataclass(frozen=True)
+class NumericPrediction:
+    """A reference model's fixed point and Q-bar by (34)-(35) and by finite differences."""
+
+    tset: float
+    valid: bool
+    reason: str
+    rbar: float
+    vminus_eq: float | None
+    vplus_eq: float | None
+    qbar_fd: float | None
+    qbar_34: float | None
+    step_period: float | None
+
+
+def numeric(
+    p: WheelParams,
+    tset: float,
+    linear: bool,
+    passive: bool = False,
+    v_guess: float | None = None,
+    delta: float = 1e-4,
+    perturbation: float = 0.01,
+    rtol: float = 1e-11,
+) -> NumericPrediction:
+    """Fixed point and Q-bar of the linear model (13) or the nonlinear model (1), numerically.
+
+    The fixed point is the model's own (never the analytic one); Q-bar by finite
+    differences of v+ -> v-_next at it, and the paper's (34)-(35) started from
+    v+_eq + ``perturbation`` (the paper uses 0.01 rad/s).
+    """
+    model = _Model(p, tset, linear, passive)
+    R = model.rbar()
+
+    def stance(v: float) -> float:
+        return simulate_stance(model, v, rtol=rtol).vminus
+
+    def fail(reason: str) -> NumericPrediction:
+        return NumericPrediction(tset, False, reason, R, None, None, None, None, None)
+
+    if v_guess is None:
+        if passive:
+            v_guess = passive_fixed_point(p)
+        else:
+            a = analytic(p, tset)
+            v_guess = a.vminus_eq if a.vminus_eq else 1.0
+    try:
+        fp = fixed_point_scalar(lambda vm: stance(R * vm), v_guess, tol=1e-13)
+    except StepMapError as exc:
+        return fail(str(exc))
+    vm = fp.value
+    vp = R * vm
+    try:
+        q_fd = qbar_finite_difference(stance, vp, delta)
+        vps, vms = iterate_stance_map(stance, R, vp + perturbation, 3)
+        q34 = qbar_mean_first(vps, vms, vp, vm, 3)
+        period = simulate_stance(model, vp, rtol=rtol).period
+    except StepMapError as exc:
+        return fail(str(exc))
+    return NumericPrediction(tset, True, "", R, vm, vp, q_fd, q34, period)
+
+
+def stance_map(p: WheelParams, tset: float, linear: bool, passive: bool = False):
+    """The stance map v+ -> v-_next of a reference model (a callable), and its R-bar."""
+    model = _Model(p, tset, linear, passive)
+    return (lambda v: simulate_stance(model, v).vminus), model.rbar()
+
+
+# --- passive rimless wheel (torso welded, u = 0, on a slope) ------------------------------
+
+
+def passive_fixed_point(p: WheelParams) -> float:
+    """Closed-form pre-impact speed of the passive rimless wheel on slope ``p.slope`` (rad/s).
+
+    Torso welded: the hub inertia J + I enters both the impact factor (``nonlinear_rbar``)
+    and the kinetic energy. Energy balance over one stance (round foot of radius r: the hub
+    advances r alpha + 2 d sin(alpha/2) along the floor and returns to the same height):
+    (1/2) m11(alpha/2) v-^2 (1 - R^2) = M g sin(slope) (r alpha + 2 d sin(alpha/2)).
+    For r = 0: v- = sqrt(4 M g l sin(alpha/2) sin(slope) / (I' (1 - R^2))), I' = M l^2 + J + I.
+    """
+    if not p.slope > 0:
+        raise ValueError("passive walking needs a positive (downhill) slope")
+    r, d = p.foot_radius, p.l - p.foot_radius
+    R = nonlinear_rbar(p)
+    m_imp = p.M * (r * r + d * d + 2 * r * d * math.cos(p.alpha / 2)) + p.wheel_inertia + p.I
+    work = p.M * p.g * math.sin(p.slope) * (r * p.alpha + 2 * d * math.sin(p.alpha / 2))
+    return math.sqrt(2 * work / (m_imp * (1 - R * R)))
