@@ -30,3 +30,110 @@ def save_figure(fig, path: Path, data: dict[str, Any]) -> Path:
     plt.close(fig)
     write_json_atomic(path.with_suffix(".json"), data)
     return path
+
+
+def save_csv(path: Path, columns: dict[str, Any]) -> Path:
+    """Write equal-length columns (name -> sequence) as CSV; None/NaN become empty cells."""
+    import csv
+    import math
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(columns)
+    n = max((len(columns[k]) for k in names), default=0)
+
+    def cell(v: Any) -> Any:
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            return ""
+        return v
+
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        for i in range(n):
+            writer.writerow([cell(columns[k][i]) if i < len(columns[k]) else "" for k in names])
+    return path
+
+
+# One look per prediction source, so every paper figure reads the same way.
+SOURCE_STYLE: dict[str, dict[str, Any]] = {
+    "analytic": {"color": "black", "linestyle": "-", "marker": None},
+    "linear": {"color": "tab:blue", "linestyle": "--", "marker": None},
+    "nonlinear": {"color": "tab:orange", "linestyle": "-.", "marker": None},
+    "mujoco": {"color": "tab:red", "linestyle": "none", "marker": "o"},
+}
+
+
+def plot_sources(ax, x, series: dict[str, Any], **kwargs: Any) -> None:
+    """Several sources of one quantity on one axis (None/NaN gaps allowed).
+
+    ``series`` maps a label to y values; the label's first word picks the style in
+    ``SOURCE_STYLE`` (e.g. 'analytic (33)', 'MuJoCo FD').
+    """
+    import numpy as np
+
+    xs = np.asarray(x, dtype=float)
+    for label, ys in series.items():
+        y = np.array([np.nan if v is None else v for v in ys], dtype=float)
+        style = dict(SOURCE_STYLE.get(label.split()[0].lower(), {}))
+        if style.get("marker") and style.get("linestyle") == "none":
+            style["markersize"] = 4
+        ax.plot(xs, y, label=label, **{**style, **kwargs})
+    ax.legend(fontsize=8)
+
+
+def step_colors(n: int, last: int = 3) -> list[str]:
+    """Colours per step for phase portraits (Zheng & Yamane Fig. 7-9): first step red, the last
+    ``last`` steps blue/green alternating, the steps between light grey."""
+    out = []
+    for k in range(n):
+        if k == 0:
+            out.append("tab:red")
+        elif k >= n - last:
+            out.append("tab:blue" if (n - 1 - k) % 2 == 0 else "tab:green")
+        else:
+            out.append("0.75")
+    return out
+
+
+def phase_portrait(ax, cycles: list[tuple[Any, Any]], last: int = 3, label: str = "") -> None:
+    """Draw one (q, qdot) curve per step, coloured by ``step_colors``; the latest on top."""
+    colors = step_colors(len(cycles), last)
+    for k, (q, qd) in enumerate(cycles):
+        tag = None
+        if k == 0:
+            tag = f"{label} first step".strip()
+        elif k == len(cycles) - 1:
+            tag = f"{label} last steps".strip()
+        ax.plot(
+            q,
+            qd,
+            color=colors[k],
+            lw=1.6 if colors[k] != "0.75" else 0.8,
+            zorder=3 if colors[k] != "0.75" else 1,
+            label=tag,
+        )
+
+
+def error_overview(rows: list[dict[str, Any]], path: Path) -> Path:
+    """Horizontal bars of error / tolerance per checked prediction (log x; <= 1 is confirmed)."""
+    import numpy as np
+
+    rows = [r for r in rows if r.get("error_over_tolerance") is not None]
+    labels = [f"{r['walker']}: {r['quantity']}"[:60] for r in rows]
+    ratio = np.array([max(float(r["error_over_tolerance"]), 1e-6) for r in rows])
+    fig, ax = new_figure(7.5, max(2.0, 0.28 * len(rows) + 1.2))
+    colors = ["tab:green" if r["passed"] else "tab:red" for r in rows]
+    ypos = np.arange(len(rows))[::-1]
+    ax.barh(ypos, ratio, color=colors, left=0)
+    ax.set_xscale("log")
+    ax.axvline(1.0, color="black", lw=1)
+    ax.set_yticks(ypos, labels, fontsize=7)
+    ax.set_xlabel("error / tolerance (log; <= 1: confirmed by MuJoCo)")
+    ax.set_title("Predictions vs MuJoCo")
+    data = {
+        "quantity": labels,
+        "error_over_tolerance": ratio.tolist(),
+        "passed": [bool(r["passed"]) for r in rows],
+    }
+    return save_figure(fig, path, data)

@@ -1,0 +1,164 @@
+"""A test-only walker for the render and report tests: a free physical pendulum.
+
+Not a walker of the testbed (it lives in tests/ and is registered only by the tests). A "step"
+is a zero crossing of the hinge angle (a half swing). Its prediction is exact: the period of a
+physical pendulum released from rest at theta0,
+    T = 4 sqrt(I_O / (m g d)) K(sin^2(theta0 / 2))        (K: complete elliptic integral, m = k^2)
+with I_O (hinge inertia), m and d (pivot-to-CoM distance) read from the compiled model. The
+small-angle period 2 pi sqrt(I_O / (m g d)) is a second, deliberately approximate prediction that
+MuJoCo does NOT confirm at theta0 = 0.6 rad (about 2.3 % off), so the report shows both verdicts.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from scipy.special import ellipk
+
+from ballwalk_sim import plant as plant_mod
+from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.sim.result import OK, RolloutResult, TraceRecorder
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.walkers import ValidationSection
+
+NAME = "toy-pendulum"
+XML = """
+<mujoco model="report-toy">
+  <option timestep="0.0005" integrator="RK4"/>
+  <visual><headlight ambient="0.4 0.4 0.4"/></visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1=".25 .3 .35" rgb2=".15 .2 .25"
+             width="256" height="256"/>
+    <material name="grid" texture="grid" texrepeat="6 6"/>
+  </asset>
+  <worldbody>
+    <light pos="0 -2 4" dir="0 0.4 -1"/>
+    <geom name="floor" type="plane" size="5 5 0.1" material="grid"/>
+    <body name="arm" pos="0 0 1.2">
+      <joint name="hinge" type="hinge" axis="0 1 0"/>
+      <geom name="rod" type="capsule" fromto="0 0 0 0 0 -1" size="0.015" mass="0.2"
+            rgba=".8 .8 .8 1"/>
+      <body name="bob" pos="0 0 -1">
+        <geom name="bob" type="sphere" size="0.1" mass="2" rgba=".9 .2 .2 1"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+MODEL = str(Path(tempfile.gettempdir()) / "ballwalk_report_toy.xml")
+Path(MODEL).write_text(XML)
+TRACK_BODY = "bob"
+THETA0 = 0.6  # rad, release angle
+
+
+def _length_rw():
+    def read(m: mujoco.MjModel) -> float:
+        return float(-m.body("bob").pos[2])
+
+    def write(s: mujoco.MjSpec, v: float) -> None:
+        s.body("bob").pos = [0.0, 0.0, -v]
+        s.geom("rod").fromto = [0.0, 0.0, 0.0, 0.0, 0.0, -v]
+
+    return read, write
+
+
+PARAMETERS = {
+    "length": plant_mod.parameter("length", "m", "pivot to bob centre", _length_rw()),
+    "bob_mass": plant_mod.parameter("bob_mass", "kg", "bob mass", plant_mod.body_mass("bob", "")),
+}
+# The tests set this to change the plant that validate() runs (and predicts for).
+VALIDATE_PARAMS: dict[str, float] = {}
+RAISE_IN_VALIDATE = False
+
+
+def make_plant(scenario: Scenario) -> plant_mod.Plant:
+    return plant_mod.load_plant(MODEL, PARAMETERS, scenario.params)
+
+
+def register_cli(commands) -> None:  # the toy has no CLI
+    return None
+
+
+def predicted_period(model: mujoco.MjModel, theta0: float) -> tuple[float, float]:
+    """(exact, small-angle) period in s, from the compiled model's inertia, mass and CoM."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    inertia = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, inertia)
+    arm = model.body("arm").id
+    mass = float(model.body_subtreemass[arm])
+    d = float(np.linalg.norm(data.subtree_com[arm] - data.xanchor[0]))
+    g = float(np.linalg.norm(model.opt.gravity))
+    omega0 = math.sqrt(mass * g * d / inertia[0, 0])
+    exact = 4.0 / omega0 * float(ellipk(math.sin(theta0 / 2) ** 2))
+    return exact, 2 * math.pi / omega0
+
+
+def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
+    """Release from THETA0 and log ``scenario.steps`` zero crossings (linear interpolation)."""
+    plant = make_plant(scenario)
+    m = plant.model
+    d = mujoco.MjData(m)
+    d.qpos[0] = THETA0
+    mujoco.mj_forward(m, d)
+    rec = TraceRecorder(60.0) if record_trace else None
+    steps: list[dict] = []
+    prev_q, prev_t = float(d.qpos[0]), float(d.time)
+    while len(steps) < scenario.steps and d.time < 60.0:
+        if rec is not None:
+            rec.maybe_record(d.time, d.qpos, len(steps))
+        mujoco.mj_step(m, d)
+        q, t = float(d.qpos[0]), float(d.time)
+        if prev_q * q < 0:
+            steps.append({"t_cross": prev_t + (t - prev_t) * prev_q / (prev_q - q)})
+        prev_q, prev_t = q, t
+    if rec is not None:
+        rec.maybe_record(d.time, d.qpos, len(steps))
+    crossings = [s["t_cross"] for s in steps]
+    period = 2 * float(np.mean(np.diff(crossings))) if len(crossings) > 1 else None
+    return RolloutResult(
+        NAME,
+        OK,
+        steps=steps,
+        summary={"period": period},
+        trace=rec.trace() if rec is not None else None,
+    )
+
+
+def validate(out_dir: Path, quick: bool) -> ValidationSection:
+    """Exact and small-angle period predictions against MuJoCo, plus a figure."""
+    from ballwalk_sim.plots import new_figure, save_figure
+
+    if RAISE_IN_VALIDATE:
+        raise RuntimeError("toy failure requested")
+    scenario = Scenario(walker=NAME, steps=5, params=dict(VALIDATE_PARAMS))
+    plant = make_plant(scenario)
+    exact, small = predicted_period(plant.model, THETA0)
+    result = run_scenario(scenario, record_trace=True)
+    measured = result.summary["period"]
+    rows = [
+        ComparisonRow(NAME, "period", exact, measured, 1e-4, unit="s", source="elliptic K"),
+        ComparisonRow(
+            NAME, "period (small angle)", small, measured, 1e-3, unit="s", source="linearized"
+        ),
+        ComparisonRow(NAME, "length", None, plant.param("length"), None, unit="m", source="model"),
+    ]
+    fig, ax = new_figure()
+    trace = result.trace
+    ax.plot(trace.time, trace.qpos[:, 0])
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("hinge angle theta (rad)")
+    figure = save_figure(
+        fig, Path(out_dir) / "angle.png", {"t": trace.time, "theta": trace.qpos[:, 0]}
+    )
+    return ValidationSection(
+        NAME,
+        "Toy pendulum (test only)",
+        rows,
+        [figure],
+        notes=f"Released from **{THETA0} rad**.\n\n- exact: `elliptic`",
+    )
