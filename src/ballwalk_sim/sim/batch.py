@@ -1,0 +1,229 @@
+"""Closed-loop batches stepped in lockstep through MuJoCo's batched stepping.
+
+Many scenarios of one walker run as the rows of one ``mujoco.batch.Batch`` (persistent: one
+MjData per simulation, each on its own possibly perturbed MjModel via ``set_models``). Every
+physics step is one ``Batch.step`` call on a thread pool without the GIL; between calls the
+walker's controller is evaluated for all live rows at once with numpy.
+
+Determinism: ``mujoco.batch`` is bit-identical to a loop of ``mj_step`` over one MjData per
+simulation at any thread count, every per-row numpy operation of a ``VectorWalker`` is
+independent of the other rows, and each scenario draws its noise from its own
+``numpy.random.default_rng(seed)`` in fixed blocks. So a scenario's step log does not depend
+on the batch it runs in: ``run_single(s)`` (a batch of one) and ``run_batch([.., s, ..])``
+give bit-identical logs, in any process, under any executor.
+
+The walker hook (``VectorWalker``) a walker provides for this path:
+
+    factory(scenarios) -> VectorWalker        registered in BATCH_WALKERS[walker name]
+    .models: list[MjModel]                    the plant each scenario runs on
+    .noise_mask: (nu,) float                  which actuators get torque noise (1) or not (0)
+    .push_body: int                           body id the push impulse acts on
+    .control_every: int                       physics steps per control period
+    .initialize(batch)                        write the initial states into the rows
+    .control(batch, ids) -> (len(ids), nu)    ctrl for the live rows ``ids`` (numpy, vectorized)
+    .after_step(batch, ids) -> (len(ids),) bool   detect events / log steps; True = finished
+    .step_count(ids) -> (len(ids),) int       impacts so far (the push fires after push.step)
+    .abort(ids, message)                      MuJoCo raised in rows ``ids``: end them (error)
+    .results() -> list[RolloutResult]         one per scenario, in order
+
+Disturbances are applied by the engine, the same for every walker: Gaussian torque noise of
+``noise_sigma`` N m added to ``noise_mask`` actuators, drawn once per control period; a push
+of ``impulse`` N s along +x on ``push_body`` as ``xfrc_applied = impulse / dt`` during the
+first physics step after impact number ``push.step``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from ballwalk_sim.sim.result import ERROR, RolloutResult
+from ballwalk_sim.sim.scenario import Scenario
+
+NOISE_BLOCK = 1024  # control periods of noise drawn at once per scenario (draw order is fixed)
+
+
+class VectorWalker(Protocol):
+    """The walker side of the lockstep path (see the module docstring)."""
+
+    models: list[mujoco.MjModel]
+    noise_mask: np.ndarray
+    push_body: int
+    control_every: int
+
+    def initialize(self, batch: mjbatch.Batch) -> None: ...
+
+    def control(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray: ...
+
+    def after_step(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray: ...
+
+    def step_count(self, ids: np.ndarray) -> np.ndarray: ...
+
+    def abort(self, ids: np.ndarray, message: str) -> None: ...
+
+    def results(self) -> list[RolloutResult]: ...
+
+
+Factory = Callable[[Sequence[Scenario]], VectorWalker]
+BATCH_WALKERS: dict[str, Factory] = {}
+_OWN_HOOKS: dict[str, Factory] = {}  # hooks written here against a walker's public functions
+
+
+def register(walker: str, factory: Factory) -> None:
+    """Register a walker's lockstep hook."""
+    BATCH_WALKERS[walker] = factory
+
+
+def _load_builtin_hooks() -> None:
+    """Hooks that live outside the walker modules (written against their public functions)."""
+    from ballwalk_sim import walkers
+
+    for name in walkers.available():
+        if name in BATCH_WALKERS:
+            continue
+        module = walkers.get(name)
+        factory = getattr(module, "vector_walker", None)
+        if factory is not None:
+            BATCH_WALKERS[name] = factory
+    for name, factory in _OWN_HOOKS.items():
+        if name in walkers.available() and name not in BATCH_WALKERS:
+            BATCH_WALKERS[name] = factory
+
+
+def supports(walker: str) -> bool:
+    """Whether ``walker`` has a lockstep batched path."""
+    _load_builtin_hooks()
+    return walker in BATCH_WALKERS
+
+
+class _Noise:
+    """Per-scenario Gaussian noise, drawn in blocks of NOISE_BLOCK control periods."""
+
+    def __init__(self, scenarios: Sequence[Scenario], nu: int) -> None:
+        self.sigma = np.array([s.noise_sigma for s in scenarios], dtype=float)
+        self.rngs = [np.random.default_rng(s.seed) for s in scenarios]
+        self.nu = nu
+        self.blocks: list[np.ndarray | None] = [None] * len(scenarios)
+        self.pos = np.zeros(len(scenarios), dtype=int)
+        self.noisy = np.flatnonzero(self.sigma > 0)
+
+    def draw(self, ids: np.ndarray) -> np.ndarray:
+        """(len(ids), nu) noise for one control period of the rows ``ids`` (0 where sigma 0)."""
+        out = np.zeros((len(ids), self.nu))
+        if self.noisy.size == 0:
+            return out
+        for j, i in enumerate(ids):
+            if self.sigma[i] <= 0:
+                continue
+            block = self.blocks[i]
+            if block is None or self.pos[i] == NOISE_BLOCK:
+                block = self.rngs[i].standard_normal((NOISE_BLOCK, self.nu))
+                self.blocks[i] = block
+                self.pos[i] = 0
+            out[j] = self.sigma[i] * block[self.pos[i]]
+            self.pos[i] += 1
+        return out
+
+
+def run_lockstep(
+    scenarios: Sequence[Scenario],
+    factory: Factory,
+    nthread: int = 0,
+    max_physics_steps: int | None = None,
+) -> list[RolloutResult]:
+    """Run scenarios of one walker in lockstep; results in scenario order.
+
+    nthread: MuJoCo batch threads (0: one per CPU; results do not depend on it).
+    max_physics_steps: safety cap (rows still running then are left to the walker's results).
+    """
+    walker = factory(scenarios)
+    models = walker.models
+    n = len(scenarios)
+    batch = mjbatch.Batch(models[0], n, nthread=nthread, persistent=True)
+    batch.set_models(list(models))
+    walker.initialize(batch)
+    ctrl = batch.bind("ctrl")
+    xfrc = batch.bind("xfrc_applied")
+    nu = ctrl.shape[1]
+    noise = _Noise(scenarios, nu)
+    mask = np.asarray(walker.noise_mask, dtype=float)
+    dt = np.array([m.opt.timestep for m in models])
+    push_step = np.array([s.push.step if s.push else -1 for s in scenarios])
+    push_force = np.array([s.push.impulse if s.push else 0.0 for s in scenarios]) / dt
+    pushed = push_step < 0
+    body = int(walker.push_body)
+    every = max(1, int(walker.control_every))
+    alive = np.ones(n, dtype=bool)
+    k = 0
+    while alive.any():
+        ids = np.flatnonzero(alive)
+        if k % every == 0:
+            u = walker.control(batch, ids)
+            if noise.noisy.size:
+                u = u + noise.draw(ids) * mask
+            ctrl[ids] = u
+        fire = ids[~pushed[ids]]
+        if fire.size:
+            fire = fire[walker.step_count(fire) >= push_step[fire]]
+            xfrc[fire, body, 0] = push_force[fire]
+            pushed[fire] = True
+        try:
+            batch.step(ids)
+        except mjbatch.SimulationError as exc:
+            bad = np.asarray(exc.ids, dtype=int)
+            walker.abort(bad, batch.error(int(bad[0])) or str(exc))
+            alive[bad] = False
+            ids = ids[alive[ids]]
+        if fire.size:
+            xfrc[fire, body, 0] = 0.0
+        finished = walker.after_step(batch, ids)
+        alive[ids[np.asarray(finished, dtype=bool)]] = False
+        k += 1
+        if max_physics_steps is not None and k >= max_physics_steps:
+            break
+    return walker.results()
+
+
+def run_single(scenario: Scenario, nthread: int = 0) -> RolloutResult:
+    """One scenario through the lockstep path (a batch of one): the reference 'alone' run."""
+    if not supports(scenario.walker):
+        from ballwalk_sim.errors import BallwalkError
+
+        raise BallwalkError(f"walker '{scenario.walker}' has no lockstep batched path")
+    return run_lockstep([scenario], BATCH_WALKERS[scenario.walker], nthread)[0]
+
+
+def run_records(scenarios: Sequence[Scenario], nthread: int = 0) -> list[dict[str, Any]]:
+    """Sweep records of scenarios of one walker run in lockstep (errors become records)."""
+    from ballwalk_sim.errors import BallwalkError, NoGaitError
+    from ballwalk_sim.sim.result import NO_GAIT
+    from ballwalk_sim.sweep import error_record, record_from_result
+
+    _load_builtin_hooks()
+    factory = BATCH_WALKERS[scenarios[0].walker]
+    t0 = time.perf_counter()
+    try:
+        results = run_lockstep(scenarios, factory, nthread)
+    except Exception as exc:
+        # a scenario that cannot start (no gait, bad input, a model of another size): run the
+        # batch one by one so that the others still run and the bad one keeps its own message
+        if len(scenarios) > 1:
+            return [rec for s in scenarios for rec in run_records([s], nthread)]
+        status = NO_GAIT if isinstance(exc, NoGaitError) else ERROR
+        msg = str(exc) if isinstance(exc, BallwalkError) else f"{type(exc).__name__}: {exc}"
+        return [
+            error_record(
+                scenarios[0],
+                status,
+                msg.splitlines()[0] if msg else status,
+                time.perf_counter() - t0,
+                "batch",
+            )
+        ]
+    wall = (time.perf_counter() - t0) / max(1, len(scenarios))
+    return [record_from_result(s, r, wall, "batch") for s, r in zip(scenarios, results)]

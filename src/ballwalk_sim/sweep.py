@@ -1,0 +1,831 @@
+"""Robustness sweeps: many scenarios, one result file each, resumable, local pool or Ray.
+
+``ballwalk sweep SPEC.toml [--executor local|ray] [--workers N] [--out DIR] [--resume]``
+
+Output folder::
+
+    sweep.json            the expanded case list (index, key, seed, axis coordinates)
+    results/<key>.json    one file per finished scenario (atomic: temp file + rename)
+    summary.csv / summary.parquet / summary.json   one row per case
+    plots/*.png (+ .json)  success rate and steps survived vs each axis, 2-D success map
+                           (basin of attraction), measured vs predicted Q-bar
+
+Cases are grouped into batches; a batch runs in one worker process (``run_batch``), through
+the lockstep batched MuJoCo path (``sim.batch``) where the walker has one, else case by case.
+The driver writes each result as its batch returns, so killing the driver loses only the
+batches in flight; ``--resume`` redoes exactly the cases without a valid result file.
+A case that raises, diverges or falls is a recorded status, never a stopped sweep; a worker
+process that dies is replaced and its batch retried (then recorded as an error).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballwalk_sim.errors import BallwalkError, NoGaitError
+from ballwalk_sim.jsonio import to_jsonable, write_json_atomic
+from ballwalk_sim.sim.result import ERROR, NO_GAIT, OK, RolloutResult
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.sweep_spec import SweepCase, SweepSpec, load_sweep_spec
+
+RESULT_VERSION = 1
+MAX_ATTEMPTS = 3  # tries per Ray task when its worker process dies
+
+Record = dict[str, Any]
+
+
+# --- running cases (inside a worker) ------------------------------------------------------
+
+
+def record_from_result(
+    scenario: Scenario, result: RolloutResult, wall_s: float, engine: str
+) -> Record:
+    """The JSON-ready result record of one finished case."""
+    return {
+        "version": RESULT_VERSION,
+        "key": scenario.key(),
+        "scenario": scenario.to_dict(),
+        "status": result.status,
+        "message": result.message,
+        "summary": to_jsonable(result.summary),
+        "steps": to_jsonable(result.steps),
+        "engine": engine,
+        "wall_s": wall_s,
+    }
+
+
+def error_record(
+    scenario: Scenario, status: str, message: str, wall_s: float = 0.0, engine: str = "single"
+) -> Record:
+    """Record of a case that could not run (bad input, no gait, a bug, a dead worker)."""
+    return record_from_result(
+        scenario, RolloutResult(scenario.walker, status, message), wall_s, engine
+    )
+
+
+def run_case(scenario: Scenario) -> Record:
+    """Run one scenario alone; any exception becomes a recorded status, never a raise."""
+    from ballwalk_sim import walkers
+
+    t0 = time.perf_counter()
+    try:
+        result = walkers.get(scenario.walker).run_scenario(scenario)
+    except NoGaitError as exc:
+        return error_record(scenario, NO_GAIT, str(exc), time.perf_counter() - t0)
+    except BallwalkError as exc:
+        return error_record(scenario, ERROR, str(exc), time.perf_counter() - t0)
+    except Exception as exc:  # a bug or a MuJoCo error: recorded, the sweep goes on
+        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        return error_record(scenario, ERROR, msg, time.perf_counter() - t0)
+    return record_from_result(scenario, result, time.perf_counter() - t0, "single")
+
+
+def run_batch(scenario_dicts: Sequence[dict[str, Any]], engine: str = "auto") -> list[Record]:
+    """Run a batch of scenarios (worker entry point; plain dicts in, records out).
+
+    engine: 'auto' (lockstep batched MuJoCo where the walker supports it, else one by one),
+    'batch' (same, but a walker without batch support is an error record) or 'single'.
+    """
+    from ballwalk_sim.sim import batch as batch_mod
+
+    scenarios = [Scenario.from_dict(d) for d in scenario_dicts]
+    if engine == "single" or not scenarios:
+        return [run_case(s) for s in scenarios]
+    out: dict[str, Record] = {}
+    by_walker: dict[str, list[Scenario]] = {}
+    for s in scenarios:
+        by_walker.setdefault(s.walker, []).append(s)
+    for walker, group in by_walker.items():
+        if batch_mod.supports(walker) and (engine == "batch" or len(group) > 1):
+            for rec in batch_mod.run_records(group):
+                out[rec["key"]] = rec
+        elif engine == "batch":
+            for s in group:
+                out[s.key()] = error_record(s, ERROR, f"no batched path for walker '{walker}'")
+        else:
+            for s in group:
+                out[s.key()] = run_case(s)
+    return [out[s.key()] for s in scenarios]
+
+
+def _worker_init() -> None:
+    """Pool worker set-up: die with the driver (Linux), leave Ctrl-C to the driver."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+            if os.getppid() == 1:  # the driver died before prctl
+                os._exit(1)
+        except OSError:
+            pass
+
+
+# --- executors (thin adapters) --------------------------------------------------------------
+
+
+@dataclass
+class Batch:
+    """A unit of work: scenario dicts run together in one worker."""
+
+    index: int
+    scenarios: list[dict[str, Any]]
+    attempts: int = 0
+
+
+OnRecords = Callable[[list[Record]], None]
+
+
+def _dead_worker_records(batch: Batch, why: str) -> list[Record]:
+    return [
+        error_record(
+            Scenario.from_dict(d),
+            ERROR,
+            f"worker process died ({why}); {batch.attempts} attempts",
+            engine="pool",
+        )
+        for d in batch.scenarios
+    ]
+
+
+def execute_local(batches: list[Batch], workers: int, engine: str, on_records: OnRecords) -> None:
+    """Run batches on a local process pool.
+
+    A dead worker breaks the pool: the pool is replaced and the unfinished batches rerun; a
+    batch caught in two breaks is rerun alone, and recorded as an error if it breaks even then.
+    """
+    pending = list(batches)
+    while pending:
+        broken = _run_pool(pending, workers, engine, on_records)
+        for b in broken:
+            b.attempts += 1
+        pending = [b for b in broken if b.attempts < 2]
+        for b in broken:
+            if b.attempts >= 2 and _run_pool([b], 1, engine, on_records):
+                b.attempts += 1
+                on_records(_dead_worker_records(b, "it died again when run alone"))
+
+
+def _run_pool(
+    batches: list[Batch], workers: int, engine: str, on_records: OnRecords
+) -> list[Batch]:
+    """One process pool over ``batches``; returns the batches lost to a broken pool."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(batches)), mp_context=ctx, initializer=_worker_init
+    )
+    broken: list[Batch] = []
+    try:
+        futures = {pool.submit(run_batch, b.scenarios, engine): b for b in batches}
+        waiting = set(futures)
+        while waiting:
+            done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+            for fut in done:
+                batch = futures[fut]
+                try:
+                    records = fut.result()
+                except BrokenProcessPool:
+                    broken.append(batch)
+                    continue
+                except Exception as exc:  # run_batch itself failed: record, go on
+                    msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                    records = [
+                        error_record(Scenario.from_dict(d), ERROR, msg) for d in batch.scenarios
+                    ]
+                on_records(records)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return sorted(broken, key=lambda b: b.index)
+
+
+def execute_ray(
+    batches: list[Batch],
+    workers: int | None,
+    engine: str,
+    on_records: OnRecords,
+    address: str | None = None,
+) -> None:
+    """Run batches as Ray tasks: ``ray.init(address)`` from the option or RAY_ADDRESS, else a
+    local instance with ``workers`` CPUs. Reuses a Ray session the caller already started."""
+    try:
+        import ray
+    except ImportError:
+        raise BallwalkError("--executor ray needs Ray (pip install 'ballwalk-sim[ray]')") from None
+    started = False
+    if not ray.is_initialized():
+        address = address or os.environ.get("RAY_ADDRESS") or None
+        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        try:
+            if address:
+                ray.init(address=address, **kwargs)
+            else:
+                ray.init(num_cpus=workers, **kwargs)
+        except Exception as exc:
+            raise BallwalkError(
+                f"cannot start/connect Ray ({address or 'local'}): "
+                f"{str(exc).splitlines()[0] if str(exc) else exc}"
+            ) from None
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=MAX_ATTEMPTS - 1)(run_batch)
+        refs = {remote.remote(b.scenarios, engine): b for b in batches}
+        waiting = list(refs)
+        while waiting:
+            done, waiting = ray.wait(waiting, num_returns=1)
+            for ref in done:
+                batch = refs[ref]
+                try:
+                    records = ray.get(ref)
+                except Exception as exc:  # worker crash after retries, or a task error
+                    batch.attempts = MAX_ATTEMPTS
+                    msg = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+                    records = [
+                        error_record(
+                            Scenario.from_dict(d), ERROR, f"ray task failed: {msg}", engine="ray"
+                        )
+                        for d in batch.scenarios
+                    ]
+                on_records(records)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# --- the output folder ----------------------------------------------------------------------
+
+
+def results_dir(out_dir: Path) -> Path:
+    return Path(out_dir) / "results"
+
+
+def result_path(out_dir: Path, key: str) -> Path:
+    return results_dir(out_dir) / f"{key}.json"
+
+
+def read_record(path: Path) -> Record | None:
+    """A finished result file, or None if missing or not a complete record of that key."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("key") != Path(path).stem or "status" not in data:
+        return None
+    return data
+
+
+def clean_temp_files(out_dir: Path) -> int:
+    """Remove temp files a killed writer left behind; returns how many."""
+    n = 0
+    folder = results_dir(out_dir)
+    if folder.is_dir():
+        for p in folder.glob(".*.tmp"):
+            p.unlink(missing_ok=True)
+            n += 1
+    return n
+
+
+def finished_keys(out_dir: Path, keys: Iterable[str]) -> set[str]:
+    """Keys with a valid result file (a corrupt one is removed so that it is redone)."""
+    done = set()
+    for key in keys:
+        path = result_path(out_dir, key)
+        if not path.exists():
+            continue
+        if read_record(path) is None:
+            path.unlink(missing_ok=True)
+            continue
+        done.add(key)
+    return done
+
+
+def _manifest(spec: SweepSpec, cases: list[SweepCase]) -> dict[str, Any]:
+    return {
+        "name": spec.name,
+        "spec_hash": spec.spec_hash(),
+        "walker": spec.base.walker,
+        "axes": [
+            {
+                "name": a.name,
+                "path": a.path,
+                "relative": a.relative,
+                "group": a.group,
+                "values": list(a.values),
+            }
+            for a in spec.axes
+        ],
+        "seeds": spec.seeds,
+        "compare": spec.compare,
+        "cases": [
+            {"index": c.index, "key": c.key, "seed": c.scenario.seed, "coords": c.coords}
+            for c in cases
+        ],
+    }
+
+
+def prepare_out_dir(
+    out_dir: Path, spec: SweepSpec, cases: list[SweepCase], resume: bool
+) -> set[str]:
+    """Create or check the output folder; returns the keys already finished."""
+    out_dir = Path(out_dir)
+    manifest_path = out_dir / "sweep.json"
+    if manifest_path.exists():
+        try:
+            old = json.loads(manifest_path.read_text())
+        except ValueError:
+            old = {}
+        if old.get("spec_hash") != spec.spec_hash():
+            raise BallwalkError(
+                f"{out_dir} holds a different sweep (spec changed); choose another --out"
+            )
+        if not resume:
+            raise BallwalkError(
+                f"{out_dir} already holds this sweep; pass --resume to finish it "
+                "or choose another --out"
+            )
+    elif resume and results_dir(out_dir).is_dir() and any(results_dir(out_dir).iterdir()):
+        raise BallwalkError(f"{out_dir} has results but no sweep.json; choose another --out")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results_dir(out_dir).mkdir(exist_ok=True)
+    write_json_atomic(manifest_path, _manifest(spec, cases))
+    clean_temp_files(out_dir)
+    return finished_keys(out_dir, [c.key for c in cases])
+
+
+# --- the sweep ------------------------------------------------------------------------------
+
+
+@dataclass
+class SweepOutcome:
+    """What a finished sweep did."""
+
+    out_dir: Path
+    total: int
+    skipped: int
+    ran: int
+    status_counts: dict[str, int]
+    wall_s: float
+    files: list[Path]
+
+
+def default_batch_size(n: int, workers: int) -> int:
+    """Enough batches to keep every worker busy and progress visible; at most 64 per batch."""
+    return max(1, min(64, math.ceil(n / max(1, 4 * workers))))
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: Path,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    resume: bool = False,
+    batch_size: int | None = None,
+    engine: str = "auto",
+    ray_address: str | None = None,
+    show_progress: bool = True,
+    plots: bool = True,
+) -> SweepOutcome:
+    """Run every unfinished case of ``spec`` into ``out_dir`` and write the summary."""
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    cases = spec.expand()
+    if executor not in ("local", "ray"):
+        raise BallwalkError(f"unknown executor '{executor}' (local or ray)")
+    if engine not in ("auto", "batch", "single"):
+        raise BallwalkError(f"unknown engine '{engine}' (auto, batch or single)")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise BallwalkError("--workers must be >= 1")
+    from ballwalk_sim import walkers
+
+    walkers.get(spec.base.walker)  # unknown walker: one-line error before any work
+    done = prepare_out_dir(out_dir, spec, cases, resume)
+    todo = [c for c in cases if c.key not in done]
+    size = batch_size or default_batch_size(len(todo), workers)
+    if size < 1:
+        raise BallwalkError("--batch-size must be >= 1")
+    batches = [
+        Batch(i, [c.scenario.to_dict() for c in todo[j : j + size]])
+        for i, j in enumerate(range(0, len(todo), size))
+    ]
+    from ballwalk_sim.cli_common import progress
+
+    bar = progress(
+        None,
+        total=len(cases),
+        initial=len(cases) - len(todo),
+        desc=spec.name,
+        unit="case",
+        disable=not show_progress or None,
+    )
+    counts: dict[str, int] = {}
+    written: set[str] = set()
+
+    def on_records(records: list[Record]) -> None:
+        for rec in records:
+            write_json_atomic(result_path(out_dir, rec["key"]), rec)
+            written.add(rec["key"])
+            counts[rec["status"]] = counts.get(rec["status"], 0) + 1
+        bar.update(len(records))
+
+    try:
+        if batches:
+            if executor == "ray":
+                execute_ray(batches, workers, engine, on_records, ray_address)
+            else:
+                execute_local(batches, workers, engine, on_records)
+    finally:
+        bar.close()
+    clean_temp_files(out_dir)
+    files = write_summary(out_dir, plots=plots)
+    return SweepOutcome(
+        out_dir,
+        len(cases),
+        len(cases) - len(todo),
+        len(written),
+        counts,
+        time.perf_counter() - t0,
+        files,
+    )
+
+
+# --- summary table and plots ----------------------------------------------------------------
+
+
+def _scalar(v: Any) -> bool:
+    return v is None or isinstance(v, bool | int | float | str)
+
+
+def summary_rows(out_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Manifest and one flat row per case (missing results have status 'missing')."""
+    out_dir = Path(out_dir)
+    manifest = json.loads((out_dir / "sweep.json").read_text())
+    rows = []
+    for case in manifest["cases"]:
+        rec = read_record(result_path(out_dir, case["key"])) or {
+            "status": "missing",
+            "message": "",
+            "steps": [],
+            "summary": {},
+        }
+        row: dict[str, Any] = {"index": case["index"], "key": case["key"], "seed": case["seed"]}
+        row.update(case["coords"])
+        steps = rec.get("steps") or []
+        row["status"] = rec["status"]
+        row["success"] = rec["status"] == OK
+        row["steps_survived"] = len(steps)
+        row["message"] = rec.get("message", "")
+        for k, v in (rec.get("summary") or {}).items():
+            if _scalar(v) and k not in row:
+                row[k] = v
+        row.update(_derived_metrics(rec, manifest))
+        rows.append(row)
+    return manifest, rows
+
+
+def _derived_metrics(rec: Record, manifest: dict[str, Any]) -> dict[str, Any]:
+    """Measured vs predicted Q-bar of one case where its log allows it.
+
+    measured: the step-to-step contraction of the pre-impact speed towards its final value,
+    lambda = (v-_(k+1) - v*) / (v-_k - v*) (median over the first steps with a clear
+    deviation), divided by the rollout's impact ratio (Q-bar = lambda / R-bar, eqs. 31-32).
+    predicted: the summary key named in [sweep.compare] (default: 'qbar_analytic' if present).
+    """
+    out: dict[str, Any] = {}
+    compare = manifest.get("compare") or {}
+    summary = rec.get("summary") or {}
+    measured_key = compare.get("measured")
+    if measured_key:
+        out["qbar_measured"] = summary.get(measured_key)
+    else:
+        out["qbar_measured"] = qbar_from_steps(rec.get("steps") or [], summary)
+    predicted_key = compare.get("predicted") or "qbar_analytic"
+    out["qbar_predicted"] = summary.get(predicted_key)
+    return out
+
+
+def qbar_from_steps(steps: list[dict[str, Any]], summary: dict[str, Any]) -> float | None:
+    """Q-bar measured from a rollout's pre-impact speeds (None when it cannot be read)."""
+    vm = [s.get("vminus") for s in steps]
+    if len(vm) < 6 or any(v is None for v in vm):
+        return None
+    vm = np.asarray(vm, dtype=float)
+    v_star = float(np.mean(vm[-3:]))
+    dev = vm - v_star
+    scale = float(np.max(np.abs(dev[:-3]))) if len(dev) > 3 else 0.0
+    if not math.isfinite(scale) or scale < 1e-6 * max(1.0, abs(v_star)):
+        return None
+    ratios = []
+    for k in range(len(dev) - 4):
+        if abs(dev[k]) > 0.05 * scale and abs(dev[k]) > 1e-9:
+            ratios.append(dev[k + 1] / dev[k])
+    rbar = summary.get("rbar_mujoco") or summary.get("rbar")
+    if not ratios:
+        return None
+    lam = float(np.median(ratios[:4]))
+    if rbar is None:
+        vp = [s.get("vplus") for s in steps]
+        if any(v is None for v in vp):
+            return None
+        rbar = float(np.median(np.asarray(vp, dtype=float) / vm))
+    return lam / float(rbar) if rbar else None
+
+
+def write_summary(out_dir: Path, plots: bool = True) -> list[Path]:
+    """summary.csv, summary.parquet, summary.json and the plots; returns the paths."""
+    out_dir = Path(out_dir)
+    manifest, rows = summary_rows(out_dir)
+    columns: list[str] = []
+    for row in rows:
+        for k in row:
+            if k not in columns:
+                columns.append(k)
+    files = []
+    csv_path = out_dir / "summary.csv"
+    tmp = csv_path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in columns})
+    os.replace(tmp, csv_path)
+    files.append(csv_path)
+    counts: dict[str, int] = {}
+    for row in rows:
+        counts[row["status"]] = counts.get(row["status"], 0) + 1
+    write_json_atomic(
+        out_dir / "summary.json",
+        {
+            "name": manifest["name"],
+            "walker": manifest["walker"],
+            "axes": manifest["axes"],
+            "seeds": manifest["seeds"],
+            "total": len(rows),
+            "status_counts": counts,
+            "success_rate": (sum(r["success"] for r in rows) / len(rows)) if rows else None,
+            "columns": columns,
+            "rows": rows,
+        },
+    )
+    files.append(out_dir / "summary.json")
+    parquet = _write_parquet(out_dir / "summary.parquet", rows, columns)
+    if parquet:
+        files.append(parquet)
+    if plots and rows:
+        files += write_plots(out_dir, manifest, rows)
+    return files
+
+
+def _write_parquet(path: Path, rows: list[dict[str, Any]], columns: list[str]) -> Path | None:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    data = {}
+    for c in columns:
+        values = [r.get(c) for r in rows]
+        kinds = {type(v) for v in values if v is not None}
+        if kinds <= {int, float} and kinds != {int} and kinds:
+            values = [None if v is None else float(v) for v in values]
+        elif len(kinds) > 1:
+            values = [None if v is None else str(v) for v in values]
+        data[c] = values
+    table = pa.table(data)
+    tmp = path.with_suffix(".parquet.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def _numeric_axis(values: list[Any]) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+
+
+def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, Any]]) -> list[Path]:
+    """Success rate and steps survived vs each axis; 2-D success map; Q-bar measured vs
+    predicted. Each PNG has its data as JSON beside it."""
+    from ballwalk_sim.plots import new_figure, save_figure
+
+    plots_dir = Path(out_dir) / "plots"
+    files = []
+    axes = [a["name"] for a in manifest["axes"]]
+    title = manifest["name"]
+    for name in axes:
+        values = list(dict.fromkeys(r[name] for r in rows))
+        xs = list(range(len(values))) if not _numeric_axis(values) else values
+        rate, mean_steps, min_steps, max_steps = [], [], [], []
+        for v in values:
+            sel = [r for r in rows if r[name] == v]
+            rate.append(sum(r["success"] for r in sel) / len(sel))
+            st = [r["steps_survived"] for r in sel]
+            mean_steps.append(float(np.mean(st)))
+            min_steps.append(min(st))
+            max_steps.append(max(st))
+        fig, (ax1, ax2) = _two_panels()
+        ax1.plot(xs, rate, "o-")
+        ax1.set_ylabel("success rate")
+        ax1.set_ylim(-0.05, 1.05)
+        ax1.set_title(f"{title}: success vs {name}")
+        ax2.plot(xs, mean_steps, "o-", label="mean")
+        ax2.fill_between(xs, min_steps, max_steps, alpha=0.25, label="min-max")
+        ax2.set_ylabel("steps survived")
+        ax2.set_xlabel(name)
+        ax2.legend()
+        if not _numeric_axis(values):
+            ax2.set_xticks(xs, [str(v) for v in values])
+        files.append(
+            save_figure(
+                fig,
+                plots_dir / f"success_vs_{_slug(name)}.png",
+                {
+                    "axis": name,
+                    "values": values,
+                    "success_rate": rate,
+                    "steps_mean": mean_steps,
+                    "steps_min": min_steps,
+                    "steps_max": max_steps,
+                },
+            )
+        )
+    numeric = [n for n in axes if _numeric_axis([r[n] for r in rows])]
+    if len(numeric) >= 2:
+        files.append(
+            _success_map(plots_dir, title, rows, numeric[0], numeric[1], new_figure, save_figure)
+        )
+    pairs = [
+        (r["qbar_predicted"], r["qbar_measured"], r)
+        for r in rows
+        if isinstance(r.get("qbar_predicted"), int | float)
+        and isinstance(r.get("qbar_measured"), int | float)
+    ]
+    if pairs:
+        fig, ax = new_figure()
+        pred = [p for p, _, _ in pairs]
+        meas = [m for _, m, _ in pairs]
+        ax.plot(pred, meas, "o", ms=4, label="cases")
+        lo, hi = min(pred + meas), max(pred + meas)
+        ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="measured = predicted")
+        ax.set_xlabel("predicted Q-bar")
+        ax.set_ylabel("measured Q-bar (MuJoCo)")
+        ax.set_title(f"{title}: Q-bar over the sweep")
+        ax.legend()
+        files.append(
+            save_figure(
+                fig,
+                plots_dir / "qbar_measured_vs_predicted.png",
+                {
+                    "predicted": pred,
+                    "measured": meas,
+                    "coords": [{n: r[n] for n in axes} for _, _, r in pairs],
+                },
+            )
+        )
+    return files
+
+
+def _two_panels():
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=110, sharex=True)
+    for a in (ax1, ax2):
+        a.grid(True, alpha=0.3)
+    return fig, (ax1, ax2)
+
+
+def _success_map(
+    plots_dir: Path,
+    title: str,
+    rows: list[dict[str, Any]],
+    xname: str,
+    yname: str,
+    new_figure,
+    save_figure,
+) -> Path:
+    """Success rate over two axes (averaged over seeds and other axes): basin of attraction."""
+    xs = sorted(set(r[xname] for r in rows))
+    ys = sorted(set(r[yname] for r in rows))
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for i, y in enumerate(ys):
+        for j, x in enumerate(xs):
+            sel = [r["success"] for r in rows if r[xname] == x and r[yname] == y]
+            if sel:
+                grid[i, j] = sum(sel) / len(sel)
+    fig, ax = new_figure()
+    ax.grid(False)
+    im = ax.pcolormesh(_edges(xs), _edges(ys), grid, vmin=0, vmax=1, cmap="viridis", shading="flat")
+    fig.colorbar(im, ax=ax, label="success rate")
+    ax.set_xlabel(xname)
+    ax.set_ylabel(yname)
+    ax.set_title(f"{title}: basin of attraction")
+    return save_figure(
+        fig,
+        plots_dir / f"map_{_slug(xname)}_x_{_slug(yname)}.png",
+        {"x": xname, "y": yname, "x_values": xs, "y_values": ys, "success_rate": grid},
+    )
+
+
+def _edges(v: list[float]) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_")
+
+
+# --- CLI ------------------------------------------------------------------------------------
+
+
+def register_cli(top: argparse._SubParsersAction) -> None:
+    """Add ``ballwalk sweep``."""
+    p = top.add_parser("sweep", help="robustness sweep over a TOML spec (resumable)")
+    p.add_argument("spec", type=Path, help="sweep spec TOML (see scripts/sweeps/)")
+    p.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="local process pool (default) or Ray",
+    )
+    p.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: sweeps/NAME)")
+    p.add_argument("--resume", action="store_true", help="skip cases already finished in --out")
+    p.add_argument("--batch-size", type=int, default=None, help="cases per worker batch")
+    p.add_argument(
+        "--engine",
+        choices=("auto", "batch", "single"),
+        default="auto",
+        help="lockstep batched MuJoCo where possible (auto) or one case at a time",
+    )
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="Ray cluster address (default: $RAY_ADDRESS, else a local instance)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
+    p.set_defaults(handler=_cmd_sweep)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ballwalk_sim.cli_common import format_table, print_json
+
+    spec = load_sweep_spec(args.spec)
+    out = args.out or Path("sweeps") / spec.name
+    outcome = run_sweep(
+        spec,
+        out,
+        executor=args.executor,
+        workers=args.workers,
+        resume=args.resume,
+        batch_size=args.batch_size,
+        engine=args.engine,
+        ray_address=args.ray_address,
+        plots=not args.no_plots,
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    if args.json:
+        print_json(
+            {
+                "out": str(out),
+                "total": outcome.total,
+                "skipped": outcome.skipped,
+                "ran": outcome.ran,
+                "wall_s": outcome.wall_s,
+                "status_counts": summary["status_counts"],
+                "success_rate": summary["success_rate"],
+                "files": [str(f) for f in outcome.files],
+            }
+        )
+        return 0
+    rows = [[k, v] for k, v in sorted(summary["status_counts"].items())]
+    print(
+        f"sweep {spec.name}: {outcome.total} cases ({outcome.skipped} already done, "
+        f"{outcome.ran} run) in {outcome.wall_s:.1f} s -> {out}"
+    )
+    print(format_table(["status", "cases"], rows))
+    if summary["success_rate"] is not None:
+        print(f"success rate {summary['success_rate']:.3f}")
+    return 0
