@@ -1,0 +1,72 @@
+"""Ray executor on a local Ray instance: bit-identical step logs to the lone and pool runs."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS = Path(__file__).resolve().parent
+sys.path.insert(0, str(TESTS))
+
+import sweep_toy  # noqa: E402
+
+from ballwalk_sim.jsonio import dumps  # noqa: E402
+from ballwalk_sim.sim import batch as batch_mod  # noqa: E402
+from ballwalk_sim.sim.scenario import Push, Scenario  # noqa: E402
+from ballwalk_sim.sweep import read_record, run_sweep  # noqa: E402
+from ballwalk_sim.sweep_spec import SweepCase, parse_sweep_spec  # noqa: E402
+
+ray = pytest.importorskip("ray")
+sweep_toy.register()
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    """One local Ray instance for the module (start-up is the slow part)."""
+    path = os.pathsep.join([str(TESTS), *sys.path[1:]])
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={
+            "env_vars": {"PYTHONPATH": path},
+            "worker_process_setup_hook": "sweep_toy.register",
+        },
+    )
+    yield ray
+    ray.shutdown()
+
+
+def _spec_with(scenarios):
+    spec = parse_sweep_spec(
+        {"base": {"walker": sweep_toy.NAME}, "axes": [{"path": "noise_sigma", "values": [0.0]}]}
+    )
+    cases = [SweepCase(i, s, {"noise_sigma": s.noise_sigma}) for i, s in enumerate(scenarios)]
+    spec.expand = lambda: cases  # type: ignore[method-assign]
+    return spec
+
+
+def test_ray_matches_alone_batch_and_pool(ray_local, tmp_path):
+    scenarios = [
+        Scenario(sweep_toy.NAME, steps=8, seed=seed, noise_sigma=sigma, push=Push(2, imp))
+        for seed, sigma, imp in [(0, 0.5, 0.0), (5, 0.9, 0.3), (9, 0.2, 20.0), (2, 0.0, 1.0)]
+    ]
+    spec = _spec_with(scenarios)
+    run_sweep(spec, tmp_path / "ray", executor="ray", batch_size=2, show_progress=False,
+              plots=False)
+    run_sweep(spec, tmp_path / "pool", executor="local", workers=2, batch_size=3,
+              show_progress=False, plots=False)
+    batched = batch_mod.run_lockstep(scenarios, sweep_toy.vector_walker)
+    for s, b in zip(scenarios, batched):
+        alone = batch_mod.run_single(s)
+        via_ray = read_record(tmp_path / "ray" / "results" / f"{s.key()}.json")
+        via_pool = read_record(tmp_path / "pool" / "results" / f"{s.key()}.json")
+        assert via_ray["engine"] == "batch"
+        assert dumps(alone.steps) == dumps(b.steps) == dumps(via_ray["steps"])
+        assert dumps(via_ray["steps"]) == dumps(via_pool["steps"])
+        assert alone.status == via_ray["status"] == via_pool["status"]
+    assert {read_record(tmp_path / "ray" / "results" / f"{s.key()}.json")["status"]
+            for s in scenarios} == {"ok", "fall"}
