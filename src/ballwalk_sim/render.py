@@ -277,6 +277,69 @@ def frame_indices(
     return np.clip(idx, 0, len(time_s) - 1)
 
 
+def _check_trace(model, trace: Trace) -> np.ndarray:
+    qpos = np.asarray(trace.qpos, dtype=float)
+    if qpos.ndim != 2 or len(qpos) == 0:
+        raise BallwalkError("the trace is empty: nothing to render")
+    if qpos.shape[1] != model.nq:
+        raise BallwalkError(
+            f"trace has {qpos.shape[1]} coordinates per sample but the model has nq={model.nq} "
+            "(rendered with a different model?)"
+        )
+    return qpos
+
+
+def _body_id(model, track_body: str | None) -> int:
+    import mujoco
+
+    if not track_body:
+        return -1
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, track_body)
+    if body < 0:
+        raise BallwalkError(f"track body '{track_body}' not in the model")
+    return body
+
+
+def render_samples(
+    plant,
+    trace: Trace,
+    indices,
+    options: RenderOptions | None = None,
+    track_body: str | None = None,
+    captions: list[str | None] | None = None,
+) -> np.ndarray:
+    """Frames (F, H, W, 3) uint8 of the trace samples ``indices`` (camera framed on the first).
+
+    ``captions`` (one per index, None for none) are drawn when ``options.caption`` is set.
+    """
+    import mujoco
+
+    options = (options or RenderOptions()).validated()
+    model = plant.model
+    qpos = _check_trace(model, trace)
+    body = _body_id(model, track_body)
+    indices = np.asarray(indices, dtype=int)
+    start = time.perf_counter()
+    data = mujoco.MjData(model)
+    frames = np.empty((len(indices), options.height, options.width, 3), dtype=np.uint8)
+    try:
+        with FrameRenderer(model, options) as fr:
+            last, raw = None, None
+            for k, i in enumerate(indices):
+                if i != last:  # a repeated index (held frame) reuses the picture
+                    data.qpos[:] = qpos[i]
+                    mujoco.mj_forward(model, data)
+                    if k == 0:
+                        fr.frame_camera(data, body)
+                    raw, last = fr.render(data), i
+                caption = captions[k] if (captions and options.caption) else None
+                frames[k] = draw_caption(raw, caption) if caption else raw
+    finally:
+        STATS.seconds += time.perf_counter() - start
+        STATS.frames += len(frames)
+    return frames
+
+
 def render_trace(
     plant,
     trace: Trace,
@@ -286,66 +349,29 @@ def render_trace(
     status: str = "",
     total_steps: int | None = None,
 ) -> np.ndarray:
-    """Replay ``trace`` on ``plant.model`` and return frames (F, H, W, 3) uint8.
+    """Replay ``trace`` on ``plant.model`` at ``options.fps``: frames (F, H, W, 3) uint8.
 
     The caption shows walker, time (s), impacts so far (of ``total_steps``) and the status:
-    'running' until the last sample, then the run's final ``status``.
+    'running' until the last sample, then the run's final ``status``; the last frame is held
+    ``options.hold_s`` seconds.
     """
-    import mujoco
-
     options = (options or RenderOptions()).validated()
-    model = plant.model
-    qpos = np.asarray(trace.qpos, dtype=float)
-    if qpos.ndim != 2 or len(qpos) == 0:
-        raise BallwalkError("the trace is empty: nothing to render")
-    if qpos.shape[1] != model.nq:
-        raise BallwalkError(
-            f"trace has {qpos.shape[1]} coordinates per sample but the model has nq={model.nq} "
-            "(rendered with a different model?)"
-        )
-    body = -1
-    if track_body:
-        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, track_body)
-        if body < 0:
-            raise BallwalkError(f"track body '{track_body}' not in the model")
-    idx = frame_indices(trace.time, options.fps, options.speed, options.max_seconds)
+    qpos = _check_trace(plant.model, trace)
+    idx = list(frame_indices(trace.time, options.fps, options.speed, options.max_seconds))
     hold = max(0, round(options.hold_s * options.fps))
-    start = time.perf_counter()
-    data = mujoco.MjData(model)
-    frames = np.empty((len(idx) + hold, options.height, options.width, 3), dtype=np.uint8)
+    idx += [idx[-1]] * hold
     steps = np.asarray(trace.step_index) if len(trace.step_index) else np.zeros(len(qpos), int)
-    try:
-        with FrameRenderer(model, options) as fr:
-            for k, i in enumerate(idx):
-                data.qpos[:] = qpos[i]
-                mujoco.mj_forward(model, data)
-                if k == 0:
-                    fr.frame_camera(data, body)
-                caption = None
-                if options.caption:
-                    last = i == len(qpos) - 1
-                    caption = _caption(
-                        walker,
-                        float(trace.time[i]),
-                        int(steps[i]),
-                        total_steps,
-                        status if last else "running",
-                    )
-                frames[k] = fr.render(data, caption)
-            if hold:
-                last_caption = None
-                if options.caption:
-                    last_caption = _caption(
-                        walker, float(trace.time[-1]), int(steps[-1]), total_steps, status or "end"
-                    )
-                data.qpos[:] = qpos[idx[-1] if options.max_seconds is not None else -1]
-                mujoco.mj_forward(model, data)
-                frame = fr.render(data, last_caption)
-                frames[len(idx) :] = frame
-    finally:
-        STATS.seconds += time.perf_counter() - start
-        STATS.frames += len(frames)
-    return frames
+    end = len(qpos) - 1
+    captions = []
+    for k, i in enumerate(idx):
+        if i == end:
+            state = status or "end"
+        elif k >= len(idx) - hold and hold:
+            state = f"video ends here; run {status or 'continues'}"
+        else:
+            state = "running"
+        captions.append(_caption(walker, float(trace.time[i]), int(steps[i]), total_steps, state))
+    return render_samples(plant, trace, idx, options, track_body, captions)
 
 
 def _caption(walker: str, t: float, step: int, total: int | None, status: str) -> str:
