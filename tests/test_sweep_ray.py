@@ -55,10 +55,18 @@ def test_ray_matches_alone_batch_and_pool(ray_local, tmp_path):
         for seed, sigma, imp in [(0, 0.5, 0.0), (5, 0.9, 0.3), (9, 0.2, 20.0), (2, 0.0, 1.0)]
     ]
     spec = _spec_with(scenarios)
-    run_sweep(spec, tmp_path / "ray", executor="ray", batch_size=2, show_progress=False,
-              plots=False)
-    run_sweep(spec, tmp_path / "pool", executor="local", workers=2, batch_size=3,
-              show_progress=False, plots=False)
+    run_sweep(
+        spec, tmp_path / "ray", executor="ray", batch_size=2, show_progress=False, plots=False
+    )
+    run_sweep(
+        spec,
+        tmp_path / "pool",
+        executor="local",
+        workers=2,
+        batch_size=3,
+        show_progress=False,
+        plots=False,
+    )
     batched = batch_mod.run_lockstep(scenarios, sweep_toy.vector_walker)
     for s, b in zip(scenarios, batched):
         alone = batch_mod.run_single(s)
@@ -68,5 +76,6 @@ def test_ray_matches_alone_batch_and_pool(ray_local, tmp_path):
         assert dumps(alone.steps) == dumps(b.steps) == dumps(via_ray["steps"])
         assert dumps(via_ray["steps"]) == dumps(via_pool["steps"])
         assert alone.status == via_ray["status"] == via_pool["status"]
-    assert {read_record(tmp_path / "ray" / "results" / f"{s.key()}.json")["status"]
-            for s in scenarios} == {"ok", "fall"}
+    assert {
+        read_record(tmp_path / "ray" / "results" / f"{s.key()}.json")["status"] for s in scenarios
+    } == {"ok", "fall"}
