@@ -1,0 +1,416 @@
+"""Ball walker in MuJoCo: observer, inverse map, stance LQR law, swing-leg servo, exchange.
+
+Frames and conventions (spec ``zheng_yamane.md``): the walker is planar in MuJoCo's x-z plane;
+the spec's y (up) is MuJoCo's z. Angles are clockwise positive, which is a positive rotation
+about MuJoCo's +y axis. Each leg's linear state is
+
+    x = [theta0, theta1, theta2, l, theta0dot, theta1dot, theta2dot, ldot]   (rad, m, /s)
+
+with a = theta0 + theta1 the foot angle (= contact angle from the cylinder top),
+ankle pA = c + r0 (sin a - theta1 cos a, cos a + theta1 sin a), leg angle b = a + theta2,
+lump mass pM = pA + (L0 + l) (sin b, cos b).
+
+Everything here reads the MuJoCo model through named bodies/joints (contract names:
+``cylinder``, ``torso``, ``foot_a``/``foot_b``, ``hip_*``, ``leg_*``, ``ankle_*``, ``sole_*``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.errors import BallwalkError
+
+LEGS = ("a", "b")
+
+
+def _jid(model: mujoco.MjModel, name: str) -> int:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+    if i < 0:
+        raise BallwalkError(f"ball-walker model has no joint '{name}'")
+    return int(i)
+
+
+def _bid(model: mujoco.MjModel, name: str) -> int:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+    if i < 0:
+        raise BallwalkError(f"ball-walker model has no body '{name}'")
+    return int(i)
+
+
+def _gid(model: mujoco.MjModel, name: str) -> int:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+    if i < 0:
+        raise BallwalkError(f"ball-walker model has no geom '{name}'")
+    return int(i)
+
+
+@dataclass(frozen=True)
+class LegIds:
+    """Indices of one leg: its three joints (qpos/dof addresses), foot body, sole geom."""
+
+    name: str
+    hip_q: int
+    hip_v: int
+    leg_q: int
+    leg_v: int
+    ankle_q: int
+    ankle_v: int
+    foot: int
+    sole: int
+    # theta2 = ankle_sign * q_ankle; L increases with q_leg * leg_sign
+    ankle_sign: float
+    leg_sign: float
+    hip_joint: int
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Named parts of the ball-walker MJCF, resolved once per model."""
+
+    cylinder: int
+    torso: int
+    cylinder_geom: int
+    floor: int
+    legs: tuple[LegIds, LegIds]
+    free_dofs: tuple[int, ...]  # cylinder (3) + torso (3) dof addresses
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> Layout:
+        legs = []
+        data = mujoco.MjData(model)
+        for s in LEGS:
+            hip, leg, ankle = (
+                _jid(model, f"hip_{s}"),
+                _jid(model, f"leg_{s}"),
+                _jid(model, f"ankle_{s}"),
+            )
+            foot = _bid(model, f"foot_{s}")
+            if model.jnt_type[ankle] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise BallwalkError(f"ankle_{s} must be a hinge")
+            if model.jnt_type[leg] != mujoco.mjtJoint.mjJNT_SLIDE:
+                raise BallwalkError(f"leg_{s} must be a slide joint")
+            # foot angle alpha = b + axis_y * q_ankle  =>  theta2 = b - alpha = -axis_y q_ankle
+            ankle_sign = -float(np.sign(model.jnt_axis[ankle][1]))
+            leg_sign = _slide_sign(model, data, leg, foot)
+            legs.append(
+                LegIds(
+                    s,
+                    int(model.jnt_qposadr[hip]),
+                    int(model.jnt_dofadr[hip]),
+                    int(model.jnt_qposadr[leg]),
+                    int(model.jnt_dofadr[leg]),
+                    int(model.jnt_qposadr[ankle]),
+                    int(model.jnt_dofadr[ankle]),
+                    foot,
+                    _gid(model, f"sole_{s}"),
+                    ankle_sign,
+                    leg_sign,
+                    hip,
+                )
+            )
+        cyl, torso = _bid(model, "cylinder"), _bid(model, "torso")
+        free = []
+        for body in (cyl, torso):
+            start, num = model.body_dofadr[body], model.body_dofnum[body]
+            if num != 3:
+                raise BallwalkError("cylinder and torso need three planar joints each")
+            free += list(range(start, start + num))
+        return cls(
+            cyl,
+            torso,
+            _gid(model, "cylinder_geom"),
+            _gid(model, "floor"),
+            tuple(legs),
+            tuple(free),
+        )
+
+
+def _slide_sign(model: mujoco.MjModel, data: mujoco.MjData, joint: int, foot: int) -> float:
+    """+1 if increasing the slide lengthens the torso-ankle distance, else -1."""
+    torso = _bid(model, "torso")
+    q = int(model.jnt_qposadr[joint])
+    data.qpos[:] = model.qpos0
+    mujoco.mj_kinematics(model, data)
+    d0 = np.linalg.norm(data.xpos[foot] - data.xipos[torso])
+    data.qpos[q] += 1e-3
+    mujoco.mj_kinematics(model, data)
+    d1 = np.linalg.norm(data.xpos[foot] - data.xipos[torso])
+    return 1.0 if d1 > d0 else -1.0
+
+
+def planar_angle(xmat: np.ndarray) -> float:
+    """Rotation about +y (clockwise positive in the x-z view) of a 3x3 (flattened) xmat."""
+    return math.atan2(xmat[2], xmat[0])
+
+
+class Observer:
+    """MuJoCo state -> each leg's linear state (spec formulas), at the foot's current angle."""
+
+    def __init__(self, model: mujoco.MjModel, layout: Layout, r0: float, L0: float) -> None:
+        self.model = model
+        self.lay = layout
+        self.r0 = r0
+        self.L0 = L0
+        self._v = np.zeros(6)
+
+    def _vel(self, data: mujoco.MjData, body: int, com: bool) -> np.ndarray:
+        kind = mujoco.mjtObj.mjOBJ_BODY if com else mujoco.mjtObj.mjOBJ_XBODY
+        mujoco.mj_objectVelocity(self.model, data, kind, body, self._v, 0)
+        return self._v  # [wx, wy, wz, vx, vy, vz]
+
+    def leg_state(self, data: mujoco.MjData, leg: int) -> np.ndarray:
+        """The 8-vector x of leg ``leg`` (0 = a, 1 = b) from the current MuJoCo data."""
+        lay, r0 = self.lay, self.r0
+        foot = lay.legs[leg].foot
+        c = data.xpos[lay.cylinder]
+        pa = data.xpos[foot]
+        pm = data.xipos[lay.torso]
+        alpha = planar_angle(data.xmat[foot])
+        v = self._vel(data, lay.cylinder, False)
+        cvx, cvz = v[3], v[5]
+        v = self._vel(data, foot, False)
+        adot, avx, avz = v[1], v[3], v[5]
+        v = self._vel(data, lay.torso, True)
+        mvx, mvz = v[3], v[5]
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        rx, rz = pa[0] - c[0], pa[2] - c[2]
+        th1 = (-rx * ca + rz * sa) / r0
+        th1d = (-(avx - cvx) * ca + (avz - cvz) * sa + (rx * sa + rz * ca) * adot) / r0
+        dx, dz = pm[0] - pa[0], pm[2] - pa[2]
+        ddx, ddz = mvx - avx, mvz - avz
+        L2 = dx * dx + dz * dz
+        L = math.sqrt(L2)
+        b = math.atan2(dx, dz)
+        bd = (dz * ddx - dx * ddz) / L2
+        return np.array(
+            [
+                alpha - th1,
+                th1,
+                b - alpha,
+                L - self.L0,
+                adot - th1d,
+                th1d,
+                bd - adot,
+                (dx * ddx + dz * ddz) / L,
+            ]
+        )
+
+
+@dataclass
+class WorldPose:
+    """Planar world poses/velocities implied by one leg's linear state on a cylinder."""
+
+    c: np.ndarray  # cylinder centre (x, z), m
+    cdot: np.ndarray
+    phi: float  # cylinder rotation (rad) and rate
+    phidot: float
+    pa: np.ndarray  # ankle (x, z)
+    padot: np.ndarray
+    alpha: float  # foot angle and rate
+    alphadot: float
+    pm: np.ndarray  # lump mass (x, z)
+    pmdot: np.ndarray
+    b: float  # leg angle and rate
+    bdot: float
+
+
+def world_pose(
+    x: np.ndarray, c: np.ndarray, phi: float, r0: float, L0: float, cdot: np.ndarray | None = None
+) -> WorldPose:
+    """Forward kinematics of the spec's single-support model (rolling cylinder).
+
+    ``c``/``phi``: cylinder centre and rotation; cylinder velocity defaults to rolling,
+    cdot = (r0 theta0dot, 0), and its rotation rate is theta0dot.
+    """
+    th0, th1, th2, l, th0d, th1d, th2d, ld = (float(v) for v in x)
+    a, ad = th0 + th1, th0d + th1d
+    sa, ca = math.sin(a), math.cos(a)
+    cdot = np.array([r0 * th0d, 0.0]) if cdot is None else np.asarray(cdot, float)
+    pa = c + r0 * np.array([sa - th1 * ca, ca + th1 * sa])
+    padot = cdot + r0 * np.array(
+        [ca * ad - th1d * ca + th1 * sa * ad, -sa * ad + th1d * sa + th1 * ca * ad]
+    )
+    b, bd, L = a + th2, ad + th2d, L0 + l
+    sb, cb = math.sin(b), math.cos(b)
+    pm = pa + L * np.array([sb, cb])
+    pmdot = padot + ld * np.array([sb, cb]) + L * bd * np.array([cb, -sb])
+    return WorldPose(np.asarray(c, float), cdot, phi, th0d, pa, padot, a, ad, pm, pmdot, b, bd)
+
+
+class Placer:
+    """Linear state -> MuJoCo qpos/qvel (the observer's inverse), by a small Newton solve.
+
+    Targets: cylinder frame (x, z, rotation), torso CoM (x, z), stance ankle (x, z) and foot
+    angle; the stance hip is held at ``hip_q`` (the lock angle) and the swing leg's joints are
+    given. Unknowns: cylinder (3), torso (3), stance slide and ankle (2).
+    """
+
+    def __init__(self, model: mujoco.MjModel, layout: Layout) -> None:
+        self.model = model
+        self.lay = layout
+        self.data = mujoco.MjData(model)
+        self._jp = np.zeros((3, model.nv))
+        self._jr = np.zeros((3, model.nv))
+
+    def _unknowns(self, stance: int) -> list[int]:
+        leg = self.lay.legs[stance]
+        return [*self.lay.free_dofs, leg.leg_v, leg.ankle_v]
+
+    def _jac_rows(self, d: mujoco.MjData, body: int, point: np.ndarray, rot: bool) -> np.ndarray:
+        mujoco.mj_jac(self.model, d, self._jp, self._jr, point, body)
+        rows = [self._jp[0].copy(), self._jp[2].copy()]
+        if rot:
+            rows.append(self._jr[1].copy())
+        return np.array(rows)
+
+    def _residual_and_jac(self, d, stance, pose) -> tuple[np.ndarray, np.ndarray]:
+        lay = self.lay
+        foot = lay.legs[stance].foot
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+        res = np.array(
+            [
+                pose.c[0] - d.xpos[lay.cylinder][0],
+                pose.c[1] - d.xpos[lay.cylinder][2],
+                _wrap(pose.phi - planar_angle(d.xmat[lay.cylinder])),
+                pose.pm[0] - d.xipos[lay.torso][0],
+                pose.pm[1] - d.xipos[lay.torso][2],
+                pose.pa[0] - d.xpos[foot][0],
+                pose.pa[1] - d.xpos[foot][2],
+                _wrap(pose.alpha - planar_angle(d.xmat[foot])),
+            ]
+        )
+        jac = np.vstack(
+            [
+                self._jac_rows(d, lay.cylinder, d.xpos[lay.cylinder], True),
+                self._jac_rows(d, lay.torso, d.xipos[lay.torso], False),
+                self._jac_rows(d, foot, d.xpos[foot], True),
+            ]
+        )
+        return res, jac
+
+    def place(
+        self,
+        data: mujoco.MjData,
+        stance: int,
+        pose: WorldPose,
+        hip_q: float,
+        swing_q: np.ndarray,
+        swing_qd: np.ndarray,
+    ) -> None:
+        """Write qpos/qvel of ``data`` so the stance leg has ``pose`` (others as given)."""
+        lay, m = self.lay, self.model
+        d = self.data
+        d.qpos[:] = data.qpos
+        st, sw = lay.legs[stance], lay.legs[1 - stance]
+        d.qpos[st.hip_q] = hip_q
+        d.qpos[[sw.hip_q, sw.leg_q, sw.ankle_q]] = swing_q
+        dofs = self._unknowns(stance)
+        qadr = [_dof_to_qpos(m, v) for v in dofs]
+        for _ in range(30):
+            res, jac = self._residual_and_jac(d, stance, pose)
+            if np.max(np.abs(res)) < 1e-12:
+                break
+            d.qpos[qadr] += np.linalg.solve(jac[:, dofs], res)
+        else:
+            raise BallwalkError("ball-walker state placement did not converge")
+        res, jac = self._residual_and_jac(d, stance, pose)
+        qvel = np.zeros(m.nv)
+        qvel[[sw.hip_v, sw.leg_v, sw.ankle_v]] = swing_qd
+        target = np.array(
+            [
+                pose.cdot[0],
+                pose.cdot[1],
+                pose.phidot,
+                pose.pmdot[0],
+                pose.pmdot[1],
+                pose.padot[0],
+                pose.padot[1],
+                pose.alphadot,
+            ]
+        )
+        qvel[dofs] = np.linalg.solve(jac[:, dofs], target - jac @ qvel)
+        data.qpos[:] = d.qpos
+        data.qvel[:] = qvel
+
+
+def _dof_to_qpos(model: mujoco.MjModel, dof: int) -> int:
+    joint = model.dof_jntid[dof]
+    return int(model.jnt_qposadr[joint] + (dof - model.jnt_dofadr[joint]))
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# --- controller pieces -------------------------------------------------------------------------
+
+
+def _aid(model: mujoco.MjModel, name: str) -> int:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+    if i < 0:
+        raise BallwalkError(f"ball-walker model has no actuator '{name}'")
+    return int(i)
+
+
+def _eid(model: mujoco.MjModel, name: str) -> int:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, name)
+    if i < 0:
+        raise BallwalkError(f"ball-walker model has no equality '{name}'")
+    return int(i)
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """Actuator and equality indices per leg: ankle motor, leg-force motor, hip motor, locks."""
+
+    ankle: tuple[int, int]
+    leg: tuple[int, int]
+    hip: tuple[int, int]
+    lock_hip: tuple[int, int]
+    gear_ankle: tuple[float, float]
+    gear_leg: tuple[float, float]
+    gear_hip: tuple[float, float]
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> Actuation:
+        ankle = tuple(_aid(model, f"ankle_{s}_motor") for s in LEGS)
+        leg = tuple(_aid(model, f"leg_{s}_force") for s in LEGS)
+        hip = tuple(_aid(model, f"hip_{s}_motor") for s in LEGS)
+        lock = tuple(_eid(model, f"lock_hip_{s}") for s in LEGS)
+
+        def gear(ids: tuple[int, ...]) -> tuple[float, float]:
+            return tuple(float(model.actuator_gear[i][0]) for i in ids)  # type: ignore[return-value]
+
+        return cls(ankle, leg, hip, lock, gear(ankle), gear(leg), gear(hip))  # type: ignore[arg-type]
+
+
+class StanceLQR:
+    """Stance law u = K (x* - x), x* = 0 (eq. (3)) with the nominal K; u = [tau2, f].
+
+    The leg actuator adds the static support force m2 g of the nominal model to f, as the
+    linear model's f is the deviation from it. tau2 acts on theta2 = b - alpha.
+    """
+
+    def __init__(self, K: np.ndarray, m2_g: float, layout: Layout, act: Actuation) -> None:
+        self.K = np.asarray(K, dtype=float)
+        self.m2_g = float(m2_g)
+        self.lay = layout
+        self.act = act
+
+    def command(self, x: np.ndarray, noise: float = 0.0) -> np.ndarray:
+        """u = [tau2 (N m), f (N)] = -K x, plus ankle-torque noise (N m)."""
+        u = -(self.K @ x)
+        u[0] += noise
+        return u
+
+    def apply(self, data: mujoco.MjData, stance: int, u: np.ndarray) -> None:
+        """Write the stance leg's ankle torque and leg force (static support added) to ctrl."""
+        leg, act = self.lay.legs[stance], self.act
+        # generalized force on q_ankle = tau2 * d theta2 / d q_ankle
+        data.ctrl[act.ankle[stance]] = u[0] * leg.ankle_sign / act.gear_ankle[stance]
+        data.ctrl[act.leg[stance]] = (self.m2_g + u[1]) * leg.leg_sign / act.gear_leg[stance]
