@@ -35,7 +35,7 @@ from ballwalk_sim.walkers import ValidationSection
 
 # Short default rollout rendered for a walker whose validate() returned no video:
 # (steps, width, height, fps, max simulated seconds), quick and full.
-VIDEO_SETTINGS = {True: (4, 480, 360, 20.0, 4.0), False: (10, 640, 480, 30.0, 8.0)}
+VIDEO_SETTINGS = {True: (4, 320, 240, 15.0, 4.0), False: (10, 640, 480, 30.0, 8.0)}
 
 
 @dataclass
