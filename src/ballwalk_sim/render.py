@@ -48,7 +48,9 @@ class RenderOptions:
     walker, time, step count and status. distance (m), elevation (deg, negative looks down),
     azimuth (deg; 90 looks along +y): camera; distance None frames the walker automatically.
     max_seconds: render only the first this-many simulated seconds. hold_s: seconds the last
-    frame (with the final status) is held.
+    frame (with the final status) is held. markers: spacing (m) of distance ticks drawn on the
+    floor (z = 0) across the walking direction, so progress is visible even on an untextured
+    floor (every 4th tick longer); None for none.
     """
 
     width: int = 640
@@ -59,10 +61,11 @@ class RenderOptions:
     reflections: bool | None = None
     caption: bool = True
     distance: float | None = None
-    elevation: float = -10.0
+    elevation: float = -12.0
     azimuth: float = 90.0
     max_seconds: float | None = None
     hold_s: float = 0.5
+    markers: float | None = 0.5
 
     def validated(self) -> RenderOptions:
         if self.width < 16 or self.height < 16:
@@ -234,10 +237,39 @@ class FrameRenderer:
         y = float(data.xpos[self.track_body, 1]) if self.track_body >= 0 else 0.0
         self.camera.lookat[:] = (x, y, self.lookat_z)
         self._renderer.update_scene(data, camera=self.camera)
+        if self.options.markers:
+            self._add_markers(x)
         image = self._renderer.render()
         if caption:
             image = draw_caption(image, caption)
         return image
+
+    def _add_markers(self, x_center: float) -> None:
+        """Distance ticks on the floor (z = 0): thin boxes across the walking direction."""
+        import mujoco
+
+        scene = self._renderer.scene
+        step = float(self.options.markers)
+        half = 1.2 * self.camera.distance + 2 * step
+        first = math.ceil((x_center - half) / step)
+        last = math.floor((x_center + half) / step)
+        eye = np.eye(3).ravel()
+        for k in range(first, last + 1):
+            if scene.ngeom >= scene.maxgeom:
+                break
+            major = k % 4 == 0
+            size = np.array([0.02 if major else 0.01, 0.5 if major else 0.3, 0.0015])
+            rgba = np.array([1.0, 0.45, 0.05, 1.0] if major else [0.95, 0.6, 0.2, 1.0])
+            pos = np.array([k * step, 0.0, 0.0015])
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_BOX,
+                size,
+                pos,
+                eye,
+                rgba.astype(np.float32),
+            )
+            scene.ngeom += 1
 
 
 def draw_caption(image: np.ndarray, text: str) -> np.ndarray:
