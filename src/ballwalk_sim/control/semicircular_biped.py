@@ -1,0 +1,116 @@
+"""Output following of the hip angle (41) for the semicircular-foot biped inside MuJoCo.
+
+Exact, contact-aware output following: for the current state and active contact set MuJoCo's
+forward dynamics makes the joint acceleration affine in the hip torque, so two probes of
+``mj_forwardSkip`` (torque 0 and ``probe``) give the torque for which the hip angle's
+acceleration equals yddot_d(t) + kp (y_d - y) + kd (ydot_d - ydot). This includes the contact
+forces, so the hip stays locked through the (soft, ~1 ms) impacts without a special case; the
+locking torque reaches ~1000 N m for a millisecond, so the motor has no force limit.
+
+Sign convention: y = theta_stance - theta_swing. The MJCF hip joint is q = theta_leg1 - theta_leg2,
+so y = sigma q with sigma = +1 when leg1 is the stance leg, -1 otherwise, and u_H = sigma * ctrl.
+Passive mode: u = 0 (the legs swing freely; slope walking).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.control.spec import load_spec
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.theory.semicircular_biped import y_desired, yd_desired, ydd_desired
+
+HIP_DOF = 3  # qvel index of the hip joint
+DEFAULT_SPEC = "semicircular_biped_output_following"
+
+
+@dataclass(frozen=True)
+class OutputFollowingSpec:
+    """controllers/semicircular_biped_output_following.toml.
+
+    tset: s, duration of the quintic (41); kp: 1/s^2, kd: 1/s (tracking-error correction on
+    the hip angle's acceleration); probe: N m, second probe torque; passive: u = 0 instead.
+    """
+
+    tset: float = 0.7
+    kp: float = 2500.0
+    kd: float = 100.0
+    probe: float = 1.0
+    passive: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.tset > 0:
+            raise BallwalkError(f"controller: tset must be positive, got {self.tset}")
+        if self.kp < 0 or self.kd < 0:
+            raise BallwalkError("controller: kp and kd must be non-negative")
+        if self.probe == 0:
+            raise BallwalkError("controller: probe must be non-zero")
+
+
+def load_controller_spec(
+    name_or_path: str | None = None, overrides: dict | None = None
+) -> OutputFollowingSpec:
+    """Load the TOML spec (bundled by default) with dotted overrides."""
+    return load_spec(OutputFollowingSpec, name_or_path or DEFAULT_SPEC, overrides)
+
+
+class BipedOutputFollowing:
+    """Controller protocol implementation; ``stance`` is 0 (leg1) or 1 (leg2)."""
+
+    def __init__(self, spec: OutputFollowingSpec, alpha: float) -> None:
+        self.spec = spec
+        self.alpha = float(alpha)
+        self.stance = 0
+        self.t0 = 0.0  # time of the last impact (s)
+        self.last_error = 0.0  # y_d - y (rad)
+
+    # -- protocol -------------------------------------------------------------------------
+    def reset(
+        self, model: mujoco.MjModel, data: mujoco.MjData, stance: int = 0, t0: float | None = None
+    ) -> None:
+        self.stance = int(stance)
+        self.t0 = float(data.time if t0 is None else t0)
+        self.last_error = 0.0
+
+    def on_impact(
+        self, model: mujoco.MjModel, data: mujoco.MjData, t_impact: float | None = None
+    ) -> None:
+        """Support exchange: the swing leg becomes the stance leg; the quintic restarts."""
+        self.stance = 1 - self.stance
+        self.t0 = float(data.time if t_impact is None else t_impact)
+
+    def sigma(self) -> float:
+        return 1.0 if self.stance == 0 else -1.0
+
+    def output(self, data: mujoco.MjData) -> tuple[float, float]:
+        """(y, ydot) in the paper's convention (rad, rad/s)."""
+        s = self.sigma()
+        return s * float(data.qpos[HIP_DOF]), s * float(data.qvel[HIP_DOF])
+
+    def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """Hip torque command (N m on the MJCF hip joint). Call after mj_step1 (positions,
+        velocities and contacts of the current state computed); leaves data.ctrl as returned."""
+        if self.spec.passive:
+            data.ctrl[0] = 0.0
+            return np.zeros(1)
+        t = float(data.time) - self.t0
+        T = self.spec.tset
+        y, yd = self.output(data)
+        e = y_desired(self.alpha, T, t) - y
+        ed = yd_desired(self.alpha, T, t) - yd
+        self.last_error = e
+        target = ydd_desired(self.alpha, T, t) + self.spec.kp * e + self.spec.kd * ed
+        s = self.sigma()
+        data.ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        a0 = s * float(data.qacc[HIP_DOF])
+        data.ctrl[0] = self.spec.probe
+        mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        a1 = s * float(data.qacc[HIP_DOF])
+        gain = (a1 - a0) / self.spec.probe
+        u = (target - a0) / gain if gain != 0 else 0.0
+        data.ctrl[0] = u
+        return np.array([u])

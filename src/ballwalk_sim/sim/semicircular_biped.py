@@ -1,0 +1,408 @@
+"""MuJoCo runs of the semicircular-foot biped: impacts from contacts, per-step records, stability.
+
+Physics loop per step: ``mj_step1`` (kinematics and collision of the current state), event logic
+on those contacts, controller (two ``mj_forwardSkip`` probes), ``mj_step2``. An impact is the
+swing foot's first contact with the floor once its collision is enabled (see the MJCF for the
+swing-foot clearance rule). The pre-impact speed is corrected back to the geometric crossing
+(penetration / approach speed); the post-impact rates are a straight-line fit over a short
+window after the (soft, ~1 ms) impact, extrapolated back to the crossing instant, so the smooth
+stance dynamics during the contact transient does not bias the measured impact ratio.
+
+Leg angles (paper convention, from the floor normal, positive when the hip is ahead of the foot):
+theta_leg1 = qpos[2], theta_leg2 = qpos[2] - qpos[3].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
+from ballwalk_sim.sim.events import active_contacts, contacts_of, crossing_time_back
+from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP, TraceRecorder
+from ballwalk_sim.sim.scenario import Push
+from ballwalk_sim.theory.semicircular_biped import BipedParams
+
+FEET = ("foot1", "foot2")
+FOOT_CONTYPE = 2
+FIT_WINDOW = (0.002, 0.006)  # s after the crossing: post-impact straight-line fit
+MAX_STEP_TIME = 5.0  # s without an impact: the walker stalled or fell
+SLIP_LIMIT = 0.05  # m/s stance-foot slip speed counted as slipping
+SLIP_CHECK_EVERY = 10  # physics steps between slip/penetration samples
+
+
+@dataclass
+class ImpactRecord:
+    """One impact (step). Angles rad, rates rad/s, times s, lengths m, energy J.
+
+    t_impact: crossing instant; theta_plus / thetadot_plus: [new stance, new swing] just after
+    the impact; vminus: old stance rate just before; vplus: new stance rate just after;
+    step_time: time since the previous impact; max_tracking_error: max |y_d - y| during the
+    stance that ended here; max_slip: stance-foot slip speed; max_penetration: floor depth.
+    """
+
+    t_impact: float
+    theta_plus: list[float]
+    thetadot_plus: list[float]
+    vminus: float
+    vplus: float
+    step_time: float
+    max_tracking_error: float
+    max_slip: float
+    max_penetration: float
+    energy_minus: float
+
+    @property
+    def ratio(self) -> float:
+        return self.vplus / self.vminus if self.vminus else math.nan
+
+    def to_json(self) -> dict:
+        """The rollout JSON step: {t_impact, theta_plus, thetadot_plus}."""
+        return {
+            "t_impact": self.t_impact,
+            "theta_plus": list(self.theta_plus),
+            "thetadot_plus": list(self.thetadot_plus),
+        }
+
+
+@dataclass
+class _Pending:
+    t_c: float
+    theta_plus: list[float]
+    vminus: float
+    step_time: float
+    track: float
+    slip: float
+    pen: float
+    energy: float
+    samples: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+class BipedSim:
+    """One biped in MuJoCo, stepped impact to impact. ``model`` is modified (foot contype)."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        nominal: BipedParams,
+        controller: BipedOutputFollowing,
+        passive: bool = False,
+        noise_sigma: float = 0.0,
+        seed: int = 0,
+        push: Push | None = None,
+        recorder: TraceRecorder | None = None,
+    ) -> None:
+        self.m = model
+        self.d = mujoco.MjData(model)
+        self.p = nominal
+        self.ctrl = controller
+        self.passive = passive
+        self.noise_sigma = float(noise_sigma)
+        self.rng = np.random.default_rng(seed)
+        self.push = push
+        self.recorder = recorder
+        self.foot = [model.geom(n).id for n in FEET]
+        self.floor = np.array([model.geom("floor").id])
+        self.hip_body = model.body("hip").id
+        self.dt = float(model.opt.timestep)
+        self.n_impacts = 0
+        self.status = OK
+        self.message = ""
+        self._reset_counters()
+
+    # -- state ----------------------------------------------------------------------------
+    def _reset_counters(self) -> None:
+        self.pending: _Pending | None = None
+        self.swing_enabled = False
+        self.track = 0.0
+        self.slip = 0.0
+        self.pen = 0.0
+        self.k = 0
+        self.push_countdown = -1
+
+    def stance_angles(self) -> tuple[float, float]:
+        """[stance, swing] absolute leg angles (rad)."""
+        t1 = float(self.d.qpos[2])
+        t2 = t1 - float(self.d.qpos[3])
+        return (t1, t2) if self.ctrl.stance == 0 else (t2, t1)
+
+    def stance_rates(self) -> tuple[float, float]:
+        w1 = float(self.d.qvel[2])
+        w2 = w1 - float(self.d.qvel[3])
+        return (w1, w2) if self.ctrl.stance == 0 else (w2, w1)
+
+    def _set_contype(self, stance: int, swing_on: bool) -> None:
+        self.m.geom_contype[self.foot[stance]] = FOOT_CONTYPE
+        self.m.geom_contype[self.foot[1 - stance]] = FOOT_CONTYPE if swing_on else 0
+        self.swing_enabled = swing_on
+
+    def start(
+        self,
+        vplus: float,
+        x0: float = 0.0,
+        theta: tuple[float, float] | None = None,
+        penetration: float = 1e-6,
+    ) -> None:
+        """Just after an impact: stance leg1 at theta (default [-alpha, alpha]), both legs
+        rotating at vplus (rad/s), stance foot rolling on the floor at x0."""
+        p = self.p
+        th1, th2 = theta if theta is not None else (-p.alpha, p.alpha)
+        mujoco.mj_resetData(self.m, self.d)
+        r, l = p.r, p.l
+        centre = np.array([x0 + r * th1, max(r, 1e-6) - penetration])
+        arm = l - r
+        hip = centre + arm * np.array([math.sin(th1), math.cos(th1)])
+        self.d.qpos[:] = [hip[0], hip[1], th1, th1 - th2]
+        hipv = vplus * (np.array([r, 0.0]) + arm * np.array([math.cos(th1), -math.sin(th1)]))
+        self.d.qvel[:] = [hipv[0], hipv[1], vplus, 0.0]
+        self.ctrl.reset(self.m, self.d, stance=0, t0=0.0)
+        self._reset_counters()
+        self._set_contype(0, False)
+        self.t_last = 0.0
+        mujoco.mj_forward(self.m, self.d)
+
+    def snapshot(self) -> dict:
+        """Everything needed to re-run from here (MuJoCo integration state + loop state)."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.zeros(mujoco.mj_stateSize(self.m, spec))
+        mujoco.mj_getState(self.m, self.d, state, spec)
+        return {
+            "state": state,
+            "stance": self.ctrl.stance,
+            "t0": self.ctrl.t0,
+            "t_last": self.t_last,
+            "swing": self.swing_enabled,
+            "n": self.n_impacts,
+        }
+
+    def restore(self, snap: dict) -> None:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        mujoco.mj_setState(self.m, self.d, snap["state"], spec)
+        self.ctrl.stance = snap["stance"]
+        self.ctrl.t0 = snap["t0"]
+        self.t_last = snap["t_last"]
+        self.n_impacts = snap["n"]
+        self._reset_counters()
+        self._set_contype(self.ctrl.stance, snap["swing"])
+        self.status, self.message = OK, ""
+        mujoco.mj_forward(self.m, self.d)
+
+    # -- loop -----------------------------------------------------------------------------
+    def _enable_rule(self, t_phase: float) -> bool:
+        if not self.passive:
+            return t_phase >= self.ctrl.spec.tset
+        th_st, th_sw = self.stance_angles()
+        if t_phase < 0.05 or th_sw >= 0.0 or th_st <= 0.0:
+            return False
+        foot = self.foot[1 - self.ctrl.stance]
+        bottom = float(self.d.geom_xpos[foot][2]) - float(self.m.geom_size[foot][0])
+        return bottom > 0.0
+
+    def _fail(self, status: str, message: str) -> None:
+        self.status, self.message = status, message
+
+    def step_physics(self) -> ImpactRecord | None:
+        """One physics step; returns a finished impact record when one completes."""
+        m, d = self.m, self.d
+        mujoco.mj_step1(m, d)
+        t = float(d.time)
+        done: ImpactRecord | None = None
+        if self.pending is not None:
+            pend = self.pending
+            if t >= pend.t_c + FIT_WINDOW[0]:
+                w_st, w_sw = self.stance_rates()
+                pend.samples.append((t - pend.t_c, w_st, w_sw))
+            if t >= pend.t_c + FIT_WINDOW[1]:
+                done = self._finish(pend)
+                self.pending = None
+        t_phase = t - self.ctrl.t0
+        if not self.swing_enabled:
+            if self.pending is None and self._enable_rule(t_phase):
+                self._set_contype(self.ctrl.stance, True)
+        else:
+            swing = self.foot[1 - self.ctrl.stance]
+            rows = active_contacts(m, d, np.array([swing]), self.floor).get(swing)
+            if rows:
+                self._touchdown(rows[0], swing)
+        if self.k % SLIP_CHECK_EVERY == 0 and self.pending is None:
+            for c in contacts_of(m, d, self.foot[self.ctrl.stance], self.floor):
+                self.slip = max(self.slip, c.slip_speed)
+                self.pen = max(self.pen, -c.dist)
+        self.ctrl.act(m, d)
+        self.track = max(self.track, abs(self.ctrl.last_error))
+        if self.noise_sigma > 0:
+            d.ctrl[0] += self.noise_sigma * self.rng.standard_normal()
+        if self.push_countdown == 0:
+            d.xfrc_applied[self.hip_body, 0] = self.push.impulse / self.dt
+        mujoco.mj_step2(m, d)
+        if self.push_countdown >= 0:
+            if self.push_countdown == 0:
+                d.xfrc_applied[self.hip_body, :] = 0.0
+            self.push_countdown -= 1
+        if self.recorder is not None:
+            self.recorder.maybe_record(float(d.time), d.qpos, self.n_impacts)
+        self.k += 1
+        return done
+
+    def _touchdown(self, row: int, swing: int) -> None:
+        m, d = self.m, self.d
+        info = contacts_of(m, d, swing, self.floor)
+        back = 0.0
+        if info:
+            back = crossing_time_back(info[0].dist, info[0].normal_speed, self.dt)
+        w_st, _ = self.stance_rates()
+        stance_dof_acc = float(d.qacc[2]) - (0.0 if self.ctrl.stance == 0 else float(d.qacc[3]))
+        vminus = w_st - stance_dof_acc * back
+        t_c = float(d.time) - back
+        th_st, th_sw = self.stance_angles()
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
+        energy = float(d.energy[0] + d.energy[1])
+        old = self.ctrl.stance
+        self.pending = _Pending(
+            t_c, [th_sw, th_st], vminus, t_c - self.t_last, self.track, self.slip, self.pen, energy
+        )
+        self.ctrl.on_impact(m, d, t_impact=t_c)
+        # the old stance foot leaves the floor without impulse (assumption of (38))
+        self._set_contype(1 - old, False)
+        self.t_last = t_c
+        self.track = self.slip = self.pen = 0.0
+
+    def _finish(self, pend: _Pending) -> ImpactRecord:
+        s = np.array(pend.samples)
+        A = np.column_stack([np.ones(len(s)), s[:, 0]])
+        c_st = np.linalg.lstsq(A, s[:, 1], rcond=None)[0]
+        c_sw = np.linalg.lstsq(A, s[:, 2], rcond=None)[0]
+        self.n_impacts += 1
+        if self.push is not None and self.n_impacts == self.push.step:
+            self.push_countdown = int(round(0.1 / self.dt))
+        return ImpactRecord(
+            t_impact=pend.t_c,
+            theta_plus=pend.theta_plus,
+            thetadot_plus=[float(c_st[0]), float(c_sw[0])],
+            vminus=pend.vminus,
+            vplus=float(c_st[0]),
+            step_time=pend.step_time,
+            max_tracking_error=pend.track,
+            max_slip=pend.slip,
+            max_penetration=pend.pen,
+            energy_minus=pend.energy,
+        )
+
+    def _check(self) -> bool:
+        d, p = self.d, self.p
+        if not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
+            self._fail(DIVERGED, "non-finite state")
+            return False
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            self._fail(DIVERGED, "MuJoCo reported a bad acceleration")
+            return False
+        if float(d.qpos[1]) < p.r + 0.5 * (p.l - p.r) * math.cos(math.pi / 3):
+            self._fail(FALL, f"hip too low at t = {d.time:.3f} s")
+            return False
+        if self.slip > SLIP_LIMIT:
+            self._fail(SLIP, f"stance foot slips at {self.slip:.3g} m/s (t = {d.time:.3f} s)")
+            return False
+        if float(d.time) - self.t_last > MAX_STEP_TIME:
+            self._fail(FALL, f"no impact for {MAX_STEP_TIME:g} s (stalled or fell back)")
+            return False
+        return True
+
+    def run_to_impact(self) -> ImpactRecord | None:
+        """Step until the next impact record is complete; None (and a status) on failure."""
+        while True:
+            rec = self.step_physics()
+            if rec is not None:
+                return rec
+            if self.k % 50 == 0 and not self._check():
+                return None
+
+    def run(self, steps: int) -> list[ImpactRecord]:
+        out = []
+        for _ in range(steps):
+            rec = self.run_to_impact()
+            if rec is None:
+                break
+            out.append(rec)
+        return out
+
+
+def aitken_limit(values: list[float]) -> float:
+    """Limit of a geometrically converging sequence from its last three terms (Aitken)."""
+    if len(values) < 3:
+        return values[-1]
+    x0, x1, x2 = values[-3:]
+    den = x2 - 2 * x1 + x0
+    if abs(den) < 1e-14 * max(1.0, abs(x2)) or abs(x2 - x1) < 1e-12:
+        return x2
+    lim = x2 - (x2 - x1) ** 2 / den
+    return lim if abs(lim - x2) < 10 * abs(x2 - x1) + 1e-9 else x2
+
+
+def limit_value(values: list[float], settled: float = 1e-3) -> float:
+    """Limit-cycle value of a per-step sequence: the mean of the last 4 once the steps differ
+    by less than ``settled`` (relative; detection jitter ~2e-4 would spoil Aitken), else the
+    Aitken extrapolation of the last three."""
+    tail = values[-4:]
+    if len(tail) >= 2 and max(tail) - min(tail) < settled * abs(tail[-1]):
+        return float(np.mean(tail))
+    return aitken_limit(values)
+
+
+@dataclass
+class MujocoStability:
+    """MuJoCo limit cycle and finite-difference Q-bar at one T_set."""
+
+    tset: float
+    status: str
+    message: str
+    vminus_eq: float | None = None
+    qbar_fd: float | None = None
+    rbar: float | None = None  # mean measured impact ratio over the settled steps
+    period: float | None = None
+    records: list[ImpactRecord] = field(default_factory=list)
+
+
+def perturb_post_impact_speed(sim: BipedSim, dv: float) -> None:
+    """Shift the current state as a post-impact speed change dv (rad/s) at the last impact
+    would have: rates scaled so the stance rate changes by dv, and both leg angles advanced by
+    dv (t - t_impact) along the rolling constraint (first order; the saved state is a few ms
+    after the impact, where ignoring the angle shift would bias Q-bar by ~0.01)."""
+    p, d = sim.p, sim.d
+    w, _ = sim.stance_rates()
+    th, _ = sim.stance_angles()
+    dth = dv * (float(d.time) - sim.ctrl.t0)
+    d.qpos[0] += dth * (p.r + (p.l - p.r) * math.cos(th))
+    d.qpos[1] += dth * (-(p.l - p.r) * math.sin(th))
+    d.qpos[2] += dth
+    d.qvel[:] *= 1.0 + dv / w
+    mujoco.mj_forward(sim.m, sim.d)
+
+
+def mujoco_stability(
+    sim: BipedSim, v_start: float, xi1: float, settle: int = 8, delta: float = 2e-3
+) -> MujocoStability:
+    """Settle on the limit cycle from v- = v_start, then one-step re-runs with the post-impact
+    speed perturbed by +-delta (qvel scaled) from a saved state: Q-bar = dv-_next / dv+."""
+    tset = sim.ctrl.spec.tset
+    sim.start(xi1 * v_start)
+    recs = sim.run(settle)
+    if sim.status != OK or len(recs) < settle:
+        return MujocoStability(tset, sim.status, sim.message, records=recs)
+    v_eq = limit_value([r.vminus for r in recs])
+    rbar = float(np.mean([r.ratio for r in recs[1:]]))
+    period = float(np.mean([r.step_time for r in recs[len(recs) // 2 :]]))
+    snap = sim.snapshot()
+    outs = []
+    for sgn in (1.0, -1.0):
+        sim.restore(snap)
+        perturb_post_impact_speed(sim, sgn * delta)
+        rec = sim.run_to_impact()
+        if rec is None:
+            return MujocoStability(tset, sim.status, sim.message, v_eq, None, rbar, period, recs)
+        outs.append(rec.vminus)
+    q = (outs[0] - outs[1]) / (2 * delta)
+    return MujocoStability(tset, OK, "", v_eq, q, rbar, period, recs)

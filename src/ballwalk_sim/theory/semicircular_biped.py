@@ -1,0 +1,659 @@
+"""Asano's underactuated planar biped with semicircular feet (section V of seed 002).
+
+Conventions (see shared/spec/asano.md): theta = [theta1, theta2] are the absolute angles of the
+stance and swing legs from the ground normal, positive when the hip is ahead of that leg's foot
+(walking towards +x). y = theta_H = theta1 - theta2 = S^T theta, S = [1, -1]; u_H enters (36) as
+S u_H. Impact at theta1 = -theta2 = alpha; after relabelling theta1 = -theta2 = -alpha.
+
+Geometry: leg length l = a + b; each leg is a point mass m at a above the foot end (b below the
+hip) with an optional rotational inertia J about its own centre of mass (0 in the paper; the MJCF
+carries a small one and the nonlinear reference includes it); point hip mass mH; feet are arcs of
+radius r whose centre lies on the leg axis at l - r from the hip. The stance foot rolls without
+slipping, so its arc centre is at (x0 + r theta1, r). Gravity may be tilted by ``slope`` (rad,
+downhill towards +x) for passive walking; the controlled gait and its linearization are on level
+ground.
+
+No ODE solver is used for the analytic prediction: the restored energy (46) is one augmented
+matrix exponential (Van Loan). Reference numeric step maps live in ``biped_step_maps``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.linalg import expm
+
+from ballwalk_sim.errors import BallwalkError
+
+S = np.array([1.0, -1.0])
+ONES = np.array([1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class BipedParams:
+    """Physical parameters (SI): masses kg, lengths m, inertia kg m^2, angles rad."""
+
+    m: float = 5.0  # leg point mass
+    mH: float = 10.0  # hip point mass
+    a: float = 0.5  # leg CoM above the foot end
+    b: float = 0.5  # leg CoM below the hip
+    r: float = 0.2  # foot arc radius
+    alpha: float = 0.2  # half inter-leg angle at impact
+    g: float = 9.81
+    slope: float = 0.0  # ground incline, downhill towards +x
+    J: float = 0.0  # leg rotational inertia about its own CoM
+
+    @property
+    def l(self) -> float:  # noqa: E743
+        """Leg length (m)."""
+        return self.a + self.b
+
+    @property
+    def K(self) -> float:
+        """K = m (a - r) + (m + mH)(l - r) (kg m), the stance-leg gravity moment arm sum."""
+        return self.m * (self.a - self.r) + (self.m + self.mH) * (self.l - self.r)
+
+    def with_(self, **changes: float) -> BipedParams:
+        return replace(self, **changes)
+
+    def check(self) -> None:
+        """Raise BallwalkError when the impact posture theta1 = -theta2 = alpha is unreachable."""
+        if not (self.m > 0 and self.mH >= 0 and self.a > 0 and self.b > 0):
+            raise BallwalkError("biped: leg_mass, a and b must be positive, hip_mass >= 0")
+        if not 0.0 <= self.r < self.l:
+            raise BallwalkError(
+                f"biped: foot_radius {self.r:g} m must lie in [0, l) with l = a + b = {self.l:g} m"
+            )
+        if not 0.0 < self.alpha < math.pi / 2:
+            raise BallwalkError(
+                f"biped: alpha {self.alpha:g} rad must lie in (0, pi/2): the semicircular foot "
+                "cannot touch down at a contact angle of 90 degrees or more"
+            )
+        hip_height = self.r + (self.l - self.r) * math.cos(self.alpha)
+        if hip_height <= 0:
+            raise BallwalkError("biped: the hip is below the ground at the impact posture")
+
+
+# --- nonlinear model (36) -----------------------------------------------------------------
+
+
+def gravity_vector(p: BipedParams) -> np.ndarray:
+    """Gravity in the ground frame (x forward along the floor, z along its normal), m/s^2."""
+    return p.g * np.array([math.sin(p.slope), -math.cos(p.slope)])
+
+
+def _unit(th: float) -> np.ndarray:
+    return np.array([math.sin(th), math.cos(th)])
+
+
+def _dunit(th: float) -> np.ndarray:
+    return np.array([math.cos(th), -math.sin(th)])
+
+
+def points(p: BipedParams, th: np.ndarray) -> dict[str, np.ndarray]:
+    """Positions (x, z) of the arc centres, masses, hip and feet with the stance contact at
+    x = r theta1 (zero at theta1 = 0). Ground frame."""
+    t1, t2 = float(th[0]), float(th[1])
+    c1 = np.array([p.r * t1, p.r])
+    hip = c1 + (p.l - p.r) * _unit(t1)
+    c2 = hip - (p.l - p.r) * _unit(t2)
+    return {
+        "c1": c1,
+        "contact1": c1 - np.array([0.0, p.r]),
+        "m1": c1 + (p.a - p.r) * _unit(t1),
+        "hip": hip,
+        "m2": hip - p.b * _unit(t2),
+        "c2": c2,
+        "contact2": c2 - np.array([0.0, p.r]),
+    }
+
+
+def _mass_jacobians(p: BipedParams, th: np.ndarray) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(mass, J (2x2), dJ/dtheta contraction helpers) for the three point masses.
+
+    Returns (mass, J, H) where J = d pos / d theta and H[k] = d J / d theta_k (2x2 each).
+    """
+    t1, t2 = float(th[0]), float(th[1])
+    out = []
+    for mass, arm in ((p.m, p.a - p.r), (p.mH, p.l - p.r)):
+        J = np.zeros((2, 2))
+        J[:, 0] = np.array([p.r, 0.0]) + arm * _dunit(t1)
+        H0 = np.zeros((2, 2))
+        H0[:, 0] = -arm * _unit(t1)
+        out.append((mass, J, (H0, np.zeros((2, 2)))))
+    J = np.zeros((2, 2))
+    J[:, 0] = np.array([p.r, 0.0]) + (p.l - p.r) * _dunit(t1)
+    J[:, 1] = -p.b * _dunit(t2)
+    H0 = np.zeros((2, 2))
+    H0[:, 0] = -(p.l - p.r) * _unit(t1)
+    H1 = np.zeros((2, 2))
+    H1[:, 1] = p.b * _unit(t2)
+    out.append((p.m, J, (H0, H1)))
+    return out
+
+
+def mass_matrix(p: BipedParams, th: np.ndarray) -> np.ndarray:
+    """M(theta) of (36) (kg m^2), including the legs' own rotational inertia J."""
+    M = p.J * np.eye(2)
+    for mass, J, _ in _mass_jacobians(p, th):
+        M += mass * J.T @ J
+    return M
+
+
+def potential(p: BipedParams, th: np.ndarray) -> float:
+    """Gravitational potential energy (J), zero reference at the ground-frame origin."""
+    g = gravity_vector(p)
+    pts = points(p, th)
+    return float(-(p.m * g @ pts["m1"] + p.mH * g @ pts["hip"] + p.m * g @ pts["m2"]))
+
+
+def bias(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> np.ndarray:
+    """h(theta, thetadot) of (36): Coriolis/centrifugal plus gravity terms (N m)."""
+    g = gravity_vector(p)
+    h = np.zeros(2)
+    for mass, J, (H0, H1) in _mass_jacobians(p, th):
+        jdot = H0 * thd[0] + H1 * thd[1]
+        h += mass * J.T @ (jdot @ thd)
+        h -= mass * J.T @ g
+    return h
+
+
+def energy(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> float:
+    """Total mechanical energy of the nonlinear model (J)."""
+    return float(0.5 * thd @ mass_matrix(p, th) @ thd + potential(p, th))
+
+
+def mass_matrix_closed_form(p: BipedParams, th: np.ndarray) -> np.ndarray:
+    """M(theta) as written in shared/spec/asano.md (J = 0): an independent check."""
+    t1, t2 = th
+    m, mH, a, b, r, l = p.m, p.mH, p.a, p.b, p.r, p.l
+    M11 = m * ((a - r) ** 2 + r**2 + 2 * r * (a - r) * math.cos(t1)) + (m + mH) * (
+        (l - r) ** 2 + r**2 + 2 * r * (l - r) * math.cos(t1)
+    )
+    M12 = -m * b * (r * math.cos(t2) + (l - r) * math.cos(t1 - t2))
+    return np.array([[M11, M12], [M12, m * b**2]]) + p.J * np.eye(2)
+
+
+def bias_closed_form(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> np.ndarray:
+    """h(theta, thetadot) as in shared/spec/asano.md (level ground): an independent check."""
+    t1, t2 = th
+    d1, d2 = thd
+    m, b, r, l, g, K = p.m, p.b, p.r, p.l, p.g, p.K
+    h1 = (
+        -r * K * math.sin(t1) * d1**2
+        + m * b * (r * math.sin(t2) - (l - r) * math.sin(t1 - t2)) * d2**2
+        - g * K * math.sin(t1)
+    )
+    h2 = m * b * ((l - r) * math.sin(t1 - t2) * d1**2 + g * math.sin(t2))
+    return np.array([h1, h2])
+
+
+# --- impact (38) -----------------------------------------------------------------------------
+
+
+def impact_posture(p: BipedParams) -> np.ndarray:
+    """theta^- = [alpha, -alpha] (rad)."""
+    return np.array([p.alpha, -p.alpha])
+
+
+def _extended(p: BipedParams, th: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Floating-base model q_e = (x_hip, z_hip, theta1, theta2): mass matrix M_e, the rolling
+    Jacobian of the new (swing) foot's contact point and that of the old stance foot."""
+    t1, t2 = float(th[0]), float(th[1])
+    Me = np.zeros((4, 4))
+    Me[:2, :2] = p.mH * np.eye(2)
+    for k, t in ((2, t1), (3, t2)):
+        Jm = np.zeros((2, 4))
+        Jm[:, :2] = np.eye(2)
+        Jm[:, k] = -p.b * _dunit(t)
+        Me += p.m * Jm.T @ Jm
+        Me[k, k] += p.J
+
+    def contact_jac(k: int, t: float) -> np.ndarray:
+        # material point of the arc touching the ground: v_c - r thetadot e_x
+        Jc = np.zeros((2, 4))
+        Jc[:, :2] = np.eye(2)
+        Jc[:, k] = -(p.l - p.r) * _dunit(t) - np.array([p.r, 0.0])
+        return Jc
+
+    return Me, contact_jac(3, t2), contact_jac(2, t1)
+
+
+def impact_map(p: BipedParams, hip_locked: bool = True) -> np.ndarray:
+    """Xi of (38): post-impact [new stance, new swing] rates from pre-impact [stance, swing].
+
+    Solves the impulse equations of the floating-base model: M_e (qd+ - qd-) = A^T Lambda with
+    A qd+ = 0, A = rolling contact of the new foot (+ the hip lock S^T qd+ = 0 when hip_locked);
+    the old stance foot leaves the ground without impulse. Relabelling included.
+    """
+    th = impact_posture(p)
+    Me, Jnew, _ = _extended(p, th)
+    A = np.vstack([Jnew, [0.0, 0.0, 1.0, -1.0]]) if hip_locked else Jnew
+    nc = A.shape[0]
+    kkt = np.zeros((4 + nc, 4 + nc))
+    kkt[:4, :4] = Me
+    kkt[:4, 4:] = -A.T
+    kkt[4:, :4] = A
+    Xi = np.zeros((2, 2))
+    for j in range(2):
+        thd = np.eye(2)[j]
+        qd = _pre_impact_extended_velocity(p, th, thd)
+        sol = np.linalg.solve(kkt, np.concatenate([Me @ qd, np.zeros(nc)]))
+        Xi[:, j] = [sol[3], sol[2]]  # relabel: old swing -> new stance
+    return Xi
+
+
+def _pre_impact_extended_velocity(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> np.ndarray:
+    """Floating-base velocity while rolling on the stance foot (hip velocity from theta1dot)."""
+    hip_vel = thd[0] * (np.array([p.r, 0.0]) + (p.l - p.r) * _dunit(th[0]))
+    return np.array([hip_vel[0], hip_vel[1], thd[0], thd[1]])
+
+
+def xi1_impulse(p: BipedParams) -> float:
+    """xi_1 of (38)-(39) from the impulse equations: (Xi [1, 1]^T)_1."""
+    return float((impact_map(p) @ ONES)[0])
+
+
+def xi1_angular_momentum(p: BipedParams) -> float:
+    """xi_1 from conservation of angular momentum about the new contact point.
+
+    Before impact the locked body rotates about the old contact point P_o, after about the new
+    one P_n: xi1 = (sum m (q - P_n).(q - P_o) + 2 J) / (sum m |q - P_n|^2 + 2 J).
+    """
+    pts = points(p, impact_posture(p))
+    po, pn = pts["contact1"], pts["contact2"]
+    num = 2 * p.J
+    den = 2 * p.J
+    for key, mass in (("m1", p.m), ("hip", p.mH), ("m2", p.m)):
+        q = pts[key]
+        num += mass * (q - pn) @ (q - po)
+        den += mass * (q - pn) @ (q - pn)
+    return float(num / den)
+
+
+def old_foot_liftoff_speed(p: BipedParams) -> float:
+    """Normal velocity (m/s per rad/s of pre-impact speed) of the old stance foot's contact
+    point just after the hip-locked impact; positive means it lifts off (assumption of (38))."""
+    th = impact_posture(p)
+    Me, Jnew, Jold = _extended(p, th)
+    A = np.vstack([Jnew, [0.0, 0.0, 1.0, -1.0]])
+    kkt = np.zeros((7, 7))
+    kkt[:4, :4] = Me
+    kkt[:4, 4:] = -A.T
+    kkt[4:, :4] = A
+    qd = _pre_impact_extended_velocity(p, th, ONES)
+    sol = np.linalg.solve(kkt, np.concatenate([Me @ qd, np.zeros(3)]))
+    return float((Jold @ sol[:4])[1])
+
+
+def inertia_impact(p: BipedParams) -> float:
+    """The paper's I' = 1^T M(alpha) 1 (kg m^2), M(alpha) at theta1 = -theta2 = alpha."""
+    return float(ONES @ mass_matrix(p, np.array([p.alpha, -p.alpha])) @ ONES)
+
+
+# --- linearization (37) and output following (40) ---------------------------------------------
+
+
+def linearization(p: BipedParams) -> tuple[np.ndarray, np.ndarray]:
+    """M0 = M(0), G0 = d^2 V / d theta^2 at 0 on level ground: (37)."""
+    q = p.with_(slope=0.0)
+    M0 = mass_matrix(q, np.zeros(2))
+    G0 = np.diag([-q.g * q.K, q.m * q.b * q.g])
+    return M0, G0
+
+
+def inertia_linear(p: BipedParams) -> float:
+    """1^T M0 1 (kg m^2): the rigid-body inertia of the linearized model."""
+    M0, _ = linearization(p)
+    return float(ONES @ M0 @ ONES)
+
+
+def closed_loop(p: BipedParams) -> tuple[np.ndarray, np.ndarray]:
+    """A (4x4), B (4,) of x' = A x + B yddot_d under u_H of (40), x = [theta, thetadot]."""
+    M0, G0 = linearization(p)
+    Mi = np.linalg.inv(M0)
+    s = float(S @ Mi @ S)
+    A = np.zeros((4, 4))
+    A[:2, 2:] = np.eye(2)
+    A[2:, :2] = -Mi @ (np.eye(2) - np.outer(S, S) @ Mi / s) @ G0
+    B = np.zeros(4)
+    B[2:] = Mi @ S / s
+    return A, B
+
+
+def n_row(p: BipedParams) -> np.ndarray:
+    """N = S^T M0^-1 G0 / (S^T M0^-1 S) of (44) (1x2, N m/rad)."""
+    M0, G0 = linearization(p)
+    Mi = np.linalg.inv(M0)
+    return (S @ Mi @ G0) / float(S @ Mi @ S)
+
+
+def u_linear(p: BipedParams, t: float, tset: float, th: np.ndarray) -> float:
+    """u_H of (40) (N m)."""
+    M0, G0 = linearization(p)
+    Mi = np.linalg.inv(M0)
+    return float((ydd_desired(p.alpha, tset, t) + S @ Mi @ G0 @ th) / (S @ Mi @ S))
+
+
+# --- desired output (41) -------------------------------------------------------------------
+
+
+def y_desired(alpha: float, tset: float, t: float) -> float:
+    """y_d(t) of (41) (rad): -2 alpha -> 2 alpha, quintic with zero end rates/accelerations."""
+    if t >= tset:
+        return 2 * alpha
+    tau = max(t, 0.0) / tset
+    return -2 * alpha + 4 * alpha * tau**3 * (10 - 15 * tau + 6 * tau**2)
+
+
+def yd_desired(alpha: float, tset: float, t: float) -> float:
+    """dy_d/dt (rad/s)."""
+    if t >= tset or t <= 0:
+        return 0.0
+    tau = t / tset
+    return 4 * alpha * 30 * tau**2 * (1 - tau) ** 2 / tset
+
+
+def ydd_desired(alpha: float, tset: float, t: float) -> float:
+    """d^2 y_d/dt^2 (rad/s^2)."""
+    if t >= tset or t <= 0:
+        return 0.0
+    tau = t / tset
+    return 4 * alpha * 60 * tau * (1 - tau) * (1 - 2 * tau) / tset**2
+
+
+# --- restored energy (42)-(46) by one augmented matrix exponential ----------------------------
+
+_NZ = 5  # z_k = tau^k/k! x for k = 0..4 (dy_d/dtau has degree 4)
+_NP = 8  # p_n = tau^n/n!, n = 0..7 (tau^k/k! yddot_d has degree k + 3)
+_DY_COEF = {2: 1.0, 3: -2.0, 4: 1.0}  # dy_d/dtau = 120 alpha (tau^2 - 2 tau^3 + tau^4)
+_DDY_COEF = {1: 1.0, 2: -3.0, 3: 2.0}  # yddot_d = 240 alpha / T^2 (tau - 3 tau^2 + 2 tau^3)
+
+
+@dataclass(frozen=True)
+class StancePropagator:
+    """The linear stance phase over [0, T_set] as affine maps of x+ = [theta+, thetadot+].
+
+    x(T_set) = Phi x+ + phi,  int_0^Tset ydot_d theta1 ds = w . x+ + w0  (rad^2).
+    """
+
+    tset: float
+    Phi: np.ndarray
+    phi: np.ndarray
+    w: np.ndarray
+    w0: float
+
+
+def stance_propagator(p: BipedParams, tset: float, frac: float = 1.0) -> StancePropagator:
+    """Exact (matrix-exponential) propagation of the linear closed loop to frac * T_set.
+
+    The product ydot_d(s) theta1(s) is integrated through the states z_k = tau^k/k! x(tau),
+    whose derivatives z_k' = z_{k-1} + T A z_k + T B tau^k/k! yddot_d are linear in
+    (z, p) with the polynomial basis p_n = tau^n/n! (Van Loan-type augmentation, no ODE solver).
+    """
+    A, B = closed_loop(p)
+    T = float(tset)
+    nx = 4
+    nz = _NZ * nx
+    n = nz + _NP + 1
+    G = np.zeros((n, n))
+    pidx = nz  # index of p_0
+    iidx = nz + _NP  # accumulator
+    ddy_scale = 240.0 * p.alpha / T**2
+    for k in range(_NZ):
+        sl = slice(k * nx, (k + 1) * nx)
+        G[sl, sl] = T * A
+        if k > 0:
+            G[sl, (k - 1) * nx : k * nx] += np.eye(nx)
+        # T B tau^k/k! yddot_d(tau) = T B ddy_scale sum_j d_j tau^(j+k)/k!
+        for j, d in _DDY_COEF.items():
+            nn = j + k
+            G[sl, pidx + nn] += T * B * ddy_scale * d * math.factorial(nn) / math.factorial(k)
+        # accumulator: d I / d tau = (dy_d/dtau) theta1 = 120 alpha sum_k c_k k! e1 . z_k
+        if k in _DY_COEF:
+            G[iidx, k * nx] += 120.0 * p.alpha * _DY_COEF[k] * math.factorial(k)
+    for nn in range(1, _NP):
+        G[pidx + nn, pidx + nn - 1] = 1.0
+    E = expm(G * frac)
+    Phi = E[:nx, :nx]
+    phi = E[:nx, pidx]
+    w = E[iidx, :nx]
+    w0 = float(E[iidx, pidx])
+    return StancePropagator(T, Phi, phi, w, w0)
+
+
+def _small_generator(p: BipedParams, tset: float) -> np.ndarray:
+    """Generator of (x, p_0..p_7) in normalized time tau = t / T_set (x' = T A x + T B yddot)."""
+    A, B = closed_loop(p)
+    T = float(tset)
+    G = np.zeros((4 + _NP, 4 + _NP))
+    G[:4, :4] = T * A
+    ddy_scale = 240.0 * p.alpha / T**2
+    for j, d in _DDY_COEF.items():
+        G[:4, 4 + j] += T * B * ddy_scale * d * math.factorial(j)
+    for nn in range(1, _NP):
+        G[4 + nn, 4 + nn - 1] = 1.0
+    return G
+
+
+def _sample_step_matrix(p: BipedParams, tset: float, samples: int) -> np.ndarray:
+    """exp(G / samples): one exact sampling step of the linear stance phase."""
+    return expm(_small_generator(p, tset) / samples)
+
+
+def state_during_stance(p: BipedParams, tset: float, x0: np.ndarray, t: float) -> np.ndarray:
+    """x(t) of the linear closed loop for 0 <= t <= T_set (closed form via expm)."""
+    frac = min(max(t / tset, 0.0), 1.0)
+    E = expm(_small_generator(p, tset) * frac)
+    return E[:4, :4] @ x0 + E[:4, 4]
+
+
+@dataclass(frozen=True)
+class EnergyCoefficients:
+    """Delta E = -C1 v- - C0 (27), and C2 = (1 - eps) I / 2 for the two inertias (J, s^2)."""
+
+    C1: float
+    C0: float
+    C2_paper: float  # I' = 1^T M(alpha) 1
+    C2_linear: float  # 1^T M0 1
+    xi1: float
+    inertia_paper: float
+    inertia_linear: float
+
+
+def post_impact_state(p: BipedParams, xi1: float, vminus: float) -> np.ndarray:
+    """x+ = [-alpha, alpha, xi1 v-, xi1 v-] (39)."""
+    return np.array([-p.alpha, p.alpha, xi1 * vminus, xi1 * vminus])
+
+
+def energy_coefficients(
+    p: BipedParams, tset: float, prop: StancePropagator | None = None
+) -> EnergyCoefficients:
+    """C2, C1, C0 of (20)-(21) for the biped: Delta E (46) = N 1 int ydot_d theta1 ds."""
+    prop = prop or stance_propagator(p, tset)
+    xi1 = xi1_impulse(p)
+    n1 = float(n_row(p) @ ONES)
+    x_v = np.array([0.0, 0.0, xi1, xi1])  # d x+ / d v-
+    x_c = np.array([-p.alpha, p.alpha, 0.0, 0.0])
+    C1 = -n1 * float(prop.w @ x_v)
+    C0 = -n1 * float(prop.w @ x_c + prop.w0)
+    eps = xi1**2  # (15)
+    Ip, Il = inertia_impact(p), inertia_linear(p)
+    return EnergyCoefficients(C1, C0, 0.5 * (1 - eps) * Ip, 0.5 * (1 - eps) * Il, xi1, Ip, Il)
+
+
+def restored_energy(p: BipedParams, tset: float, vminus: float) -> float:
+    """Delta E (46) of the linear model for pre-impact speed v- (J), without integration."""
+    c = energy_coefficients(p, tset)
+    return -c.C1 * vminus - c.C0
+
+
+# --- analytic prediction ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BipedPrediction:
+    """Analytic equilibrium speed and Q-bar for one T_set and one inertia variant."""
+
+    tset: float
+    variant: str  # 'paper' (I' = 1^T M(alpha) 1) or 'linear' (1^T M0 1)
+    valid: bool
+    reason: str
+    vminus_eq: float | None  # rad/s
+    qbar: float | None
+    rbar: float
+    C2: float
+    C1: float
+    C0: float
+
+    @property
+    def multiplier(self) -> float | None:
+        """lambda = Q-bar R-bar: the step-to-step multiplier of v- (31)-(32)."""
+        return None if self.qbar is None else self.qbar * self.rbar
+
+
+def predict(p: BipedParams, tset: float, variant: str = "paper") -> BipedPrediction:
+    """(22) and (33) with the chosen inertia, plus the integration-free existence check."""
+    if variant not in ("paper", "linear"):
+        raise ValueError(variant)
+    if not tset > 0:
+        raise BallwalkError(f"T_set must be positive, got {tset}")
+    prop = stance_propagator(p, tset)
+    c = energy_coefficients(p, tset, prop)
+    C2 = c.C2_paper if variant == "paper" else c.C2_linear
+    inertia = c.inertia_paper if variant == "paper" else c.inertia_linear
+    disc = c.C1**2 - 4 * C2 * c.C0
+
+    def result(valid, reason, v=None, q=None) -> BipedPrediction:
+        return BipedPrediction(tset, variant, valid, reason, v, q, c.xi1, C2, c.C1, c.C0)
+
+    if disc < 0:
+        return result(False, "no real root of F (20): the controller cannot sustain a gait")
+    v = (-c.C1 + math.sqrt(disc)) / (2 * C2)  # (22)
+    if not v > 0:
+        return result(False, "no positive root of F (20)")
+    q = c.xi1 - c.C1 / (inertia * c.xi1 * v)  # (33)
+    ok, reason = linear_existence(p, tset, c.xi1, v, prop)
+    return result(ok, reason, v, q)
+
+
+def linear_existence(
+    p: BipedParams,
+    tset: float,
+    xi1: float,
+    vminus: float,
+    prop: StancePropagator | None = None,
+    samples: int = 48,
+) -> tuple[bool, str]:
+    """Does the linear closed loop started at x+(v-) reach theta1 = alpha only after T_set?
+
+    Closed-form states at sample instants during stance (the stance leg may roll back for a
+    while: the hip torque's reaction, harmless as long as the posture is reached later) and an
+    energy argument after T_set (the locked linear body's potential is a quadratic), no ODE
+    solver. Before T_set, theta1 >= alpha would put the swing foot below the ground line."""
+    x0 = post_impact_state(p, xi1, vminus)
+    if not x0[2] > 0:
+        return False, "post-impact speed is not forward"
+    step = _sample_step_matrix(p, tset, samples)
+    zk = np.concatenate([x0, [1.0], np.zeros(_NP - 1)])
+    for k in range(1, samples + 1):
+        zk = step @ zk
+        xk = zk[:4]
+        if xk[0] >= p.alpha and k < samples:
+            # the swing foot is still below the ground line there (|theta2| < |theta1|)
+            return False, "stance leg passes the impact angle before T_set"
+        if xk[0] <= -math.pi / 2 + p.alpha:
+            return False, "the walker falls backwards during stance"
+    prop = prop or stance_propagator(p, tset)
+    xT = prop.Phi @ x0 + prop.phi
+    if xT[0] >= p.alpha:
+        return False, "stance leg passes the impact angle before T_set"
+    ok, why = _locked_reaches_alpha(p, xT[0], xT[2])
+    return ok, why
+
+
+def locked_potential_linear(p: BipedParams, th1: np.ndarray | float) -> np.ndarray | float:
+    """Linear-model potential (6) of the body locked at y = 2 alpha, minus P_max (J)."""
+    _, G0 = linearization(p)
+    th2 = np.asarray(th1) - 2 * p.alpha
+    return 0.5 * (G0[0, 0] * np.asarray(th1) ** 2 + G0[1, 1] * th2**2)
+
+
+def _locked_reaches_alpha(p: BipedParams, th1: float, th1d: float) -> tuple[bool, str]:
+    Il = inertia_linear(p)
+    e = 0.5 * Il * th1d**2 + float(locked_potential_linear(p, th1))
+    _, G0 = linearization(p)
+    curv = G0[0, 0] + G0[1, 1]
+    grid = [th1, p.alpha]
+    if curv < 0:
+        star = 2 * p.alpha * G0[1, 1] / curv
+        if th1 < star < p.alpha:
+            grid.append(star)
+    else:  # convex: the maximum is at an end
+        pass
+    pmax = max(float(locked_potential_linear(p, t)) for t in grid)
+    if th1d < 0 and curv < 0 and th1 <= 2 * p.alpha * G0[1, 1] / curv:
+        return False, "the locked walker falls back before the impact posture"
+    if e <= pmax:
+        return False, "the locked walker falls back before the impact posture"
+    return True, ""
+
+
+# --- sweeps, deadbeat and gait range -----------------------------------------------------------
+
+
+def sweep(
+    p: BipedParams, tsets: np.ndarray | list[float], variant: str = "paper"
+) -> list[BipedPrediction]:
+    """Analytic predictions over a T_set grid (no ODE solver)."""
+    return [predict(p, float(t), variant) for t in tsets]
+
+
+def gait_range(
+    p: BipedParams, variant: str = "paper", lo: float = 0.05, hi: float = 3.0, n: int = 300
+) -> tuple[float, float] | None:
+    """[T_min, T_max] of T_set with an analytic gait (grid of n, edges refined by bisection)."""
+    ts = np.linspace(lo, hi, n)
+    ok = np.array([predict(p, float(t), variant).valid for t in ts])
+    if not ok.any():
+        return None
+    idx = np.flatnonzero(ok)
+    i0, i1 = idx[0], idx[-1]
+
+    def refine(a: float, b: float, a_ok: bool) -> float:
+        for _ in range(40):
+            mid = 0.5 * (a + b)
+            if predict(p, mid, variant).valid == a_ok:
+                a = mid
+            else:
+                b = mid
+        return 0.5 * (a + b)
+
+    tmin = ts[i0] if i0 == 0 else refine(ts[i0 - 1], ts[i0], False)
+    tmax = ts[i1] if i1 == n - 1 else refine(ts[i1], ts[i1 + 1], True)
+    return float(tmin), float(tmax)
+
+
+def deadbeat_tset(
+    p: BipedParams, variant: str = "paper", lo: float = 0.05, hi: float = 3.0, n: int = 300
+) -> float | None:
+    """T_set where the analytic Q-bar crosses zero inside the gait range (brentq)."""
+    from scipy.optimize import brentq
+
+    ts = np.linspace(lo, hi, n)
+    preds = [predict(p, float(t), variant) for t in ts]
+    for k in range(n - 1):
+        a, b = preds[k], preds[k + 1]
+        if a.valid and b.valid and a.qbar is not None and b.qbar is not None:
+            if a.qbar == 0:
+                return float(ts[k])
+            if a.qbar * b.qbar < 0:
+
+                def f(t: float) -> float:
+                    q = predict(p, t, variant).qbar
+                    return float("nan") if q is None else q
+
+                return float(brentq(f, ts[k], ts[k + 1], xtol=1e-12))
+    return None
