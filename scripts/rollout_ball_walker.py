@@ -1,0 +1,55 @@
+#!/usr/bin/env python
+"""Ball walker (Zheng & Yamane): one MuJoCo rollout, saved as a run folder, rendered to mp4.
+
+    python scripts/rollout_ball_walker.py [--speed 0.2] [--steps 20] [--swing contact]
+        [--noise 0.2] [--param m2=70 --param I2=15] [--no-reset] [--out runs/ball_walker]
+
+Re-render the saved run later without simulating: ``ballwalk render runs/ball_walker``.
+"""
+
+from ballwalk_sim import glselect
+
+glselect.select_gl()  # MUJOCO_GL must be chosen before anything imports mujoco
+
+import argparse  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from ballwalk_sim import render, walkers  # noqa: E402
+from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
+from ballwalk_sim.sim.rundir import save_run  # noqa: E402
+from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--speed", type=float, default=0.2, help="planned rolling speed (rad/s)")
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--swing", choices=("kinematic", "contact"), default=None)
+    ap.add_argument("--noise", type=float, default=0.0, help="ankle-torque noise sigma (N m)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-reset", action="store_true", help="Section V swing-leg reset off")
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--out", type=Path, default=Path("runs/ball_walker"))
+    args = ap.parse_args()
+    options = {"speed": args.speed, "reset": not args.no_reset}
+    if args.swing:
+        options["swing"] = args.swing
+    scenario = Scenario(
+        walker="ball-walker",
+        steps=args.steps,
+        seed=args.seed,
+        noise_sigma=args.noise,
+        params=parse_param_overrides(args.param),
+        options=options,
+    )
+    result = walkers.get(scenario.walker).run_scenario(scenario, record_trace=True)
+    save_run(args.out, scenario, result)
+    video = render.render_result_video(scenario, result, args.out / "video.mp4")
+    print(
+        f"status {result.status}, {len(result.steps)} steps; run folder {args.out}; "
+        f"video {video or 'not written'}"
+    )
+
+
+if __name__ == "__main__":
+    main()

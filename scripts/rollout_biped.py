@@ -1,0 +1,47 @@
+#!/usr/bin/env python
+"""Semicircular-foot biped (Asano, sec. V): one MuJoCo rollout, saved, rendered to mp4.
+
+    python scripts/rollout_biped.py [--tset 0.7] [--steps 30] [--passive]
+        [--param slope=0.05] [--out runs/biped]
+
+Re-render the saved run later without simulating: ``ballwalk render runs/biped``.
+"""
+
+from ballwalk_sim import glselect
+
+glselect.select_gl()  # MUJOCO_GL must be chosen before anything imports mujoco
+
+import argparse  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from ballwalk_sim import render, walkers  # noqa: E402
+from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
+from ballwalk_sim.sim.rundir import save_run  # noqa: E402
+from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tset", type=float, default=0.7, help="hip-angle settling time T_set (s)")
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument(
+        "--passive", action="store_true", help="u = 0 (passive compass gait; use a slope)"
+    )
+    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--out", type=Path, default=Path("runs/biped"))
+    args = ap.parse_args()
+    options = {"passive": True} if args.passive else {"tset": args.tset}
+    scenario = Scenario(
+        walker="biped", steps=args.steps, params=parse_param_overrides(args.param), options=options
+    )
+    result = walkers.get(scenario.walker).run_scenario(scenario, record_trace=True)
+    save_run(args.out, scenario, result)
+    video = render.render_result_video(scenario, result, args.out / "video.mp4")
+    print(
+        f"status {result.status}, {len(result.steps)} steps; run folder {args.out}; "
+        f"video {video or 'not written'}"
+    )
+
+
+if __name__ == "__main__":
+    main()
