@@ -1,0 +1,195 @@
+"""Output-following controller of the rimless wheel with torso, inside MuJoCo.
+
+y = theta1 - theta2 follows the quintic y_d of eq. (10) from -alpha/2 to alpha/2 and is held
+at alpha/2 after T_set. The torque is computed torque on MuJoCo's own nonlinear dynamics:
+for a fixed contact set the joint acceleration is affine in the control, so two forward
+probes (u = 0 and u = 1, ``mj_forwardSkip`` from the velocity stage) give it exactly,
+including contact forces (essential in the impact step, where the torso must stay locked).
+A PD term on the tracking error is added to y_d_ddot. The stance spoke is identified and
+relabelled from contacts by the simulation loop (``on_impact``). In passive mode the torque
+is zero (the plant has the torso welded to the wheel).
+
+Coordinates (see models/rimless_wheel_torso.xml): qpos = [x, z, phi, q_t];
+theta1 = phi + k alpha (stance spoke k, wrapped to (-pi, pi]), theta2 = phi + q_t,
+y = theta1 - theta2, y_dot = -q_t_dot; ctrl = u of eq. (1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.control.spec import load_spec
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.theory.rimless_wheel import quintic_coefficients
+
+DEFAULT_SPEC = "rimless_wheel_output_following"
+
+
+@dataclass
+class OutputFollowingSpec:
+    """controllers/rimless_wheel_output_following.toml (see the comments there)."""
+
+    law: str = "output_following"
+    tset: float = 0.7
+    kp: float = 2500.0
+    kd: float = 100.0
+    period_steps: int = 5
+    transient: float = 0.002
+
+    def check(self) -> None:
+        if self.law != "output_following":
+            raise BallwalkError(f"controller law '{self.law}' is not 'output_following'")
+        if not self.tset > 0:
+            raise BallwalkError(f"tset must be positive, got {self.tset}")
+        if self.kp < 0 or self.kd < 0:
+            raise BallwalkError("kp and kd must be non-negative")
+        if self.period_steps < 1:
+            raise BallwalkError("period_steps must be >= 1")
+        if self.transient < 0:
+            raise BallwalkError("transient must be >= 0")
+
+
+def load_controller_spec(
+    name_or_path: str | None, overrides: dict | None = None, tset: float | None = None
+) -> OutputFollowingSpec:
+    """Load and check the controller TOML (``tset`` from the CLI overrides the file)."""
+    spec = load_spec(OutputFollowingSpec, name_or_path or DEFAULT_SPEC, overrides)
+    if tset is not None:
+        spec.tset = float(tset)
+    spec.check()
+    return spec
+
+
+@dataclass
+class ControllerState:
+    """What the controller carries between steps (copied with a saved MuJoCo state)."""
+
+    stance: int  # stance spoke index
+    t_impact: float  # time of the last impact (crossing instant), s
+    u: float = 0.0  # torque held over the control period, N m
+    countdown: int = 0  # physics steps left in the current control period
+
+
+class OutputFollowingController:
+    """Computed-torque output following through MuJoCo's forward dynamics (two probes)."""
+
+    def __init__(
+        self,
+        spec: OutputFollowingSpec,
+        model: mujoco.MjModel,
+        n_spokes: int,
+        passive: bool = False,
+        noise_sigma: float = 0.0,
+        seed: int = 0,
+        nominal: mujoco.MjModel | None = None,
+    ) -> None:
+        """``nominal``: the controller's own model when the plant is perturbed (model error);
+        the probes then run on it (the plant's state copied in), else on the plant's data."""
+        self.spec = spec
+        self.alpha = 2.0 * math.pi / n_spokes
+        self.n = n_spokes
+        self.passive = passive
+        self.noise_sigma = float(noise_sigma)
+        self.rng = np.random.default_rng(seed)
+        a = quintic_coefficients(self.alpha, spec.tset)
+        self._c_acc = [(k + 2) * (k + 1) * a[k + 2] for k in range(4)]  # y_d_ddot coeffs
+        self._c_vel = [(k + 1) * a[k + 1] for k in range(5)]
+        self._c_pos = list(a)
+        self.i_wheel = int(model.jnt_dofadr[model.joint("wheel").id])
+        self.i_torso = int(model.jnt_dofadr[model.joint("torso").id]) if not passive else -1
+        self.q_wheel = int(model.jnt_qposadr[model.joint("wheel").id])
+        self.q_torso = int(model.jnt_qposadr[model.joint("torso").id]) if not passive else -1
+        self.nominal = nominal
+        self.nominal_data = mujoco.MjData(nominal) if nominal is not None else None
+        self.state = ControllerState(0, 0.0)
+        self.max_abs_u = 0.0
+        self.last_error = 0.0  # |y_d - y| at the last evaluation (rad)
+
+    # --- protocol -------------------------------------------------------------------------
+
+    def reset(
+        self, model: mujoco.MjModel, data: mujoco.MjData, stance: int = 0, t_impact: float = 0.0
+    ) -> None:
+        self.state = ControllerState(stance, t_impact)
+        self.max_abs_u = 0.0
+
+    def on_impact(
+        self, model: mujoco.MjModel, data: mujoco.MjData, stance: int = 0, t_impact: float = 0.0
+    ) -> None:
+        """Relabel: the new stance spoke and the impact (crossing) time reset the clock.
+
+        The torque is then re-evaluated every physics step for ``spec.transient`` seconds
+        (the contact transient, where the locking torque changes within one step).
+        """
+        self.state.stance = stance
+        self.state.t_impact = t_impact
+        self.state.countdown = 0
+
+    def desired(self, s: float) -> tuple[float, float, float]:
+        """(y_d, y_d_dot, y_d_ddot) at time s since impact, eq. (10)."""
+        T = self.spec.tset
+        if s >= T:
+            return self.alpha / 2, 0.0, 0.0
+        if s < 0:
+            s = 0.0
+        cp, cv, ca = self._c_pos, self._c_vel, self._c_acc
+        y = cp[0] + s**3 * (cp[3] + s * (cp[4] + s * cp[5]))
+        yd = s**2 * (cv[2] + s * (cv[3] + s * cv[4]))
+        ydd = s * (ca[1] + s * (ca[2] + s * ca[3]))
+        return y, yd, ydd
+
+    def output(self, data: mujoco.MjData) -> tuple[float, float]:
+        """(y, y_dot) of the current state (rad, rad/s)."""
+        phi = data.qpos[self.q_wheel]
+        th1 = phi + self.state.stance * self.alpha
+        th1 -= 2 * math.pi * round(th1 / (2 * math.pi))
+        th2 = phi + data.qpos[self.q_torso]
+        return th1 - th2, -data.qvel[self.i_torso]
+
+    def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """Torque u (N m) for the current state; ``mj_step1`` must have run on it.
+
+        Leaves ``data.ctrl`` set; the caller then runs ``mj_step2``.
+        """
+        st = self.state
+        if self.passive:
+            data.ctrl[0] = 0.0
+            return data.ctrl
+        s = data.time - st.t_impact
+        if st.countdown > 0 and s > self.spec.transient:
+            st.countdown -= 1
+            data.ctrl[0] = st.u
+            return data.ctrl
+        yd, yd_dot, yd_ddot = self.desired(s)
+        y, y_dot = self.output(data)
+        self.last_error = abs(yd - y)
+        cmd = yd_ddot + self.spec.kd * (yd_dot - y_dot) + self.spec.kp * (yd - y)
+        target = -cmd  # y_ddot = -q_t_ddot
+        i = self.i_torso
+        pm, pd = model, data
+        if self.nominal is not None:
+            pm, pd = self.nominal, self.nominal_data
+            pd.qpos[:] = data.qpos
+            pd.qvel[:] = data.qvel
+            pd.time = data.time
+            mujoco.mj_fwdPosition(pm, pd)
+            mujoco.mj_fwdVelocity(pm, pd)
+        pd.ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(pm, pd, mujoco.mjtStage.mjSTAGE_VEL, 1)
+        a0 = pd.qacc[i]
+        pd.ctrl[0] = 1.0
+        mujoco.mj_forwardSkip(pm, pd, mujoco.mjtStage.mjSTAGE_VEL, 1)
+        a1 = pd.qacc[i] - a0
+        u = (target - a0) / a1
+        if self.noise_sigma > 0:
+            u += self.noise_sigma * self.rng.standard_normal()
+        st.u = u
+        st.countdown = self.spec.period_steps - 1
+        data.ctrl[0] = u
+        if abs(u) > self.max_abs_u:
+            self.max_abs_u = abs(u)
+        return data.ctrl
