@@ -73,6 +73,7 @@ PARAMETERS = {
 # The tests set this to change the plant that validate() runs (and predicts for).
 VALIDATE_PARAMS: dict[str, float] = {}
 RAISE_IN_VALIDATE = False
+OWN_VIDEO = False  # validate() renders its own short video (else the report renders one)
 
 
 def make_plant(scenario: Scenario) -> plant_mod.Plant:
@@ -155,10 +156,17 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
     figure = save_figure(
         fig, Path(out_dir) / "angle.png", {"t": trace.time, "theta": trace.qpos[:, 0]}
     )
+    videos = []
+    if OWN_VIDEO:
+        from ballwalk_sim.render import RenderOptions, render_result_video
+
+        opts = RenderOptions(width=160, height=120, fps=10, max_seconds=1.0)
+        videos.append(render_result_video(scenario, result, Path(out_dir) / "own.mp4", opts))
     return ValidationSection(
         NAME,
         "Toy pendulum (test only)",
         rows,
         [figure],
+        videos,
         notes=f"Released from **{THETA0} rad**.\n\n- exact: `elliptic`",
     )

@@ -123,6 +123,16 @@ def test_parameter_change_changes_the_row(registry, quick_report, tmp_path, monk
     assert new["period"]["passed"] is True
 
 
+def test_walker_video_gets_a_poster(registry, tmp_path, monkeypatch):
+    monkeypatch.setattr(report_toy, "OWN_VIDEO", True)
+    rep = report.validate_all(tmp_path, quick=True, only=[report_toy.NAME])
+    (outcome,) = rep.outcomes
+    assert [Path(v).name for v in outcome.section.videos] == ["own.mp4"]  # not re-rendered
+    assert Path(next(iter(outcome.posters.values()))).is_file()
+    html = (tmp_path / "index.html").read_text()
+    assert "poster='toy-pendulum/own.poster.png'" in html
+
+
 def test_cli_json_stdout_clean(registry, tmp_path, capsys):
     rc = main(
         [

@@ -182,6 +182,7 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
 
     section = outcome.section
     if section.videos:
+        _posters_from_videos(outcome)
         return
     steps, width, height, fps, max_s = VIDEO_SETTINGS[quick]
     walker_dir = out_dir / outcome.name
@@ -213,6 +214,25 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
     finally:
         outcome.video_s = time.perf_counter() - start
         outcome.render_s += render.STATS.seconds - r0
+
+
+def _posters_from_videos(outcome: WalkerOutcome) -> None:
+    """A still (middle frame) beside each mp4 the walker rendered itself, for the report."""
+    import mediapy
+
+    from ballwalk_sim.render import save_frame
+
+    for video in outcome.section.videos:
+        video = Path(video)
+        if video.suffix.lower() != ".mp4" or not video.is_file():
+            continue
+        try:
+            frames = mediapy.read_video(video)
+            poster = save_frame(frames[len(frames) // 2], video.with_suffix(".poster.png"))
+        except Exception as exc:  # a missing poster is cosmetic
+            outcome.video_note = f"no poster for {video.name}: {exc}".splitlines()[0]
+            continue
+        outcome.posters[str(video)] = str(poster)
 
 
 def _overview_figure(report: ValidationReport) -> None:
