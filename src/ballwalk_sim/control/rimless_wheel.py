@@ -108,6 +108,7 @@ class OutputFollowingController:
         self.state = ControllerState(0, 0.0)
         self.max_abs_u = 0.0
         self.last_error = 0.0  # |y_d - y| at the last evaluation (rad)
+        self._ncon = -1  # contact count at the last evaluation (a change forces one)
 
     # --- protocol -------------------------------------------------------------------------
 
@@ -156,17 +157,17 @@ class OutputFollowingController:
         Leaves ``data.ctrl`` set; the caller then runs ``mj_step2``.
         """
         st = self.state
-        if self.passive:
-            data.ctrl[0] = 0.0
+        if self.passive:  # torso welded, no actuator
             return data.ctrl
         s = data.time - st.t_impact
-        if st.countdown > 0 and s > self.spec.transient:
+        if st.countdown > 0 and s > self.spec.transient and data.ncon == self._ncon:
             st.countdown -= 1
             data.ctrl[0] = st.u
             return data.ctrl
         yd, yd_dot, yd_ddot = self.desired(s)
         y, y_dot = self.output(data)
         self.last_error = abs(yd - y)
+        self._ncon = data.ncon
         cmd = yd_ddot + self.spec.kd * (yd_dot - y_dot) + self.spec.kp * (yd - y)
         target = -cmd  # y_ddot = -q_t_ddot
         i = self.i_torso
@@ -178,13 +179,16 @@ class OutputFollowingController:
             pd.time = data.time
             mujoco.mj_fwdPosition(pm, pd)
             mujoco.mj_fwdVelocity(pm, pd)
-        pd.ctrl[0] = 0.0
+        # probe at the last torque and one N m above it (stays in the contact solver's
+        # current zone, where the acceleration is affine in u)
+        u0 = st.u
+        pd.ctrl[0] = u0
         mujoco.mj_forwardSkip(pm, pd, mujoco.mjtStage.mjSTAGE_VEL, 1)
         a0 = pd.qacc[i]
-        pd.ctrl[0] = 1.0
+        pd.ctrl[0] = u0 + 1.0
         mujoco.mj_forwardSkip(pm, pd, mujoco.mjtStage.mjSTAGE_VEL, 1)
         a1 = pd.qacc[i] - a0
-        u = (target - a0) / a1
+        u = u0 + (target - a0) / a1
         if self.noise_sigma > 0:
             u += self.noise_sigma * self.rng.standard_normal()
         st.u = u

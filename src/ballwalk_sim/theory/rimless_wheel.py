@@ -513,3 +513,39 @@ def passive_fixed_point(p: WheelParams) -> float:
     m_imp = p.M * (r * r + d * d + 2 * r * d * math.cos(p.alpha / 2)) + p.wheel_inertia + p.I
     work = p.M * p.g * math.sin(p.slope) * (r * p.alpha + 2 * d * math.sin(p.alpha / 2))
     return math.sqrt(2 * work / (m_imp * (1 - R * R)))
+
+
+def coefficients_by_quadrature(p: WheelParams, tset: float) -> tuple[float, float]:
+    """(C1, C0) of eq. (27) by nested adaptive quadrature, independent of the exponential.
+
+    theta1(s) by variation of constants for eq. (12):
+    theta1 = -h cosh(w s) + (v+/w) sinh(w s) + (b/w) int_0^s sinh(w (s - tau)) y_d''(tau) dtau,
+    and J = int_0^T y_d'(s) theta1(s) ds by ``scipy.integrate.quad``; Delta E = -I w^2 J.
+    """
+    from scipy.integrate import quad
+
+    w = omega_hat(p)
+    h = p.alpha / 2
+    b = p.I / total_inertia(p)
+    R = rbar(p)
+
+    def ydot(s: float) -> float:
+        return desired_output(s, p.alpha, tset)[1]
+
+    def forced(s: float) -> float:
+        val, _ = quad(
+            lambda tau: math.sinh(w * (s - tau)) * desired_output(tau, p.alpha, tset)[2],
+            0.0,
+            s,
+            epsabs=0.0,
+            epsrel=1e-13,
+            limit=200,
+        )
+        return b / w * val
+
+    opts = dict(epsabs=0.0, epsrel=1e-13, limit=200)
+    j1, _ = quad(lambda s: ydot(s) * math.sinh(w * s) / w, 0.0, tset, **opts)
+    j0a, _ = quad(lambda s: ydot(s) * (-h * math.cosh(w * s)), 0.0, tset, **opts)
+    j0b, _ = quad(lambda s: ydot(s) * forced(s), 0.0, tset, **opts)
+    k = p.I * w * w
+    return k * R * j1, k * (j0a + j0b)

@@ -107,25 +107,39 @@ PARAMETERS: dict[str, Parameter] = {
     for p in (
         parameter("hub_mass", "kg", "point mass at the hub (M)", P.body_mass("hub", "hub")),
         parameter("leg_length", "m", "hub to ground with a vertical spoke (l)", _leg_length()),
-        parameter("torso_inertia", "kg m^2", "torso inertia about the hub joint (I)",
-                  P.body_inertia_y("torso")),
-        parameter("wheel_inertia", "kg m^2", "wheel inertia about the hub (J)",
-                  P.body_inertia_y("hub")),
+        parameter(
+            "torso_inertia",
+            "kg m^2",
+            "torso inertia about the hub joint (I)",
+            P.body_inertia_y("torso"),
+        ),
+        parameter(
+            "wheel_inertia", "kg m^2", "wheel inertia about the hub (J)", P.body_inertia_y("hub")
+        ),
         parameter("foot_radius", "m", "sphere foot radius (r)", _foot_radius()),
         parameter("slope", "rad", "ground incline, downhill towards +x", P.slope()),
         parameter("gravity", "m/s^2", "magnitude of gravity (g)", P.gravity()),
         parameter("timestep", "s", "physics timestep", P.timestep()),
         parameter("friction", "-", "foot/floor sliding friction", P.geom_friction(CONTACT_GEOMS)),
-        parameter("contact_timeconst", "s", "contact solref time constant",
-                  P.geom_solref_timeconst(CONTACT_GEOMS)),
-        parameter("contact_dampratio", "-", "contact solref damping ratio",
-                  _solref_dampratio(CONTACT_GEOMS)),
+        parameter(
+            "contact_timeconst",
+            "s",
+            "contact solref time constant",
+            P.geom_solref_timeconst(CONTACT_GEOMS),
+        ),
+        parameter(
+            "contact_dampratio",
+            "-",
+            "contact solref damping ratio",
+            _solref_dampratio(CONTACT_GEOMS),
+        ),
     )
 }
 
 
-def load(overrides: dict[str, float] | None = None, model: str | None = None,
-         passive: bool = False) -> Plant:
+def load(
+    overrides: dict[str, float] | None = None, model: str | None = None, passive: bool = False
+) -> Plant:
     """Load the (possibly perturbed) plant; ``passive`` welds the torso to the wheel."""
     plant = load_plant(model or MODEL, PARAMETERS, overrides)
     if passive:
@@ -139,8 +153,9 @@ def load(overrides: dict[str, float] | None = None, model: str | None = None,
 
 def make_plant(scenario: Scenario) -> Plant:
     """The plant a scenario runs on (plant-only overrides applied)."""
-    return load(scenario.params, scenario.options.get("model"),
-                bool(scenario.options.get("passive", False)))
+    return load(
+        scenario.params, scenario.options.get("model"), bool(scenario.options.get("passive", False))
+    )
 
 
 def wheel_params(plant_or_model: Plant | mujoco.MjModel) -> WheelParams:
@@ -167,3 +182,531 @@ def wheel_params(plant_or_model: Plant | mujoco.MjModel) -> WheelParams:
 
 def alpha_of(p: WheelParams) -> float:
     return 2 * math.pi / p.n_spokes
+
+
+# --- building runs ------------------------------------------------------------------------
+
+
+def build_sim(
+    plant: Plant,
+    spec,
+    passive: bool = False,
+    noise_sigma: float = 0.0,
+    seed: int = 0,
+    nominal: mujoco.MjModel | None = None,
+):
+    """A WheelSim on ``plant`` with the output-following controller (or passive)."""
+    from ballwalk_sim.control.rimless_wheel import OutputFollowingController
+    from ballwalk_sim.sim.rimless_wheel import WheelSim
+
+    p = wheel_params(plant)
+    ctrl = OutputFollowingController(
+        spec,
+        plant.model,
+        p.n_spokes,
+        passive=passive,
+        noise_sigma=noise_sigma,
+        seed=seed,
+        nominal=nominal,
+    )
+    return WheelSim(plant.model, ctrl, p.n_spokes, p.l, p.foot_radius)
+
+
+def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
+    """Post-impact speed to start from (rad/s): the nonlinear reference's own fixed point of
+    the given (nominal) geometry; passive: the closed-form passive fixed point times R-bar.
+
+    Raises NoGaitError (one line, with the reason) when there is no gait.
+    """
+    from ballwalk_sim.errors import NoGaitError
+    from ballwalk_sim.theory import rimless_wheel as rw
+
+    if passive:
+        if not p.slope > 0:
+            raise NoGaitError(
+                f"passive walking needs a downhill slope (--param slope=...), got {p.slope}"
+            )
+        return rw.nonlinear_rbar(p) * rw.passive_fixed_point(p)
+    a = rw.analytic(p, tset)
+    if not a.valid:
+        raise NoGaitError(f"no gait at T_set = {tset:g} s: {a.reason}")
+    ref = rw.numeric(p, tset, linear=False, v_guess=a.vminus_eq)
+    if not ref.valid or ref.vplus_eq is None:
+        raise NoGaitError(f"no gait at T_set = {tset:g} s (nonlinear reference): {ref.reason}")
+    return float(ref.vplus_eq)
+
+
+def run_scenario(scenario: Scenario, record_trace: bool = False):
+    """Run a rollout scenario; options: tset (s), passive (bool), model (path)."""
+    from ballwalk_sim.control.rimless_wheel import load_controller_spec
+    from ballwalk_sim.sim.result import TraceRecorder
+
+    opts = scenario.options
+    passive = bool(opts.get("passive", False))
+    spec = load_controller_spec(
+        scenario.controller, scenario.controller_overrides, opts.get("tset")
+    )
+    nominal = load(None, opts.get("model"), passive)
+    plant = make_plant(scenario) if scenario.params else nominal
+    vplus = start_speed(wheel_params(nominal), spec.tset, passive)
+    vplus += float(scenario.init_perturbation.get("dv_plus", 0.0))
+    sim = build_sim(
+        plant,
+        spec,
+        passive,
+        scenario.noise_sigma,
+        scenario.seed,
+        nominal.model if (scenario.params and not passive) else None,
+    )
+    sim.set_post_impact(vplus)
+    trace = TraceRecorder() if record_trace else None
+    res = sim.run(scenario.steps, push=scenario.push, trace=trace)
+    details = res.steps
+    res.steps = [{k: r[k] for k in ("t_impact", "vminus", "vplus")} for r in details]
+    res.summary = {
+        **res.summary,
+        "tset": spec.tset,
+        "passive": passive,
+        "vplus_start": vplus,
+        "details": details,
+    }
+    return res
+
+
+# --- stability table ------------------------------------------------------------------------
+
+ROW_KEYS = (
+    "tset",
+    "valid",
+    "rbar",
+    "vminus_eq_analytic",
+    "qbar_analytic",
+    "vminus_eq_linear",
+    "qbar_linear",
+    "vminus_eq_nonlinear",
+    "qbar_nonlinear",
+    "vminus_eq_mujoco",
+    "qbar_mujoco",
+    "rbar_mujoco",
+)
+
+
+def stability_row(
+    nominal: Plant,
+    tset: float,
+    with_mujoco: bool = False,
+    plant: Plant | None = None,
+    controller: str | None = None,
+    settle_steps: int = 8,
+) -> tuple[dict, dict]:
+    """One row of the comparison table (keys ROW_KEYS) and the extras behind it.
+
+    analytic: the paper's point-foot model with M, l, I read from the MJCF (eqs. 5, 22, 33);
+    linear: numeric step map of the linearized model (13), finite-difference Q-bar;
+    nonlinear: numeric step map of model (1) with the MJCF's foot radius and wheel inertia;
+    mujoco: the MuJoCo rollout's own limit cycle and finite-difference Q-bar (on ``plant``,
+    default the nominal plant). Extras: validity reason, (34)-(35) estimates, ratio spread.
+    """
+    from ballwalk_sim.control.rimless_wheel import load_controller_spec
+    from ballwalk_sim.sim.rimless_wheel import measure_stability
+    from ballwalk_sim.theory import rimless_wheel as rw
+
+    p = wheel_params(nominal)
+    pp = p.point_foot()
+    a = rw.analytic(pp, tset)
+    lin = rw.numeric(pp, tset, linear=True, v_guess=a.vminus_eq)
+    nl = rw.numeric(p, tset, linear=False, v_guess=a.vminus_eq)
+    row = dict.fromkeys(ROW_KEYS)
+    row.update(tset=tset, valid=a.valid, rbar=a.rbar)
+    if a.valid:
+        row.update(vminus_eq_analytic=a.vminus_eq, qbar_analytic=a.qbar)
+    if lin.valid:
+        row.update(vminus_eq_linear=lin.vminus_eq, qbar_linear=lin.qbar_fd)
+    if nl.valid:
+        row.update(vminus_eq_nonlinear=nl.vminus_eq, qbar_nonlinear=nl.qbar_fd)
+    extra: dict = {
+        "reason": a.reason,
+        "qbar_analytic_raw": a.qbar,
+        "vminus_eq_analytic_raw": a.vminus_eq,
+        "qbar34_linear": lin.qbar_34,
+        "qbar34_nonlinear": nl.qbar_34,
+        "reason_linear": lin.reason,
+        "reason_nonlinear": nl.reason,
+        "rbar_nonlinear": nl.rbar,
+        "step_period_analytic": a.step_period,
+    }
+    if with_mujoco and a.valid and nl.valid:
+        spec = load_controller_spec(controller, None, tset)
+        sim = build_sim(
+            plant or nominal, spec, nominal=nominal.model if plant is not None else None
+        )
+        ms = measure_stability(sim, nl.vplus_eq, settle_steps=settle_steps)
+        extra.update(
+            mujoco_status=ms.status,
+            mujoco_message=ms.message,
+            qbar34_mujoco=ms.qbar_34,
+            ratio_max_dev_mujoco=ms.ratio_max_dev,
+            ratios_mujoco=ms.ratios,
+            vplus_eq_mujoco=ms.vplus_eq,
+        )
+        if ms.status == "ok":
+            row.update(vminus_eq_mujoco=ms.vminus_eq, qbar_mujoco=ms.qbar_fd, rbar_mujoco=ms.rbar)
+    return row, extra
+
+
+def stability_table(
+    tsets: list[float],
+    with_mujoco: bool = False,
+    overrides: dict[str, float] | None = None,
+    model: str | None = None,
+    controller: str | None = None,
+    show_progress: bool = True,
+):
+    """Rows and extras over a T_set grid (plant overrides only reach the MuJoCo plant)."""
+    from ballwalk_sim.cli_common import progress
+
+    nominal = load(None, model)
+    plant = load(overrides, model) if overrides else None
+    rows, extras = [], []
+    it = progress(tsets, desc="T_set", disable=not show_progress or None)
+    for t in it:
+        r, e = stability_row(nominal, float(t), with_mujoco, plant, controller)
+        rows.append(r)
+        extras.append(e)
+    return rows, extras
+
+
+def deadbeat_tset(p: WheelParams, lo: float = 0.5, hi: float = 1.0) -> float:
+    """T_set where the analytic Q-bar (33) crosses zero (deadbeat), by Brent's method."""
+    from scipy.optimize import brentq
+
+    from ballwalk_sim.theory import rimless_wheel as rw
+
+    def q(t: float) -> float:
+        a = rw.analytic(p.point_foot(), t)
+        return float(a.qbar) if a.qbar is not None else math.nan
+
+    return float(brentq(q, lo, hi, xtol=1e-12))
+
+
+# --- CLI --------------------------------------------------------------------------------------
+
+
+def _stability_cli(args) -> int:
+    from ballwalk_sim.cli_common import format_table, parse_range, print_json
+    from ballwalk_sim.errors import NoGaitError
+    from ballwalk_sim.jsonio import write_json_atomic
+    from ballwalk_sim.plant import parse_param_overrides
+
+    tsets = parse_range(args.tset)
+    if any(not t > 0 for t in tsets):
+        raise BallwalkError("--tset values must be positive")
+    overrides = parse_param_overrides(args.param)
+    rows, extras = stability_table(
+        tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
+    )
+    if not any(r["valid"] for r in rows):
+        reasons = "; ".join(f"T_set={r['tset']:g}: {e['reason']}" for r, e in zip(rows, extras))
+        raise NoGaitError(f"no gait in the requested T_set range ({reasons})")
+    if args.out is not None:
+        from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(args.out / "stability.json", {"rows": rows, "extras": extras})
+        plot_fig4(rows, extras, args.out / "fig4_qbar_vs_tset.png")
+        plot_fig5(rows, extras, args.out / "fig5_vminus_vs_tset.png")
+    if args.json:
+        print_json({"rows": rows})
+        return 0
+    headers = [
+        "tset",
+        "valid",
+        "Q_ana",
+        "Q_lin",
+        "Q_nl",
+        "Q_mj",
+        "v-_ana",
+        "v-_lin",
+        "v-_nl",
+        "v-_mj",
+        "R_mj",
+    ]
+    table = [
+        [
+            r["tset"],
+            r["valid"],
+            r["qbar_analytic"],
+            r["qbar_linear"],
+            r["qbar_nonlinear"],
+            r["qbar_mujoco"],
+            r["vminus_eq_analytic"],
+            r["vminus_eq_linear"],
+            r["vminus_eq_nonlinear"],
+            r["vminus_eq_mujoco"],
+            r["rbar_mujoco"],
+        ]
+        for r in rows
+    ]
+    print(f"R-bar (5) = {rows[0]['rbar']:.6g}")
+    print(format_table(headers, table))
+    for r, e in zip(rows, extras):
+        if not r["valid"]:
+            print(f"T_set = {r['tset']:g} s: no gait ({e['reason']})")
+    return 0
+
+
+def _rollout_cli(args) -> int:
+    from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
+
+    if args.tset is not None and not args.tset > 0:
+        raise BallwalkError(f"--tset must be positive, got {args.tset}")
+    if args.steps < 1:
+        raise BallwalkError("--steps must be >= 1")
+    scenario = scenario_from_args(
+        NAME, args, tset=args.tset, passive=True if args.passive else None
+    )
+    result = run_scenario(scenario, record_trace=args.out is not None or args.video is not None)
+    s = result.summary
+    lines = [
+        f"status: {result.status}" + (f" ({result.message})" if result.message else ""),
+        f"T_set {s.get('tset')} s, passive {s.get('passive')}, start v+ "
+        f"{s.get('vplus_start', float('nan')):.6g} rad/s, impacts {s.get('impacts', 0)}",
+    ]
+    if "vminus_limit" in s:
+        lines.append(
+            f"limit cycle v- = {s['vminus_limit']:.6g} rad/s, mean v+/v- = {s['ratio_mean']:.6g}"
+        )
+    return finish_rollout(args, scenario, result, "\n".join(lines))
+
+
+def register_cli(commands) -> None:
+    """`ballwalk stability rimless-wheel` and `ballwalk rollout rimless-wheel`."""
+    from pathlib import Path
+
+    from ballwalk_sim.cli_common import add_plant_options, add_rollout_options
+
+    st = commands["stability"].add_parser(
+        NAME, help="Q-bar and equilibrium speed vs T_set: analytic, linear, nonlinear, MuJoCo"
+    )
+    st.add_argument(
+        "--tset",
+        default="0.3:1.5:25",
+        metavar="START:STOP:N",
+        help="T_set grid in s (default 0.3:1.5:25)",
+    )
+    st.add_argument("--mujoco", action="store_true", help="also measure in MuJoCo (slow)")
+    st.add_argument("--json", action="store_true", help="one JSON object {rows: [...]}")
+    st.add_argument("--out", type=Path, default=None, help="write JSON and Fig. 4/5 PNGs here")
+    add_plant_options(st)
+    st.set_defaults(handler=_stability_cli)
+
+    ro = commands["rollout"].add_parser(NAME, help="simulate the rimless wheel with torso")
+    add_rollout_options(ro, steps=30)
+    ro.add_argument(
+        "--tset", type=float, default=None, help="T_set in s (default: the controller file's, 0.7)"
+    )
+    ro.add_argument(
+        "--passive", action="store_true", help="torso welded, u = 0 (needs --param slope=...)"
+    )
+    ro.set_defaults(handler=_rollout_cli)
+
+
+# --- validation ---------------------------------------------------------------------------------
+
+CHECK_TSETS = (0.5, 0.7, 1.0)
+PASSIVE_SLOPE = 0.05  # rad, for the passive-walking check
+
+
+def passive_check(steps: int = 12, slope: float = PASSIVE_SLOPE) -> dict:
+    """MuJoCo passive walking (torso welded, u = 0) vs the closed-form passive fixed point."""
+    from ballwalk_sim.theory import rimless_wheel as rw
+
+    scenario = Scenario(
+        walker=NAME, steps=steps, params={"slope": slope}, options={"passive": True}
+    )
+    # the slope is part of the experiment (not a model error): the nominal model has it too
+    plant = load({"slope": slope}, passive=True)
+    p = wheel_params(plant)
+    closed = rw.passive_fixed_point(p)
+    closed_point = rw.passive_fixed_point(replace_point_foot(p))
+    from ballwalk_sim.control.rimless_wheel import load_controller_spec
+
+    sim = build_sim(plant, load_controller_spec(None), passive=True)
+    sim.set_post_impact(rw.nonlinear_rbar(p) * closed * 1.02)
+    res = sim.run(scenario.steps)
+    return {
+        "status": res.status,
+        "message": res.message,
+        "closed_form": closed,
+        "closed_form_point_foot": closed_point,
+        "mujoco": res.summary.get("vminus_limit"),
+        "steps": res.steps,
+        "rbar_mujoco": res.summary.get("ratio_mean"),
+        "rbar_closed": rw.nonlinear_rbar(p),
+    }
+
+
+def replace_point_foot(p: WheelParams) -> WheelParams:
+    """Point feet, keeping the wheel inertia and slope (closed-form passive wheel of the paper's
+    geometry with the hub inertia in the impact factor)."""
+    from dataclasses import replace
+
+    return replace(p, foot_radius=0.0)
+
+
+def validate(out_dir, quick: bool = False):
+    """This walker's section of `ballwalk validate`: prediction vs MuJoCo, Fig. 4 and 5."""
+    from pathlib import Path
+
+    from ballwalk_sim.analysis.compare import ComparisonRow
+    from ballwalk_sim.jsonio import write_json_atomic
+    from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
+    from ballwalk_sim.theory import rimless_wheel as rw
+    from ballwalk_sim.walkers import ValidationSection
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    nominal = load()
+    p = wheel_params(nominal)
+    pp = p.point_foot()
+    rows: list[ComparisonRow] = []
+
+    def row(*args, **kw) -> None:
+        rows.append(ComparisonRow(NAME, *args, **kw))
+
+    # theory: C1, C0 vs independent quadrature; analytic Q-bar vs linear finite differences
+    for t in (0.4, 0.7, 1.0):
+        c = rw.stance_coefficients(pp, t)
+        q1, q0 = rw.coefficients_by_quadrature(pp, t)
+        row(f"C1 at T_set={t:g}", c.C1, q1, 1e-9, "rel", "J s/rad", "quadrature vs exponential")
+        row(f"C0 at T_set={t:g}", c.C0, q0, 1e-9, "rel", "J", "quadrature vs exponential")
+    grid = [0.5, 0.7, 1.0] if quick else [0.35 + 0.05 * i for i in range(15)]
+    mj_grid = set(CHECK_TSETS) if quick else {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}
+    tsets = sorted(set(grid) | set(CHECK_TSETS))
+    table, extras = [], []
+    for t in tsets:
+        r, e = stability_row(nominal, t, with_mujoco=any(abs(t - m) < 1e-9 for m in mj_grid))
+        table.append(r)
+        extras.append(e)
+    for r in table:
+        if r["valid"] and r["qbar_linear"] is not None:
+            row(
+                f"Q-bar at T_set={r['tset']:g}",
+                r["qbar_analytic"],
+                r["qbar_linear"],
+                1e-6,
+                "abs",
+                "-",
+                "analytic (33) vs linear model finite difference",
+            )
+    try:
+        tdb = deadbeat_tset(p)
+        from scipy.optimize import brentq
+
+        def qnl(t: float) -> float:
+            return float(rw.numeric(p, t, linear=False).qbar_fd)
+
+        tdb_nl = brentq(qnl, tdb - 0.05, tdb + 0.05, xtol=1e-6)
+        row(
+            "deadbeat T_set (Q-bar = 0)",
+            tdb,
+            tdb_nl,
+            None,
+            "abs",
+            "s",
+            "analytic (33) vs nonlinear reference (MJCF geometry)",
+        )
+    except (ValueError, TypeError):
+        tdb = None
+    # MuJoCo against the nonlinear reference of the same geometry (and the paper's analytic)
+    for r, e in zip(table, extras):
+        t = r["tset"]
+        if not any(abs(t - m) < 1e-9 for m in CHECK_TSETS):
+            continue
+        ratios = e.get("ratios_mujoco") or []
+        rb = e["rbar_nonlinear"]
+        worst = max(ratios, key=lambda x: abs(x - rb)) if ratios else None
+        row(
+            f"impact ratio v+/v- (worst impact) at T_set={t:g}",
+            rb,
+            worst,
+            0.002,
+            "rel",
+            "-",
+            "nonlinear R-bar (MJCF geometry)",
+        )
+        row(
+            f"limit-cycle v- at T_set={t:g}",
+            r["vminus_eq_nonlinear"],
+            r["vminus_eq_mujoco"],
+            0.001,
+            "rel",
+            "rad/s",
+            "nonlinear reference (MJCF geometry)",
+        )
+        row(
+            f"Q-bar (finite diff.) at T_set={t:g}",
+            r["qbar_nonlinear"],
+            r["qbar_mujoco"],
+            0.003,
+            "abs",
+            "-",
+            "nonlinear reference (MJCF geometry)",
+        )
+        row(
+            f"limit-cycle v- at T_set={t:g}",
+            r["vminus_eq_analytic"],
+            r["vminus_eq_mujoco"],
+            None,
+            "rel",
+            "rad/s",
+            "paper analytic (22), point feet",
+        )
+        row(
+            f"Q-bar at T_set={t:g}",
+            r["qbar_analytic"],
+            r["qbar_mujoco"],
+            None,
+            "abs",
+            "-",
+            "paper analytic (33), point feet",
+        )
+    pas = passive_check(8 if quick else 15)
+    row(
+        f"passive v- on slope {PASSIVE_SLOPE:g} rad",
+        pas["closed_form"],
+        pas["mujoco"],
+        0.01,
+        "rel",
+        "rad/s",
+        "closed-form passive rimless wheel (hub inertia, MJCF feet)",
+    )
+    row(
+        f"passive v- on slope {PASSIVE_SLOPE:g} rad",
+        pas["closed_form_point_foot"],
+        pas["mujoco"],
+        None,
+        "rel",
+        "rad/s",
+        "closed-form passive wheel, point feet",
+    )
+    figs = [
+        plot_fig4(table, extras, out_dir / "fig4_qbar_vs_tset.png"),
+        plot_fig5(table, extras, out_dir / "fig5_vminus_vs_tset.png"),
+    ]
+    write_json_atomic(
+        out_dir / "stability.json",
+        {"rows": table, "extras": extras, "deadbeat_tset_analytic": tdb, "passive": pas},
+    )
+    notes = (
+        f"Paper's model: M = {pp.M:g} kg, l = {pp.l:g} m, I = {pp.I:g} kg m^2, 8 spokes; "
+        f"R-bar (5) = {rw.rbar(pp):.6g}. MuJoCo model: sphere feet r = {p.foot_radius:g} m, "
+        f"wheel inertia J = {p.wheel_inertia:g} kg m^2 (nonlinear reference includes both; "
+        f"its R-bar = {rw.nonlinear_rbar(p):.6g}). "
+        + (f"Deadbeat T_set (analytic Q-bar = 0): {tdb:.6f} s. " if tdb else "")
+        + "Q-bar of the numeric models and MuJoCo by finite differences of the stance map at "
+        "each model's own fixed point; (34)-(35) estimates are in stability.json and Fig. 4."
+    )
+    return ValidationSection(
+        NAME, "Rimless wheel with torso (Asano, sections II-IV)", rows, figs, [], notes
+    )
