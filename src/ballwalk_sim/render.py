@@ -20,6 +20,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -332,15 +333,16 @@ def _body_id(model, track_body: str | None) -> int:
     return body
 
 
-def render_samples(
+def iter_samples(
     plant,
     trace: Trace,
     indices,
     options: RenderOptions | None = None,
     track_body: str | None = None,
     captions: list[str | None] | None = None,
-) -> np.ndarray:
-    """Frames (F, H, W, 3) uint8 of the trace samples ``indices`` (camera framed on the first).
+) -> Iterator[np.ndarray]:
+    """Yield one frame (H, W, 3) uint8 per trace sample in ``indices`` (camera framed on the
+    first), so a long video streams to the encoder instead of sitting in memory.
 
     ``captions`` (one per index, None for none) are drawn when ``options.caption`` is set.
     """
@@ -353,23 +355,77 @@ def render_samples(
     indices = np.asarray(indices, dtype=int)
     start = time.perf_counter()
     data = mujoco.MjData(model)
-    frames = np.empty((len(indices), options.height, options.width, 3), dtype=np.uint8)
+    fr = FrameRenderer(model, options)
     try:
-        with FrameRenderer(model, options) as fr:
-            last, raw = None, None
-            for k, i in enumerate(indices):
-                if i != last:  # a repeated index (held frame) reuses the picture
-                    data.qpos[:] = qpos[i]
-                    mujoco.mj_forward(model, data)
-                    if k == 0:
-                        fr.frame_camera(data, body)
-                    raw, last = fr.render(data), i
-                caption = captions[k] if (captions and options.caption) else None
-                frames[k] = draw_caption(raw, caption) if caption else raw
+        last, raw = None, None
+        for k, i in enumerate(indices):
+            if i != last:  # a repeated index (held frame) reuses the picture
+                data.qpos[:] = qpos[i]
+                mujoco.mj_forward(model, data)
+                if k == 0:
+                    fr.frame_camera(data, body)
+                raw, last = fr.render(data), i
+            caption = captions[k] if (captions and options.caption) else None
+            frame = draw_caption(raw, caption) if caption else raw
+            STATS.seconds += time.perf_counter() - start
+            STATS.frames += 1
+            yield frame
+            start = time.perf_counter()
     finally:
+        fr.close()
         STATS.seconds += time.perf_counter() - start
-        STATS.frames += len(frames)
-    return frames
+
+
+def render_samples(
+    plant,
+    trace: Trace,
+    indices,
+    options: RenderOptions | None = None,
+    track_body: str | None = None,
+    captions: list[str | None] | None = None,
+) -> np.ndarray:
+    """Frames (F, H, W, 3) uint8 of the trace samples ``indices`` (see ``iter_samples``)."""
+    return np.stack(list(iter_samples(plant, trace, indices, options, track_body, captions)))
+
+
+def _trace_plan(
+    trace: Trace, options: RenderOptions, walker: str, status: str, total_steps: int | None
+) -> tuple[list[int], list[str]]:
+    """Sample index and caption of every video frame (display rate, then the held last frame)."""
+    idx = list(frame_indices(trace.time, options.fps, options.speed, options.max_seconds))
+    if not idx:
+        raise BallwalkError("the trace is empty: nothing to render")
+    hold = max(0, round(options.hold_s * options.fps))
+    idx += [idx[-1]] * hold
+    n = len(trace.time)
+    steps = np.asarray(trace.step_index) if len(trace.step_index) == n else np.zeros(n, int)
+    end = n - 1
+    captions = []
+    for k, i in enumerate(idx):
+        if i == end:
+            state = status or "end"
+        elif hold and k >= len(idx) - hold:
+            state = f"video ends here; run {status or 'continues'}"
+        else:
+            state = "running"
+        captions.append(_caption(walker, float(trace.time[i]), int(steps[i]), total_steps, state))
+    return idx, captions
+
+
+def iter_trace_frames(
+    plant,
+    trace: Trace,
+    options: RenderOptions | None = None,
+    track_body: str | None = None,
+    walker: str = "",
+    status: str = "",
+    total_steps: int | None = None,
+) -> Iterator[np.ndarray]:
+    """Yield the frames of ``render_trace`` one at a time."""
+    options = (options or RenderOptions()).validated()
+    _check_trace(plant.model, trace)
+    idx, captions = _trace_plan(trace, options, walker, status, total_steps)
+    return iter_samples(plant, trace, idx, options, track_body, captions)
 
 
 def render_trace(
@@ -387,23 +443,8 @@ def render_trace(
     'running' until the last sample, then the run's final ``status``; the last frame is held
     ``options.hold_s`` seconds.
     """
-    options = (options or RenderOptions()).validated()
-    qpos = _check_trace(plant.model, trace)
-    idx = list(frame_indices(trace.time, options.fps, options.speed, options.max_seconds))
-    hold = max(0, round(options.hold_s * options.fps))
-    idx += [idx[-1]] * hold
-    steps = np.asarray(trace.step_index) if len(trace.step_index) else np.zeros(len(qpos), int)
-    end = len(qpos) - 1
-    captions = []
-    for k, i in enumerate(idx):
-        if i == end:
-            state = status or "end"
-        elif k >= len(idx) - hold and hold:
-            state = f"video ends here; run {status or 'continues'}"
-        else:
-            state = "running"
-        captions.append(_caption(walker, float(trace.time[i]), int(steps[i]), total_steps, state))
-    return render_samples(plant, trace, idx, options, track_body, captions)
+    frames = iter_trace_frames(plant, trace, options, track_body, walker, status, total_steps)
+    return np.stack(list(frames))
 
 
 def _caption(walker: str, t: float, step: int, total: int | None, status: str) -> str:
@@ -415,30 +456,36 @@ def _caption(walker: str, t: float, step: int, total: int | None, status: str) -
 # --- video files -------------------------------------------------------------------------
 
 
-def write_video(frames: np.ndarray, path: Path, fps: float = 30.0) -> Path:
-    """Write frames as mp4 (h264) or gif (chosen by the suffix) with mediapy/ffmpeg."""
+def write_video(frames: Iterable[np.ndarray], path: Path, fps: float = 30.0) -> Path:
+    """Write frames (an array or any iterable, streamed) as mp4 (h264) or gif, by suffix."""
     import mediapy
 
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in VIDEO_SUFFIXES:
         raise BallwalkError(f"video file must end in .mp4 or .gif, got '{path.name}'")
-    if len(frames) == 0:
-        raise BallwalkError("no frames to write")
+    frames = iter(frames)
+    try:
+        first = next(frames)
+    except StopIteration:
+        raise BallwalkError("no frames to write") from None
     path.parent.mkdir(parents=True, exist_ok=True)
     kwargs: dict[str, Any] = {"fps": fps}
     if suffix == ".gif":
         kwargs["codec"] = "gif"
-    start = time.perf_counter()
+    seconds0, start = STATS.seconds, time.perf_counter()
     try:
-        mediapy.write_video(path, frames, **kwargs)
+        with mediapy.VideoWriter(path, shape=first.shape[:2], **kwargs) as writer:
+            writer.add_image(first)
+            for frame in frames:
+                writer.add_image(frame)
     except (RuntimeError, OSError) as exc:
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        first_line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         raise BallwalkError(
-            f"cannot write {path} ({first}); is ffmpeg installed? (apt-get install ffmpeg)"
+            f"cannot write {path} ({first_line}); is ffmpeg installed? (apt-get install ffmpeg)"
         ) from None
-    finally:
-        STATS.seconds += time.perf_counter() - start
+    finally:  # rendering inside the loop is already counted: count the whole loop once
+        STATS.seconds = seconds0 + (time.perf_counter() - start)
     return path
 
 
@@ -452,15 +499,15 @@ def save_frame(frame: np.ndarray, path: Path) -> Path:
     return path
 
 
-def render_scenario_trace(
+def iter_scenario_frames(
     scenario, trace: Trace, status: str = "", options: RenderOptions | None = None
-) -> np.ndarray:
-    """Frames of a trace recorded for ``scenario`` on that scenario's (perturbed) plant."""
+) -> Iterator[np.ndarray]:
+    """Frames of a trace recorded for ``scenario``, on that scenario's (perturbed) plant."""
     from ballwalk_sim import walkers
 
     module = walkers.get(scenario.walker)
     plant = module.make_plant(scenario)
-    return render_trace(
+    return iter_trace_frames(
         plant,
         trace,
         options,
@@ -469,6 +516,43 @@ def render_scenario_trace(
         status=status,
         total_steps=scenario.steps,
     )
+
+
+def render_scenario_trace(
+    scenario, trace: Trace, status: str = "", options: RenderOptions | None = None
+) -> np.ndarray:
+    """All frames (F, H, W, 3) of ``iter_scenario_frames`` as one array."""
+    return np.stack(list(iter_scenario_frames(scenario, trace, status, options)))
+
+
+def write_scenario_video(
+    scenario,
+    trace: Trace,
+    status: str,
+    path: Path,
+    options: RenderOptions | None = None,
+    poster: Path | None = None,
+) -> tuple[Path, int]:
+    """Stream a scenario's trace into a video file; optionally save the middle frame as PNG.
+
+    Returns (path, number of frames). Raises RenderUnavailable without a GL backend (before
+    any file is created).
+    """
+    options = (options or RenderOptions()).validated()
+    n_frames = len(_trace_plan(trace, options, "", status, None)[0])
+    middle = n_frames // 2
+    count = 0
+
+    def frames() -> Iterator[np.ndarray]:
+        nonlocal count
+        for frame in iter_scenario_frames(scenario, trace, status, options):
+            if poster is not None and count == middle:
+                save_frame(frame, poster)
+            count += 1
+            yield frame
+
+    write_video(frames(), path, options.fps)
+    return Path(path), count
 
 
 def render_result_video(
@@ -485,13 +569,11 @@ def render_result_video(
             file=sys.stderr,
         )
         return None
-    options = options or RenderOptions()
     try:
-        frames = render_scenario_trace(scenario, result.trace, result.status, options)
+        return write_scenario_video(scenario, result.trace, result.status, path, options)[0]
     except RenderUnavailable as exc:
         print(f"ballwalk: warning: {exc}; {path} not written", file=sys.stderr)
         return None
-    return write_video(frames, path, options.validated().fps)
 
 
 def render_run(
@@ -504,9 +586,8 @@ def render_run(
     out = Path(out) if out is not None else Path(run_dir) / "video.mp4"
     if out.suffix.lower() not in VIDEO_SUFFIXES:
         raise BallwalkError(f"--out must end in .mp4 or .gif, got '{out.name}'")
-    options = options or RenderOptions()
-    frames = render_scenario_trace(scenario, trace, str(result_json.get("status", "")), options)
-    return write_video(frames, out, options.validated().fps)
+    status = str(result_json.get("status", ""))
+    return write_scenario_video(scenario, trace, status, out, options)[0]
 
 
 # --- CLI ------------------------------------------------------------------------------------

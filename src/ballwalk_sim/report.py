@@ -195,14 +195,20 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
             outcome.video_note = "the default rollout recorded no trace; no video"
             return
         options = render.RenderOptions(width=width, height=height, fps=fps, max_seconds=max_s)
-        frames = render.render_scenario_trace(scenario, result.trace, result.status, options)
-        path = render.write_video(frames, walker_dir / f"{outcome.name}.mp4", fps)
-        poster = render.save_frame(frames[len(frames) // 2], walker_dir / f"{outcome.name}.png")
+        poster = walker_dir / f"{outcome.name}.png"
+        path, n_frames = render.write_scenario_video(
+            scenario,
+            result.trace,
+            result.status,
+            walker_dir / f"{outcome.name}.mp4",
+            options,
+            poster=poster,
+        )
         section.videos.append(path)
         outcome.posters[str(path)] = str(poster)
         outcome.video_note = (
             f"default rollout, {steps} steps, status {result.status}; "
-            f"{len(frames)} frames {width}x{height} at {fps:g} fps"
+            f"{n_frames} frames {width}x{height} at {fps:g} fps"
         )
     except render.RenderUnavailable as exc:
         outcome.video_note = f"no video: {exc}"
