@@ -420,7 +420,8 @@ _CSS = (
     "td.n{text-align:right;font-family:monospace}.ok{background:#e3f6e3}.bad{background:#fbe0e0}"
     ".fail{background:#fbe0e0;padding:.5em}img.fig{max-width:560px;margin:4px;"
     "border:1px solid #ddd}#verdict{font-size:115%}video{max-width:560px;margin:4px}"
-    "pre{background:#f6f6f6;padding:.5em;overflow:auto}"
+    "pre{background:#f6f6f6;padding:.5em;overflow:auto}tr.group th{text-align:left;"
+    "background:#eef}"
 )
 
 
@@ -460,15 +461,23 @@ def _html(report: ValidationReport, summary: dict) -> str:
             "<img class='fig' src='overview.png' alt='error over tolerance per prediction'>"
         )
     parts.append(
-        "<table id='summary'><tr><th>walker</th><th>quantity</th><th>source</th>"
+        "<table id='summary'><tr><th>quantity</th><th>source</th>"
         "<th>predicted</th><th>measured</th><th>unit</th><th>abs. error</th><th>rel. error</th>"
         "<th>tolerance</th><th>verdict</th></tr>"
     )
+    titles = {w["walker"]: w["title"] for w in summary["walkers"]}
+    group = None
     for r in rows:
+        if r["walker"] != group:
+            group = r["walker"]
+            parts.append(
+                f"<tr class='group'><th colspan='9'><a href='#{esc(group)}'>"
+                f"{esc(titles.get(group, group))}</a></th></tr>"
+            )
         cls = {True: "ok", False: "bad", None: ""}[r["passed"]]
         title = f" title='{esc(r['note'])}'" if r.get("note") else ""
         parts.append(
-            f"<tr class='{cls}'{title}><td>{esc(r['walker'])}</td><td>{esc(r['quantity'])}</td>"
+            f"<tr class='{cls}'{title}><td>{esc(r['quantity'])}</td>"
             f"<td>{esc(r['source'])}</td><td class='n'>{_fmt(r['predicted'])}</td>"
             f"<td class='n'>{_fmt(r['measured'])}</td><td>{esc(r['unit'])}</td>"
             f"<td class='n'>{_fmt(r['abs_error'])}</td><td class='n'>{_fmt(r['rel_error'])}</td>"
