@@ -248,7 +248,11 @@ def run_scenario(scenario: Scenario, record_trace: bool = False):
     )
     nominal = load(None, opts.get("model"), passive)
     plant = make_plant(scenario) if scenario.params else nominal
-    vplus = start_speed(wheel_params(nominal), spec.tset, passive)
+    # the ground (slope) is the experiment's, not the controller's belief: take it from the plant
+    from dataclasses import replace as _replace
+
+    p_start = _replace(wheel_params(nominal), slope=wheel_params(plant).slope)
+    vplus = start_speed(p_start, spec.tset, passive)
     vplus += float(scenario.init_perturbation.get("dv_plus", 0.0))
     sim = build_sim(
         plant,
