@@ -225,3 +225,18 @@ def test_index_html_in_headless_chromium(quick_report, tmp_path):
         tmp_path / "chrome2",
     )
     assert shot.is_file() and shot.stat().st_size > 10_000, done.stderr[-2000:]
+
+
+def test_generic_plot_helpers(tmp_path):
+    from ballwalk_sim import plots
+
+    colors = plots.step_colors(6, last=2)
+    assert colors[0] == "tab:red" and set(colors[-2:]) == {"tab:blue", "tab:green"}
+    assert colors[1:4] == ["0.75"] * 3
+    fig, ax = plots.new_figure()
+    plots.plot_per_step(ax, {"linear": [0.2, 0.21], "MuJoCo": [0.19, None]}, target=0.2)
+    png = plots.save_figure(fig, tmp_path / "speed.png", {"speed": [0.2, 0.21]})
+    assert png.stat().st_size > 1000
+    assert json.loads(png.with_suffix(".json").read_text()) == {"speed": [0.2, 0.21]}
+    csv = plots.save_csv(tmp_path / "d.csv", {"k": [1, 2], "v": [0.5, float("nan")]})
+    assert csv.read_text().splitlines() == ["k,v", "1,0.5", "2,"]

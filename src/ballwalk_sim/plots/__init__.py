@@ -137,3 +137,28 @@ def error_overview(rows: list[dict[str, Any]], path: Path) -> Path:
         "passed": [bool(r["passed"]) for r in rows],
     }
     return save_figure(fig, path, data)
+
+
+def plot_per_step(
+    ax,
+    series: dict[str, Any],
+    target: float | None = None,
+    target_label: str = "desired",
+    ylabel: str = "",
+) -> None:
+    """One value per step for each labelled series (e.g. rolling speed per step, linear model
+    beside MuJoCo), with an optional horizontal target line (e.g. the planned speed)."""
+    import numpy as np
+
+    for label, ys in series.items():
+        y = np.array([np.nan if v is None else v for v in ys], dtype=float)
+        style = dict(SOURCE_STYLE.get(label.split()[0].lower(), {}))
+        style.pop("linestyle", None)
+        style["marker"] = style.get("marker") or "."
+        ax.plot(np.arange(1, len(y) + 1), y, label=label, lw=1.0, **style)
+    if target is not None:
+        ax.axhline(target, color="0.3", lw=1.0, ls=":", label=f"{target_label} {target:g}")
+    ax.set_xlabel("step k")
+    if ylabel:
+        ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
