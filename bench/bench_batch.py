@@ -1,0 +1,112 @@
+"""Batched closed-loop throughput against raw open-loop mujoco.rollout and the single path.
+
+For every walker with a lockstep batched path (sim/batch.py) this prints, in physics steps
+per second (one step = one mj_step of one simulation):
+
+  closed      the lockstep closed-loop batch (controller in numpy, events, noise)
+  raw         open-loop ``mujoco.rollout`` of the same model, batch size and thread count
+  ratio       closed / raw (target >= 0.8)
+  single      the walker's own one-scenario path (``run_scenario``), same scenarios
+  speed-up    closed / single
+
+    python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
+
+A controller that evaluates MuJoCo's forward dynamics itself (the rimless wheel's two
+forward probes per step) costs physics time that raw open-loop stepping does not spend;
+``probe-normalised ratio`` divides that cost out (closed x (1 + probes) / raw, a probe being
+about one mj_forward), showing the overhead of the batching machinery alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from ballwalk_sim import walkers
+from ballwalk_sim.sim import batch as batch_mod
+from ballwalk_sim.sim.scenario import Scenario
+
+SCENARIO_OPTIONS = {"rimless-wheel": {"tset": 0.7}, "biped": {"tset": 0.7}}
+PROBES = {"rimless-wheel": 2}
+
+
+def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
+    opts = SCENARIO_OPTIONS.get(walker, {})
+    return [Scenario(walker, steps=steps, seed=i, noise_sigma=0.05, options=dict(opts))
+            for i in range(n)]
+
+
+def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> tuple[float, list]:
+    stats: dict[str, float] = {}
+    results = batch_mod.run_lockstep(scenarios, batch_mod.BATCH_WALKERS[scenarios[0].walker],
+                                     nthread=nthread, max_physics_steps=iters, stats=stats)
+    return stats["physics_steps"] / stats["wall_s"], results
+
+
+def raw_rollout(model: mujoco.MjModel, n: int, nthread: int, iters: int,
+                state0: np.ndarray) -> float:
+    datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+    control = np.zeros((n, iters, model.nu))
+    initial = np.tile(state0, (n, 1))
+    rollout.rollout(model, datas, initial, control[:, :10])  # warm up the pool
+    t0 = time.perf_counter()
+    rollout.rollout(model, datas, initial, control)
+    return n * iters / (time.perf_counter() - t0)
+
+
+def single_path(scenarios: list[Scenario], sim_time: float) -> float:
+    module = walkers.get(scenarios[0].walker)
+    steps = 0.0
+    t0 = time.perf_counter()
+    for s in scenarios:
+        res = module.run_scenario(s)
+        t_end = res.steps[-1]["t_impact"] if res.steps and "t_impact" in res.steps[-1] else (
+            sim_time)
+        steps += t_end / module.make_plant(s).model.opt.timestep
+    return steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=4000, help="lockstep physics steps")
+    ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
+    ap.add_argument("--walker", default=None)
+    args = ap.parse_args()
+    names = [args.walker] if args.walker else [w for w in walkers.available()
+                                                 if batch_mod.supports(w)]
+    for name in names:
+        if not batch_mod.supports(name):
+            print(f"{name}: no lockstep batched path")
+            continue
+        scen = scenarios_for(name, args.batch, steps=10_000)
+        closed, _ = closed_loop(scen, args.threads, args.steps)
+        walker = batch_mod.BATCH_WALKERS[name](scen[:1])
+        model = walker.models[0]
+        b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
+        walker.initialize(b)
+        state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+        data = b.get_data(0)
+        mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        raw = raw_rollout(model, args.batch, args.threads, args.steps, state0)
+        single_scen = scenarios_for(name, args.single, steps=3)
+        single = single_path(single_scen, 3.0)
+        probes = PROBES.get(name, 0)
+        print(f"{name}: batch {args.batch}, {args.threads} threads, {args.steps} steps")
+        print(f"  closed-loop lockstep   {closed:12.0f} steps/s")
+        print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
+        print(f"  single-rollout path    {single:12.0f} steps/s")
+        print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
+        if probes:
+            print(f"  probe-normalised ratio {closed * (1 + probes) / raw:12.3f}   "
+                  f"({probes} forward probes per step in the controller)")
+        print(f"  speed-up vs single     {closed / single:12.2f}x")
+
+
+if __name__ == "__main__":
+    main()
