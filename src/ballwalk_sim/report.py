@@ -161,6 +161,9 @@ def _validate_one(name: str, module, out_dir: Path, quick: bool) -> WalkerOutcom
         section = module.validate(walker_dir, quick=quick)
         if not isinstance(section, ValidationSection):
             raise TypeError(f"validate() returned {type(section).__name__}, not ValidationSection")
+        # a walker may hand back str paths, or None for a video it could not render
+        section.figures = [Path(f) for f in section.figures if f]
+        section.videos = [Path(v) for v in section.videos if v]
         outcome.section = section
     except Exception as exc:  # a failing walker must not kill the report
         outcome.error = f"{type(exc).__name__}: {exc}".splitlines()[0]
@@ -246,8 +249,12 @@ def _overview_figure(report: ValidationReport) -> None:
     from ballwalk_sim.plots import error_overview
 
     rows = [r for r in report.rows if r["error_over_tolerance"] is not None]
-    if rows:
+    if not rows:
+        return
+    try:
         error_overview(rows, report.out_dir / "overview.png")
+    except Exception as exc:  # a figure must not cost the report
+        print(f"ballwalk: warning: overview figure failed: {exc}", file=sys.stderr)
 
 
 # --- writing -------------------------------------------------------------------------------
@@ -321,8 +328,11 @@ def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
         "video_s": o.video_s,
         "render_s": o.render_s,
         "rows": len(s.rows) if s else 0,
-        "figures": [_rel(report, f, o.name) for f in s.figures] if s else [],
-        "videos": [_rel(report, v, o.name) for v in s.videos] if s else [],
+        "figures": [_rel(report, f, o.name) for f in s.figures if Path(f).is_file()] if s else [],
+        "videos": [_rel(report, v, o.name) for v in s.videos if Path(v).is_file()] if s else [],
+        "missing_files": [str(f) for f in [*s.figures, *s.videos] if not Path(f).is_file()]
+        if s
+        else [],
         "video_note": o.video_note,
     }
 

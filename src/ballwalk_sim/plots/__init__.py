@@ -121,7 +121,7 @@ def error_overview(rows: list[dict[str, Any]], path: Path) -> Path:
 
     rows = [r for r in rows if r.get("error_over_tolerance") is not None]
     labels = [f"{r['walker']}: {r['quantity']}"[:60] for r in rows]
-    ratio = np.array([max(float(r["error_over_tolerance"]), 1e-6) for r in rows])
+    ratio = np.clip([float(r["error_over_tolerance"]) for r in rows], 1e-6, 1e6)
     fig, ax = new_figure(7.5, max(2.0, 0.28 * len(rows) + 1.2))
     colors = ["tab:green" if r["passed"] else "tab:red" for r in rows]
     ypos = np.arange(len(rows))[::-1]
