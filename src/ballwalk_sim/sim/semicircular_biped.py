@@ -39,7 +39,10 @@ class ImpactRecord:
     """One impact (step). Angles rad, rates rad/s, times s, lengths m, energy J.
 
     t_impact: crossing instant; theta_plus / thetadot_plus: [new stance, new swing] just after
-    the impact; vminus: old stance rate just before; vplus: new stance rate just after;
+    the impact (at the physics step that resolves it; rates from a straight-line fit over
+    FIT_WINDOW after it, extrapolated back); vminus: old stance rate at the crossing;
+    vminus_step: the same at the resolving step; vplus: new stance rate just after;
+    theta_minus / thetadot_minus: [old stance, old swing] at the crossing;
     step_time: time since the previous impact; max_tracking_error: max |y_d - y| during the
     stance that ended here; max_slip: stance-foot slip speed; max_penetration: floor depth.
     """
@@ -49,6 +52,9 @@ class ImpactRecord:
     thetadot_plus: list[float]
     vminus: float
     vplus: float
+    vminus_step: float
+    theta_minus: list[float]
+    thetadot_minus: list[float]
     step_time: float
     max_tracking_error: float
     max_slip: float
@@ -57,7 +63,21 @@ class ImpactRecord:
 
     @property
     def ratio(self) -> float:
-        return self.vplus / self.vminus if self.vminus else math.nan
+        """Impact ratio v+/v- with both rates at the physics step that resolves the impact."""
+        return self.vplus / self.vminus_step if self.vminus_step else math.nan
+
+    @property
+    def section_minus(self) -> np.ndarray:
+        """Pre-impact section state at the crossing: (phi, stance rate, swing rate)."""
+        phi = 0.5 * (self.theta_minus[0] - self.theta_minus[1])
+        return np.array([phi, self.thetadot_minus[0], self.thetadot_minus[1]])
+
+    @property
+    def section(self) -> np.ndarray:
+        """Poincare section state just after the impact: (phi, stance rate, swing rate), with
+        phi the half inter-leg angle at the crossing (theta+ = [-phi, phi])."""
+        phi = 0.5 * (self.theta_plus[1] - self.theta_plus[0])
+        return np.array([phi, self.thetadot_plus[0], self.thetadot_plus[1]])
 
     def to_json(self) -> dict:
         """The rollout JSON step: {t_impact, theta_plus, thetadot_plus}."""
@@ -71,8 +91,12 @@ class ImpactRecord:
 @dataclass
 class _Pending:
     t_c: float
+    t_det: float
     theta_plus: list[float]
     vminus: float
+    vminus_step: float
+    theta_minus: list[float]
+    thetadot_minus: list[float]
     step_time: float
     track: float
     slip: float
@@ -144,25 +168,60 @@ class BipedSim:
         vplus: float,
         x0: float = 0.0,
         theta: tuple[float, float] | None = None,
+        swing_rate: float | None = None,
         penetration: float = 1e-6,
     ) -> None:
-        """Just after an impact: stance leg1 at theta (default [-alpha, alpha]), both legs
-        rotating at vplus (rad/s), stance foot rolling on the floor at x0."""
+        """Just after an impact: stance leg1 at theta (default [-alpha, alpha]) rotating at
+        vplus (rad/s), the swing leg at swing_rate (default vplus: hip locked), stance foot
+        rolling on the floor at x0."""
         p = self.p
         th1, th2 = theta if theta is not None else (-p.alpha, p.alpha)
         mujoco.mj_resetData(self.m, self.d)
-        r, l = p.r, p.l
-        centre = np.array([x0 + r * th1, max(r, 1e-6) - penetration])
-        arm = l - r
-        hip = centre + arm * np.array([math.sin(th1), math.cos(th1)])
-        self.d.qpos[:] = [hip[0], hip[1], th1, th1 - th2]
-        hipv = vplus * (np.array([r, 0.0]) + arm * np.array([math.cos(th1), -math.sin(th1)]))
-        self.d.qvel[:] = [hipv[0], hipv[1], vplus, 0.0]
         self.ctrl.reset(self.m, self.d, stance=0, t0=0.0)
         self._reset_counters()
         self._set_contype(0, False)
         self.t_last = 0.0
-        mujoco.mj_forward(self.m, self.d)
+        self.t_det = 0.0
+        w_sw = vplus if swing_rate is None else swing_rate
+        self.set_leg_state(th1, th2, vplus, w_sw, x0 + p.r * th1, penetration)
+
+    def set_leg_state(
+        self,
+        th_st: float,
+        th_sw: float,
+        w_st: float,
+        w_sw: float,
+        x_centre: float | None = None,
+        penetration: float | None = None,
+    ) -> None:
+        """Set [stance, swing] angles and rates with the stance foot rolling on the floor.
+
+        x_centre: stance arc centre x (default: rolled from the current state);
+        penetration: floor depth of the stance foot (default: kept from the current state).
+        """
+        p, d = self.p, self.d
+        r, arm = p.r, p.l - p.r
+        foot = self.foot[self.ctrl.stance]
+        if x_centre is None:
+            th_now, _ = self.stance_angles()
+            x_centre = float(d.geom_xpos[foot][0]) + r * (th_st - th_now)
+        if penetration is None:
+            cz = float(d.geom_xpos[foot][2])
+        else:
+            cz = max(r, 1e-6) - penetration
+        hip = np.array([x_centre, cz]) + arm * np.array([math.sin(th_st), math.cos(th_st)])
+        hipv = w_st * (np.array([r, 0.0]) + arm * np.array([math.cos(th_st), -math.sin(th_st)]))
+        if self.ctrl.stance == 0:
+            q2, q3, v2, v3 = th_st, th_st - th_sw, w_st, w_st - w_sw
+        else:
+            q2, q3, v2, v3 = th_sw, th_sw - th_st, w_sw, w_sw - w_st
+        d.qpos[:] = [hip[0], hip[1], q2, q3]
+        d.qvel[:] = [hipv[0], hipv[1], v2, v3]
+        mujoco.mj_forward(self.m, d)
+
+    def leg_state(self) -> np.ndarray:
+        """[theta_stance, theta_swing, rate_stance, rate_swing] (rad, rad/s)."""
+        return np.array([*self.stance_angles(), *self.stance_rates()])
 
     def snapshot(self) -> dict:
         """Everything needed to re-run from here (MuJoCo integration state + loop state)."""
@@ -174,6 +233,7 @@ class BipedSim:
             "stance": self.ctrl.stance,
             "t0": self.ctrl.t0,
             "t_last": self.t_last,
+            "t_det": self.t_det,
             "swing": self.swing_enabled,
             "n": self.n_impacts,
         }
@@ -184,6 +244,7 @@ class BipedSim:
         self.ctrl.stance = snap["stance"]
         self.ctrl.t0 = snap["t0"]
         self.t_last = snap["t_last"]
+        self.t_det = snap["t_det"]
         self.n_impacts = snap["n"]
         self._reset_counters()
         self._set_contype(self.ctrl.stance, snap["swing"])
@@ -212,10 +273,10 @@ class BipedSim:
         done: ImpactRecord | None = None
         if self.pending is not None:
             pend = self.pending
-            if t >= pend.t_c + FIT_WINDOW[0]:
+            if t >= pend.t_det + FIT_WINDOW[0]:
                 w_st, w_sw = self.stance_rates()
-                pend.samples.append((t - pend.t_c, w_st, w_sw))
-            if t >= pend.t_c + FIT_WINDOW[1]:
+                pend.samples.append((t - pend.t_det, w_st, w_sw))
+            if t >= pend.t_det + FIT_WINDOW[1]:
                 done = self._finish(pend)
                 self.pending = None
         t_phase = t - self.ctrl.t0
@@ -253,22 +314,40 @@ class BipedSim:
         back = 0.0
         if info:
             back = crossing_time_back(info[0].dist, info[0].normal_speed, self.dt)
-        w_st, _ = self.stance_rates()
+        w_st, w_sw = self.stance_rates()
         stance_dof_acc = float(d.qacc[2]) - (0.0 if self.ctrl.stance == 0 else float(d.qacc[3]))
         vminus = w_st - stance_dof_acc * back
         t_c = float(d.time) - back
-        th_st, th_sw = self.stance_angles()
+        sw_acc = float(d.qacc[2]) - (float(d.qacc[3]) if self.ctrl.stance == 0 else 0.0)
+        th_st0, th_sw0 = th_st, th_sw = self.stance_angles()
+        th_st -= w_st * back  # angles at the crossing instant
+        th_sw -= w_sw * back
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
         energy = float(d.energy[0] + d.energy[1])
         old = self.ctrl.stance
         self.pending = _Pending(
-            t_c, [th_sw, th_st], vminus, t_c - self.t_last, self.track, self.slip, self.pen, energy
+            t_c,
+            float(d.time),
+            [th_sw0, th_st0],
+            vminus,
+            w_st,
+            [th_st, th_sw],
+            [vminus, w_sw - sw_acc * back],
+            t_c - self.t_last,
+            self.track,
+            self.slip,
+            self.pen,
+            energy,
         )
         self.ctrl.on_impact(m, d, t_impact=t_c)
-        # the old stance foot leaves the floor without impulse (assumption of (38))
+        # the old stance foot leaves the floor without impulse (assumption of (38)): drop its
+        # contact already in this step (collision re-run), or MuJoCo would let it take part of
+        # the impulse (double support) whenever it would otherwise be pressed into the floor
         self._set_contype(1 - old, False)
+        mujoco.mj_forward(m, d)
         self.t_last = t_c
+        self.t_det = float(d.time)
         self.track = self.slip = self.pen = 0.0
 
     def _finish(self, pend: _Pending) -> ImpactRecord:
@@ -278,13 +357,16 @@ class BipedSim:
         c_sw = np.linalg.lstsq(A, s[:, 2], rcond=None)[0]
         self.n_impacts += 1
         if self.push is not None and self.n_impacts == self.push.step:
-            self.push_countdown = int(round(0.1 / self.dt))
+            self.push_countdown = round(0.1 / self.dt)
         return ImpactRecord(
             t_impact=pend.t_c,
             theta_plus=pend.theta_plus,
             thetadot_plus=[float(c_st[0]), float(c_sw[0])],
             vminus=pend.vminus,
             vplus=float(c_st[0]),
+            vminus_step=pend.vminus_step,
+            theta_minus=pend.theta_minus,
+            thetadot_minus=pend.thetadot_minus,
             step_time=pend.step_time,
             max_tracking_error=pend.track,
             max_slip=pend.slip,
@@ -374,7 +456,7 @@ def perturb_post_impact_speed(sim: BipedSim, dv: float) -> None:
     p, d = sim.p, sim.d
     w, _ = sim.stance_rates()
     th, _ = sim.stance_angles()
-    dth = dv * (float(d.time) - sim.ctrl.t0)
+    dth = dv * (float(d.time) - sim.t_det)
     d.qpos[0] += dth * (p.r + (p.l - p.r) * math.cos(th))
     d.qpos[1] += dth * (-(p.l - p.r) * math.sin(th))
     d.qpos[2] += dth
@@ -406,3 +488,61 @@ def mujoco_stability(
         outs.append(rec.vminus)
     q = (outs[0] - outs[1]) / (2 * delta)
     return MujocoStability(tset, OK, "", v_eq, q, rbar, period, recs)
+
+
+def perturb_section(sim: BipedSim, dz: np.ndarray) -> None:
+    """Shift the current state (a few ms after an impact) as a change dz = (dphi, dw_stance,
+    dw_swing) of the post-impact section state would have (first order in the elapsed time)."""
+    tau = float(sim.d.time) - sim.t_det
+    th_st, th_sw, w_st, w_sw = sim.leg_state()
+    dphi, dw1, dw2 = dz
+    sim.set_leg_state(th_st - dphi + dw1 * tau, th_sw + dphi + dw2 * tau, w_st + dw1, w_sw + dw2)
+
+
+@dataclass
+class MujocoPassive:
+    """MuJoCo passive limit cycle: section fixed point z, period (s), eigenvalues of the
+    finite-difference step-to-step Jacobian dz_next/dz."""
+
+    status: str
+    message: str
+    z: np.ndarray | None = None
+    period: float | None = None
+    eigenvalues: np.ndarray | None = None
+    jacobian: np.ndarray | None = None
+    records: list[ImpactRecord] = field(default_factory=list)
+
+
+def mujoco_passive(
+    sim: BipedSim,
+    z0: np.ndarray,
+    settle: int = 12,
+    eps: tuple[float, float, float] = (2e-3, 5e-3, 5e-3),
+) -> MujocoPassive:
+    """Passive walking from section state z0: settle, then the 3x3 Jacobian of the MuJoCo
+    step-to-step map by central differences from a saved state."""
+    phi, w1, w2 = (float(v) for v in z0)
+    sim.start(w1, theta=(-phi, phi), swing_rate=w2)
+    recs = sim.run(settle)
+    if sim.status != OK or len(recs) < settle:
+        return MujocoPassive(sim.status, sim.message, records=recs)
+    tail = np.array([r.section for r in recs[-4:]])
+    z = tail.mean(axis=0)
+    period = float(np.mean([r.step_time for r in recs[-4:]]))
+    snap = sim.snapshot()
+    J = np.zeros((3, 3))
+    for i in range(3):
+        outs = []
+        for sgn in (1.0, -1.0):
+            sim.restore(snap)
+            dz = np.zeros(3)
+            dz[i] = sgn * eps[i]
+            perturb_section(sim, dz)
+            rec = sim.run_to_impact()
+            if rec is None:
+                return MujocoPassive(sim.status, sim.message, z, period, records=recs)
+            outs.append(rec.section)
+        J[:, i] = (outs[0] - outs[1]) / (2 * eps[i])
+    eig = np.linalg.eigvals(J)
+    eig = eig[np.argsort(-np.abs(eig))]
+    return MujocoPassive(OK, "", z, period, eig, J, recs)

@@ -190,6 +190,39 @@ def bias_closed_form(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> np.ndar
     return np.array([h1, h2])
 
 
+def dynamics_scalar(
+    p: BipedParams, t1: float, t2: float, d1: float, d2: float
+) -> tuple[float, float, float, float, float]:
+    """(M11, M12, M22, h1, h2) of (36) in plain floats (hot path of the ODE references).
+
+    The closed forms of shared/spec/asano.md extended by the legs' inertia J and a slope
+    (gravity tilted by gamma: the potential gains -g sin(gamma) x terms); tests check them
+    against the generic Jacobian form of ``mass_matrix`` / ``bias``.
+    """
+    m, mH, a, b, r, J = p.m, p.mH, p.a, p.b, p.r, p.J
+    l = a + b
+    K = m * (a - r) + (m + mH) * (l - r)
+    c1, s1 = math.cos(t1), math.sin(t1)
+    c2, s2 = math.cos(t2), math.sin(t2)
+    c12, s12 = math.cos(t1 - t2), math.sin(t1 - t2)
+    gc, gs = p.g * math.cos(p.slope), p.g * math.sin(p.slope)
+    M11 = (
+        m * ((a - r) ** 2 + r * r + 2 * r * (a - r) * c1)
+        + (m + mH) * ((l - r) ** 2 + r * r + 2 * r * (l - r) * c1)
+        + J
+    )
+    M12 = -m * b * (r * c2 + (l - r) * c12)
+    M22 = m * b * b + J
+    h1 = (
+        -r * K * s1 * d1 * d1
+        + m * b * (r * s2 - (l - r) * s12) * d2 * d2
+        - gc * K * s1
+        - gs * ((2 * m + mH) * r + K * c1)
+    )
+    h2 = m * b * ((l - r) * s12 * d1 * d1 + gc * s2 + gs * c2)
+    return M11, M12, M22, h1, h2
+
+
 # --- impact (38) -----------------------------------------------------------------------------
 
 
@@ -221,14 +254,18 @@ def _extended(p: BipedParams, th: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     return Me, contact_jac(3, t2), contact_jac(2, t1)
 
 
-def impact_map(p: BipedParams, hip_locked: bool = True) -> np.ndarray:
+def impact_map(
+    p: BipedParams, hip_locked: bool = True, theta_minus: np.ndarray | None = None
+) -> np.ndarray:
     """Xi of (38): post-impact [new stance, new swing] rates from pre-impact [stance, swing].
 
     Solves the impulse equations of the floating-base model: M_e (qd+ - qd-) = A^T Lambda with
     A qd+ = 0, A = rolling contact of the new foot (+ the hip lock S^T qd+ = 0 when hip_locked);
     the old stance foot leaves the ground without impulse. Relabelling included.
+    theta_minus: pre-impact posture [phi, -phi] (default [alpha, -alpha]); with
+    hip_locked=False this is the classic passive compass-gait impact (two momentum balances).
     """
-    th = impact_posture(p)
+    th = impact_posture(p) if theta_minus is None else np.asarray(theta_minus, dtype=float)
     Me, Jnew, _ = _extended(p, th)
     A = np.vstack([Jnew, [0.0, 0.0, 1.0, -1.0]]) if hip_locked else Jnew
     nc = A.shape[0]

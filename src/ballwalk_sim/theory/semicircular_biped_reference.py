@@ -50,21 +50,17 @@ def _linear_rhs(p: sb.BipedParams, tset: float):
 
 
 def _nonlinear_rhs(p: sb.BipedParams, tset: float):
-    e2 = np.array([0.0, 1.0])
+    alpha = p.alpha
 
-    def rhs(t: float, z: np.ndarray) -> np.ndarray:
-        th1, th1d = z
-        y, yd, ydd = (
-            sb.y_desired(p.alpha, tset, t),
-            sb.yd_desired(p.alpha, tset, t),
-            sb.ydd_desired(p.alpha, tset, t),
-        )
-        th = np.array([th1, th1 - y])
-        thd = np.array([th1d, th1d - yd])
-        M = sb.mass_matrix(p, th)
-        h = sb.bias(p, th, thd)
-        th1dd = (sb.ONES @ M @ e2 * ydd - sb.ONES @ h) / (sb.ONES @ M @ sb.ONES)
-        return np.array([th1d, th1dd])
+    def rhs(t: float, z: np.ndarray) -> list[float]:
+        th1, th1d = float(z[0]), float(z[1])
+        y = sb.y_desired(alpha, tset, t)
+        yd = sb.yd_desired(alpha, tset, t)
+        ydd = sb.ydd_desired(alpha, tset, t)
+        M11, M12, M22, h1, h2 = sb.dynamics_scalar(p, th1, th1 - y, th1d, th1d - yd)
+        # (1^T M 1) th1dd = (1^T M e2) yddot_d - 1^T h
+        th1dd = ((M12 + M22) * ydd - (h1 + h2)) / (M11 + 2 * M12 + M22)
+        return [th1d, th1dd]
 
     return rhs
 
