@@ -145,3 +145,15 @@ def test_restored_energy_is_affine_in_speed(M, l, I, t):
         z = expm(G * t) @ np.array([-p.alpha / 2, v, 1, 0, 0, 0])
         assert z[0] == pytest.approx(c.th0 + c.th1 * v, rel=1e-9, abs=1e-12)
         assert z[1] == pytest.approx(c.om0 + c.om1 * v, rel=1e-9, abs=1e-12)
+
+
+def test_batched_sweep_equals_pointwise_analytic():
+    grid = np.linspace(0.2, 2.0, 19)
+    for t, a in zip(grid, rw.analytic_sweep(P, grid)):
+        b = rw.analytic(P, float(t))
+        assert (a.valid, a.reason) == (b.valid, b.reason)
+        assert a.C1 == pytest.approx(b.C1, rel=1e-12)
+        assert a.C0 == pytest.approx(b.C0, rel=1e-12)
+        if b.qbar is not None:
+            assert a.qbar == pytest.approx(b.qbar, rel=1e-10, abs=1e-12)
+            assert a.vminus_eq == pytest.approx(b.vminus_eq, rel=1e-12)

@@ -169,6 +169,7 @@ class WheelSim:
         status, message = OK, ""
         rear_clear = False  # the rear spoke has left the floor since the last impact/start
         has_torso = self.has_torso
+        front_arr = [np.array([feet[(j - 1) % n]]) for j in range(n)]
         counter = 0
         while True:
             mujoco.mj_step1(m, d)
@@ -200,13 +201,14 @@ class WheelSim:
             pen = r - xpos[stance_foot, 2]
             if pen > max_pen:
                 max_pen = pen
+            rows = None
             if pending is None and xpos[front, 2] < r:
-                rows = active_contacts(m, d, np.array([front]), self.floor).get(front)
-                if rows:
-                    info = contact_info(m, d, rows[0], front)
-                    tau = crossing_time_back(info.dist, info.normal_speed, dt)
-                else:  # pragma: no cover - height test and collision always agree
-                    tau = 0.0
+                # candidate touch-down; the stance spoke is relabelled only once MuJoCo's
+                # collision reports the front foot on the floor
+                rows = active_contacts(m, d, front_arr[k], self.floor).get(front)
+            if rows:
+                info = contact_info(m, d, rows[0], front)
+                tau = crossing_time_back(info.dist, info.normal_speed, dt)
                 v_now = float(d.qvel[wheel_dof])
                 vminus = v_now - prev_acc * tau
                 t_cross = float(d.time) - tau

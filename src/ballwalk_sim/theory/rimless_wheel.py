@@ -322,6 +322,137 @@ def analytic(p: WheelParams, tset: float) -> AnalyticPrediction:
     return out(True, "", vm, qbar, tset + t_free)
 
 
+def analytic_sweep(p: WheelParams, tsets, samples: int = 32) -> list[AnalyticPrediction]:
+    """``analytic`` over a T_set grid at once: the same algebra, batched over the grid.
+
+    All matrix exponentials of the grid are taken together (batched Taylor scaling and
+    squaring with numpy), as are the existence checks; this is what an integration-free
+    stability analysis buys over a numeric sweep. Agrees with ``analytic`` to rounding.
+    """
+    pp = p.point_foot() if (p.foot_radius or p.wheel_inertia or p.slope) else p
+    T = np.asarray(tsets, dtype=float)
+    if T.ndim != 1 or not np.all(T > 0):
+        raise ValueError("T_set values must be positive")
+    n_t = T.size
+    al, h = pp.alpha, pp.alpha / 2
+    a = np.zeros((n_t, 6))
+    a[:, 0] = -h
+    a[:, 3], a[:, 4], a[:, 5] = 10 * al / T**3, -15 * al / T**4, 6 * al / T**5
+    ydd = np.stack([(k + 2) * (k + 1) * a[:, k + 2] * math.factorial(k) for k in range(4)], 1)
+    w2 = omega_hat(pp) ** 2
+    G = np.zeros((n_t, 11, 11))
+    G[:, 0, 1] = 1.0
+    G[:, 1, 0] = w2
+    G[:, 1, 2:6] = pp.I / total_inertia(pp) * ydd
+    for k in range(3):
+        G[:, 3 + k, 2 + k] = 1.0
+    G[:, 6, 0] = 1.0
+    for k in range(1, 5):
+        G[:, 6 + k, 5 + k] = 1.0
+    beta = np.maximum(1.0, np.max(np.abs(G[:, 1, 2:6]), axis=1) * T)
+    G[:, 1, 2:6] /= beta[:, None]
+    squarings = round(math.log2(samples))
+    X = G * (T / 2**squarings)[:, None, None]
+    norm = float(np.max(np.sum(np.abs(X), axis=1)))
+    sc = max(0, math.ceil(math.log2(norm * 8.0))) if norm > 0.125 else 0
+    X = X / 2.0**sc
+    eye = np.eye(11)
+    E = eye + X / 10.0
+    for k in range(9, 0, -1):
+        E = eye + np.matmul(X, E) / k
+    for _ in range(sc):
+        E = np.matmul(E, E)
+    powers = [E[:, :6, :6].copy()]  # Phi^(2^k): the [theta1, theta1_dot, m] block
+    for _ in range(squarings):
+        E = np.matmul(E, E)
+        powers.append(E[:, :6, :6])
+    qc = [(j + 1) * a[:, j + 1] for j in range(5)]
+    coef = np.stack(
+        [
+            (-1) ** k * sum(qc[j] * math.perm(j, k) * T ** (j - k) for j in range(k, 5))
+            for k in range(5)
+        ],
+        1,
+    )
+    row = np.einsum("nk,nkj->nj", coef, E[:, 6:11, :6])
+    j1, j0 = row[:, 1], -h * row[:, 0] + beta * row[:, 2]
+    th1, th0 = E[:, 0, 1], -h * E[:, 0, 0] + beta * E[:, 0, 2]
+    om1, om0 = E[:, 1, 1], -h * E[:, 1, 0] + beta * E[:, 1, 2]
+    R = rbar(pp)
+    kk = pp.I * w2
+    C1, C0 = kk * R * j1, kk * j0
+    C2 = 0.5 * total_inertia(pp) * (1.0 - epsilon(pp))
+    disc = C1**2 - 4 * C2 * C0
+    vm = (-C1 + np.sqrt(np.maximum(disc, 0.0))) / (2 * C2)
+    vp = R * vm
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qbar = R - C1 / (total_inertia(pp) * vp)
+    # existence along [0, T_set]: the exact sampled flow; first failing sample of each kind
+    z = np.zeros((n_t, 6, 1))
+    z[:, 0, 0], z[:, 1, 0], z[:, 2, 0] = -h, vp, beta
+    S = np.matmul(powers[0], z)  # samples 1 .. 2^k by doubling with Phi^(2^k)
+    for k in range(squarings):
+        S = np.concatenate([S, np.matmul(powers[k], S)], axis=2)
+    traj = np.transpose(S[:, :2, :], (2, 0, 1))  # (sample, T_set, [theta1, theta1_dot])
+    samples = 2**squarings
+    big = samples + 1
+
+    def first(cond: np.ndarray) -> list[int]:
+        hit = cond.any(axis=0)
+        return np.where(hit, np.argmax(cond, axis=0) + 1, big).tolist()
+
+    f_stop = first(traj[:, :, 1] <= 0)
+    f_back = first(traj[:, :, 0] <= -h)
+    f_early = first(traj[:-1, :, 0] >= h)
+    thT, omT = th0 + th1 * vp, om0 + om1 * vp
+    w = math.sqrt(w2)
+    A, B = (0.5 * (thT + omT / w)).tolist(), (0.5 * (thT - omT / w)).tolist()
+    thT_l, vm_l, q_l = thT.tolist(), vm.tolist(), qbar.tolist()
+    C1_l, C0_l, disc_l, T_l = C1.tolist(), C0.tolist(), disc.tolist(), T.tolist()
+    out = []
+    for n in range(n_t):
+        t, v = T_l[n], vm_l[n]
+        ok_root = disc_l[n] >= 0 and v > 0
+        reason, period = "", None
+        if disc_l[n] < 0:
+            reason = "no real root of (20): C1^2 - 4 C2 C0 < 0"
+        elif not v > 0:
+            reason = "no positive root of (20)"
+        else:
+            i, kind = min((f_stop[n], 0), (f_early[n], 1), (f_back[n], 2))
+            if i < big:
+                at = f"{i * t / samples:.3g}"
+                reason = (
+                    f"stance speed reaches zero at t = {at} s",
+                    f"impact posture reached before T_set (t = {at} s)",
+                    "wheel falls back before T_set",
+                )[kind]
+            elif thT_l[n] >= h:
+                period = t
+            elif A[n] <= 0 or thT_l[n] <= -h:
+                reason = "the impact posture is not reached after T_set (falls back)"
+            else:
+                x = (h + math.sqrt(max(h * h - 4 * A[n] * B[n], 0.0))) / (2 * A[n])
+                period = t + math.log(max(x, 1.0)) / w
+        vv = v if ok_root else None
+        out.append(
+            AnalyticPrediction(
+                t,
+                period is not None,
+                reason,
+                R,
+                C2,
+                C1_l[n],
+                C0_l[n],
+                vv,
+                None if vv is None else R * vv,
+                q_l[n] if ok_root else None,
+                period,
+            )
+        )
+    return out
+
+
 # --- reference numeric step maps (solve_ivp with events) --------------------------------
 
 

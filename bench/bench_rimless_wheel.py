@@ -1,0 +1,114 @@
+"""Rimless wheel benchmarks, printed as ratios against a baseline run alongside.
+
+1. The analytic Q-bar sweep (eqs. 20-22, 33 with the existence check; the 11 x 11 matrix
+   exponentials batched over the grid) against the nonlinear numeric sweep on the same grid
+   (solve_ivp step maps: own fixed point, finite-difference Q-bar, (34)-(35)). Target >= 1000x.
+2. MuJoCo throughput with the output-following controller and impact detection (physics
+   steps per second) against raw ``mj_step`` on the same model from the same state, same
+   number of steps. Target >= 0.5.
+
+Each timing is the best of ``--repeat`` interleaved runs (the machine is shared).
+Usage: python bench/bench_rimless_wheel.py [--grid 0.3:1.0:36] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: avoid thread contention
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import time
+
+import mujoco
+
+from ballwalk_sim.cli_common import parse_range
+from ballwalk_sim.control.rimless_wheel import load_controller_spec
+from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.walkers import rimless_wheel as W
+
+
+def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
+    plant = W.load()
+    p = W.wheel_params(plant)
+    pp = p.point_foot()
+    best_a, best_n, best_loop = float("inf"), float("inf"), float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(20):  # the analytic sweep is too fast to time once
+            rw.analytic_sweep(pp, grid)
+        best_a = min(best_a, (time.perf_counter() - t0) / 20)
+        t0 = time.perf_counter()
+        for _ in range(20):
+            for t in grid:
+                rw.analytic(pp, t)
+        best_loop = min(best_loop, (time.perf_counter() - t0) / 20)
+        t0 = time.perf_counter()
+        for t in grid:
+            rw.numeric(p, t, linear=False)
+        best_n = min(best_n, time.perf_counter() - t0)
+    return best_a, best_n, best_loop
+
+
+def throughput_ratio(tset: float, impacts: int, repeat: int) -> tuple[float, float, float]:
+    plant = W.load()
+    p = W.wheel_params(plant)
+    vplus = rw.numeric(p, tset, linear=False).vplus_eq
+    sim = W.build_sim(plant, load_controller_spec(None, tset=tset))
+    m = plant.model
+    best_c, best_r = float("inf"), float("inf")
+    n_steps = 0
+    for _ in range(repeat):
+        sim.set_post_impact(vplus)
+        t0 = time.perf_counter()
+        res = sim.run(impacts)
+        el = time.perf_counter() - t0
+        assert res.ok, res.message
+        n_steps = round(sim.data.time / m.opt.timestep)
+        best_c = min(best_c, el / n_steps)
+        sim.set_post_impact(vplus)
+        d = sim.data
+        d.ctrl[:] = 0.0
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            mujoco.mj_step(m, d)
+        best_r = min(best_r, (time.perf_counter() - t0) / n_steps)
+    return 1.0 / best_c, 1.0 / best_r, best_r / best_c
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", default="0.3:1.0:36", help="T_set grid START:STOP:N (s)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--impacts", type=int, default=4)
+    args = ap.parse_args()
+    grid = parse_range(args.grid)
+    a, n, loop = sweep_ratio(grid, args.repeat)
+    print(
+        f"Q-bar sweep over {len(grid)} T_set values: analytic {a * 1e3:.3f} ms (batched), "
+        f"nonlinear numeric {n * 1e3:.1f} ms -> analytic is {n / a:.0f}x faster "
+        "(target >= 1000x)"
+    )
+    print(f"  (analytic one T_set at a time: {loop * 1e3:.3f} ms, {n / loop:.0f}x)")
+    c, r, tr = throughput_ratio(0.7, args.impacts, args.repeat)
+    print(
+        f"MuJoCo throughput at T_set 0.7: controller + events {c:,.0f} steps/s, raw mj_step "
+        f"{r:,.0f} steps/s -> ratio {tr:.2f} (target >= 0.5)"
+    )
+    spec1 = load_controller_spec(None, {"period_steps": 1}, 0.7)
+    plant = W.load()
+    p = W.wheel_params(plant)
+    sim = W.build_sim(plant, spec1)
+    sim.set_post_impact(rw.numeric(p, 0.7, linear=False).vplus_eq)
+    t0 = time.perf_counter()
+    sim.run(2)
+    per = (time.perf_counter() - t0) / (sim.data.time / plant.model.opt.timestep)
+    print(
+        f"  (with the torque re-evaluated every physics step: {1 / per:,.0f} steps/s, "
+        f"ratio {(1 / per) / r:.2f})"
+    )
+
+
+if __name__ == "__main__":
+    main()
