@@ -36,19 +36,27 @@ PROBES = {"rimless-wheel": 2}
 
 def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
     opts = SCENARIO_OPTIONS.get(walker, {})
-    return [Scenario(walker, steps=steps, seed=i, noise_sigma=0.05, options=dict(opts))
-            for i in range(n)]
+    return [
+        Scenario(walker, steps=steps, seed=i, noise_sigma=0.05, options=dict(opts))
+        for i in range(n)
+    ]
 
 
 def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> tuple[float, list]:
     stats: dict[str, float] = {}
-    results = batch_mod.run_lockstep(scenarios, batch_mod.BATCH_WALKERS[scenarios[0].walker],
-                                     nthread=nthread, max_physics_steps=iters, stats=stats)
+    results = batch_mod.run_lockstep(
+        scenarios,
+        batch_mod.BATCH_WALKERS[scenarios[0].walker],
+        nthread=nthread,
+        max_physics_steps=iters,
+        stats=stats,
+    )
     return stats["physics_steps"] / stats["wall_s"], results
 
 
-def raw_rollout(model: mujoco.MjModel, n: int, nthread: int, iters: int,
-                state0: np.ndarray) -> float:
+def raw_rollout(
+    model: mujoco.MjModel, n: int, nthread: int, iters: int, state0: np.ndarray
+) -> float:
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     control = np.zeros((n, iters, model.nu))
     initial = np.tile(state0, (n, 1))
@@ -64,8 +72,9 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
     t0 = time.perf_counter()
     for s in scenarios:
         res = module.run_scenario(s)
-        t_end = res.steps[-1]["t_impact"] if res.steps and "t_impact" in res.steps[-1] else (
-            sim_time)
+        t_end = (
+            res.steps[-1]["t_impact"] if res.steps and "t_impact" in res.steps[-1] else (sim_time)
+        )
         steps += t_end / module.make_plant(s).model.opt.timestep
     return steps / (time.perf_counter() - t0)
 
@@ -78,8 +87,9 @@ def main() -> None:
     ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
     ap.add_argument("--walker", default=None)
     args = ap.parse_args()
-    names = [args.walker] if args.walker else [w for w in walkers.available()
-                                                 if batch_mod.supports(w)]
+    names = (
+        [args.walker] if args.walker else [w for w in walkers.available() if batch_mod.supports(w)]
+    )
     for name in names:
         if not batch_mod.supports(name):
             print(f"{name}: no lockstep batched path")
@@ -103,8 +113,10 @@ def main() -> None:
         print(f"  single-rollout path    {single:12.0f} steps/s")
         print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
         if probes:
-            print(f"  probe-normalised ratio {closed * (1 + probes) / raw:12.3f}   "
-                  f"({probes} forward probes per step in the controller)")
+            print(
+                f"  probe-normalised ratio {closed * (1 + probes) / raw:12.3f}   "
+                f"({probes} forward probes per step in the controller)"
+            )
         print(f"  speed-up vs single     {closed / single:12.2f}x")
 
 

@@ -79,3 +79,39 @@ def test_ray_matches_alone_batch_and_pool(ray_local, tmp_path):
     assert {
         read_record(tmp_path / "ray" / "results" / f"{s.key()}.json")["status"] for s in scenarios
     } == {"ok", "fall"}
+
+
+@pytest.mark.skipif(
+    "rimless-wheel" not in __import__("ballwalk_sim.walkers").walkers.available(),
+    reason="rimless wheel not installed",
+)
+def test_ray_rimless_wheel_matches_run_scenario(ray_local, tmp_path):
+    from ballwalk_sim import walkers
+
+    scenarios = [
+        Scenario(
+            "rimless-wheel",
+            steps=2,
+            seed=3,
+            noise_sigma=0.4,
+            push=Push(1, 0.2),
+            options={"tset": 0.7},
+        ),
+        Scenario(
+            "rimless-wheel", steps=2, seed=5, params={"torso_inertia": 1.2}, options={"tset": 0.9}
+        ),
+    ]
+    run_sweep(
+        _spec_with(scenarios),
+        tmp_path / "ray",
+        executor="ray",
+        batch_size=2,
+        show_progress=False,
+        plots=False,
+    )
+    for s in scenarios:
+        ref = walkers.get("rimless-wheel").run_scenario(s)
+        rec = read_record(tmp_path / "ray" / "results" / f"{s.key()}.json")
+        assert rec["engine"] == "batch"
+        assert rec["status"] == ref.status
+        assert dumps(rec["steps"]) == dumps(ref.steps)

@@ -39,6 +39,8 @@ first physics step after impact number ``push.step``.
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -60,7 +62,6 @@ class VectorWalker(Protocol):
     models: list[mujoco.MjModel]
     noise_mask: np.ndarray
     push_body: int
-
 
     def initialize(self, batch: mjbatch.Batch) -> None: ...
 
@@ -147,11 +148,13 @@ def run_lockstep(
 
     nthread: MuJoCo batch threads (0: one per CPU; results do not depend on it).
     max_physics_steps: stop after this many lockstep iterations (benchmarks).
-    stats: if given, filled with 'physics_steps' (row-steps taken) and 'wall_s'.
+    stats: if given, filled with 'physics_steps' (row-steps taken), 'wall_s' and 'loop_s'
+        (the stepping loop, without building the plants).
     """
     t0 = time.perf_counter()
     walker = factory(scenarios)
     models = walker.models
+    t_setup = time.perf_counter()
     n = len(scenarios)
     batch = mjbatch.Batch(models[0], n, nthread=nthread, persistent=True)
     batch.set_models(list(models))
@@ -187,7 +190,7 @@ def run_lockstep(
             xfrc[fire, body, 0] = push_force[fire]
             pushed[fire] = True
         try:
-            batch.step(ids, stage=stage)
+            batch.step(None if ids.size == n else ids, stage=stage)
         except mjbatch.SimulationError as exc:
             bad = np.asarray(exc.ids, dtype=int)
             walker.abort(bad, batch.error(int(bad[0])) or str(exc))
@@ -204,6 +207,7 @@ def run_lockstep(
     if stats is not None:
         stats["physics_steps"] = float(row_steps)
         stats["wall_s"] = time.perf_counter() - t0
+        stats["loop_s"] = time.perf_counter() - t_setup
     return walker.results()
 
 
@@ -271,9 +275,6 @@ class RimlessWheelVector:
         self.rw = rw
         self.scenarios = list(scenarios)
         n = self.n = len(scenarios)
-        plants = [rw.make_plant(s) for s in scenarios]
-        self.models = [p.model for p in plants]
-        m = self.models[0]
         passive = {bool(s.options.get("passive", False)) for s in scenarios}
         if len(passive) > 1:
             raise ValueError("passive and actuated wheels cannot share a batch")
@@ -282,19 +283,34 @@ class RimlessWheelVector:
             load_controller_spec(s.controller, s.controller_overrides, s.options.get("tset"))
             for s in scenarios
         ]
+        self.specs = specs
+        # as walkers.rimless_wheel.run_scenario: the nominal plant (the controller's model),
+        # the plant (perturbed where params are given), the start speed of the nominal model
+        nominal: dict[str, Any] = {}
+        for s in scenarios:
+            key = json.dumps(s.options.get("model"))
+            if key not in nominal:
+                nominal[key] = rw.load(None, s.options.get("model"), self.passive)
+        self.nominal_plants = [nominal[json.dumps(s.options.get("model"))] for s in scenarios]
+        plants = [
+            rw.make_plant(s) if s.params else nom for s, nom in zip(scenarios, self.nominal_plants)
+        ]
+        self.plants = plants
+        self.models = [p.model for p in plants]
+        m = self.models[0]
         self.walker_periods = True
         self.period_steps = np.array([sp.period_steps for sp in specs], dtype=int)
         self.transient = np.array([getattr(sp, "transient", 0.0) for sp in specs])
         self.countdown = np.zeros(n, dtype=int)
         self.ncon = np.full(n, -1)  # contacts at the last torque evaluation
         # model error: the controller probes a nominal copy compiled from the unmodified file
-        self.use_nominal = np.array([bool(s.params) for s in scenarios])
-        self.nominal_models = [self.rw.make_plant(s.with_(params={})).model
-                               for s in scenarios]
+        self.use_nominal = np.array([bool(s.params) and not self.passive for s in scenarios])
         self.nominal_batch: mjbatch.Batch | None = None
         if self.use_nominal.any():
-            self.nominal_batch = mjbatch.Batch(self.nominal_models[0], n, nthread=0,
-                                               persistent=True)
+            self.nominal_models = [p.model for p in self.nominal_plants]
+            self.nominal_batch = mjbatch.Batch(
+                self.nominal_models[0], n, nthread=0, persistent=True
+            )
             self.nominal_batch.set_models(self.nominal_models)
         self.noise_mask = np.ones(m.nu)
         self.push_body = m.body("hub").id
@@ -330,16 +346,25 @@ class RimlessWheelVector:
 
         self._desired_of = []
         for sp, coeffs in zip(specs, a):
-            ns = SimpleNamespace(spec=sp, alpha=self.alpha, _c_pos=list(coeffs),
-                                 _c_vel=[(k + 1) * coeffs[k + 1] for k in range(5)],
-                                 _c_acc=[(k + 2) * (k + 1) * coeffs[k + 2] for k in range(4)])
+            ns = SimpleNamespace(
+                spec=sp,
+                alpha=self.alpha,
+                _c_pos=list(coeffs),
+                _c_vel=[(k + 1) * coeffs[k + 1] for k in range(5)],
+                _c_acc=[(k + 2) * (k + 1) * coeffs[k + 2] for k in range(4)],
+            )
             self._desired_of.append(MethodType(OutputFollowingController.desired, ns))
         self.nsteps = np.array([s.steps for s in scenarios])
-        self.v0 = [self._initial_speed(s, p) for s, p in zip(scenarios, wp)]
+        self.v0 = [self._initial_speed(i) for i in range(n)]
         # per-row loop state (WheelSim.run's locals)
         self.stance = np.zeros(n, dtype=int)
         self.t_impact = np.zeros(n)
         self.pending: list[dict | None] = [None] * n
+        self.pend = np.zeros(n, dtype=bool)
+        self._rows = np.arange(n)
+        self._false = np.zeros(n, dtype=bool)
+        self._next = (np.arange(self.n_spokes) + 1) % self.n_spokes
+        self._prev = (np.arange(self.n_spokes) - 1) % self.n_spokes
         self.max_track = np.zeros(n)
         self.last_error = np.zeros(n)
         self.max_pen = np.zeros(n)
@@ -357,8 +382,17 @@ class RimlessWheelVector:
         self.message = [""] * n
         self._data = mujoco.MjData(m)
 
-    def _initial_speed(self, scenario: Scenario, p: Any) -> float:
-        return float(self.rw.initial_speed(scenario, p))
+    def _initial_speed(self, i: int) -> float:
+        """run_scenario's start: the nominal model's fixed point (the plant's slope), + dv_plus."""
+        from dataclasses import replace
+
+        s, sp = self.scenarios[i], self.specs[i]
+        p_start = replace(
+            self.rw.wheel_params(self.nominal_plants[i]),
+            slope=self.rw.wheel_params(self.plants[i]).slope,
+        )
+        v = _start_speed_cached(p_start, sp.tset, self.passive)
+        return v + float(s.init_perturbation.get("dv_plus", 0.0))
 
     # --- the VectorWalker protocol ---------------------------------------------------------
 
@@ -366,11 +400,16 @@ class RimlessWheelVector:
         from ballwalk_sim.sim.rimless_wheel import WheelSim
 
         spec_state = mujoco.mjtState.mjSTATE_INTEGRATION
+        names = ("time", "qpos", "qvel", "qacc", "ctrl", "ncon", "geom_xpos", "xpos")
+        self._b = {name: batch.bind(name) for name in names}
+        self.batch_warning = batch.warning
+        if self.nominal_batch is not None:
+            self._nb = {name: self.nominal_batch.bind(name) for name in names}
         for i, s in enumerate(self.scenarios):
-            sim = self.rw.make_sim(s, plant_model=self.models[i]) if hasattr(
-                self.rw, "make_sim") else None
-            if sim is None:
-                raise ValueError("rimless wheel walker has no make_sim")
+            nominal = self.nominal_plants[i].model if self.use_nominal[i] else None
+            sim = self.rw.build_sim(
+                self.plants[i], self.specs[i], self.passive, s.noise_sigma, s.seed, nominal
+            )
             assert isinstance(sim, WheelSim)
             sim.set_post_impact(self.v0[i], stance=0)
             row = np.empty(batch.nstate)
@@ -394,11 +433,14 @@ class RimlessWheelVector:
         yd = s**2 * (cv[:, 2] + s * (cv[:, 3] + s * cv[:, 4]))
         ydd = s * (ca[:, 1] + s * (ca[:, 2] + s * ca[:, 3]))
         done = s >= self.tset[ids]
-        return (np.where(done, self.alpha / 2, y), np.where(done, 0.0, yd),
-                np.where(done, 0.0, ydd))
+        return (
+            np.where(done, self.alpha / 2, y),
+            np.where(done, 0.0, yd),
+            np.where(done, 0.0, ydd),
+        )
 
     def output(self, batch: mjbatch.Batch, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        qpos, qvel = batch.bind("qpos")[ids], batch.bind("qvel")[ids]
+        qpos, qvel = self._b["qpos"][ids], self._b["qvel"][ids]
         phi = qpos[:, self.q_wheel]
         th1 = phi + self.stance[ids] * self.alpha
         th1 = th1 - 2 * math.pi * np.round(th1 / (2 * math.pi))
@@ -411,7 +453,7 @@ class RimlessWheelVector:
         A row holds its torque for ``period_steps`` physics steps, except within
         ``transient`` s after an impact, where it is recomputed every step.
         """
-        nu = batch.bind("ctrl").shape[1]
+        nu = self._b["ctrl"].shape[1]
         if self.passive or len(ids) == 0:
             return ids, np.zeros((len(ids), nu))
         rows, u = self._torque(batch, ids)
@@ -420,10 +462,10 @@ class RimlessWheelVector:
         return rows, u
 
     def _torque(self, batch: mjbatch.Batch, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        nu = batch.bind("ctrl").shape[1]
-        t = batch.bind("time")[ids]
+        nu = self._b["ctrl"].shape[1]
+        t = self._b["time"][ids]
         s = t - self.t_impact[ids]
-        ncon = batch.bind("ncon")[ids]
+        ncon = self._b["ncon"][ids]
         hold = (self.countdown[ids] > 0) & (s > self.transient[ids]) & (ncon == self.ncon[ids])
         self.countdown[ids[hold]] -= 1
         rows = ids[~hold]
@@ -438,13 +480,14 @@ class RimlessWheelVector:
         self.last_error[rows] = np.abs(yd - y)
         self.ncon[rows] = ncon[~hold]
         target = -(yd_ddot + self.kd[rows] * (yd_dot - y_dot) + self.kp[rows] * (yd - y))
-        u0 = batch.bind("ctrl")[rows, 0].copy()  # the torque held so far (noise included)
+        u0 = self._b["ctrl"][rows, 0].copy()  # the torque held so far (noise included)
         a0, a1 = self._probes(batch, rows, u0)
         self.countdown[rows] = self.period_steps[rows] - 1
         return rows, (u0 + (target - a0) / a1)[:, None]
 
-    def _probes(self, batch: mjbatch.Batch, rows: np.ndarray,
-                u0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _probes(
+        self, batch: mjbatch.Batch, rows: np.ndarray, u0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Torso acceleration at the held torque u0 and its change for u0 + 1 N m: two forward
         passes, on the plant's own rows or, for a perturbed plant, on the nominal model."""
         i = self.i_torso
@@ -457,8 +500,9 @@ class RimlessWheelVector:
                 continue
             if b is not batch:
                 for name in ("qpos", "qvel", "time"):
-                    b.bind(name)[r] = batch.bind(name)[r]
-            ctrl, qacc = b.bind("ctrl"), b.bind("qacc")
+                    self._nb[name][r] = self._b[name][r]
+            bound = self._b if b is batch else self._nb
+            ctrl, qacc = bound["ctrl"], bound["qacc"]
             ctrl[r, 0] = u0[sel]
             b.forward(r)
             a0[sel] = qacc[r, i]
@@ -476,7 +520,7 @@ class RimlessWheelVector:
 
     def after_step(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
         """The acceleration of the step just taken, then the events of the new state."""
-        self.prev_acc[ids] = batch.bind("qacc")[ids, self.i_wheel]
+        self.prev_acc[ids] = self._b["qacc"][ids, self.i_wheel]
         return self._events(batch, ids)
 
     def _events(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
@@ -486,34 +530,27 @@ class RimlessWheelVector:
 
         cfg = self.cfg
         self.counter[ids] += 1
-        t = batch.bind("time")[ids]
-        w = batch.bind("qvel")[ids, self.i_wheel]
-        phi = batch.bind("qpos")[ids, self.q_wheel]
-        gx = batch.bind("geom_xpos")[ids][:, self.feet]  # (k, n_spokes, 3) foot centres
+        t = self._b["time"][ids]
+        w = self._b["qvel"][ids, self.i_wheel]
+        fz = self._b["geom_xpos"][ids[:, None], self.feet, 2]  # (k, n_spokes) foot heights
         r = self.radius[ids]
-        rows = np.arange(len(ids))
-        k = self.stance[ids]
-        fz = gx[:, :, 2]
         below = fz < r[:, None]  # sphere-plane contact test with zero margin
-        check = self.counter[ids] % 64 == 0
-        warn = np.zeros(len(ids), dtype=bool)
-        low = np.zeros(len(ids), dtype=bool)
-        stalled = np.zeros(len(ids), dtype=bool)
-        if check.any():
-            warn = check & (batch.warning[ids, :, 1].sum(axis=1) > 0)
-            low = check & (batch.bind("xpos")[ids][:, self.hub, 2] < self.hub_min[ids])
-            stalled = check & (t - self.t_stance_start[ids] > cfg.max_stance_time)
+        rows = self._rows[: len(ids)]
+        k = self.stance[ids]
         bad = ~np.isfinite(w)
-        rear_on = below[rows, (k + 1) % self.n_spokes]
-        pend = np.array([self.pending[i] is not None for i in ids], dtype=bool)
+        rear_on = below[rows, self._next[k]]
+        pend = self.pend[ids]
         rolled_back = rear_on & self.rear_clear[ids] & ~pend
-        failed = bad | warn | low | stalled | rolled_back
-        clear = ids[~rear_on & ~failed]
-        self.rear_clear[clear] = True
-        pen = r - fz[rows, k]
-        self.max_pen[ids] = np.where(failed, self.max_pen[ids],
-                                     np.maximum(self.max_pen[ids], pen))
-        impact = ~failed & ~pend & below[rows, (k - 1) % self.n_spokes]
+        failed = bad | rolled_back
+        warn = low = stalled = self._false[: len(ids)]
+        if self.counter[ids[0]] % 64 == 0:  # rows step together: one counter for all
+            warn = self.batch_warning[ids, :, 1].sum(axis=1) > 0
+            low = self._b["xpos"][ids, self.hub, 2] < self.hub_min[ids]
+            stalled = t - self.t_stance_start[ids] > cfg.max_stance_time
+            failed = failed | warn | low | stalled
+        self.rear_clear[ids[~rear_on & ~failed]] = True
+        self.max_pen[ids] = np.maximum(self.max_pen[ids], r - fz[rows, k])
+        impact = ~failed & ~pend & below[rows, self._prev[k]]
         done = np.zeros(len(ids), dtype=bool)
         for j in np.flatnonzero(failed | impact | pend):
             i = int(ids[j])
@@ -528,10 +565,13 @@ class RimlessWheelVector:
             elif rolled_back[j]:
                 self._end(i, FALL, f"rolled back onto the rear spoke at t = {t[j]:.4f} s")
             elif impact[j]:
-                slip = self._impact(batch, i, int(k[j]), float(w[j]), gx[j], float(phi[j]))
+                gx = self._b["geom_xpos"][i, self.feet]
+                phi = float(self._b["qpos"][i, self.q_wheel])
+                slip = self._impact(batch, i, int(k[j]), float(w[j]), gx, phi)
                 if slip is not None:
-                    self._end(i, SLIP, f"stance foot slipped {slip:.4g} m in step "
-                                       f"{len(self.records[i])}")
+                    self._end(
+                        i, SLIP, f"stance foot slipped {slip:.4g} m in step {len(self.records[i])}"
+                    )
             else:
                 p = self.pending[i]
                 if fz[j, p["old_foot_index"]] >= r[j] and t[j] - p["t_impact"] >= cfg.settle:
@@ -542,14 +582,16 @@ class RimlessWheelVector:
                     rec["ratio"] = vplus / rec["vminus"] if rec["vminus"] else math.nan
                     self.records[i].append(rec)
                     self.pending[i] = None
+                    self.pend[i] = False
                     self.count[i] = len(self.records[i])
                     if self.count[i] >= self.nsteps[i]:
                         self._end(i, None, "")
             done[j] = self._ended(i)
         return done
 
-    def _impact(self, batch: mjbatch.Batch, i: int, k: int, w: float, gx: np.ndarray,
-                phi: float) -> float | None:
+    def _impact(
+        self, batch: mjbatch.Batch, i: int, k: int, w: float, gx: np.ndarray, phi: float
+    ) -> float | None:
         """Touch-down of the front spoke in row i: the pending record, relabelling; returns
         the stance-foot slip if it exceeds the limit (the row then ends), else None."""
         from ballwalk_sim.sim.events import active_contacts, contact_info, crossing_time_back
@@ -572,6 +614,7 @@ class RimlessWheelVector:
         mujoco.mj_energyVel(m, d)
         th1 = phi + k * self.alpha
         th1 -= 2 * math.pi * round(th1 / (2 * math.pi))
+        self.pend[i] = True
         self.pending[i] = {
             "t_impact": t_cross,
             "vminus": vminus,
@@ -608,13 +651,31 @@ class RimlessWheelVector:
         from ballwalk_sim.sim.rimless_wheel import summarize
 
         out = []
-        for i, s in enumerate(self.scenarios):
-            summary = self.rw.rollout_summary(s, self.records[i]) if hasattr(
-                self.rw, "rollout_summary") else summarize(self.records[i])
-            out.append(RolloutResult("rimless-wheel", self.status[i], self.message[i],
-                                     self.records[i], summary))
+        for i in range(self.n):
+            details = self.records[i]
+            steps = [{k: r[k] for k in ("t_impact", "vminus", "vplus")} for r in details]
+            summary = {
+                **summarize(details),
+                "tset": self.specs[i].tset,
+                "passive": self.passive,
+                "vplus_start": self.v0[i],
+                "details": details,
+            }
+            out.append(
+                RolloutResult("rimless-wheel", self.status[i], self.message[i], steps, summary)
+            )
         return out
 
 
 OK_STATUS = "ok"
+
+
+@functools.lru_cache(maxsize=64)
+def _start_speed_cached(p: Any, tset: float, passive: bool) -> float:
+    """The walker's start speed (a nonlinear-reference fixed point: worth caching)."""
+    from ballwalk_sim.walkers import rimless_wheel as rw
+
+    return float(rw.start_speed(p, tset, passive))
+
+
 _OWN_HOOKS["rimless-wheel"] = RimlessWheelVector
