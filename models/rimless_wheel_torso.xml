@@ -25,6 +25,16 @@
   solref = (4e-4, 10) = (2 timestep, overdamped: default contacts make the impact last ~40 ms
   and dampratio 1 bounces), solimp = (0.9, 0.9999, 1e-5, 0.5, 2) (stiff almost at once).
   Only feet collide, and only with the floor. Measured by tests/test_rimless_mujoco.py.
+
+  Measured at T_set = 0.7 s against the nonlinear reference of this geometry (mean impact
+  ratio v+/v- vs its R-bar, limit-cycle v-, finite-difference Q-bar; mujoco 4.0.1):
+    these settings                               ratio +0.06 %  v- -0.024 %  Q-bar +0.0004
+    foot radius 0.002 m                          ratio +0.03 %  v- -0.028 %  Q-bar -0.0003
+    friction 1.0                                 ratio +0.06 %  v- -0.025 %  Q-bar +0.0001
+    MuJoCo default solimp (0.9 0.95 0.001)       ratio +0.10 %  v- -0.028 %  Q-bar +0.0001
+    timestep 1e-3 (solref 2e-3 10)               ratio +38 % (impact spread over ms) v- -0.13 %
+    default solref 0.02 1 + default solimp       ratio +24 % (impact lasts ~40 ms) Q-bar -0.012
+    dampratio 1                                  the stance foot slips (status 'slip')
 -->
 <mujoco model="rimless_wheel_torso">
   <compiler angle="radian" autolimits="true"/>
