@@ -1,0 +1,147 @@
+"""Semicircular-foot biped in MuJoCo against the nonlinear reference of the same geometry,
+passive compass gait, parameters, CLI contract and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ballwalk_sim import cli
+from ballwalk_sim.sim.scenario import Push, Scenario
+from ballwalk_sim.theory import compass_gait as cg
+from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.walkers import semicircular_biped as W
+from ballwalk_sim.walkers.semicircular_biped_params import PARAMETERS, params_from_model
+
+CHECK = (0.5, 0.7, 0.9)
+
+
+def test_parameters_read_back_from_the_mjcf_and_overrides_round_trip() -> None:
+    plant = W.load()
+    p = params_from_model(plant.model)
+    assert (p.m, p.mH, p.a, p.b, p.r, p.alpha, p.slope) == pytest.approx(
+        (5.0, 10.0, 0.5, 0.5, 0.2, 0.2, 0.0)
+    )
+    over = {
+        "a": 0.6,
+        "b": 0.45,
+        "foot_radius": 0.1,
+        "alpha": 0.25,
+        "leg_mass": 4.0,
+        "hip_mass": 12.0,
+        "slope": 0.03,
+    }
+    q = params_from_model(W.load(over).model)
+    assert (q.a, q.b, q.r, q.alpha, q.m, q.mH, q.slope) == pytest.approx(
+        (0.6, 0.45, 0.1, 0.25, 4.0, 12.0, 0.03)
+    )
+    assert set(PARAMETERS) >= {"leg_mass", "hip_mass", "a", "b", "foot_radius", "alpha", "slope"}
+
+
+@pytest.fixture(scope="module")
+def table() -> dict[float, tuple[dict, dict]]:
+    nominal = W.load()
+    return {t: W.stability_row(nominal, t, with_mujoco=True) for t in CHECK}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tset", CHECK)
+def test_mujoco_matches_the_nonlinear_reference(table, tset: float) -> None:
+    """Finite-difference Q-bar within 0.003, equilibrium speed within 0.2 %, every impact's
+    v+/v- within 0.2 % of xi1 (issue 5)."""
+    row, extra = table[tset]
+    assert extra["mujoco_status"] == "ok", extra["mujoco_message"]
+    assert abs(row["qbar_mujoco"] - row["qbar_nonlinear"]) < 0.003
+    assert row["vminus_eq_mujoco"] == pytest.approx(row["vminus_eq_nonlinear"], rel=2e-3)
+    for ratio in extra["ratios_mujoco"]:
+        assert ratio == pytest.approx(row["rbar"], rel=2e-3)
+    assert row["rbar_mujoco"] == pytest.approx(row["rbar"], rel=2e-3)
+
+
+@pytest.mark.slow
+def test_passive_mujoco_settles_on_the_hybrid_model_cycle() -> None:
+    """u = 0, feet r = 5 mm, slope 3 degrees: MuJoCo's fixed point and period within 1 % of the
+    hybrid-ODE compass gait with the same feet; its step map is a contraction there."""
+    pas = W.passive_check(settle=6)
+    assert pas["status"] == "ok", pas["message"]
+    assert np.allclose(pas["mujoco_z"], pas["model_z"], rtol=0.01)
+    assert pas["mujoco_period"] == pytest.approx(pas["model_period"], rel=0.01)
+    mags = [np.hypot(*e) for e in pas["mujoco_eigenvalues"]]
+    assert max(mags) < 1.0
+    ref_mags = [np.hypot(*e) for e in pas["model_eigenvalues"]]
+    assert mags[0] == pytest.approx(ref_mags[0], abs=0.05)
+    # the sections settle: the last steps agree to a fraction of a percent
+    last = np.array(pas["mujoco_sections"][-3:])
+    assert np.ptp(last, axis=0).max() < 5e-3
+
+
+def test_passive_hybrid_model_is_stable_for_small_feet() -> None:
+    p = sb.BipedParams(r=0.005, slope=0.0524, J=1e-4)
+    g = cg.fixed_point(p, np.array(W.PASSIVE_GUESS))
+    assert g.stable and g.period == pytest.approx(0.734, abs=0.01)
+
+
+def test_rollout_is_bit_reproducible_with_noise_and_push() -> None:
+    sc = Scenario(walker="biped", steps=3, seed=7, noise_sigma=0.5, push=Push(1, 0.5))
+    a = W.run_scenario(sc)
+    b = W.run_scenario(sc)
+    assert a.status == "ok" and a.steps == b.steps
+    c = W.run_scenario(sc.with_(seed=8))
+    assert c.steps != a.steps
+
+
+def test_a_large_push_is_a_status_not_an_exception() -> None:
+    res = W.run_scenario(Scenario(walker="biped", steps=4, push=Push(1, -60.0)))
+    assert res.status in ("fall", "diverged", "slip")
+    assert res.message
+
+
+def _run(capsys, argv: list[str]) -> tuple[int, str, str]:
+    code = cli.main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_rollout_json_contract(capsys) -> None:
+    code, out, _ = _run(capsys, ["rollout", "biped", "--steps", "4", "--json"])
+    assert code == 0
+    obj = json.loads(out)
+    assert obj["status"] == "ok"
+    assert obj["period"] == pytest.approx(1.037, rel=5e-3)
+    assert len(obj["steps"]) == 4
+    for s in obj["steps"]:
+        assert set(s) == {"t_impact", "theta_plus", "thetadot_plus"}
+        # just after the impact the new stance leg is at -alpha, the swing leg at +alpha
+        assert s["theta_plus"] == pytest.approx([-0.2, 0.2], abs=2e-3)
+        assert s["thetadot_plus"][0] == pytest.approx(s["thetadot_plus"][1], rel=5e-3)
+
+
+def test_stability_json_rows(capsys) -> None:
+    code, out, _ = _run(capsys, ["stability", "biped", "--tset", "0.5:1.3:3", "--json"])
+    assert code == 0
+    rows = json.loads(out)["rows"]
+    assert [r["tset"] for r in rows] == pytest.approx([0.5, 0.9, 1.3])
+    for r in rows:
+        assert set(r) == set(W.ROW_KEYS)
+        assert "qbar_analytic_linear_inertia" in r
+    assert rows[0]["valid"] and not rows[2]["valid"]
+    assert rows[2]["qbar_analytic"] is None and rows[0]["qbar_mujoco"] is None
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["rollout", "biped", "--tset", "1.4"], "no biped gait"),
+        (["stability", "biped", "--tset", "1.3:1.5:2", "--json"], "no biped gait"),
+        (["rollout", "biped", "--param", "alpha=1.7"], "alpha"),
+        (["rollout", "biped", "--param", "foot_radius=1.5"], "foot_radius"),
+        (["rollout", "biped", "--param", "knee=1"], "unknown parameter"),
+        (["rollout", "biped", "--passive"], "slope"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle) -> None:
+    code, _out, err = _run(capsys, argv)
+    assert code == 2
+    assert needle in err and len(err.strip().splitlines()) == 1
