@@ -9,6 +9,7 @@ contact_dampratio (-, solref[1]).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import mujoco
@@ -558,6 +559,15 @@ def replace_point_foot(p: WheelParams) -> WheelParams:
     return replace(p, foot_radius=0.0)
 
 
+def _mujoco_deadbeat(table: list[dict], max_gap: float = 0.051) -> float | None:
+    """Zero of MuJoCo's finite-difference Q-bar by linear interpolation between grid points."""
+    pts = [(r["tset"], r["qbar_mujoco"]) for r in table if r["qbar_mujoco"] is not None]
+    for (t0, q0), (t1, q1) in itertools.pairwise(pts):
+        if q0 > 0 >= q1 and t1 - t0 <= max_gap:
+            return t0 + (t1 - t0) * q0 / (q0 - q1)
+    return None
+
+
 def validate(out_dir, quick: bool = False):
     """This walker's section of `ballwalk validate`: prediction vs MuJoCo, Fig. 4 and 5."""
     from pathlib import Path
@@ -584,8 +594,10 @@ def validate(out_dir, quick: bool = False):
         q1, q0 = rw.coefficients_by_quadrature(pp, t)
         row(f"C1 at T_set={t:g}", c.C1, q1, 1e-9, "rel", "J s/rad", "quadrature vs exponential")
         row(f"C0 at T_set={t:g}", c.C0, q0, 1e-9, "rel", "J", "quadrature vs exponential")
-    grid = [0.5, 0.7, 1.0] if quick else [0.35 + 0.05 * i for i in range(15)]
-    mj_grid = set(CHECK_TSETS) if quick else {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}
+    grid = [0.5, 0.7, 1.0] if quick else [round(0.35 + 0.05 * i, 10) for i in range(15)]
+    # full: MuJoCo also around the deadbeat T_set, to locate its own zero of Q-bar
+    mj_grid = set(CHECK_TSETS) if quick else {0.5, 0.6, 0.7, 0.75, 0.76, 0.77, 0.8, 0.9, 1.0}
+    grid = sorted(set(grid) | mj_grid)
     tsets = sorted(set(grid) | set(CHECK_TSETS))
     table, extras = [], []
     for t in tsets:
@@ -622,6 +634,17 @@ def validate(out_dir, quick: bool = False):
         )
     except (ValueError, TypeError):
         tdb = None
+    tdb_mj = _mujoco_deadbeat(table)
+    if tdb is not None and tdb_mj is not None:
+        row(
+            "deadbeat T_set (Q-bar = 0)",
+            tdb,
+            tdb_mj,
+            None,
+            "abs",
+            "s",
+            "analytic (33) vs MuJoCo (linear interpolation of its finite-difference Q-bar)",
+        )
     # MuJoCo against the nonlinear reference of the same geometry (and the paper's analytic)
     for r, e in zip(table, extras):
         t = r["tset"]
@@ -675,6 +698,25 @@ def validate(out_dir, quick: bool = False):
             "-",
             "paper analytic (33), point feet",
         )
+        pf = rw.numeric(pp, t, linear=False)
+        row(
+            f"limit-cycle v- at T_set={t:g}",
+            pf.vminus_eq,
+            r["vminus_eq_mujoco"],
+            None,
+            "rel",
+            "rad/s",
+            "paper nonlinear model (1), point feet",
+        )
+        row(
+            f"Q-bar at T_set={t:g}",
+            pf.qbar_fd,
+            r["qbar_mujoco"],
+            None,
+            "abs",
+            "-",
+            "paper nonlinear model (1), point feet, finite diff.",
+        )
     pas = passive_check(8 if quick else 15)
     row(
         f"passive v- on slope {PASSIVE_SLOPE:g} rad",
@@ -707,7 +749,8 @@ def validate(out_dir, quick: bool = False):
         f"R-bar (5) = {rw.rbar(pp):.6g}. MuJoCo model: sphere feet r = {p.foot_radius:g} m, "
         f"wheel inertia J = {p.wheel_inertia:g} kg m^2 (nonlinear reference includes both; "
         f"its R-bar = {rw.nonlinear_rbar(p):.6g}). "
-        + (f"Deadbeat T_set (analytic Q-bar = 0): {tdb:.6f} s. " if tdb else "")
+        + (f"Deadbeat T_set (analytic Q-bar = 0): {tdb:.6f} s" if tdb else "")
+        + (f"; MuJoCo: {tdb_mj:.4f} s. " if tdb_mj else ". ")
         + "Q-bar of the numeric models and MuJoCo by finite differences of the stance map at "
         "each model's own fixed point; (34)-(35) estimates are in stability.json and Fig. 4."
     )
