@@ -403,10 +403,16 @@ def ydd_desired(alpha: float, tset: float, t: float) -> float:
 
 # --- restored energy (42)-(46) by one augmented matrix exponential ----------------------------
 
-_NZ = 5  # z_k = tau^k/k! x for k = 0..4 (dy_d/dtau has degree 4)
-_NP = 8  # p_n = tau^n/n!, n = 0..7 (tau^k/k! yddot_d has degree k + 3)
+_NZ = 5  # z_k = tau^k x for k = 0..4 (dy_d/dtau has degree 4)
+_NP = 8  # p_n = sigma tau^n, n = 0..7 (tau^k yddot_d has degree k + 3)
 _DY_COEF = {2: 1.0, 3: -2.0, 4: 1.0}  # dy_d/dtau = 120 alpha (tau^2 - 2 tau^3 + tau^4)
 _DDY_COEF = {1: 1.0, 2: -3.0, 3: 2.0}  # yddot_d = 240 alpha / T^2 (tau - 3 tau^2 + 2 tau^3)
+
+
+def _sigma(p: BipedParams, tset: float) -> float:
+    """Scale of the polynomial basis: T * 240 alpha / T^2, so the generator stays O(1-10)
+    (a small norm keeps scipy's scaling-and-squaring cheap and accurate)."""
+    return 240.0 * p.alpha / float(tset)
 
 
 @dataclass(frozen=True)
@@ -426,9 +432,10 @@ class StancePropagator:
 def stance_propagator(p: BipedParams, tset: float, frac: float = 1.0) -> StancePropagator:
     """Exact (matrix-exponential) propagation of the linear closed loop to frac * T_set.
 
-    The product ydot_d(s) theta1(s) is integrated through the states z_k = tau^k/k! x(tau),
-    whose derivatives z_k' = z_{k-1} + T A z_k + T B tau^k/k! yddot_d are linear in
-    (z, p) with the polynomial basis p_n = tau^n/n! (Van Loan-type augmentation, no ODE solver).
+    In normalized time tau = t / T_set the product ydot_d theta1 is integrated through the
+    states z_k = tau^k x(tau), whose derivatives z_k' = k z_{k-1} + T A z_k + T B tau^k yddot_d
+    are linear in (z, p) with the monomial basis p_n = sigma tau^n (p_n' = n p_{n-1});
+    a Van Loan-type augmentation, no ODE solver.
     """
     A, B = closed_loop(p)
     T = float(tset)
@@ -438,40 +445,35 @@ def stance_propagator(p: BipedParams, tset: float, frac: float = 1.0) -> StanceP
     G = np.zeros((n, n))
     pidx = nz  # index of p_0
     iidx = nz + _NP  # accumulator
-    ddy_scale = 240.0 * p.alpha / T**2
     for k in range(_NZ):
         sl = slice(k * nx, (k + 1) * nx)
         G[sl, sl] = T * A
         if k > 0:
-            G[sl, (k - 1) * nx : k * nx] += np.eye(nx)
-        # T B tau^k/k! yddot_d(tau) = T B ddy_scale sum_j d_j tau^(j+k)/k!
+            G[sl, (k - 1) * nx : k * nx] += k * np.eye(nx)
+        # T B tau^k yddot_d(tau) = B sum_j d_j p_(j+k)
         for j, d in _DDY_COEF.items():
-            nn = j + k
-            G[sl, pidx + nn] += T * B * ddy_scale * d * math.factorial(nn) / math.factorial(k)
-        # accumulator: d I / d tau = (dy_d/dtau) theta1 = 120 alpha sum_k c_k k! e1 . z_k
+            G[sl, pidx + j + k] += B * d
+        # accumulator: d I / d tau = (dy_d/dtau) theta1 = 120 alpha sum_k c_k e1 . z_k
         if k in _DY_COEF:
-            G[iidx, k * nx] += 120.0 * p.alpha * _DY_COEF[k] * math.factorial(k)
+            G[iidx, k * nx] += 120.0 * p.alpha * _DY_COEF[k]
     for nn in range(1, _NP):
-        G[pidx + nn, pidx + nn - 1] = 1.0
+        G[pidx + nn, pidx + nn - 1] = float(nn)
     E = expm(G * frac)
-    Phi = E[:nx, :nx]
-    phi = E[:nx, pidx]
-    w = E[iidx, :nx]
-    w0 = float(E[iidx, pidx])
-    return StancePropagator(T, Phi, phi, w, w0)
+    sig = _sigma(p, T)
+    return StancePropagator(
+        T, E[:nx, :nx], E[:nx, pidx] * sig, E[iidx, :nx], float(E[iidx, pidx]) * sig
+    )
 
 
 def _small_generator(p: BipedParams, tset: float) -> np.ndarray:
-    """Generator of (x, p_0..p_7) in normalized time tau = t / T_set (x' = T A x + T B yddot)."""
+    """Generator of (x, p_0..p_7) in tau = t / T_set: x' = T A x + B sum_j d_j p_j."""
     A, B = closed_loop(p)
-    T = float(tset)
     G = np.zeros((4 + _NP, 4 + _NP))
-    G[:4, :4] = T * A
-    ddy_scale = 240.0 * p.alpha / T**2
+    G[:4, :4] = float(tset) * A
     for j, d in _DDY_COEF.items():
-        G[:4, 4 + j] += T * B * ddy_scale * d * math.factorial(j)
+        G[:4, 4 + j] += B * d
     for nn in range(1, _NP):
-        G[4 + nn, 4 + nn - 1] = 1.0
+        G[4 + nn, 4 + nn - 1] = float(nn)
     return G
 
 
@@ -484,7 +486,7 @@ def state_during_stance(p: BipedParams, tset: float, x0: np.ndarray, t: float) -
     """x(t) of the linear closed loop for 0 <= t <= T_set (closed form via expm)."""
     frac = min(max(t / tset, 0.0), 1.0)
     E = expm(_small_generator(p, tset) * frac)
-    return E[:4, :4] @ x0 + E[:4, 4]
+    return E[:4, :4] @ x0 + E[:4, 4] * _sigma(p, tset)
 
 
 @dataclass(frozen=True)
@@ -594,7 +596,7 @@ def linear_existence(
     if not x0[2] > 0:
         return False, "post-impact speed is not forward"
     step = _sample_step_matrix(p, tset, samples)
-    zk = np.concatenate([x0, [1.0], np.zeros(_NP - 1)])
+    zk = np.concatenate([x0, [_sigma(p, tset)], np.zeros(_NP - 1)])
     for k in range(1, samples + 1):
         zk = step @ zk
         xk = zk[:4]

@@ -1,0 +1,102 @@
+"""Semicircular-foot biped benchmarks, printed as ratios against a baseline run alongside.
+
+1. The analytic Q-bar sweep (C2, C1, C0 by one augmented matrix exponential per T_set, (22),
+   (33); with and without the integration-free existence check) against the nonlinear numeric
+   sweep on the same grid (solve_ivp step maps: own fixed point, finite-difference Q-bar,
+   (34)-(35)).
+2. MuJoCo throughput with the contact-aware output-following controller (two mj_forwardSkip
+   probes per step) and impact detection against raw ``mj_step`` on the same model, same
+   number of physics steps.
+
+Each timing is the best of ``--repeat`` runs (the machine is shared).
+Usage: python bench/bench_biped.py [--grid 0.3:1.1:17] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import math
+import time
+
+import mujoco
+
+from ballwalk_sim.cli_common import parse_range
+from ballwalk_sim.control.semicircular_biped import load_controller_spec
+from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_reference as ref
+from ballwalk_sim.walkers import semicircular_biped as W
+from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
+
+
+def analytic_qbar(p: sb.BipedParams, tset: float) -> float:
+    """(22) and (33) only: C2, C1, C0 from one matrix exponential, no existence check."""
+    c = sb.energy_coefficients(p, tset)
+    v = (-c.C1 + math.sqrt(c.C1**2 - 4 * c.C2_paper * c.C0)) / (2 * c.C2_paper)
+    return c.xi1 - c.C1 / (c.inertia_paper * c.xi1 * v)
+
+
+def best(fn, repeat: int) -> float:
+    out = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out = min(out, time.perf_counter() - t0)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--grid", default="0.3:1.1:17")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--physics-steps", type=int, default=20000)
+    args = ap.parse_args()
+    grid = parse_range(args.grid)
+    p = params_from_model(W.load().model)
+
+    t_q = best(lambda: [analytic_qbar(p, t) for t in grid], args.repeat)
+    t_a = best(lambda: [sb.predict(p, t) for t in grid], args.repeat)
+    t_n = best(lambda: [ref.reference(p, t, "nonlinear") for t in grid], 1)
+    print(f"grid: {len(grid)} T_set values")
+    print(
+        f"analytic Q-bar only        {t_q * 1e3:9.2f} ms   speed-up vs nonlinear {t_n / t_q:9.0f}x"
+    )
+    print(
+        f"analytic + existence check {t_a * 1e3:9.2f} ms   speed-up vs nonlinear {t_n / t_a:9.0f}x"
+    )
+    print(f"nonlinear numeric sweep    {t_n * 1e3:9.2f} ms")
+
+    n = args.physics_steps
+    plant = W.load()
+    spec = load_controller_spec(None, {"tset": 0.7})
+    sim = W.build_sim(plant, spec, p.alpha)
+    v0 = W.start_vminus(p, 0.7)
+
+    def controlled() -> None:
+        sim.start(sb.xi1_impulse(p) * v0)
+        for _ in range(n):
+            sim.step_physics()
+
+    raw_model = W.load().model
+    raw_data = mujoco.MjData(raw_model)
+
+    def raw() -> None:
+        sim.start(sb.xi1_impulse(p) * v0)
+        raw_data.qpos[:] = sim.d.qpos
+        raw_data.qvel[:] = sim.d.qvel
+        for _ in range(n):
+            mujoco.mj_step(raw_model, raw_data)
+
+    t_c = best(controlled, args.repeat)
+    t_r = best(raw, args.repeat)
+    print(f"MuJoCo with controller     {n / t_c:9.0f} steps/s")
+    print(f"MuJoCo raw mj_step         {n / t_r:9.0f} steps/s")
+    print(f"throughput ratio controlled/raw {t_r / t_c:.3f}")
+
+
+if __name__ == "__main__":
+    main()
