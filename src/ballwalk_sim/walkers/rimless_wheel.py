@@ -228,12 +228,13 @@ def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
                 f"passive walking needs a downhill slope (--param slope=...), got {p.slope}"
             )
         return rw.nonlinear_rbar(p) * rw.passive_fixed_point(p)
+    # the existence of the simulated gait is decided by the model of what MuJoCo simulates
+    # (nonlinear, MJCF geometry); the paper's analytic verdict is quoted when it agrees
     a = rw.analytic(p, tset)
-    if not a.valid:
-        raise NoGaitError(f"no gait at T_set = {tset:g} s: {a.reason}")
-    ref = rw.numeric(p, tset, linear=False, v_guess=a.vminus_eq)
+    ref = rw.numeric(p, tset, linear=False, v_guess=a.vminus_eq or 1.0)
     if not ref.valid or ref.vplus_eq is None:
-        raise NoGaitError(f"no gait at T_set = {tset:g} s (nonlinear reference): {ref.reason}")
+        why = ref.reason if a.valid else f"{a.reason}; nonlinear reference: {ref.reason}"
+        raise NoGaitError(f"no gait at T_set = {tset:g} s: {why}")
     return float(ref.vplus_eq)
 
 
@@ -340,7 +341,7 @@ def stability_row(
         "rbar_nonlinear": nl.rbar,
         "step_period_analytic": a.step_period,
     }
-    if with_mujoco and a.valid and nl.valid:
+    if with_mujoco and nl.valid:
         spec = load_controller_spec(controller, None, tset)
         sim = build_sim(
             plant or nominal, spec, nominal=nominal.model if plant is not None else None
