@@ -118,3 +118,17 @@ def test_model_error_plant_keeps_nominal_controller():
     # a heavier hub walks at a different speed; the controller still tracks y_d
     assert res.steps[-1]["vminus"] != pytest.approx(nominal.steps[-1]["vminus"], rel=1e-4)
     assert max(d["tracking_error"] for d in res.summary["details"]) < 1e-3
+
+
+def test_friction_demand_beyond_the_cone_ends_in_slip():
+    """T_set = 0.3 s needs |F_t/F_n| ~ 2.3 (> friction 1.5): MuJoCo reports 'slip'."""
+    plant = W.load()
+    p = W.wheel_params(plant)
+    ref = rw.numeric(p, 0.3, linear=False)
+    fn, ratio = rw.contact_demand(p, 0.3, ref.vplus_eq)
+    assert fn > 0 and ratio > W.PARAMETERS["friction"].read(plant.model)
+    res = W.run_scenario(Scenario(walker=W.NAME, steps=2, options={"tset": 0.3}))
+    assert res.status == "slip"
+    # within the cone (T_set = 0.7 s) the demand is modest
+    ref7 = rw.numeric(p, 0.7, linear=False)
+    assert rw.contact_demand(p, 0.7, ref7.vplus_eq)[1] < 0.5

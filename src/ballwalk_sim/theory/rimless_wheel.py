@@ -680,3 +680,42 @@ def coefficients_by_quadrature(p: WheelParams, tset: float) -> tuple[float, floa
     j0b, _ = quad(lambda s: ydot(s) * forced(s), 0.0, tset, **opts)
     k = p.I * w * w
     return k * R * j1, k * (j0a + j0b)
+
+
+def contact_demand(p: WheelParams, tset: float, vplus: float, n: int = 400) -> tuple[float, float]:
+    """(min normal force N, max friction ratio |F_t / F_n|) over one nonlinear stance.
+
+    Limits outside the paper's model (it pins the stance foot): a negative normal force
+    means the foot would lift off; the friction ratio is the friction coefficient the stance
+    needs. The ground reaction is M times the hub acceleration plus its weight (the torso's
+    centre of mass is at the hub; level ground or the slope's tilted gravity).
+    """
+    model = _Model(p, tset, linear=False)
+    h = p.alpha / 2
+
+    def rhs(t, x):
+        return [x[1], model.accel(t, x[0], x[1])]
+
+    def hit(t, x):
+        return x[0] - h
+
+    hit.terminal, hit.direction = True, 1.0
+    sol = solve_ivp(
+        rhs,
+        (0.0, 20.0),
+        [-h, vplus],
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-12,
+        events=hit,
+        dense_output=True,
+    )
+    ts = np.linspace(0.0, sol.t[-1], n)
+    th, om = sol.sol(ts)
+    acc = np.array([model.accel(t, a, b) for t, a, b in zip(ts, th, om)])
+    r, d = model.r, model.d
+    xdd = acc * (r + d * np.cos(th)) - d * np.sin(th) * om**2
+    zdd = -d * (np.sin(th) * acc + np.cos(th) * om**2)
+    gx, gz = p.g * math.sin(p.slope), -p.g * math.cos(p.slope)
+    fx, fz = p.M * (xdd - gx), p.M * (zdd - gz)
+    return float(fz.min()), float(np.max(np.abs(fx / fz)))

@@ -737,13 +737,33 @@ def validate(out_dir, quick: bool = False):
         "rad/s",
         "closed-form passive wheel, point feet",
     )
+    # limits outside the paper's model: friction demand and lift-off (nonlinear reference)
+    mu = PARAMETERS["friction"].read(nominal.model)
+    demand = {}
+    for t in (0.3, 0.35, 0.4, 0.5, 0.7, 1.0):
+        ref = rw.numeric(p, t, linear=False)
+        if ref.valid:
+            demand[t] = rw.contact_demand(p, t, ref.vplus_eq)
+    demand_txt = ", ".join(
+        f"{t:g} s: {fr:.2f} (min normal force {fn:.1f} N)" for t, (fn, fr) in demand.items()
+    )
     figs = [
         plot_fig4(table, extras, out_dir / "fig4_qbar_vs_tset.png"),
         plot_fig5(table, extras, out_dir / "fig5_vminus_vs_tset.png"),
     ]
     write_json_atomic(
         out_dir / "stability.json",
-        {"rows": table, "extras": extras, "deadbeat_tset_analytic": tdb, "passive": pas},
+        {
+            "rows": table,
+            "extras": extras,
+            "deadbeat_tset_analytic": tdb,
+            "deadbeat_tset_mujoco": tdb_mj,
+            "passive": pas,
+            "contact_demand": {
+                str(t): {"min_normal_force": fn, "friction_ratio": fr}
+                for t, (fn, fr) in demand.items()
+            },
+        },
     )
     notes = (
         f"Paper's model: M = {pp.M:g} kg, l = {pp.l:g} m, I = {pp.I:g} kg m^2, 8 spokes; "
@@ -753,7 +773,10 @@ def validate(out_dir, quick: bool = False):
         + (f"Deadbeat T_set (analytic Q-bar = 0): {tdb:.6f} s" if tdb else "")
         + (f"; MuJoCo: {tdb_mj:.4f} s. " if tdb_mj else ". ")
         + "Q-bar of the numeric models and MuJoCo by finite differences of the stance map at "
-        "each model's own fixed point; (34)-(35) estimates are in stability.json and Fig. 4."
+        "each model's own fixed point; (34)-(35) estimates are in stability.json and Fig. 4 "
+        "(biased by the finite perturbation, 0/0 near deadbeat). Friction demand "
+        f"max |F_t/F_n| of the reference gait (MuJoCo friction {mu:g}; a larger demand ends "
+        f"in status 'slip'): {demand_txt}."
     )
     return ValidationSection(
         NAME, "Rimless wheel with torso (Asano, sections II-IV)", rows, figs, [], notes
