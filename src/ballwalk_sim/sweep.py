@@ -519,12 +519,53 @@ def _derived_metrics(rec: Record, manifest: dict[str, Any]) -> dict[str, Any]:
     else:
         out["qbar_measured"] = qbar_from_steps(rec.get("steps") or [], summary)
     predicted_key = compare.get("predicted") or "qbar_analytic"
-    out["qbar_predicted"] = summary.get(predicted_key)
+    predicted = summary.get(predicted_key)
+    if predicted is None and rec.get("scenario"):
+        predicted = predicted_qbar(rec["scenario"])
+    out["qbar_predicted"] = predicted
     return out
 
 
-def qbar_from_steps(steps: list[dict[str, Any]], summary: dict[str, Any]) -> float | None:
-    """Q-bar measured from a rollout's pre-impact speeds (None when it cannot be read)."""
+def predicted_qbar(scenario: dict[str, Any]) -> float | None:
+    """The theory's Q-bar for a scenario where the walker has one (rimless wheel: the paper's
+    analytic (33) for the nominal model at the scenario's T_set), else None."""
+    if scenario.get("walker") != "rimless-wheel" or scenario.get("options", {}).get("passive"):
+        return None
+    from ballwalk_sim.control.rimless_wheel import load_controller_spec
+
+    options = scenario.get("options", {})
+    try:
+        spec = load_controller_spec(
+            scenario.get("controller"), scenario.get("controller_overrides"), options.get("tset")
+        )
+    except BallwalkError:
+        return None
+    return _rimless_qbar(options.get("model"), spec.tset)
+
+
+_QBAR_CACHE: dict[tuple[Any, float], float | None] = {}
+
+
+def _rimless_qbar(model: str | None, tset: float) -> float | None:
+    key = (model, float(tset))
+    if key not in _QBAR_CACHE:
+        from ballwalk_sim.theory.rimless_wheel import analytic
+        from ballwalk_sim.walkers import rimless_wheel as rw
+
+        p = rw.wheel_params(rw.load(None, model)).point_foot()
+        a = analytic(p, float(tset))
+        _QBAR_CACHE[key] = a.qbar if a.valid else None
+    return _QBAR_CACHE[key]
+
+
+def qbar_from_steps(
+    steps: list[dict[str, Any]], summary: dict[str, Any], min_deviation: float = 2e-3
+) -> float | None:
+    """Q-bar measured from a rollout's pre-impact speeds (None when it cannot be read).
+
+    min_deviation: the largest early deviation from the limit (rad/s) must exceed this, or
+    the ratio of two round-off-sized numbers would be read as a multiplier.
+    """
     vm = [s.get("vminus") for s in steps]
     if len(vm) < 6 or any(v is None for v in vm):
         return None
@@ -532,8 +573,8 @@ def qbar_from_steps(steps: list[dict[str, Any]], summary: dict[str, Any]) -> flo
     v_star = float(np.mean(vm[-3:]))
     dev = vm - v_star
     scale = float(np.max(np.abs(dev[:-3]))) if len(dev) > 3 else 0.0
-    if not math.isfinite(scale) or scale < 1e-6 * max(1.0, abs(v_star)):
-        return None
+    if not math.isfinite(scale) or scale < min_deviation:
+        return None  # no clear perturbation to watch decay (e.g. a start on the fixed point)
     ratios = []
     for k in range(len(dev) - 4):
         if abs(dev[k]) > 0.05 * scale and abs(dev[k]) > 1e-9:
@@ -787,6 +828,51 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
     p.set_defaults(handler=_cmd_sweep)
+    f = top.add_parser("floquet", help="Floquet multipliers of a MuJoCo limit cycle (Poincare)")
+    f.add_argument("walker", choices=("rimless-wheel",), help="walker")
+    f.add_argument("--tset", type=float, default=0.7, help="T_set of the quintic (s)")
+    f.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="plant parameter override (model error; the controller keeps nominal)",
+    )
+    f.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    f.set_defaults(handler=_cmd_floquet)
+
+
+def _cmd_floquet(args: argparse.Namespace) -> int:
+    from ballwalk_sim.analysis.poincare import rimless_wheel_floquet
+    from ballwalk_sim.cli_common import format_table, print_json
+    from ballwalk_sim.plant import parse_param_overrides
+
+    scenario = Scenario(
+        args.walker, params=parse_param_overrides(args.param), options={"tset": args.tset}
+    )
+    res = rimless_wheel_floquet(scenario)
+    out = res.to_dict()
+    if args.json:
+        print_json(out)
+        return 0
+    pred = res.extra["prediction"]
+    rows = []
+    for i, m in enumerate(res.multipliers):
+        theory = pred["multipliers"][i] if i < len(pred["multipliers"]) else None
+        rows.append([i, float(m.real), float(m.imag), float(abs(m)), theory])
+    print(
+        f"{args.walker} T_set = {args.tset:g} s: MuJoCo return map at theta1 = "
+        f"{res.extra['theta_s']:.4g} rad ({', '.join(res.labels)}); residual "
+        f"{res.residual:.2g}, finite-difference change of the multipliers "
+        f"{res.extra['multipliers_fd_change']:.2g}"
+    )
+    print(format_table(["#", "real", "imag", "abs", "theory"], rows))
+    lam_nl = pred.get("lambda_nonlinear")
+    print(
+        f"lambda = Q-bar R-bar: analytic {pred['lambda_analytic']:.6g}, nonlinear reference "
+        f"{lam_nl if lam_nl is None else f'{lam_nl:.6g}'}"
+    )
+    return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

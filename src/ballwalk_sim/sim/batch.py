@@ -601,11 +601,10 @@ class RimlessWheelVector:
         front = (k - 1) % self.n_spokes
         foot = int(self.feet[front])
         found = active_contacts(m, d, np.array([foot]), self.floor).get(foot)
-        if found:
-            info = contact_info(m, d, found[0], foot)
-            tau = crossing_time_back(info.dist, info.normal_speed, float(self.dt[i]))
-        else:
-            tau = 0.0
+        if not found:  # relabel only once MuJoCo's collision reports the foot on the floor
+            return None
+        info = contact_info(m, d, found[0], foot)
+        tau = crossing_time_back(info.dist, info.normal_speed, float(self.dt[i]))
         vminus = w - self.prev_acc[i] * tau
         t_cross = float(d.time) - tau
         r = float(self.radius[i])
