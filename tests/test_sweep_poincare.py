@@ -56,3 +56,25 @@ def test_scalar_walker_map_deadbeat_and_rate():
 def test_fixed_point_failure_is_no_gait():
     with pytest.raises(NoGaitError):
         fixed_point(lambda x: np.array([math.nan]), [1.0])
+
+
+@pytest.mark.slow
+def test_rimless_wheel_floquet_from_mujoco():
+    """Full-state Poincare map of MuJoCo's rimless wheel: one multiplier is the stance-speed
+    multiplier lambda = Q-bar R-bar of the nonlinear reference of the same geometry, the other
+    two (output y and its rate) are near zero, as exact output following predicts."""
+    from ballwalk_sim import walkers
+    from ballwalk_sim.analysis.poincare import rimless_wheel_floquet
+    from ballwalk_sim.sim.scenario import Scenario
+
+    if "rimless-wheel" not in walkers.available():
+        pytest.skip("rimless wheel not installed")
+    res = rimless_wheel_floquet(Scenario("rimless-wheel", options={"tset": 0.7}))
+    pred = res.extra["prediction"]
+    assert res.residual < 1e-7  # MuJoCo's own fixed point
+    lead, rest = res.multipliers[0], res.multipliers[1:]
+    assert abs(lead.imag) < 1e-12
+    # measured 0.0793 (delta) / 0.0680 (delta/2) against 0.0778 (nonlinear reference)
+    assert lead.real == pytest.approx(pred["lambda_nonlinear"], abs=0.015)
+    assert np.all(np.abs(rest) < 1e-3)  # measured ~1e-5 and ~1e-8
+    assert res.extra["multipliers_fd_change"] < 0.02
