@@ -136,6 +136,8 @@ def test_render_cli_renders_saved_run_without_simulating(
             "120",
             "--fps",
             "12",
+            "--still",
+            str(tmp_path / "still.png"),
         ]
     )
     assert rc == 0 and out.is_file()
@@ -144,6 +146,9 @@ def test_render_cli_renders_saved_run_without_simulating(
     expected = int(np.floor(duration * 12 + 1e-9)) + 1 + round(0.5 * 12)  # + held last frame
     assert video.shape == (expected, 120, 160, 3)
     assert "wrote" in capsys.readouterr().out
+    still = mediapy.read_image(tmp_path / "still.png")
+    assert still.shape == (120, 160, 3)
+    _not_blank(still)
 
 
 def test_result_video_without_gl_writes_nothing_and_says_how(

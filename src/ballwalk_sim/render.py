@@ -577,9 +577,13 @@ def render_result_video(
 
 
 def render_run(
-    run_dir: Path, out: Path | None = None, options: RenderOptions | None = None
+    run_dir: Path,
+    out: Path | None = None,
+    options: RenderOptions | None = None,
+    poster: Path | None = None,
 ) -> Path:
-    """Render a saved run folder (scenario.json, result.json, trace.npz) without simulating."""
+    """Render a saved run folder (scenario.json, result.json, trace.npz) without simulating;
+    ``poster``: also save the middle frame there as PNG."""
     from ballwalk_sim.sim.rundir import load_run
 
     scenario, result_json, trace = load_run(Path(run_dir))
@@ -587,7 +591,7 @@ def render_run(
     if out.suffix.lower() not in VIDEO_SUFFIXES:
         raise BallwalkError(f"--out must end in .mp4 or .gif, got '{out.name}'")
     status = str(result_json.get("status", ""))
-    return write_scenario_video(scenario, trace, status, out, options)[0]
+    return write_scenario_video(scenario, trace, status, out, options, poster)[0]
 
 
 # --- CLI ------------------------------------------------------------------------------------
@@ -640,8 +644,8 @@ def options_from_args(args: argparse.Namespace) -> RenderOptions:
 
 
 def _handle_render(args: argparse.Namespace) -> int:
-    path = render_run(args.run_dir, args.out, options_from_args(args))
-    print(f"wrote {path}")
+    path = render_run(args.run_dir, args.out, options_from_args(args), args.still)
+    print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
     return 0
 
 
@@ -659,5 +663,6 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         default=None,
         help="video file (.mp4 or .gif; default RUN_DIR/video.mp4)",
     )
+    p.add_argument("--still", type=Path, default=None, help="also save the middle frame (PNG)")
     add_render_options(p)
     p.set_defaults(handler=_handle_render)
