@@ -120,7 +120,7 @@ def passive_start(p) -> np.ndarray:
 def run_scenario(scenario: Scenario, record_trace: bool = False):
     """Run a rollout; options: tset (s), passive (bool), model (path)."""
     from ballwalk_sim.control.semicircular_biped import load_controller_spec
-    from ballwalk_sim.sim.result import NO_GAIT, OK, RolloutResult, TraceRecorder
+    from ballwalk_sim.sim.result import NO_GAIT, RolloutResult, TraceRecorder
 
     opts = scenario.options
     passive = bool(opts.get("passive", False))
@@ -172,7 +172,7 @@ def run_scenario(scenario: Scenario, record_trace: bool = False):
         summary["ratio_mean"] = float(np.mean([r.ratio for r in half]))
     res = RolloutResult(
         NAME,
-        sim.status if sim.status != OK or len(recs) == scenario.steps else OK,
+        sim.status,
         sim.message,
         [r.to_json() for r in recs],
         summary,
@@ -327,13 +327,14 @@ def passive_check(
     from ballwalk_sim.theory import compass_gait as cg
 
     over = {"slope": slope, "foot_radius": foot_radius}
-    if timestep is not None:
+    if timestep is not None:  # contact time constant 2 timesteps (shared/spec/asano.md)
         over["timestep"] = timestep
+        over["solref_timeconst"] = 2 * timestep
     plant = load(over)  # the slope and feet are the experiment, not a model error
     p = params_from_model(plant.model)
     gait = cg.fixed_point(p, np.array(PASSIVE_GUESS), settle=4)
     sim = build_sim(plant, load_controller_spec(None, {"passive": True}), p.alpha, passive=True)
-    mj = mujoco_passive(sim, gait.z, settle=settle)
+    mj = mujoco_passive(sim, gait.z, settle=settle, eps=(0.01, 0.02, 0.02))
     return {
         "slope": slope,
         "foot_radius": foot_radius,
