@@ -87,9 +87,25 @@ def test_impacts_at_the_impact_posture_and_torso_locked(measured):
 
 
 def test_passive_walking_matches_closed_form():
-    pas = W.passive_check(steps=8)
+    pas = W.passive_check(steps=16)  # starts 2 % above the fixed point
     assert pas["status"] == "ok", pas["message"]
     assert pas["mujoco"] == pytest.approx(pas["closed_form"], rel=1e-2)
+    assert pas["rbar_mujoco"] == pytest.approx(pas["rbar_closed"], rel=2e-3)
+
+
+def test_stance_spoke_relabelled_from_contacts(plant):
+    from ballwalk_sim.sim.events import active_contacts
+
+    p = W.wheel_params(plant)
+    sim = W.build_sim(plant, load_controller_spec(None, tset=0.7))
+    sim.set_post_impact(rw.numeric(p, 0.7, linear=False).vplus_eq, stance=2)
+    res = sim.run(3)
+    assert res.ok
+    k = sim.controller.state.stance
+    assert k == (2 - 3) % 8  # walking forward: spoke k -> k - 1 at every impact
+    mujoco_contacts = active_contacts(sim.model, sim.data, sim.feet, sim.floor)
+    assert int(sim.feet[k]) in mujoco_contacts
+    assert sim.theta1(k) == pytest.approx(-p.alpha / 2, abs=0.05)  # just after the impact
 
 
 def test_noise_runs_are_bit_reproducible():

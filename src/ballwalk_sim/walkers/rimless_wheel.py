@@ -5,6 +5,13 @@ hub_mass (kg), leg_length (m, hub to ground with a vertical spoke), torso_inerti
 about the hub joint), wheel_inertia (kg m^2), foot_radius (m), slope (rad, downhill to +x),
 gravity (m/s^2), timestep (s), friction (-), contact_timeconst (s, solref[0]),
 contact_dampratio (-, solref[1]).
+
+Scenario options: ``tset`` (s, default the controller file's), ``passive`` (torso welded,
+u = 0; needs a downhill ``slope``), ``model`` (MJCF path). ``init_perturbation``:
+``dv_plus`` (rad/s) added to the starting post-impact speed, which is the nonlinear
+reference's own fixed point for the nominal geometry (closed form when passive). A rollout's
+JSON ``steps`` are ``{t_impact, vminus, vplus}``; the full per-impact records (stance angle,
+ratio, tracking error, slip, penetration, energy) are under ``details``.
 """
 
 from __future__ import annotations
@@ -718,7 +725,7 @@ def validate(out_dir, quick: bool = False):
             "-",
             "paper nonlinear model (1), point feet, finite diff.",
         )
-    pas = passive_check(8 if quick else 15)
+    pas = passive_check(16)
     row(
         f"passive v- on slope {PASSIVE_SLOPE:g} rad",
         pas["closed_form"],
