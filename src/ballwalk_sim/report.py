@@ -35,6 +35,10 @@ from ballwalk_sim.walkers import ValidationSection
 
 # Short default rollout rendered for a walker whose validate() returned no video:
 # (steps, width, height, fps, max simulated seconds), quick and full.
+# `--quick` must finish in QUICK_BUDGET_S on 2 cores; each walker's validate() gets about
+# QUICK_SHARE_S of it (a walker over its share is flagged in the report).
+QUICK_BUDGET_S = 120.0
+QUICK_SHARE_S = 25.0
 VIDEO_SETTINGS = {True: (4, 320, 240, 15.0, 4.0), False: (10, 640, 480, 30.0, 8.0)}
 
 
@@ -170,6 +174,12 @@ def _validate_one(name: str, module, out_dir: Path, quick: bool) -> WalkerOutcom
         outcome.error_detail = traceback.format_exc(limit=8)
         print(f"[validate] {name} FAILED: {outcome.error}", file=sys.stderr, flush=True)
     outcome.validate_s = time.perf_counter() - start
+    if quick and outcome.validate_s > QUICK_SHARE_S:
+        print(
+            f"[validate] {name}: validate(quick=True) took {outcome.validate_s:.1f} s, over its "
+            f"~{QUICK_SHARE_S:.0f} s share of the {QUICK_BUDGET_S:.0f} s quick budget",
+            file=sys.stderr,
+        )
     outcome.render_s += render.STATS.seconds - r0
     if outcome.section is not None:
         outcome.section.wall_s = outcome.validate_s
@@ -291,6 +301,8 @@ def summary_dict(report: ValidationReport) -> dict[str, Any]:
         "render_s": report.render_s,
         "render_fraction": report.render_s / report.wall_s if report.wall_s > 0 else None,
         "render_frames": report.render_frames,
+        "quick_budget_s": QUICK_BUDGET_S if report.quick else None,
+        "within_quick_budget": (report.wall_s <= QUICK_BUDGET_S) if report.quick else None,
         "confirmed": len(confirmed),
         "checked": len(checked),
         "not_confirmed": len(checked) - len(confirmed),
@@ -325,6 +337,7 @@ def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
         "status": "ok" if o.error is None else "error",
         "error": o.error,
         "validate_s": o.validate_s,
+        "over_quick_share": (o.validate_s > QUICK_SHARE_S) if report.quick else None,
         "video_s": o.video_s,
         "render_s": o.render_s,
         "rows": len(s.rows) if s else 0,
@@ -374,10 +387,16 @@ def _headline(summary: dict) -> str:
     kind = "quick" if summary["quick"] else "full"
     frac = summary["render_fraction"]
     frac_text = f", {100 * frac:.1f}% of it rendering" if frac is not None else ""
+    budget = ""
+    if summary["quick"] and not summary["within_quick_budget"]:
+        budget = f" Over the {summary['quick_budget_s']:.0f} s quick budget."
+    failed = [w["walker"] for w in summary["walkers"] if w["status"] != "ok"]
+    failed_text = f" validate() failed for: {', '.join(failed)}." if failed else ""
     return (
         f"MuJoCo confirmed {summary['confirmed']} of {summary['checked']} checked predictions "
         f"({summary['not_confirmed']} not confirmed, {summary['reported']} reported without a "
-        f"tolerance). {kind.capitalize()} run, wall time {summary['wall_s']:.1f} s{frac_text}."
+        f"tolerance).{failed_text} {kind.capitalize()} run, wall time "
+        f"{summary['wall_s']:.1f} s{frac_text}.{budget}"
     )
 
 
@@ -502,8 +521,9 @@ def _html(report: ValidationReport, summary: dict) -> str:
     )
     for o, w in zip(report.outcomes, summary["walkers"]):
         parts.append(f"<h2 id='{esc(o.name)}'>{esc(w['title'])}</h2>")
+        over = " (over its quick-budget share)" if w["over_quick_share"] else ""
         parts.append(
-            f"<p>validate() {o.validate_s:.1f} s, video {o.video_s:.1f} s; "
+            f"<p>validate() {o.validate_s:.1f} s{over}, video {o.video_s:.1f} s; "
             f"{w['rows']} rows; status {esc(w['status'])}</p>"
         )
         if o.section and o.section.notes:
