@@ -12,9 +12,9 @@ per second (one step = one mj_step of one simulation):
     python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
 
 A controller that evaluates MuJoCo's forward dynamics itself (the rimless wheel's two
-forward probes per step) costs physics time that raw open-loop stepping does not spend;
-``probe-normalised ratio`` divides that cost out (closed x (1 + probes) / raw, a probe being
-about one mj_forward), showing the overhead of the batching machinery alone.
+forward probes whenever it recomputes the torque) costs physics time that raw open-loop
+stepping does not spend; the script prints the share of the loop spent inside MuJoCo and the
+ratio with the probes' time taken out, i.e. the overhead of the batching machinery alone.
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ from ballwalk_sim.sim import batch as batch_mod
 from ballwalk_sim.sim.scenario import Scenario
 
 SCENARIO_OPTIONS = {"rimless-wheel": {"tset": 0.7}, "biped": {"tset": 0.7}}
-PROBES = {"rimless-wheel": 2}
 
 
 def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
@@ -42,16 +41,18 @@ def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
     ]
 
 
-def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> tuple[float, list]:
+def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, float]:
+    """Lockstep closed loop for ``iters`` physics steps; throughput of the loop (no setup)."""
     stats: dict[str, float] = {}
-    results = batch_mod.run_lockstep(
+    batch_mod.run_lockstep(
         scenarios,
         batch_mod.BATCH_WALKERS[scenarios[0].walker],
         nthread=nthread,
         max_physics_steps=iters,
         stats=stats,
     )
-    return stats["physics_steps"] / stats["wall_s"], results
+    stats["rate"] = stats["physics_steps"] / stats["loop_s"]
+    return stats
 
 
 def raw_rollout(
@@ -95,28 +96,30 @@ def main() -> None:
             print(f"{name}: no lockstep batched path")
             continue
         scen = scenarios_for(name, args.batch, steps=10_000)
-        closed, _ = closed_loop(scen, args.threads, args.steps)
+        st = closed_loop(scen, args.threads, args.steps)
+        closed = st["rate"]
         walker = batch_mod.BATCH_WALKERS[name](scen[:1])
         model = walker.models[0]
         b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
         walker.initialize(b)
         state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-        data = b.get_data(0)
-        mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         raw = raw_rollout(model, args.batch, args.threads, args.steps, state0)
-        single_scen = scenarios_for(name, args.single, steps=3)
-        single = single_path(single_scen, 3.0)
-        probes = PROBES.get(name, 0)
-        print(f"{name}: batch {args.batch}, {args.threads} threads, {args.steps} steps")
+        single = single_path(scenarios_for(name, args.single, steps=3), 3.0)
+        loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
+        print(f"{name}: batch {args.batch}, {args.threads} thread(s), {args.steps} steps")
         print(f"  closed-loop lockstep   {closed:12.0f} steps/s")
         print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
         print(f"  single-rollout path    {single:12.0f} steps/s")
         print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
-        if probes:
-            print(
-                f"  probe-normalised ratio {closed * (1 + probes) / raw:12.3f}   "
-                f"({probes} forward probes per step in the controller)"
-            )
+        print(
+            f"  time inside MuJoCo     {(step_s + probe_s) / loop:12.3f}   (Batch.step "
+            f"{step_s / loop:.3f} + the controller's forward probes {probe_s / loop:.3f})"
+        )
+        print(
+            f"  ratio without probes   {closed / raw * loop / (loop - probe_s):12.3f}   "
+            "(closed/raw with the probes' physics time taken out)"
+        )
         print(f"  speed-up vs single     {closed / single:12.2f}x")
 
 

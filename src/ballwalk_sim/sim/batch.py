@@ -175,6 +175,7 @@ def run_lockstep(
     alive = ~np.asarray(getattr(walker, "initially_done", np.zeros(n, dtype=bool)), dtype=bool)
     k = 0
     row_steps = 0
+    step_s = 0.0
     while alive.any():
         ids = np.flatnonzero(alive)
         out = walker.control(batch, ids) if walker_periods or k % every == 0 else None
@@ -189,6 +190,7 @@ def run_lockstep(
             fire = fire[walker.step_count(fire) >= push_step[fire]]
             xfrc[fire, body, 0] = push_force[fire]
             pushed[fire] = True
+        t_step = time.perf_counter()
         try:
             batch.step(None if ids.size == n else ids, stage=stage)
         except mjbatch.SimulationError as exc:
@@ -196,6 +198,7 @@ def run_lockstep(
             walker.abort(bad, batch.error(int(bad[0])) or str(exc))
             alive[bad] = False
             ids = ids[alive[ids]]
+        step_s += time.perf_counter() - t_step
         if fire.size:
             xfrc[fire, body, 0] = 0.0
         row_steps += ids.size
@@ -208,6 +211,8 @@ def run_lockstep(
         stats["physics_steps"] = float(row_steps)
         stats["wall_s"] = time.perf_counter() - t0
         stats["loop_s"] = time.perf_counter() - t_setup
+        stats["step_s"] = step_s  # inside Batch.step
+        stats["probe_s"] = float(getattr(walker, "probe_s", 0.0))  # MuJoCo calls of control
     return walker.results()
 
 
@@ -303,6 +308,7 @@ class RimlessWheelVector:
         self.transient = np.array([getattr(sp, "transient", 0.0) for sp in specs])
         self.countdown = np.zeros(n, dtype=int)
         self.ncon = np.full(n, -1)  # contacts at the last torque evaluation
+        self.probe_s = 0.0  # time in the forward probes (benchmarks)
         # model error: the controller probes a nominal copy compiled from the unmodified file
         self.use_nominal = np.array([bool(s.params) and not self.passive for s in scenarios])
         self.nominal_batch: mjbatch.Batch | None = None
@@ -490,6 +496,7 @@ class RimlessWheelVector:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Torso acceleration at the held torque u0 and its change for u0 + 1 N m: two forward
         passes, on the plant's own rows or, for a perturbed plant, on the nominal model."""
+        t0 = time.perf_counter()
         i = self.i_torso
         a0 = np.empty(rows.size)
         a1 = np.empty(rows.size)
@@ -509,6 +516,7 @@ class RimlessWheelVector:
             ctrl[r, 0] = u0[sel] + 1.0
             b.forward(r)
             a1[sel] = qacc[r, i] - a0[sel]
+        self.probe_s += time.perf_counter() - t0
         return a0, a1
 
     def step_count(self, ids: np.ndarray) -> np.ndarray:
