@@ -334,6 +334,7 @@ class MujocoStability:
     ratio_max_dev: float | None = None
     qbar_fd: float | None = None
     qbar_34: float | None = None
+    qbar_fd_spread: float | None = None
     ratios: list[float] = field(default_factory=list)
     steps: list[dict] = field(default_factory=list)
 
@@ -345,8 +346,14 @@ def measure_stability(
     delta: float = 5e-3,
     perturbation: float = 0.01,
     tail: int = 3,
+    fd_states: int = 3,
 ) -> MujocoStability:
-    """Settle on MuJoCo's limit cycle, then Q-bar by finite differences and by (34)-(35)."""
+    """Settle on MuJoCo's limit cycle, then Q-bar by finite differences and by (34)-(35).
+
+    The finite difference (v+ changed by +-``delta``) is taken from each of the last
+    ``fd_states`` saved post-impact states and averaged (the per-state spread, ~5e-4, comes
+    from the discrete impact detection and is kept in ``qbar_fd_spread``).
+    """
     from ballwalk_sim.analysis.step_map import qbar_mean_first
 
     tset = sim.controller.spec.tset
@@ -371,9 +378,13 @@ def measure_stability(
         steps=res.steps,
     )
     try:
-        vp1, vm1 = sim.stance_vminus(saved, delta)
-        vp0, vm0 = sim.stance_vminus(saved, -delta)
-        out.qbar_fd = (vm1 - vm0) / (vp1 - vp0)
+        qs = []
+        for state in sim.saved[-fd_states:]:
+            vp1, vm1 = sim.stance_vminus(state, delta)
+            vp0, vm0 = sim.stance_vminus(state, -delta)
+            qs.append((vm1 - vm0) / (vp1 - vp0))
+        out.qbar_fd = float(np.mean(qs))
+        out.qbar_fd_spread = float(np.ptp(qs))
         sim.restore(saved, perturbation)
         pert = sim.run(4)
         if pert.ok and len(pert.steps) >= 3:
