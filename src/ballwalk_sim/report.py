@@ -454,6 +454,31 @@ _CSS = (
 )
 
 
+def _walker_table(summary: dict) -> str:
+    """Per walker: confirmed / checked, the worst error over its tolerance, status, time."""
+    esc = html.escape
+    out = [
+        "<table id='walkers'><tr><th>walker</th><th>confirmed</th><th>not confirmed</th>"
+        "<th>reported</th><th>worst error / tolerance</th><th>validate()</th><th>time</th></tr>"
+    ]
+    for w in summary["walkers"]:
+        rows = [r for r in summary["rows"] if r["walker"] == w["walker"]]
+        ok = sum(1 for r in rows if r["passed"] is True)
+        bad = sum(1 for r in rows if r["passed"] is False)
+        ratios = [r["error_over_tolerance"] for r in rows if r["error_over_tolerance"] is not None]
+        worst = f"{max(ratios):.3g}" if ratios else "-"
+        cls = "bad" if (bad or w["status"] != "ok") else "ok"
+        status = "ok" if w["status"] == "ok" else f"failed: {w['error']}"
+        out.append(
+            f"<tr class='{cls}'><td><a href='#{esc(w['walker'])}'>{esc(w['title'])}</a></td>"
+            f"<td class='n'>{ok}</td><td class='n'>{bad}</td>"
+            f"<td class='n'>{len(rows) - ok - bad}</td><td class='n'>{worst}</td>"
+            f"<td>{esc(status)}</td><td class='n'>{w['validate_s'] + w['video_s']:.1f} s</td></tr>"
+        )
+    out.append("</table><p></p>")
+    return "".join(out)
+
+
 def _html(report: ValidationReport, summary: dict) -> str:
     esc = html.escape
     rows = summary["rows"]
@@ -485,10 +510,7 @@ def _html(report: ValidationReport, summary: dict) -> str:
             f"<div class='fail'><b>{esc(o.name)}: validate() failed</b>: {esc(o.error)}"
             f"<details><pre>{esc(o.error_detail)}</pre></details></div>"
         )
-    if (report.out_dir / "overview.png").is_file():
-        parts.append(
-            "<img class='fig' src='overview.png' alt='error over tolerance per prediction'>"
-        )
+    parts.append(_walker_table(summary))
     parts.append(
         "<table id='summary'><tr><th>quantity</th><th>source</th>"
         "<th>predicted</th><th>measured</th><th>unit</th><th>abs. error</th><th>rel. error</th>"
@@ -513,6 +535,10 @@ def _html(report: ValidationReport, summary: dict) -> str:
             f"<td>{esc(_tol(r))}</td><td>{_verdict(r['passed'])}</td></tr>"
         )
     parts.append("</table>")
+    if (report.out_dir / "overview.png").is_file():
+        parts.append(
+            "<p><img class='fig' src='overview.png' alt='error over tolerance per prediction'></p>"
+        )
     parts.append(
         "<p>Data: <a href='summary.json'>summary.json</a>, <a href='summary.md'>summary.md</a>. "
         f"ballwalk-sim {esc(summary['versions']['ballwalk_sim'])}, MuJoCo "
