@@ -240,3 +240,26 @@ def test_generic_plot_helpers(tmp_path):
     assert json.loads(png.with_suffix(".json").read_text()) == {"speed": [0.2, 0.21]}
     csv = plots.save_csv(tmp_path / "d.csv", {"k": [1, 2], "v": [0.5, float("nan")]})
     assert csv.read_text().splitlines() == ["k,v", "1,0.5", "2,"]
+
+
+SCRIPTS = [
+    Path(__file__).parents[1] / "scripts" / f"{name}.py"
+    for name in (
+        "rollout_rimless_wheel",
+        "rollout_biped",
+        "rollout_ball_walker",
+        "reproduce_asano",
+        "reproduce_zheng_yamane",
+        "make_readme_figures",
+    )
+]
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[s.stem for s in SCRIPTS])
+def test_scripts_run_help(script):
+    """Every script parses its arguments and imports what it calls (no work with --help)."""
+    done = subprocess.run(
+        [sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-1500:]
+    assert "usage:" in done.stdout
