@@ -263,3 +263,19 @@ def test_scripts_run_help(script):
     )
     assert done.returncode == 0, done.stderr[-1500:]
     assert "usage:" in done.stdout
+
+
+def test_report_without_gl_writes_everything_else(registry, tmp_path, monkeypatch, capsys):
+    from ballwalk_sim import glselect, render
+
+    def unavailable():
+        raise render.RenderUnavailable(glselect.HOW_TO_GET_ONE)
+
+    monkeypatch.setattr(render, "headless_context_class", unavailable)
+    rep = report.validate_all(tmp_path, quick=True, only=[report_toy.NAME])
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["checked"] == 2 and summary["walkers"][0]["videos"] == []
+    assert "apt-get install" in summary["walkers"][0]["video_note"]
+    assert (tmp_path / "index.html").is_file() and rep.outcomes[0].section.figures
+    warnings = [ln for ln in capsys.readouterr().err.splitlines() if "apt-get" in ln]
+    assert len(warnings) == 1
