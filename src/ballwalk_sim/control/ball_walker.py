@@ -414,3 +414,33 @@ class StanceLQR:
         # generalized force on q_ankle = tau2 * d theta2 / d q_ankle
         data.ctrl[act.ankle[stance]] = u[0] * leg.ankle_sign / act.gear_ankle[stance]
         data.ctrl[act.leg[stance]] = (self.m2_g + u[1]) * leg.leg_sign / act.gear_leg[stance]
+
+
+# --- support exchange ------------------------------------------------------------------------
+
+
+def touchdown_configuration(
+    p,
+    p_target: np.ndarray,
+    theta_init: np.ndarray,
+    damping: float = 1e-6,
+    tol: float = 1e-13,
+    max_iter: int = 50,
+) -> np.ndarray:
+    """Swing-leg configuration [theta0, theta1, theta2, l] whose lump-mass position (23)
+    relative to the cylinder centre is ``p_target`` (m), nearest ``theta_init``.
+
+    The touchdown is a geometric event: the new leg must reach from the lump mass to the
+    cylinder. Damped least squares (35) with the Jacobian of (34); used for the exchange when
+    the Section V reset is off (then only the velocity comes from the plan).
+    """
+    from ballwalk_sim.theory.ball_walker.dynamics import com_position, jacobians
+
+    theta = np.array(theta_init, dtype=float)
+    for _ in range(max_iter):
+        err = np.asarray(p_target, float) - com_position(p, theta)
+        if np.max(np.abs(err)) < tol:
+            break
+        J = jacobians(p, theta)["M"] - jacobians(p, theta)["c"]
+        theta = theta + J.T @ np.linalg.solve(J @ J.T + damping * np.eye(2), err)
+    return theta

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,13 +37,19 @@ from ballwalk_sim.control.ball_walker import (
     Placer,
     StanceLQR,
     planar_angle,
+    touchdown_configuration,
     world_pose,
 )
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.plant import Plant, compile_spec
+from ballwalk_sim.plant import Plant, compile_spec, load_plant
 from ballwalk_sim.sim.result import (
     DIVERGED,
+    ERROR,
     FALL,
+    NO_GAIT,
+    OK,
+    SLIP,
+    RolloutResult,
     TraceRecorder,
 )
 from ballwalk_sim.sim.scenario import Scenario
@@ -403,6 +410,80 @@ class BallWalkerRun:
         swing_q = self._leg_q(1 - stance)
         self.placer.place(self.d, stance, pose, self.hip_lock, swing_q, np.zeros(3))
 
+    # -- support exchange ---------------------------------------------------------------------
+
+    def swing_plan(self, x_minus: np.ndarray) -> dict[str, Any]:
+        """Touchdown configuration theta_c and pre-impact swing velocity qc- for this impact.
+
+        Reset on: Section V from the measured pre-impact state (IK (34)-(35), QP (41)) with the
+        nominal model. Reset off: the plan's qc- and the touchdown pose reached by IK from the
+        plan's x0 (the leg must reach from the lump mass to the cylinder).
+        """
+        th = self.th
+        if self.opts.reset:
+            from ballwalk_sim.theory.ball_walker.reset import swing_reset
+
+            t0 = time.perf_counter()
+            rr = swing_reset(th.p_nom, x_minus, float(self.d.time), th.plan, th.K, th.cspec)
+            wall = time.perf_counter() - t0
+            ok = rr.status == "ok" and np.all(np.isfinite(rr.qc_minus))
+            if ok:
+                return {
+                    "theta_c": np.asarray(rr.predicted_x_plus[:4], float),
+                    "qc_minus": np.asarray(rr.qc_minus, float),
+                    "predicted_x_plus": np.asarray(rr.predicted_x_plus, float),
+                    "reset_status": rr.status,
+                    "reset_wall_s": wall,
+                }
+            status = str(rr.status)
+        else:
+            status, wall = "off", 0.0
+        from ballwalk_sim.theory.ball_walker.dynamics import com_position
+
+        theta_c = touchdown_configuration(th.p_nom, com_position(th.p_nom, x_minus[:4]), th.x0[:4])
+        return {
+            "theta_c": theta_c,
+            "qc_minus": np.asarray(th.qc_minus, float),
+            "predicted_x_plus": None,
+            "reset_status": status,
+            "reset_wall_s": wall,
+        }
+
+    def exchange_kinematic(self, x_minus: np.ndarray) -> tuple[dict[str, Any], str | None]:
+        """Impact from the collision model on the measured state; place the new stance leg.
+
+        Returns the impact record and an error message (None if the impact succeeded).
+        """
+        from ballwalk_sim.theory.ball_walker.collision import solve_impact
+
+        sp = self.swing_plan(x_minus)
+        imp = solve_impact(
+            self.th.p_plant, x_minus, sp["qc_minus"], _impact_options(self.th, sp["theta_c"])
+        )
+        rec: dict[str, Any] = {
+            "reset_status": sp["reset_status"],
+            "reset_wall_s": sp["reset_wall_s"],
+            "impact_status": imp.status,
+            "qc_minus": imp.qc_minus,
+            "impulses": {k: getattr(imp, k) for k in ("F0", "F1", "F2", "F3")},
+            "impact_cones_ok": imp.cone_ok,
+            "x_plus_collision": imp.x_plus,
+        }
+        if sp["predicted_x_plus"] is not None:
+            rec["x_plus_reset_prediction"] = sp["predicted_x_plus"]
+        if imp.status != "ok" or not np.all(np.isfinite(imp.x_plus)):
+            return rec, f"collision model failed: {imp.status}"
+        c, phi = self.cylinder_state()
+        new = 1 - self.stance
+        self.swing_from = self._leg_q(self.stance)
+        self.hip_lock = float(np.sum(imp.x_plus[:3])) - self._torso_angle()
+        self._set_model(new)
+        cdot = np.asarray(imp.qo_plus[:2], float)
+        self.place(new, imp.x_plus, c, phi, cdot)
+        mujoco.mj_step1(self.m, self.d)
+        self.swing_to = self._nominal_touchdown_joints(self.obs.leg_state(self.d, new))
+        return rec, None
+
     # -- phases ---------------------------------------------------------------------------------
 
     def _control_period(self, step: int, k: int, tau: float) -> tuple[str, str] | None:
@@ -473,6 +554,149 @@ class BallWalkerRun:
         mujoco.mj_energyVel(self.m, self.d)
         return float(self.d.energy[0] + self.d.energy[1])
 
+    # -- the whole rollout ------------------------------------------------------------------
+
+    def initial_state(self) -> np.ndarray:
+        x0 = np.array(self.th.x0, dtype=float)
+        for k, v in self.opts.init_perturbation.items():
+            x0[STATE_NAMES.index(k)] += v
+        return x0
+
+    def run(self) -> RolloutResult:
+        """Walk ``opts.steps`` steps; never raises for a physical failure (status instead)."""
+        wall0 = time.perf_counter()
+        th, opts, p = self.th, self.opts, self.th.p_plant
+        x_start = self.initial_state()
+        self.hip_lock = 0.0
+        self._set_model(0)
+        self.place(0, x_start, np.array([0.0, p.r0]), 0.0)
+        self.swing_from = self._leg_q(1)
+        self.swing_to = self._nominal_touchdown_joints(x_start)
+        mujoco.mj_step1(self.m, self.d)
+        x_start = self.obs.leg_state(self.d, 0)
+        steps: list[dict[str, Any]] = []
+        status, message = OK, ""
+        total_roll = total_time = 0.0
+        physics_steps = 0
+        for i in range(opts.steps):
+            c0, phi0 = self.cylinder_state()
+            t0 = float(self.d.time)
+            stance = self.stance
+            fail = self.stance_phase(i)
+            physics_steps += self.monitor.samples * self.nsub
+            if fail is not None:
+                status, message = fail
+                break
+            x_minus = self.obs.leg_state(self.d, stance)
+            c1, phi1 = self.cylinder_state()
+            roll = phi1 - phi0
+            duration = float(self.d.time) - t0
+            mon = self.monitor
+            rec: dict[str, Any] = {
+                "step": i,
+                "stance": LEGS[stance],
+                "time": float(self.d.time),
+                "duration": duration,
+                "roll": roll,
+                "x0": x_start,
+                "x_minus": x_minus,
+                "theta1_min": mon.theta1_min,
+                "theta1_max": mon.theta1_max,
+                "contact_min": mon.contact_min if math.isfinite(mon.contact_min) else None,
+                "contact_max": mon.contact_max if math.isfinite(mon.contact_max) else None,
+                "contact_on_sole": bool(mon.on_sole),
+                "friction_use_floor": mon.use_floor,
+                "friction_use_sole": mon.use_sole,
+                "slip_floor_m": (c1[0] - c0[0]) - p.r0 * roll,
+                "slip_sole_m": p.r0 * ((x_minus[0] - x_start[0]) - roll),
+                "energy": mon.energy,
+                "mech_energy": self.mechanical_energy(),
+            }
+            slip = max(abs(rec["slip_floor_m"]), abs(rec["slip_sole_m"]))
+            rec["slip"] = bool(slip > SLIP_TOL)
+            total_roll += roll
+            total_time += duration
+            imp, err = self.exchange_kinematic(x_minus)
+            rec.update(imp)
+            if err is None:
+                x_start = self.obs.leg_state(self.d, self.stance)
+                rec["x_plus"] = x_start
+                rec["x_plus_error"] = float(np.max(np.abs(x_start - th.x0)))
+            steps.append(rec)
+            if err is not None:
+                status, message = ERROR, f"step {i}: {err}"
+                break
+            if rec["slip"]:
+                status = SLIP
+                message = (
+                    f"step {i}: contact slipped {slip * 1e3:.1f} mm "
+                    f"(tolerance {SLIP_TOL * 1e3:g} mm)"
+                )
+                break
+        wall = time.perf_counter() - wall0
+        result = RolloutResult(
+            WALKER,
+            status,
+            message,
+            steps,
+            self._summary(steps, total_roll, total_time, wall, physics_steps),
+        )
+        if self.recorder is not None:
+            result.trace = self.recorder.trace()
+        return result
+
+    def _summary(
+        self,
+        steps: list[dict[str, Any]],
+        roll: float,
+        duration: float,
+        wall: float,
+        physics_steps: int,
+    ) -> dict[str, Any]:
+        th, opts, p = self.th, self.opts, self.th.p_plant
+        errs = [s["x_plus_error"] for s in steps if "x_plus_error" in s]
+        cmin = [s["contact_min"] for s in steps if s["contact_min"] is not None]
+        cmax = [s["contact_max"] for s in steps if s["contact_max"] is not None]
+        t1min = min((s["theta1_min"] for s in steps), default=None)
+        t1max = max((s["theta1_max"] for s in steps), default=None)
+        return {
+            "sim": "mujoco",
+            "swing": opts.swing,
+            "reset": opts.reset,
+            "bounded": opts.bounded,
+            "speed_target": opts.speed,
+            "step_time": opts.step_time,
+            "noise_sigma": opts.noise_sigma,
+            "seed": opts.seed,
+            "params": dict(self.plant.overrides),
+            "steps_requested": opts.steps,
+            "steps_completed": len(steps),
+            "mean_speed": roll / duration if duration > 0 else None,
+            "total_roll": roll,
+            "total_time": duration,
+            "plan_x0": th.x0,
+            "post_impact_error_max": max(errs) if errs else None,
+            "post_impact_error_median": float(np.median(errs)) if errs else None,
+            "theta1_min": t1min,
+            "theta1_max": t1max,
+            "contact_min": min(cmin) if cmin else None,
+            "contact_max": max(cmax) if cmax else None,
+            "sole_use_heel": (-r0t1 / p.l_heel) if (r0t1 := (t1min or 0.0) * p.r0) < 0 else 0.0,
+            "sole_use_toe": (t1max or 0.0) * p.r0 / p.l_toe,
+            "contact_on_sole": all(s["contact_on_sole"] for s in steps),
+            "friction_use_floor_max": max((s["friction_use_floor"] for s in steps), default=None),
+            "friction_use_sole_max": max((s["friction_use_sole"] for s in steps), default=None),
+            "slip_max_m": max(
+                (max(abs(s["slip_floor_m"]), abs(s["slip_sole_m"])) for s in steps), default=None
+            ),
+            "energy_mean": float(np.mean([s["energy"] for s in steps])) if steps else None,
+            "control_period": self.period,
+            "timestep": self.dt,
+            "wall_s": wall,
+            "physics_steps": physics_steps,
+            "physics_steps_per_s": physics_steps / wall if wall > 0 else None,
+        }
+
 
 # --- the linear model read back from MuJoCo ------------------------------------------------------
 
@@ -530,3 +754,93 @@ def _params_from_model(model: mujoco.MjModel):
     from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 
     return BallWalkerParams.from_model(model)
+
+
+def _impact_options(theory: Theory, theta_c: np.ndarray):
+    from ballwalk_sim.theory.ball_walker.collision import ImpactOptions
+
+    bounds = theory.cspec.bounds if theory.plan is None or theory.plan.bounded else None
+    return ImpactOptions(
+        theta_c=np.asarray(theta_c, float),
+        target_rates=np.asarray(theory.x0[4:], float),
+        collision=theory.cspec.collision,
+        bounds=bounds,
+    )
+
+
+# --- entry points --------------------------------------------------------------------------------
+
+
+def _model_name(scenario: Scenario) -> str:
+    from ballwalk_sim.theory.ball_walker.params import MODEL
+
+    return str(scenario.options.get("model") or MODEL)
+
+
+def plant_for(scenario: Scenario) -> Plant:
+    """The (possibly perturbed) plant the scenario runs on."""
+    from ballwalk_sim.theory.ball_walker.params import PARAMETERS
+
+    return load_plant(_model_name(scenario), PARAMETERS, scenario.params)
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_plan(p_key: tuple, speed: float, step_time: float, bounded: bool, spec_key: str):
+    from ballwalk_sim.theory.ball_walker.gait import plan_gait
+    from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
+
+    p, spec = _PLAN_INPUTS[(p_key, spec_key)]
+    assert isinstance(p, BallWalkerParams)
+    return plan_gait(p, speed, step_time, bounded=bounded, spec=spec)
+
+
+_PLAN_INPUTS: dict[tuple, tuple] = {}
+
+
+def plan_for(p_nom, cspec, speed: float, step_time: float, bounded: bool):
+    """The gait plan of the nominal model: the walker module's cache when it has one."""
+    try:
+        from ballwalk_sim.walkers import ball_walker as walker
+    except ImportError:  # the walker module is optional for the MuJoCo engine
+        walker = None
+    if walker is not None and hasattr(walker, "get_plan"):
+        return walker.get_plan(p_nom, cspec, speed, step_time, bounded)
+    key = (p_nom.key(), repr(cspec))
+    _PLAN_INPUTS[key] = (p_nom, cspec)
+    return _cached_plan(key[0], float(speed), float(step_time), bool(bounded), key[1])
+
+
+def theory_for(scenario: Scenario, plant: Plant, opts: RunOptions) -> Theory:
+    """Nominal parameters (unmodified MJCF), controller spec, K, Phi(T) and the plan."""
+    from ballwalk_sim.theory.ball_walker.dynamics import linear_model
+    from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_lqr
+    from ballwalk_sim.theory.ball_walker.params import PARAMETERS, BallWalkerParams
+    from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
+
+    nominal = load_plant(_model_name(scenario), PARAMETERS, {})
+    p_nom = BallWalkerParams.from_model(nominal.model)
+    p_plant = BallWalkerParams.from_model(plant.model)
+    cspec = load_controller_spec(scenario.controller, scenario.controller_overrides)
+    K = design_lqr(p_nom, cspec)
+    lm = linear_model(p_nom)
+    phi_T = closed_loop_transition(lm.A, lm.B, K, opts.step_time)
+    plan = plan_for(p_nom, cspec, opts.speed, opts.step_time, opts.bounded)
+    best = plan.best
+    x0 = None if best is None else np.asarray(best.x0, float)
+    qc = None if best is None else np.asarray(best.qc_minus, float)
+    return Theory(p_nom, p_plant, cspec, K, plan, x0, qc, phi_T)
+
+
+def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
+    """Run one ball-walker scenario in MuJoCo (options: swing, speed, step_time, reset,
+    bounded). Physical failures are statuses; bad input raises BallwalkError."""
+    opts = RunOptions.from_scenario(scenario)
+    plant = plant_for(scenario)
+    theory = theory_for(scenario, plant, opts)
+    if theory.x0 is None:
+        msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
+        return RolloutResult(WALKER, NO_GAIT, msg, [], {"sim": "mujoco", "swing": opts.swing})
+    try:
+        return BallWalkerRun(plant, theory, opts, record_trace).run()
+    except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
+        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], {"sim": "mujoco"})
