@@ -109,6 +109,7 @@ class OutputFollowingController:
         self.max_abs_u = 0.0
         self.last_error = 0.0  # |y_d - y| at the last evaluation (rad)
         self._ncon = -1  # contact count at the last evaluation (a change forces one)
+        self._data: mujoco.MjData | None = None
 
     # --- protocol -------------------------------------------------------------------------
 
@@ -143,57 +144,73 @@ class OutputFollowingController:
         ydd = s * (ca[1] + s * (ca[2] + s * ca[3]))
         return y, yd, ydd
 
+    def _bind(self, data: mujoco.MjData) -> None:
+        """Cache views into ``data`` (hot path: a view per attribute access is not free)."""
+        self._data = data
+        self._qpos, self._qvel, self._qacc, self._ctrl = data.qpos, data.qvel, data.qacc, data.ctrl
+        self._transient = self.spec.transient
+        self._kp, self._kd = self.spec.kp, self.spec.kd
+        self._hold = self.spec.period_steps - 1
+        self._two_pi = 2.0 * math.pi
+        self._vel_stage = mujoco.mjtStage.mjSTAGE_VEL
+
     def output(self, data: mujoco.MjData) -> tuple[float, float]:
         """(y, y_dot) of the current state (rad, rad/s)."""
-        phi = data.qpos[self.q_wheel]
+        qpos = data.qpos if data is not self._data else self._qpos
+        phi = qpos[self.q_wheel]
         th1 = phi + self.state.stance * self.alpha
-        th1 -= 2 * math.pi * round(th1 / (2 * math.pi))
-        th2 = phi + data.qpos[self.q_torso]
-        return th1 - th2, -data.qvel[self.i_torso]
+        th1 -= self._two_pi * round(th1 / self._two_pi)
+        th2 = phi + qpos[self.q_torso]
+        qvel = data.qvel if data is not self._data else self._qvel
+        return th1 - th2, -qvel[self.i_torso]
 
     def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """Torque u (N m) for the current state; ``mj_step1`` must have run on it.
 
         Leaves ``data.ctrl`` set; the caller then runs ``mj_step2``.
         """
+        if data is not self._data:
+            self._bind(data)
         st = self.state
+        ctrl = self._ctrl
         if self.passive:  # torso welded, no actuator
-            return data.ctrl
+            return ctrl
         s = data.time - st.t_impact
-        if st.countdown > 0 and s > self.spec.transient and data.ncon == self._ncon:
+        if st.countdown > 0 and s > self._transient and data.ncon == self._ncon:
             st.countdown -= 1
-            data.ctrl[0] = st.u
-            return data.ctrl
+            ctrl[0] = st.u
+            return ctrl
         yd, yd_dot, yd_ddot = self.desired(s)
         y, y_dot = self.output(data)
         self.last_error = abs(yd - y)
         self._ncon = data.ncon
-        cmd = yd_ddot + self.spec.kd * (yd_dot - y_dot) + self.spec.kp * (yd - y)
+        cmd = yd_ddot + self._kd * (yd_dot - y_dot) + self._kp * (yd - y)
         target = -cmd  # y_ddot = -q_t_ddot
         i = self.i_torso
-        pm, pd = model, data
-        if self.nominal is not None:
+        if self.nominal is None:
+            pm, pd, pctrl, pacc = model, data, ctrl, self._qacc
+        else:
             pm, pd = self.nominal, self.nominal_data
             pd.qpos[:] = data.qpos
             pd.qvel[:] = data.qvel
             pd.time = data.time
             mujoco.mj_fwdPosition(pm, pd)
             mujoco.mj_fwdVelocity(pm, pd)
+            pctrl, pacc = pd.ctrl, pd.qacc
         # probe at the last torque and one N m above it (stays in the contact solver's
         # current zone, where the acceleration is affine in u)
         u0 = st.u
-        pd.ctrl[0] = u0
-        mujoco.mj_forwardSkip(pm, pd, mujoco.mjtStage.mjSTAGE_VEL, 1)
-        a0 = pd.qacc[i]
-        pd.ctrl[0] = u0 + 1.0
-        mujoco.mj_forwardSkip(pm, pd, mujoco.mjtStage.mjSTAGE_VEL, 1)
-        a1 = pd.qacc[i] - a0
-        u = u0 + (target - a0) / a1
+        pctrl[0] = u0
+        mujoco.mj_forwardSkip(pm, pd, self._vel_stage, 1)
+        a0 = pacc[i]
+        pctrl[0] = u0 + 1.0
+        mujoco.mj_forwardSkip(pm, pd, self._vel_stage, 1)
+        u = u0 + (target - a0) / (pacc[i] - a0)
         if self.noise_sigma > 0:
             u += self.noise_sigma * self.rng.standard_normal()
         st.u = u
-        st.countdown = self.spec.period_steps - 1
-        data.ctrl[0] = u
+        st.countdown = self._hold
+        ctrl[0] = u
         if abs(u) > self.max_abs_u:
             self.max_abs_u = abs(u)
-        return data.ctrl
+        return ctrl
