@@ -145,3 +145,14 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle) -> None:
     code, _out, err = _run(capsys, argv)
     assert code == 2
     assert needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_friction_demand_predicts_where_mujoco_slips() -> None:
+    """Outside the paper's model: short T_set needs more friction than the MJCF's 1; the
+    nonlinear model's ground reaction predicts the slip MuJoCo shows."""
+    p = params_from_model(W.load().model)
+    assert W.friction_demand(p, 0.2) > 1.0 > W.friction_demand(p, 0.25)
+    assert W.run_scenario(Scenario(walker="biped", steps=2, options={"tset": 0.2})).status == (
+        "slip"
+    )
+    assert W.run_scenario(Scenario(walker="biped", steps=2, options={"tset": 0.25})).ok

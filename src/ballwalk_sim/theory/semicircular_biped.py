@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import expm
@@ -621,21 +622,26 @@ def locked_potential_linear(p: BipedParams, th1: np.ndarray | float) -> np.ndarr
 
 
 def _locked_reaches_alpha(p: BipedParams, th1: float, th1d: float) -> tuple[bool, str]:
+    """After T_set the linear walker is one locked body: I_lin th1dd = -P'(th1) with the
+    quadratic P of ``locked_potential_linear``. Energy decides whether it reaches alpha."""
     Il = inertia_linear(p)
     e = 0.5 * Il * th1d**2 + float(locked_potential_linear(p, th1))
     _, G0 = linearization(p)
     curv = G0[0, 0] + G0[1, 1]
+    star = 2 * p.alpha * G0[1, 1] / curv if curv != 0 else -math.inf
+
+    def pot(t: float) -> float:
+        return float(locked_potential_linear(p, t))
+
+    if th1d < 0 and curv < 0:
+        # rolling backwards towards the top of the concave potential at star
+        if th1 <= star or e >= pot(star):
+            return False, "the locked walker falls back before the impact posture"
+        # it turns round between star and th1 and comes back through th1 forwards
     grid = [th1, p.alpha]
-    if curv < 0:
-        star = 2 * p.alpha * G0[1, 1] / curv
-        if th1 < star < p.alpha:
-            grid.append(star)
-    else:  # convex: the maximum is at an end
-        pass
-    pmax = max(float(locked_potential_linear(p, t)) for t in grid)
-    if th1d < 0 and curv < 0 and th1 <= 2 * p.alpha * G0[1, 1] / curv:
-        return False, "the locked walker falls back before the impact posture"
-    if e <= pmax:
+    if curv < 0 and th1 < star < p.alpha:
+        grid.append(star)
+    if e <= max(pot(t) for t in grid) and not (th1d != 0 and max(grid, key=pot) == th1):
         return False, "the locked walker falls back before the impact posture"
     return True, ""
 
@@ -650,19 +656,32 @@ def sweep(
     return [predict(p, float(t), variant) for t in tsets]
 
 
-def gait_range(
-    p: BipedParams, variant: str = "paper", lo: float = 0.05, hi: float = 3.0, n: int = 300
-) -> tuple[float, float] | None:
-    """[T_min, T_max] of T_set with an analytic gait (grid of n, edges refined by bisection)."""
+@lru_cache(maxsize=32)
+def _scan(p: BipedParams, variant: str, lo: float, hi: float, n: int) -> tuple:
+    """(T_set grid, predictions) shared by gait_range and deadbeat_tset."""
     ts = np.linspace(lo, hi, n)
-    ok = np.array([predict(p, float(t), variant).valid for t in ts])
+    return ts, tuple(predict(p, float(t), variant) for t in ts)
+
+
+def gait_range(
+    p: BipedParams,
+    variant: str = "paper",
+    lo: float = 0.05,
+    hi: float = 3.0,
+    n: int = 300,
+    xtol: float = 1e-6,
+) -> tuple[float, float] | None:
+    """[T_min, T_max] of T_set with an analytic gait (grid of n, edges refined by bisection
+    to xtol s)."""
+    ts, preds = _scan(p, variant, lo, hi, n)
+    ok = np.array([q.valid for q in preds])
     if not ok.any():
         return None
     idx = np.flatnonzero(ok)
     i0, i1 = idx[0], idx[-1]
 
     def refine(a: float, b: float, a_ok: bool) -> float:
-        for _ in range(40):
+        while b - a > xtol:
             mid = 0.5 * (a + b)
             if predict(p, mid, variant).valid == a_ok:
                 a = mid
@@ -681,8 +700,7 @@ def deadbeat_tset(
     """T_set where the analytic Q-bar crosses zero inside the gait range (brentq)."""
     from scipy.optimize import brentq
 
-    ts = np.linspace(lo, hi, n)
-    preds = [predict(p, float(t), variant) for t in ts]
+    ts, preds = _scan(p, variant, lo, hi, n)
     for k in range(n - 1):
         a, b = preds[k], preds[k + 1]
         if a.valid and b.valid and a.qbar is not None and b.qbar is not None:
@@ -694,5 +712,5 @@ def deadbeat_tset(
                     q = predict(p, t, variant).qbar
                     return float("nan") if q is None else q
 
-                return float(brentq(f, ts[k], ts[k + 1], xtol=1e-12))
+                return float(brentq(f, ts[k], ts[k + 1], xtol=1e-10))
     return None

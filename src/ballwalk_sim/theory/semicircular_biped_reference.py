@@ -177,16 +177,32 @@ def reference(
         guess = sb.predict(p, tset, "linear" if model == "linear" else "paper").vminus_eq
         v_guess = guess if guess else 1.0
     try:
-        fp = fixed_point_scalar(ret, v_guess)
-        v_eq = fp.value
+        try:
+            v_eq = fixed_point_scalar(ret, v_guess).value
+        except StepMapError:
+            v_eq = _iterate_to_fixed_point(ret, v_guess)
         vplus_eq = xi1 * v_eq
         q_fd = qbar_finite_difference(smap, vplus_eq, delta)
-        vp, vm = iterate_stance_map(smap, xi1, vplus_eq + paper_perturbation, 3)
-        q_paper = qbar_mean_first(vp, vm, vplus_eq, v_eq)
         period = stance(p, tset, vplus_eq, model).t_impact
     except StepMapError as exc:
         return ReferenceResult(tset, model, False, str(exc), xi1=xi1)
+    try:  # the paper's finite perturbation can leave the basin near the gait's edge
+        vp, vm = iterate_stance_map(smap, xi1, vplus_eq + paper_perturbation, 3)
+        q_paper = qbar_mean_first(vp, vm, vplus_eq, v_eq)
+    except StepMapError:
+        q_paper = None
     return ReferenceResult(tset, model, True, "", v_eq, q_fd, q_paper, period, xi1)
+
+
+def _iterate_to_fixed_point(ret, v: float, steps: int = 200, tol: float = 1e-13) -> float:
+    """Walk the return map (the gait is attracting inside its range) when the secant search
+    strays into speeds without a gait; raises StepMapError if the walk itself fails."""
+    for _ in range(steps):
+        nxt = ret(v)
+        if abs(nxt - v) <= tol * max(1.0, abs(v)):
+            return nxt
+        v = nxt
+    raise StepMapError(f"return map did not settle in {steps} steps")
 
 
 def energy_trace(
@@ -228,3 +244,47 @@ def energy_trace(
         v = float(s2.y_events[0][0][2 if model == "linear" else 1])
         t_off += t_end
     return {"time": t_all, "energy": e_all}
+
+
+@dataclass(frozen=True)
+class ContactDemand:
+    """Ground reaction on the stance foot over one stance of the nonlinear model.
+
+    min_normal: smallest normal force (N; <= 0 means the foot would lift off: unilateral
+    contact violated); max_friction_ratio: largest |F_tangential| / F_normal (the friction
+    coefficient the gait needs).
+    """
+
+    min_normal: float
+    max_friction_ratio: float
+
+
+def contact_demand(
+    p: sb.BipedParams, tset: float, vplus: float, samples: int = 400
+) -> ContactDemand:
+    """Ground reaction F = sum m_i (a_i - g) along a nonlinear stance (exact output following;
+    point masses, so the legs' own inertia J adds no force), at ``samples`` instants."""
+    _, s1, s2 = stance(p, tset, vplus, "nonlinear", dense=True)
+    t_end = float(s2.t_events[0][0])
+    rhs = _nonlinear_rhs(p, tset)
+    g = sb.gravity_vector(p)
+    fmin, ratio = math.inf, 0.0
+    for t in np.linspace(0.0, t_end, samples):
+        z = (s1 if t <= tset else s2).sol(t)
+        th1dd = rhs(t, z)[1]
+        y = sb.y_desired(p.alpha, tset, t)
+        yd = sb.yd_desired(p.alpha, tset, t)
+        ydd = sb.ydd_desired(p.alpha, tset, t)
+        th = np.array([z[0], z[0] - y])
+        thd = np.array([z[1], z[1] - yd])
+        thdd = np.array([th1dd, th1dd - ydd])
+        force = np.zeros(2)
+        for mass, J, (H0, H1) in sb._mass_jacobians(p, th):
+            acc = J @ thdd + (H0 * thd[0] + H1 * thd[1]) @ thd
+            force += mass * (acc - g)
+        fmin = min(fmin, float(force[1]))
+        if force[1] > 0:
+            ratio = max(ratio, abs(float(force[0])) / float(force[1]))
+        else:
+            ratio = math.inf
+    return ContactDemand(fmin, ratio)

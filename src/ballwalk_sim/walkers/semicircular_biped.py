@@ -263,13 +263,14 @@ def stability_table(
     return rows, extras
 
 
-def gait_summary(p, numeric: bool = True, tol: float = 1e-3) -> dict:
+def gait_summary(p, numeric: bool = True, tol: float = 1e-3, mu: float | None = None) -> dict:
     """Gait range [T_min, T_max] and deadbeat T_set (Q-bar = 0) of every model variant (s).
 
     Analytic variants: grid plus bisection on the integration-free existence check and brentq
     on (33). Numeric variants (LTI plus switching, nonlinear): brentq on the finite-difference
-    Q-bar near the analytic deadbeat and bisection of the upper gait edge (the lower edge is
-    below 0.1 s for all variants: reported as the search bound).
+    Q-bar near the analytic deadbeat and bisection of the upper gait edge (the lower edge of
+    the models themselves is below 0.1 s: reported as the search bound). Outside the paper's
+    models: the nonlinear model's friction-limited lower edge for the MJCF's friction ``mu``.
     """
     from scipy.optimize import brentq
 
@@ -280,8 +281,8 @@ def gait_summary(p, numeric: bool = True, tol: float = 1e-3) -> dict:
     for variant in ("paper", "linear"):
         key = "analytic" if variant == "paper" else "analytic_linear_inertia"
         out[key] = {
-            "gait_range": sb.gait_range(p, variant, lo=0.1, hi=2.0, n=60),
-            "deadbeat_tset": sb.deadbeat_tset(p, variant, lo=0.1, hi=2.0, n=60),
+            "gait_range": sb.gait_range(p, variant, lo=0.1, hi=2.0, n=39, xtol=tol * 1e-2),
+            "deadbeat_tset": sb.deadbeat_tset(p, variant, lo=0.1, hi=2.0, n=39),
         }
     if not numeric:
         return out
@@ -309,7 +310,42 @@ def gait_summary(p, numeric: bool = True, tol: float = 1e-3) -> dict:
         else:
             rng = None
         out[key] = {"gait_range": rng, "deadbeat_tset": db}
+    mu = float(PARAMETERS["friction"].read(load().model)) if mu is None else mu
+    out["nonlinear"]["friction_limited_tmin"] = friction_limited_tmin(p, mu, tol=max(tol, 2e-3))
+    out["nonlinear"]["friction"] = mu
     return out
+
+
+def friction_demand(p, tset: float) -> float | None:
+    """Largest |F_t| / F_n on the stance foot along the nonlinear model's limit cycle."""
+    from ballwalk_sim.theory import semicircular_biped_reference as ref
+
+    r = ref.reference(p, tset, "nonlinear")
+    if not r.valid:
+        return None
+    d = ref.contact_demand(p, tset, r.xi1 * r.vminus_eq)
+    return d.max_friction_ratio if d.min_normal > 0 else math.inf
+
+
+def friction_limited_tmin(
+    p, mu: float, lo: float = 0.1, hi: float = 0.5, tol: float = 1e-3
+) -> float | None:
+    """Smallest T_set whose nonlinear limit cycle needs at most friction ``mu`` (and keeps the
+    stance foot loaded): below it MuJoCo's foot slips (bisection; None if not bracketed)."""
+
+    def ok(t: float) -> bool:
+        d = friction_demand(p, t)
+        return d is not None and d <= mu
+
+    if ok(lo) or not ok(hi):
+        return None
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
 
 
 # --- passive compass gait -------------------------------------------------------------------
@@ -540,6 +576,29 @@ def validate(out_dir, quick: bool = False):
             "s",
             label,
         )
+    tmin_mu = summary["nonlinear"].get("friction_limited_tmin")
+    row(
+        "friction-limited lower T_set (stance foot, MJCF friction)",
+        None,
+        tmin_mu,
+        None,
+        "abs",
+        "s",
+        f"nonlinear (36), friction {summary['nonlinear'].get('friction'):g}",
+    )
+    if tmin_mu is not None:
+        for dt_, expect in ((-0.03, 1.0), (0.03, 0.0)):
+            t = round(tmin_mu + dt_, 3)
+            res = run_scenario(Scenario(walker=NAME, steps=2, options={"tset": t}))
+            row(
+                f"MuJoCo stance foot slips at T_set={t:g} (1 = slip)",
+                expect,
+                1.0 if res.status == "slip" else 0.0,
+                0.0,
+                "abs",
+                "-",
+                "friction demand of the nonlinear model vs MJCF friction",
+            )
     for r, e in zip(table, extras):
         t = r["tset"]
         if not any(abs(t - c) < 1e-9 for c in CHECK_TSETS):
