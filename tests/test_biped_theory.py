@@ -183,3 +183,17 @@ def test_passive_compass_gait_fixed_point_and_energy_balance() -> None:
     step_length = 2 * p.l * math.sin(g.z[0])
     drop = (2 * p.m + p.mH) * p.g * math.sin(p.slope) * step_length
     assert ke_pre - ke_post == pytest.approx(drop, rel=1e-8)
+
+
+@pytest.mark.parametrize("tset", [1.10, 1.13, 1.142, 1.147, 1.16])
+def test_integration_free_existence_check_agrees_with_the_lti_integration(tset: float) -> None:
+    """Near the upper gait edge (the walker may roll backwards over the top of the locked
+    potential) the energy argument and solve_ivp agree on whether the posture is reached."""
+    a = sb.predict(P, tset, "linear")
+    assert a.vminus_eq is not None
+    try:
+        ref.stance(P, tset, a.rbar * a.vminus_eq, "linear")
+        reached = True
+    except Exception:
+        reached = False
+    assert a.valid == reached
