@@ -701,7 +701,11 @@ def validate(out_dir, quick: bool = False):
         "((34)-(35) in stability.json). Passive: slope "
         f"{pas['slope']:g} rad, feet r = {pas['foot_radius']:g} m, MuJoCo timestep "
         f"{pas['timestep']:g} s; MuJoCo eigenvalues {_fmt_eigs(ce)} vs hybrid model "
-        f"{_fmt_eigs(me)} (the MuJoCo return map jitters by the up-to-one-step-late impact)."
+        f"{_fmt_eigs(me)} (MuJoCo's soft impact spreads the impulse over a fraction of a "
+        "millisecond while the hip is free, which moves the post-impact swing rate by ~0.3 %, "
+        "and its return map jitters with the up-to-one-step-late impact). Friction-limited "
+        "lower T_set: the nonlinear model's ground reaction needs more than the MJCF friction "
+        "below it, and MuJoCo's stance foot slips there."
     )
     return ValidationSection(
         NAME, "Semicircular-foot biped (Asano, section V)", rows, figs, [], notes
