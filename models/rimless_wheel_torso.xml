@@ -35,6 +35,8 @@
     timestep 1e-3 (solref 2e-3 10)               ratio +38 % (impact spread over ms) v- -0.13 %
     default solref 0.02 1 + default solimp       ratio +24 % (impact lasts ~40 ms) Q-bar -0.012
     dampratio 1                                  the stance foot slips (status 'slip')
+  The -0.024 % limit-cycle bias is MuJoCo's first-order integration error: -0.048 / -0.024 /
+  -0.012 % at timestep 4e-4 / 2e-4 / 1e-4 s (solref 2 timestep), tested.
 -->
 <mujoco model="rimless_wheel_torso">
   <compiler angle="radian" autolimits="true"/>

@@ -148,3 +148,19 @@ def test_friction_demand_beyond_the_cone_ends_in_slip():
     # within the cone (T_set = 0.7 s) the demand is modest
     ref7 = rw.numeric(p, 0.7, linear=False)
     assert rw.contact_demand(p, 0.7, ref7.vplus_eq)[1] < 0.5
+
+
+@pytest.mark.slow
+def test_limit_cycle_error_is_first_order_in_the_timestep(measured):
+    """The small v- bias is MuJoCo's O(h) integration error: doubling h doubles it."""
+    ref2, ms2 = measured[0.7]  # bundled h = 2e-4 s
+    plant = W.load({"timestep": 4e-4, "contact_timeconst": 8e-4})
+    p = W.wheel_params(plant)
+    ref4 = rw.numeric(p, 0.7, linear=False)
+    spec = load_controller_spec(None, {"period_steps": 3}, 0.7)
+    ms4 = measure_stability(W.build_sim(plant, spec), ref4.vplus_eq, settle_steps=6)
+    assert ms4.status == "ok"
+    e2 = ms2.vminus_eq / ref2.vminus_eq - 1
+    e4 = ms4.vminus_eq / ref4.vminus_eq - 1
+    assert e2 < 0 and e4 < 0
+    assert 1.6 < e4 / e2 < 2.5
