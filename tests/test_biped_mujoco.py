@@ -139,9 +139,15 @@ def test_stability_json_rows(capsys) -> None:
         (["rollout", "biped", "--param", "foot_radius=1.5"], "foot_radius"),
         (["rollout", "biped", "--param", "knee=1"], "unknown parameter"),
         (["rollout", "biped", "--passive"], "slope"),
+        (["rollout", "biped", "--model", "/nonexistent/biped.xml"], "not found"),
+        (["rollout", "biped", "--controller", "BAD_TOML"], "unknown key"),
+        (["stability", "biped", "--tset", "0.5:x:3"], "START:STOP:N"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle) -> None:
+def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, needle) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("tset = 0.7\nkq = 1.0\n")
+    argv = [str(bad) if a == "BAD_TOML" else a for a in argv]
     code, _out, err = _run(capsys, argv)
     assert code == 2
     assert needle in err and len(err.strip().splitlines()) == 1
@@ -156,3 +162,29 @@ def test_friction_demand_predicts_where_mujoco_slips() -> None:
         "slip"
     )
     assert W.run_scenario(Scenario(walker="biped", steps=2, options={"tset": 0.25})).ok
+
+
+def test_passive_rollout_json_angles_are_from_the_vertical(capsys) -> None:
+    """On a slope theta_plus is measured from the gravity direction: floor-normal angles
+    [-phi, phi] of the compass gait shifted by the slope."""
+    code, out, _ = _run(
+        capsys,
+        [
+            "rollout",
+            "biped",
+            "--passive",
+            "--steps",
+            "3",
+            "--json",
+            "--param",
+            "slope=0.0524",
+            "--param",
+            "foot_radius=0.005",
+        ],
+    )
+    assert code == 0
+    obj = json.loads(out)
+    assert obj["status"] == "ok" and obj["period"] == pytest.approx(0.7345, rel=5e-3)
+    th = obj["steps"][-1]["theta_plus"]
+    assert 0.5 * (th[0] + th[1]) == pytest.approx(0.0524, abs=2e-3)
+    assert 0.5 * (th[1] - th[0]) == pytest.approx(0.2725, abs=2e-3)

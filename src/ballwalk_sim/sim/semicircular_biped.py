@@ -79,11 +79,14 @@ class ImpactRecord:
         phi = 0.5 * (self.theta_plus[1] - self.theta_plus[0])
         return np.array([phi, self.thetadot_plus[0], self.thetadot_plus[1]])
 
-    def to_json(self) -> dict:
-        """The rollout JSON step: {t_impact, theta_plus, thetadot_plus}."""
+    def to_json(self, slope: float = 0.0) -> dict:
+        """The rollout JSON step: {t_impact, theta_plus, thetadot_plus}.
+
+        Angles here are from the true vertical (the gravity direction): the floor-normal angles
+        of the simulation plus the slope (rad); on level ground the two coincide."""
         return {
             "t_impact": self.t_impact,
-            "theta_plus": list(self.theta_plus),
+            "theta_plus": [float(t + slope) for t in self.theta_plus],
             "thetadot_plus": list(self.thetadot_plus),
         }
 

@@ -174,7 +174,7 @@ def run_scenario(scenario: Scenario, record_trace: bool = False):
         NAME,
         sim.status,
         sim.message,
-        [r.to_json() for r in recs],
+        [r.to_json(p_true.slope) for r in recs],
         summary,
         trace.trace() if trace else None,
     )
