@@ -78,3 +78,35 @@ def test_rimless_wheel_floquet_from_mujoco():
     assert lead.real == pytest.approx(pred["lambda_nonlinear"], abs=0.015)
     assert np.all(np.abs(rest) < 1e-3)  # measured ~1e-5 and ~1e-8
     assert res.extra["multipliers_fd_change"] < 0.02
+
+
+def _biped_available() -> bool:
+    from ballwalk_sim import walkers
+
+    return "biped" in walkers.available()
+
+
+@pytest.mark.slow
+def test_biped_floquet_output_following_and_passive():
+    """Biped: output following leaves one multiplier (the stance-speed lambda of the
+    nonlinear reference) and two near zero; passive walking matches the walker's own
+    hybrid-ODE compass-gait eigenvalues (a complex pair and a real one)."""
+    if not _biped_available():
+        pytest.skip("biped not installed")
+    from ballwalk_sim.analysis.poincare import biped_floquet
+    from ballwalk_sim.sim.scenario import Scenario
+
+    res = biped_floquet(Scenario("biped", options={"tset": 0.7}))
+    pred = res.extra["prediction"]
+    # measured 0.463 (delta) / 0.484 (delta/2) against 0.4415 (nonlinear reference)
+    assert res.multipliers[0].real == pytest.approx(pred["lambda_nonlinear"], abs=0.05)
+    assert np.all(np.abs(res.multipliers[1:]) < 1e-3)
+    passive = biped_floquet(
+        Scenario(
+            "biped", params={"slope": 0.0524, "foot_radius": 0.005}, options={"passive": True}
+        ),
+        delta=(0.01, 0.02, 0.02),
+    )
+    model = np.asarray(passive.extra["prediction"]["multipliers"])
+    # measured -0.178 +- 0.572j, 0.141 against the model's -0.194 +- 0.545j, 0.132
+    assert np.allclose(np.sort_complex(passive.multipliers), np.sort_complex(model), atol=0.05)

@@ -829,8 +829,9 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
     p.set_defaults(handler=_cmd_sweep)
     f = top.add_parser("floquet", help="Floquet multipliers of a MuJoCo limit cycle (Poincare)")
-    f.add_argument("walker", choices=("rimless-wheel",), help="walker")
+    f.add_argument("walker", choices=("rimless-wheel", "biped"), help="walker")
     f.add_argument("--tset", type=float, default=0.7, help="T_set of the quintic (s)")
+    f.add_argument("--passive", action="store_true", help="biped: passive walking (u = 0)")
     f.add_argument(
         "--param",
         action="append",
@@ -843,35 +844,47 @@ def register_cli(top: argparse._SubParsersAction) -> None:
 
 
 def _cmd_floquet(args: argparse.Namespace) -> int:
-    from ballwalk_sim.analysis.poincare import rimless_wheel_floquet
+    from ballwalk_sim.analysis.poincare import biped_floquet, rimless_wheel_floquet
     from ballwalk_sim.cli_common import format_table, print_json
     from ballwalk_sim.plant import parse_param_overrides
 
-    scenario = Scenario(
-        args.walker, params=parse_param_overrides(args.param), options={"tset": args.tset}
-    )
-    res = rimless_wheel_floquet(scenario)
-    out = res.to_dict()
+    options: dict[str, Any] = {"tset": args.tset}
+    if args.passive:
+        if args.walker != "biped":
+            raise BallwalkError("--passive applies to the biped only")
+        options = {"passive": True}
+    scenario = Scenario(args.walker, params=parse_param_overrides(args.param), options=options)
+    if args.walker == "biped":
+        delta = (0.01, 0.02, 0.02) if args.passive else (1e-3, 5e-3, 5e-3)
+        res = biped_floquet(scenario, delta=delta)
+    else:
+        res = rimless_wheel_floquet(scenario)
     if args.json:
-        print_json(out)
+        print_json(res.to_dict())
         return 0
     pred = res.extra["prediction"]
+    theory = pred.get("multipliers")
     rows = []
     for i, m in enumerate(res.multipliers):
-        theory = pred["multipliers"][i] if i < len(pred["multipliers"]) else None
-        rows.append([i, float(m.real), float(m.imag), float(abs(m)), theory])
+        th = None if theory is None or i >= len(theory) else complex(theory[i])
+        rows.append(
+            [
+                i,
+                float(m.real),
+                float(m.imag),
+                float(abs(m)),
+                None if th is None else f"{th.real:.6g}{th.imag:+.3g}j",
+            ]
+        )
     print(
-        f"{args.walker} T_set = {args.tset:g} s: MuJoCo return map at theta1 = "
-        f"{res.extra['theta_s']:.4g} rad ({', '.join(res.labels)}); residual "
-        f"{res.residual:.2g}, finite-difference change of the multipliers "
-        f"{res.extra['multipliers_fd_change']:.2g}"
+        f"{args.walker}: MuJoCo return map ({', '.join(res.labels)}); fixed-point residual "
+        f"{res.residual:.2g}; multipliers change by {res.extra['multipliers_fd_change']:.2g} "
+        "with half the finite-difference step"
     )
     print(format_table(["#", "real", "imag", "abs", "theory"], rows))
-    lam_nl = pred.get("lambda_nonlinear")
-    print(
-        f"lambda = Q-bar R-bar: analytic {pred['lambda_analytic']:.6g}, nonlinear reference "
-        f"{lam_nl if lam_nl is None else f'{lam_nl:.6g}'}"
-    )
+    extra = {k: v for k, v in pred.items() if k.startswith("lambda")}
+    if extra:
+        print("theory: " + ", ".join(f"{k} = {v:.6g}" for k, v in extra.items() if v is not None))
     return 0
 
 
