@@ -444,3 +444,120 @@ def touchdown_configuration(
         J = jacobians(p, theta)["M"] - jacobians(p, theta)["c"]
         theta = theta + J.T @ np.linalg.solve(J @ J.T + damping * np.eye(2), err)
     return theta
+
+
+def leg_coordinates(
+    model: mujoco.MjModel, data: mujoco.MjData, layout: Layout, leg: int, L0: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collision-model coordinates of a leg, q = [x, y, alpha, theta2, l] (ankle relative to
+    the cylinder centre, foot angle, ankle angle, leg change) and its world rates qdot."""
+    v = np.zeros(6)
+    foot, torso, cyl = layout.legs[leg].foot, layout.torso, layout.cylinder
+    pa, pm, c = data.xpos[foot], data.xipos[torso], data.xpos[cyl]
+    alpha = planar_angle(data.xmat[foot])
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY, foot, v, 0)
+    adot, avx, avz = v[1], v[3], v[5]
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, torso, v, 0)
+    dx, dz = pm[0] - pa[0], pm[2] - pa[2]
+    ddx, ddz = v[3] - avx, v[5] - avz
+    L2 = dx * dx + dz * dz
+    L = math.sqrt(L2)
+    b = math.atan2(dx, dz)
+    bd = (dz * ddx - dx * ddz) / L2
+    q = np.array([pa[0] - c[0], pa[2] - c[2], alpha, b - alpha, L - L0])
+    qd = np.array([avx, avz, adot, bd - adot, (dx * ddx + dz * ddz) / L])
+    return q, qd
+
+
+class SwingServo:
+    """Swing-leg servo: quintic joint references (hip, slide, ankle) from the lift-off state to
+    the touchdown pose and velocity at time t1, with a lift of the foot mid-swing; PD with
+    MuJoCo's bias force and the reference acceleration as feedforward.
+
+    Gains: Kp = I w^2, Kd = 2 I w per joint with I the leg's inertia about that joint
+    (m1 L0^2 + I1 at the hip, m1 on the slide, I1 at the ankle), w in rad/s.
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        act: Actuation,
+        m1: float,
+        I1: float,
+        L0: float,
+        omega: float = 60.0,
+        lift: float = 0.04,
+    ) -> None:
+        self.lay = layout
+        self.act = act
+        self.inertia = np.array([m1 * L0 * L0 + I1, m1, I1])
+        self.kp = self.inertia * omega * omega
+        self.kd = 2.0 * self.inertia * omega
+        self.lift = lift
+        self.t0 = 0.0
+        self.t1 = 1.0
+        self.coef = np.zeros((3, 6))
+        self.leg = 1
+        self.active = False
+
+    def plan(
+        self,
+        leg: int,
+        t0: float,
+        q0: np.ndarray,
+        qd0: np.ndarray,
+        t1: float,
+        q1: np.ndarray,
+        qd1: np.ndarray,
+    ) -> None:
+        """Quintic per joint with zero end accelerations (times in s, joint units)."""
+        self.leg, self.t0, self.t1 = leg, float(t0), float(max(t1, t0 + 1e-3))
+        D = self.t1 - self.t0
+        self.coef = np.array(
+            [_quintic(a, ad * D, b, bd * D) for a, ad, b, bd in zip(q0, qd0, q1, qd1)]
+        )
+        self.active = True
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd) of the swing joints at time t (clamped to the plan's interval)."""
+        D = self.t1 - self.t0
+        s = min(max((t - self.t0) / D, 0.0), 1.0)
+        pw = np.array([1.0, s, s * s, s**3, s**4, s**5])
+        dpw = np.array([0.0, 1.0, 2 * s, 3 * s * s, 4 * s**3, 5 * s**4]) / D
+        ddpw = np.array([0.0, 0.0, 2.0, 6 * s, 12 * s * s, 20 * s**3]) / (D * D)
+        q, qd, qdd = self.coef @ pw, self.coef @ dpw, self.coef @ ddpw
+        # lift: shorten the leg by lift * 16 s^2 (1 - s)^2 (zero rate at both ends)
+        sign = self.lay.legs[self.leg].leg_sign
+        bump = 16.0 * s * s * (1 - s) ** 2
+        dbump = 32.0 * s * (1 - s) * (1 - 2 * s) / D
+        ddbump = 32.0 * (1 - 6 * s + 6 * s * s) / (D * D)
+        q[1] -= sign * self.lift * bump
+        qd[1] -= sign * self.lift * dbump
+        qdd[1] -= sign * self.lift * ddbump
+        return q, qd, qdd
+
+    def apply(self, data: mujoco.MjData, t: float) -> None:
+        """Write the swing leg's hip, slide and ankle commands to ctrl."""
+        L, act, leg = self.lay.legs[self.leg], self.act, self.leg
+        if not self.active:
+            data.ctrl[act.hip[leg]] = data.ctrl[act.leg[leg]] = data.ctrl[act.ankle[leg]] = 0.0
+            return
+        q_ref, qd_ref, qdd_ref = self.reference(t)
+        dofs = (L.hip_v, L.leg_v, L.ankle_v)
+        q = np.array([data.qpos[L.hip_q], data.qpos[L.leg_q], data.qpos[L.ankle_q]])
+        qd = np.array([data.qvel[d] for d in dofs])
+        bias = np.array([data.qfrc_bias[d] for d in dofs])
+        tau = self.kp * (q_ref - q) + self.kd * (qd_ref - qd) + bias + self.inertia * qdd_ref
+        data.ctrl[act.hip[leg]] = tau[0] / act.gear_hip[leg]
+        data.ctrl[act.leg[leg]] = tau[1] / act.gear_leg[leg]
+        data.ctrl[act.ankle[leg]] = tau[2] / act.gear_ankle[leg]
+
+
+def _quintic(a: float, va: float, b: float, vb: float) -> np.ndarray:
+    """Coefficients c0..c5 in s in [0, 1]: p(0) = a, p'(0) = va, p(1) = b, p'(1) = vb,
+    p''(0) = p''(1) = 0 (va, vb are rates times the duration)."""
+    c0, c1, c2 = a, va, 0.0
+    # remaining: c3 + c4 + c5 = b - a - va; 3c3 + 4c4 + 5c5 = vb - va; 6c3 + 12c4 + 20c5 = 0
+    M = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
+    c3, c4, c5 = np.linalg.solve(M, np.array([b - a - va, vb - va, 0.0]))
+    return np.array([c0, c1, c2, c3, c4, c5])

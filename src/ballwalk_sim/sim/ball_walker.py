@@ -36,6 +36,8 @@ from ballwalk_sim.control.ball_walker import (
     Observer,
     Placer,
     StanceLQR,
+    SwingServo,
+    leg_coordinates,
     planar_angle,
     touchdown_configuration,
     world_pose,
@@ -349,6 +351,9 @@ class BallWalkerRun:
         self.hip_lock = 0.0
         self.swing_from = np.zeros(3)
         self.swing_to = np.zeros(3)
+        self.t_step_start = 0.0
+        self.servo = SwingServo(self.lay, self.act, pp.m1, pp.I1, pp.L0)
+        self._sole_of = {self.lay.legs[i].sole: i for i in (0, 1)}
 
     # -- state helpers --------------------------------------------------------------------------
 
@@ -402,13 +407,33 @@ class BallWalkerRun:
         return np.array([float(np.sum(x0[:3])) - psi, x0[3] * L.leg_sign, x0[2] / L.ankle_sign])
 
     def place(
-        self, stance: int, x: np.ndarray, c: np.ndarray, phi: float, cdot: np.ndarray | None = None
+        self,
+        stance: int,
+        x: np.ndarray,
+        c: np.ndarray,
+        phi: float,
+        cdot: np.ndarray | None = None,
+        swing_q: np.ndarray | None = None,
     ) -> None:
-        """Put leg ``stance`` in linear state ``x`` on the cylinder (centre c, rotation phi)."""
+        """Put leg ``stance`` in linear state ``x`` on the cylinder (centre c, rotation phi);
+        the swing leg keeps its joints (or takes ``swing_q``) at rest relative to the torso."""
         p = self.th.p_plant
         pose = world_pose(x, c, phi, p.r0, p.L0, cdot)
-        swing_q = self._leg_q(1 - stance)
-        self.placer.place(self.d, stance, pose, self.hip_lock, swing_q, np.zeros(3))
+        q = self._leg_q(1 - stance) if swing_q is None else np.asarray(swing_q, float)
+        self.placer.place(self.d, stance, pose, self.hip_lock, q, np.zeros(3))
+
+    def _previous_foot_joints(self, x0: np.ndarray) -> np.ndarray:
+        """Swing joints at a step start in the planned gait: the old leg at the planned
+        pre-impact state Phi(T) x0 (the cyclic gait puts both legs' lump at one point)."""
+        xf = self.th.phi_T @ x0
+        L = self.lay.legs[1 - self.stance]
+        return np.array(
+            [
+                float(np.sum(xf[:3]) - np.sum(x0[:3])) + self.hip_lock,
+                xf[3] * L.leg_sign,
+                xf[2] / L.ankle_sign,
+            ]
+        )
 
     # -- support exchange ---------------------------------------------------------------------
 
@@ -484,6 +509,161 @@ class BallWalkerRun:
         self.swing_to = self._nominal_touchdown_joints(self.obs.leg_state(self.d, new))
         return rec, None
 
+    # -- contact mode ---------------------------------------------------------------------------
+
+    def _swing_joint_target(
+        self, x_sf: np.ndarray, theta_c: np.ndarray, qc_minus: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Swing joints (hip, slide, ankle) and rates at touchdown from the touchdown pose and
+        pre-impact velocity qc- = [xdot, ydot, alphadot, theta2dot, ldot], given the stance
+        leg's (predicted) end state x_sf (the torso is locked to the stance leg)."""
+        L = self.lay.legs[1 - self.stance]
+        b_s, bd_s = float(np.sum(x_sf[:3])), float(np.sum(x_sf[4:7]))
+        b_c = float(np.sum(theta_c[:3]))
+        bd_c = float(qc_minus[2] + qc_minus[3])
+        q1 = np.array(
+            [b_c - b_s + self.hip_lock, theta_c[3] * L.leg_sign, theta_c[2] / L.ankle_sign]
+        )
+        qd1 = np.array([bd_c - bd_s, qc_minus[4] * L.leg_sign, qc_minus[3] / L.ankle_sign])
+        return q1, qd1
+
+    def plan_swing(self, x_start: np.ndarray) -> dict[str, Any]:
+        """Once per step (contact mode): predict the stance end state x_sf = Phi(T) x_start
+        with the nominal closed loop, run the reset (or take the plan's qc-) and plan the
+        servo's path to that touchdown pose and velocity at the step time."""
+        x_sf = self.th.phi_T @ x_start
+        sp = self.swing_plan(x_sf)
+        q1, qd1 = self._swing_joint_target(x_sf, sp["theta_c"], sp["qc_minus"])
+        sw = 1 - self.stance
+        L = self.lay.legs[sw]
+        q0 = self._leg_q(sw)
+        qd0 = self.d.qvel[[L.hip_v, L.leg_v, L.ankle_v]].copy()
+        t0 = float(self.d.time)
+        self.servo.plan(sw, t0, q0, qd0, self.t_step_start + self.opts.step_time, q1, qd1)
+        return sp
+
+    def _touchdown(self) -> bool:
+        """True when the swing sole touches the cylinder (contacts of the current step1)."""
+        d, sw_sole, cyl = self.d, self.lay.legs[1 - self.stance].sole, self.lay.cylinder_geom
+        for i in range(d.ncon):
+            g = d.contact[i].geom
+            if (g[0] == sw_sole and g[1] == cyl) or (g[1] == sw_sole and g[0] == cyl):
+                return True
+        return False
+
+    def contact_phase(self, step: int) -> tuple[str, str] | None:
+        """Single support until the swing sole touches the cylinder (real MuJoCo contact).
+
+        Coarse (one control period per call) until 40 ms before T, then physics step by
+        physics step so the touchdown is caught in the step it happens (control still ZOH)."""
+        m, d = self.m, self.d
+        T = self.opts.step_time
+        self.monitor.start(float(d.time))
+        k = 0
+        fine_from = self.t_step_start + T - 0.04
+        earliest = self.t_step_start + 0.5 * T
+        while d.time < fine_from:
+            fail = self._control_period(step, k, 0.0)
+            k += 1
+            if fail is not None:
+                return fail
+        n = 0
+        while True:
+            if d.time > self.t_step_start + 1.5 * T:
+                return FALL, f"swing foot did not touch down by t = {d.time:.3f} s"
+            mujoco.mj_step1(m, d)
+            if d.time >= earliest and self._touchdown():
+                return None
+            if n % self.nsub == 0:
+                x = self.obs.leg_state(d, self.stance)
+                fail = _check_state(d, self.lay, x, self.th.p_plant.r0, self.th.p_plant.L0)
+                if fail is not None:
+                    return fail
+                noise = (
+                    self.rng.normal(0.0, self.opts.noise_sigma)
+                    if self.opts.noise_sigma > 0
+                    else 0.0
+                )
+                u = self.lqr.command(x, noise)
+                msg = self.monitor.sample(m, d, self.stance, x, float(u[0]), self.period)
+                if msg is not None:
+                    return FALL, msg
+                self.lqr.apply(d, self.stance, u)
+            self.servo.apply(d, float(d.time))
+            mujoco.mj_step2(m, d)
+            if self.recorder is not None:
+                self.recorder.maybe_record(float(d.time), d.qpos, step)
+            n += 1
+
+    def _contact_impulses(self, acc: dict[str, np.ndarray]) -> None:
+        """Add this physics step's contact forces times dt (world x, z; on the cylinder's
+        partner from the cylinder, F0 on the cylinder from the floor) to ``acc``."""
+        m, d, lay = self.m, self.d, self.lay
+        f = np.zeros(6)
+        new_sole = lay.legs[1 - self.stance].sole
+        old_sole = lay.legs[self.stance].sole
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if lay.cylinder_geom not in (g1, g2):
+                continue
+            mujoco.mj_contactForce(m, d, i, f)
+            fr = np.asarray(c.frame).reshape(3, 3)
+            w = fr.T @ f[:3]  # force on geom2 from geom1 (world)
+            other = g1 if g2 == lay.cylinder_geom else g2
+            on_other = w if g2 == other else -w
+            key = {lay.floor: "F0", new_sole: "F1", old_sole: "F2"}.get(other)
+            if key is None:
+                continue
+            vec = -on_other if key == "F0" else on_other  # F0: floor -> cylinder
+            acc[key] += np.array([vec[0], vec[2]]) * self.dt
+
+    def exchange_contact(self, x_minus: np.ndarray, window: int = 10) -> dict[str, Any]:
+        """Real MuJoCo impact: the new leg's joints go free, the contacts resolve for
+        ``window`` physics steps, then the hip lock moves to the new stance leg (its current
+        angle, so no jump; the lump's rotation re-joins the new leg: an impulse the lumped model
+        does not have, measured as the change of I2 * psidot), then ``window`` more steps."""
+        from ballwalk_sim.theory.ball_walker.collision import solve_impact
+
+        m, d, lay = self.m, self.d, self.lay
+        old, new = self.stance, 1 - self.stance
+        _, qd_c = leg_coordinates(m, d, lay, new, self.th.p_plant.L0)
+        x_c = self.obs.leg_state(d, new)
+        pred = solve_impact(self.th.p_plant, x_minus, qd_c, _impact_options(self.th, x_c[:4]))
+        self.servo.active = False
+        self.servo.apply(d, float(d.time))
+        acc = {k: np.zeros(2) for k in ("F0", "F1", "F2")}
+        for j in range(window):
+            if j:
+                mujoco.mj_step1(m, d)
+            mujoco.mj_step2(m, d)
+            self._contact_impulses(acc)
+        mujoco.mj_step1(m, d)
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, lay.torso, v, 0)
+        psid_before = float(v[1])
+        Lnew = lay.legs[new]
+        self.hip_lock = float(d.qpos[Lnew.hip_q])
+        self.swing_from = self._leg_q(old)
+        self._set_model(new)
+        for j in range(window):
+            if j:
+                mujoco.mj_step1(m, d)
+            x = self.obs.leg_state(d, new)
+            self.lqr.apply(d, new, self.lqr.command(x))
+            mujoco.mj_step2(m, d)
+        mujoco.mj_step1(m, d)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, lay.torso, v, 0)
+        rejoin = self.th.p_plant.I2 * (float(v[1]) - psid_before)
+        return {
+            "qc_minus_measured": qd_c,
+            "x_plus_collision": pred.x_plus,
+            "impact_status": pred.status,
+            "impulses_model": {k: getattr(pred, k) for k in ("F0", "F1", "F2", "F3")},
+            "impulses": acc,
+            "rejoin_impulse": rejoin,
+        }
+
     # -- phases ---------------------------------------------------------------------------------
 
     def _control_period(self, step: int, k: int, tau: float) -> tuple[str, str] | None:
@@ -500,7 +680,10 @@ class BallWalkerRun:
         if msg is not None:
             return FALL, msg
         self.lqr.apply(d, st, u)
-        self._swing_targets(tau)
+        if self.opts.swing == "kinematic":
+            self._swing_targets(tau)
+        else:
+            self.servo.apply(d, float(d.time))
         push = self.opts.push
         kick = push is not None and push[0] == step and k == 0
         if kick:
@@ -569,7 +752,9 @@ class BallWalkerRun:
         x_start = self.initial_state()
         self.hip_lock = 0.0
         self._set_model(0)
-        self.place(0, x_start, np.array([0.0, p.r0]), 0.0)
+        self.place(
+            0, x_start, np.array([0.0, p.r0]), 0.0, swing_q=self._previous_foot_joints(x_start)
+        )
         self.swing_from = self._leg_q(1)
         self.swing_to = self._nominal_touchdown_joints(x_start)
         mujoco.mj_step1(self.m, self.d)
@@ -577,27 +762,28 @@ class BallWalkerRun:
         steps: list[dict[str, Any]] = []
         status, message = OK, ""
         total_roll = total_time = 0.0
-        physics_steps = 0
         for i in range(opts.steps):
             c0, phi0 = self.cylinder_state()
             t0 = float(self.d.time)
+            self.t_step_start = t0
             stance = self.stance
-            fail = self.stance_phase(i)
-            physics_steps += self.monitor.samples * self.nsub
+            contact = self.opts.swing == "contact"
+            if contact:
+                sp = self.plan_swing(x_start)
+                fail = self.contact_phase(i)
+            else:
+                fail = self.stance_phase(i)
             if fail is not None:
                 status, message = fail
                 break
             x_minus = self.obs.leg_state(self.d, stance)
             c1, phi1 = self.cylinder_state()
-            roll = phi1 - phi0
-            duration = float(self.d.time) - t0
+            roll_stance = phi1 - phi0
             mon = self.monitor
             rec: dict[str, Any] = {
                 "step": i,
                 "stance": LEGS[stance],
                 "time": float(self.d.time),
-                "duration": duration,
-                "roll": roll,
                 "x0": x_start,
                 "x_minus": x_minus,
                 "theta1_min": mon.theta1_min,
@@ -607,17 +793,25 @@ class BallWalkerRun:
                 "contact_on_sole": bool(mon.on_sole),
                 "friction_use_floor": mon.use_floor,
                 "friction_use_sole": mon.use_sole,
-                "slip_floor_m": (c1[0] - c0[0]) - p.r0 * roll,
-                "slip_sole_m": p.r0 * ((x_minus[0] - x_start[0]) - roll),
+                "slip_floor_m": (c1[0] - c0[0]) - p.r0 * roll_stance,
+                "slip_sole_m": p.r0 * ((x_minus[0] - x_start[0]) - roll_stance),
                 "energy": mon.energy,
                 "mech_energy": self.mechanical_energy(),
             }
             slip = max(abs(rec["slip_floor_m"]), abs(rec["slip_sole_m"]))
             rec["slip"] = bool(slip > SLIP_TOL)
-            total_roll += roll
-            total_time += duration
-            imp, err = self.exchange_kinematic(x_minus)
+            if contact:
+                imp, err = self.exchange_contact(x_minus), None
+                imp.update({k: sp[k] for k in ("reset_status", "reset_wall_s")})
+                imp["qc_minus_planned"] = sp["qc_minus"]
+            else:
+                imp, err = self.exchange_kinematic(x_minus)
             rec.update(imp)
+            _, phi2 = self.cylinder_state()
+            rec["roll"] = phi2 - phi0  # step start to the next step's start (after the impact)
+            rec["duration"] = float(self.d.time) - t0
+            total_roll += rec["roll"]
+            total_time += rec["duration"]
             if err is None:
                 x_start = self.obs.leg_state(self.d, self.stance)
                 rec["x_plus"] = x_start
@@ -634,6 +828,7 @@ class BallWalkerRun:
                 )
                 break
         wall = time.perf_counter() - wall0
+        physics_steps = round(float(self.d.time) / self.dt)
         result = RolloutResult(
             WALKER,
             status,
