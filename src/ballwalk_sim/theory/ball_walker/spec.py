@@ -52,7 +52,8 @@ class GaitSpec:
     theta1_margin: float = 0.01
     grid: int = 41
     exact_tol: float = 1e-10
-    maxiter: int = 300
+    maxiter: int = 60
+    ftol: float = 1e-14
 
 
 @dataclass(frozen=True)
