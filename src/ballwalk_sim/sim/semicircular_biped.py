@@ -451,11 +451,28 @@ class MujocoStability:
     records: list[ImpactRecord] = field(default_factory=list)
 
 
+SNAPSHOT_AFTER = 1.5e-3  # s after the impact step: the soft impact is over (~0.7 ms)
+
+
+def snapshot_after_next_impact(sim: BipedSim, after: float = SNAPSHOT_AFTER) -> dict | None:
+    """Step to the next impact and ``after`` seconds beyond it, then save the state there.
+
+    Perturbations of the post-impact state are applied this close to the impact so the
+    first-order transport back to the impact instant (``perturb_*``) is accurate."""
+    while sim.pending is None:
+        sim.step_physics()
+        if sim.k % 50 == 0 and not sim._check():
+            return None
+    while float(sim.d.time) < sim.t_det + after:
+        sim.step_physics()
+    return sim.snapshot()
+
+
 def perturb_post_impact_speed(sim: BipedSim, dv: float) -> None:
     """Shift the current state as a post-impact speed change dv (rad/s) at the last impact
     would have: rates scaled so the stance rate changes by dv, and both leg angles advanced by
-    dv (t - t_impact) along the rolling constraint (first order; the saved state is a few ms
-    after the impact, where ignoring the angle shift would bias Q-bar by ~0.01)."""
+    dv (t - t_impact) along the rolling constraint (first order in the time since the impact;
+    ignoring the angle shift would bias Q-bar by ~0.01 per 6 ms)."""
     p, d = sim.p, sim.d
     w, _ = sim.stance_rates()
     th, _ = sim.stance_angles()
@@ -480,7 +497,9 @@ def mujoco_stability(
     v_eq = limit_value([r.vminus for r in recs])
     rbar = float(np.mean([r.ratio for r in recs[1:]]))
     period = float(np.mean([r.step_time for r in recs[len(recs) // 2 :]]))
-    snap = sim.snapshot()
+    snap = snapshot_after_next_impact(sim)
+    if snap is None:
+        return MujocoStability(tset, sim.status, sim.message, v_eq, None, rbar, period, recs)
     outs = []
     for sgn in (1.0, -1.0):
         sim.restore(snap)
@@ -532,7 +551,9 @@ def mujoco_passive(
     tail = np.array([r.section for r in recs[-4:]])
     z = tail.mean(axis=0)
     period = float(np.mean([r.step_time for r in recs[-4:]]))
-    snap = sim.snapshot()
+    snap = snapshot_after_next_impact(sim)
+    if snap is None:
+        return MujocoPassive(sim.status, sim.message, z, period, records=recs)
     J = np.zeros((3, 3))
     for i in range(3):
         outs = []
