@@ -638,10 +638,9 @@ def _locked_reaches_alpha(p: BipedParams, th1: float, th1d: float) -> tuple[bool
         if th1 <= star or e >= pot(star):
             return False, "the locked walker falls back before the impact posture"
         # it turns round between star and th1 and comes back through th1 forwards
-    grid = [th1, p.alpha]
-    if curv < 0 and th1 < star < p.alpha:
-        grid.append(star)
-    if e <= max(pot(t) for t in grid) and not (th1d != 0 and max(grid, key=pot) == th1):
+    # moving forwards from th1 (E >= P(th1)): it must clear the potential ahead of it
+    ahead = [p.alpha] + ([star] if curv < 0 and th1 < star < p.alpha else [])
+    if e <= max(pot(t) for t in ahead):
         return False, "the locked walker falls back before the impact posture"
     return True, ""
 
