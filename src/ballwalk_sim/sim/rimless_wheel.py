@@ -174,22 +174,12 @@ class WheelSim:
         while True:
             mujoco.mj_step1(m, d)
             counter += 1
-            # -- failures and slow diagnostics, every 8 steps (1.6 ms) --------------------------
-            if counter & 7 == 0:
-                if not math.isfinite(d.qvel[wheel_dof]):
-                    status, message = DIVERGED, f"non-finite state at t = {d.time:.4f} s"
-                    break
-                if xpos[rear, 2] < r:
-                    if rear_clear and pending is None:
-                        status = FALL
-                        message = f"rolled back onto the rear spoke at t = {d.time:.4f} s"
-                        break
-                else:
-                    rear_clear = True
-                pen = r - xpos[stance_foot, 2]
-                if pen > max_pen:
-                    max_pen = pen
-            if counter & 63 == 0:
+            # -- failures -------------------------------------------------------------------
+            # (sim/batch.py mirrors this loop bit for bit: keep the two in step)
+            if not math.isfinite(d.qvel[wheel_dof]):
+                status, message = DIVERGED, f"non-finite state at t = {d.time:.4f} s"
+                break
+            if counter % 64 == 0:
                 if d.warning.number.any():
                     status, message = DIVERGED, f"MuJoCo warning at t = {d.time:.4f} s"
                     break
@@ -202,6 +192,16 @@ class WheelSim:
                     message = f"no impact within {cfg.max_stance_time:g} s (stopped)"
                     break
             # -- contact events from foot heights ---------------------------------------------
+            if xpos[rear, 2] < r:
+                if rear_clear and pending is None:
+                    status = FALL
+                    message = f"rolled back onto the rear spoke at t = {d.time:.4f} s"
+                    break
+            else:
+                rear_clear = True
+            pen = r - xpos[stance_foot, 2]
+            if pen > max_pen:
+                max_pen = pen
             rows = None
             if pending is None and xpos[front, 2] < r:
                 # candidate touch-down; the stance spoke is relabelled only once MuJoCo's
