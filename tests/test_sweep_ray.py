@@ -56,7 +56,13 @@ def test_ray_matches_alone_batch_and_pool(ray_local, tmp_path):
     ]
     spec = _spec_with(scenarios)
     run_sweep(
-        spec, tmp_path / "ray", executor="ray", batch_size=2, show_progress=False, plots=False
+        spec,
+        tmp_path / "ray",
+        executor="ray",
+        batch_size=2,
+        engine="batch",
+        show_progress=False,
+        plots=False,
     )
     run_sweep(
         spec,
@@ -106,6 +112,7 @@ def test_ray_rimless_wheel_matches_run_scenario(ray_local, tmp_path):
         tmp_path / "ray",
         executor="ray",
         batch_size=2,
+        engine="batch",
         show_progress=False,
         plots=False,
     )

@@ -62,14 +62,22 @@ def test_pool_matches_single_path(single_runs, tmp_path):
     )
     cases = [SweepCase(i, s, {"noise_sigma": s.noise_sigma}) for i, s in enumerate(SCENARIOS)]
     spec.expand = lambda: cases  # type: ignore[method-assign]
-    run_sweep(spec, tmp_path / "pool", workers=2, batch_size=2, show_progress=False, plots=False)
+    run_sweep(
+        spec,
+        tmp_path / "pool",
+        workers=2,
+        batch_size=2,
+        engine="batch",
+        show_progress=False,
+        plots=False,
+    )
     engines = []
     for s, ref in zip(SCENARIOS, single_runs):
         rec = read_record(tmp_path / "pool" / "results" / f"{s.key()}.json")
         engines.append(rec["engine"])
         assert rec["status"] == ref.status
         assert dumps(rec["steps"]) == dumps(ref.steps)
-    assert engines == ["batch", "batch", "single"]  # a batch of two, then a lone case
+    assert engines == ["batch", "batch", "batch"]  # a batch of two, then a batch of one
 
 
 def test_no_gait_is_recorded_in_a_batch():

@@ -11,7 +11,8 @@ Output folder::
                            (basin of attraction), measured vs predicted Q-bar
 
 Cases are grouped into batches; a batch runs in one worker process (``run_batch``), through
-the lockstep batched MuJoCo path (``sim.batch``) where the walker has one, else case by case.
+the lockstep batched MuJoCo path (``sim.batch``) where the walker has one and the batch is
+large enough to pay (``BATCH_MIN``), else case by case; both give bit-identical step logs.
 The driver writes each result as its batch returns, so killing the driver loses only the
 batches in flight; ``--resume`` redoes exactly the cases without a valid result file.
 A case that raises, diverges or falls is a recorded status, never a stopped sweep; a worker
@@ -43,6 +44,9 @@ from ballwalk_sim.sweep_spec import SweepCase, SweepSpec, load_sweep_spec
 
 RESULT_VERSION = 1
 MAX_ATTEMPTS = 3  # tries per Ray task when its worker process dies
+# engine "auto" steps a walker's cases in lockstep from this many per batch: on one thread the
+# lockstep path only reaches the single path's speed from ~32 rows (bench/bench_batch.py)
+BATCH_MIN = 32
 
 Record = dict[str, Any]
 
@@ -93,11 +97,14 @@ def run_case(scenario: Scenario) -> Record:
     return record_from_result(scenario, result, time.perf_counter() - t0, "single")
 
 
-def run_batch(scenario_dicts: Sequence[dict[str, Any]], engine: str = "auto") -> list[Record]:
+def run_batch(
+    scenario_dicts: Sequence[dict[str, Any]], engine: str = "auto", threads: int = 1
+) -> list[Record]:
     """Run a batch of scenarios (worker entry point; plain dicts in, records out).
 
-    engine: 'auto' (lockstep batched MuJoCo where the walker supports it, else one by one),
-    'batch' (same, but a walker without batch support is an error record) or 'single'.
+    engine: 'auto' (lockstep batched MuJoCo for >= BATCH_MIN cases of a walker that has a
+    lockstep path, else one by one), 'batch' (lockstep for any number; a walker without one
+    is an error record) or 'single'. threads: MuJoCo batch threads of the lockstep path.
     """
     from ballwalk_sim.sim import batch as batch_mod
 
@@ -109,8 +116,8 @@ def run_batch(scenario_dicts: Sequence[dict[str, Any]], engine: str = "auto") ->
     for s in scenarios:
         by_walker.setdefault(s.walker, []).append(s)
     for walker, group in by_walker.items():
-        if batch_mod.supports(walker) and (engine == "batch" or len(group) > 1):
-            for rec in batch_mod.run_records(group):
+        if batch_mod.supports(walker) and (engine == "batch" or len(group) >= BATCH_MIN):
+            for rec in batch_mod.run_records(group, nthread=threads):
                 out[rec["key"]] = rec
         elif engine == "batch":
             for s in group:
@@ -163,7 +170,9 @@ def _dead_worker_records(batch: Batch, why: str) -> list[Record]:
     ]
 
 
-def execute_local(batches: list[Batch], workers: int, engine: str, on_records: OnRecords) -> None:
+def execute_local(
+    batches: list[Batch], workers: int, engine: str, on_records: OnRecords, threads: int = 1
+) -> None:
     """Run batches on a local process pool.
 
     A dead worker breaks the pool: the pool is replaced and the unfinished batches rerun; a
@@ -171,18 +180,18 @@ def execute_local(batches: list[Batch], workers: int, engine: str, on_records: O
     """
     pending = list(batches)
     while pending:
-        broken = _run_pool(pending, workers, engine, on_records)
+        broken = _run_pool(pending, workers, engine, on_records, threads)
         for b in broken:
             b.attempts += 1
         pending = [b for b in broken if b.attempts < 2]
         for b in broken:
-            if b.attempts >= 2 and _run_pool([b], 1, engine, on_records):
+            if b.attempts >= 2 and _run_pool([b], 1, engine, on_records, threads):
                 b.attempts += 1
                 on_records(_dead_worker_records(b, "it died again when run alone"))
 
 
 def _run_pool(
-    batches: list[Batch], workers: int, engine: str, on_records: OnRecords
+    batches: list[Batch], workers: int, engine: str, on_records: OnRecords, threads: int = 1
 ) -> list[Batch]:
     """One process pool over ``batches``; returns the batches lost to a broken pool."""
     import multiprocessing
@@ -195,7 +204,7 @@ def _run_pool(
     )
     broken: list[Batch] = []
     try:
-        futures = {pool.submit(run_batch, b.scenarios, engine): b for b in batches}
+        futures = {pool.submit(run_batch, b.scenarios, engine, threads): b for b in batches}
         waiting = set(futures)
         while waiting:
             done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
@@ -223,6 +232,7 @@ def execute_ray(
     engine: str,
     on_records: OnRecords,
     address: str | None = None,
+    threads: int = 1,
 ) -> None:
     """Run batches as Ray tasks: ``ray.init(address)`` from the option or RAY_ADDRESS, else a
     local instance with ``workers`` CPUs. Reuses a Ray session the caller already started."""
@@ -247,7 +257,7 @@ def execute_ray(
         started = True
     try:
         remote = ray.remote(num_cpus=1, max_retries=MAX_ATTEMPTS - 1)(run_batch)
-        refs = {remote.remote(b.scenarios, engine): b for b in batches}
+        refs = {remote.remote(b.scenarios, engine, threads): b for b in batches}
         waiting = list(refs)
         while waiting:
             done, waiting = ray.wait(waiting, num_returns=1)
@@ -403,8 +413,13 @@ def run_sweep(
     ray_address: str | None = None,
     show_progress: bool = True,
     plots: bool = True,
+    threads: int = 1,
 ) -> SweepOutcome:
-    """Run every unfinished case of ``spec`` into ``out_dir`` and write the summary."""
+    """Run every unfinished case of ``spec`` into ``out_dir`` and write the summary.
+
+    threads: MuJoCo batch threads per worker on the lockstep path (results do not depend on
+    it; more than one pays only where cores outnumber ``workers``).
+    """
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     cases = spec.expand()
@@ -450,9 +465,9 @@ def run_sweep(
     try:
         if batches:
             if executor == "ray":
-                execute_ray(batches, workers, engine, on_records, ray_address)
+                execute_ray(batches, workers, engine, on_records, ray_address, threads)
             else:
-                execute_local(batches, workers, engine, on_records)
+                execute_local(batches, workers, engine, on_records, threads)
     finally:
         bar.close()
     clean_temp_files(out_dir)
@@ -818,7 +833,14 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         "--engine",
         choices=("auto", "batch", "single"),
         default="auto",
-        help="lockstep batched MuJoCo where possible (auto) or one case at a time",
+        help="lockstep batched MuJoCo (batch; auto: batches of >= 32 cases of a walker with "
+        "a lockstep path) or one case at a time (single)",
+    )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="MuJoCo batch threads per worker on the lockstep path (default 1)",
     )
     p.add_argument(
         "--ray-address",
@@ -903,6 +925,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         engine=args.engine,
         ray_address=args.ray_address,
         plots=not args.no_plots,
+        threads=args.threads,
     )
     summary = json.loads((out / "summary.json").read_text())
     if args.json:
