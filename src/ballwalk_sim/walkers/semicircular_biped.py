@@ -13,6 +13,7 @@ derivative of each model's own stance map v+ -> v-_next at its own fixed point.
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -28,6 +29,7 @@ MODEL = "semicircular_biped.xml"
 TRACK_BODY = "leg1"  # its frame is the hip
 
 CHECK_TSETS = (0.5, 0.7, 0.9)
+DEADBEAT_TSETS = (1.0, 1.05, 1.1)  # MuJoCo Q-bar here in the full validation (deadbeat)
 PASSIVE_SLOPE = 0.0524  # rad (3 degrees)
 PASSIVE_FOOT_RADIUS = 0.005  # m: point-like feet; the hybrid model includes this radius
 PASSIVE_GUESS = (0.27, 1.09, 0.38)  # (phi, stance rate, swing rate) near the 3-degree gait
@@ -531,8 +533,9 @@ def validate(out_dir, quick: bool = False):
     grid = [0.3, 0.5, 0.7, 0.9, 1.05] if quick else [0.3 + 0.05 * i for i in range(17)]
     tsets = sorted(set(round(t, 6) for t in grid) | set(CHECK_TSETS))
     table, extras = [], []
+    mj_tsets = set(CHECK_TSETS) | (set() if quick else set(DEADBEAT_TSETS))
     for t in tsets:
-        with_mj = any(abs(t - c) < 1e-9 for c in CHECK_TSETS)
+        with_mj = any(abs(t - c) < 1e-9 for c in mj_tsets)
         r, e = stability_row(nominal, t, with_mujoco=with_mj)
         table.append(r)
         extras.append(e)
@@ -575,6 +578,16 @@ def validate(out_dir, quick: bool = False):
             "abs",
             "s",
             label,
+        )
+    if not quick:
+        row(
+            "deadbeat T_set (Q-bar = 0) vs the paper's analytic",
+            ref_db,
+            _zero_crossing(table, "qbar_mujoco"),
+            None,
+            "abs",
+            "s",
+            "MuJoCo, finite diff. (linear interpolation on the T_set grid)",
         )
     tmin_mu = summary["nonlinear"].get("friction_limited_tmin")
     row(
@@ -710,6 +723,17 @@ def validate(out_dir, quick: bool = False):
     return ValidationSection(
         NAME, "Semicircular-foot biped (Asano, section V)", rows, figs, [], notes
     )
+
+
+def _zero_crossing(rows: list[dict], key: str) -> float | None:
+    """T_set where rows[key] changes sign (linear interpolation between neighbours)."""
+    pts = [(r["tset"], r[key]) for r in rows if r.get(key) is not None]
+    for (t0, q0), (t1, q1) in itertools.pairwise(pts):
+        if q0 == 0:
+            return float(t0)
+        if q0 * q1 < 0:
+            return float(t0 + (t1 - t0) * q0 / (q0 - q1))
+    return None
 
 
 def _eigs_json(e) -> list[list[float]]:
