@@ -386,3 +386,18 @@ def test_kill_worker_then_driver_then_resume(tmp_path):
     assert dumps(read_record(results / f"{keys[-1]}.json")["steps"]) == dumps(
         batch_mod.run_single(s).steps
     )
+
+
+def test_replay_one_case_reproduces_its_result_file(tmp_path, capsys):
+    from ballwalk_sim.cli import main
+
+    path = write_spec(tmp_path, spec_text())
+    spec = load_sweep_spec(path)
+    run_sweep(spec, tmp_path / "s", workers=1, show_progress=False, plots=False)
+    case = spec.expand()[7]
+    assert main(["sweep", str(path), "--replay", case.key[:10], "--json"]) == 0
+    replay = json.loads(capsys.readouterr().out)
+    rec = read_record(tmp_path / "s" / "results" / f"{case.key}.json")
+    assert replay["status"] == rec["status"]
+    assert dumps(replay["steps"]) == dumps(rec["steps"])
+    assert main(["sweep", str(path), "--replay", "zz"]) == 2  # no such case: one-line error

@@ -848,6 +848,13 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         help="Ray cluster address (default: $RAY_ADDRESS, else a local instance)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument(
+        "--replay",
+        metavar="KEY",
+        default=None,
+        help="run one case of the spec alone (its result-file key, or a unique prefix) and "
+        "print its rollout (with --json: the rollout JSON)",
+    )
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
     p.set_defaults(handler=_cmd_sweep)
     f = top.add_parser("floquet", help="Floquet multipliers of a MuJoCo limit cycle (Poincare)")
@@ -910,10 +917,39 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
     return 0
 
 
+def _replay(spec: SweepSpec, key: str, as_json: bool) -> int:
+    """Re-run one case of a sweep alone, as ``ballwalk rollout`` would."""
+    from ballwalk_sim.cli_common import print_json
+
+    cases = [c for c in spec.expand() if c.key.startswith(key)]
+    if len(cases) != 1:
+        raise BallwalkError(f"{len(cases)} cases of this sweep have a key starting '{key}'")
+    case = cases[0]
+    rec = run_case(case.scenario)
+    if as_json:
+        print_json(
+            {
+                "scenario": case.scenario.to_dict(),
+                "coords": case.coords,
+                "status": rec["status"],
+                "message": rec["message"],
+                **rec["summary"],
+                "steps": rec["steps"],
+            }
+        )
+        return 0
+    print(f"case {case.index} {case.key} {case.coords}: {rec['status']} {rec['message']}".rstrip())
+    print(f"scenario: {case.scenario.canonical_json()}")
+    print(f"{len(rec['steps'])} steps; last: {rec['steps'][-1] if rec['steps'] else None}")
+    return 0
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ballwalk_sim.cli_common import format_table, print_json
 
     spec = load_sweep_spec(args.spec)
+    if args.replay:
+        return _replay(spec, args.replay, args.json)
     out = args.out or Path("sweeps") / spec.name
     outcome = run_sweep(
         spec,
