@@ -7,6 +7,9 @@ import importlib
 import os
 import sys
 
+# Small matrices everywhere: BLAS threads only contend (2-core machines). Before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
 from ballwalk_sim import __version__
 from ballwalk_sim.errors import BallwalkError
