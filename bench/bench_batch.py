@@ -68,14 +68,35 @@ def raw_rollout(
 
 
 def single_path(scenarios: list[Scenario], sim_time: float) -> float:
-    module = walkers.get(scenarios[0].walker)
+    """Physics steps per second of the walker's own one-scenario loop.
+
+    Rimless wheel: ``WheelSim.run`` timed alone (the start speed, a scipy fixed point, is
+    computed once outside the timing); other walkers: ``run_scenario`` as a whole.
+    """
+    name = scenarios[0].walker
+    if name == "rimless-wheel":
+        from ballwalk_sim.control.rimless_wheel import load_controller_spec
+        from ballwalk_sim.walkers import rimless_wheel as rw
+
+        nominal = rw.load()
+        spec = load_controller_spec(None, None, scenarios[0].options.get("tset"))
+        v = rw.start_speed(rw.wheel_params(nominal), spec.tset)
+        steps, wall = 0.0, 0.0
+        for s in scenarios:
+            sim = rw.build_sim(nominal, spec, False, s.noise_sigma, s.seed)
+            sim.set_post_impact(v)
+            t0 = time.perf_counter()
+            sim.run(s.steps)
+            wall += time.perf_counter() - t0
+            steps += sim.data.time / nominal.model.opt.timestep
+        return steps / wall
+    module = walkers.get(name)
     steps = 0.0
     t0 = time.perf_counter()
     for s in scenarios:
         res = module.run_scenario(s)
-        t_end = (
-            res.steps[-1]["t_impact"] if res.steps and "t_impact" in res.steps[-1] else (sim_time)
-        )
+        last = res.steps[-1] if res.steps else {}
+        t_end = last.get("t_impact", sim_time)
         steps += t_end / module.make_plant(s).model.opt.timestep
     return steps / (time.perf_counter() - t0)
 
@@ -88,12 +109,11 @@ def main() -> None:
     ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
     ap.add_argument("--walker", default=None)
     args = ap.parse_args()
-    names = (
-        [args.walker] if args.walker else [w for w in walkers.available() if batch_mod.supports(w)]
-    )
+    names = [args.walker] if args.walker else list(walkers.available())
     for name in names:
         if not batch_mod.supports(name):
-            print(f"{name}: no lockstep batched path")
+            single = single_path(scenarios_for(name, args.single, steps=3), 3.0)
+            print(f"{name}: no lockstep batched path; single-rollout path {single:.0f} steps/s")
             continue
         scen = scenarios_for(name, args.batch, steps=10_000)
         st = closed_loop(scen, args.threads, args.steps)
