@@ -1,7 +1,8 @@
 """Semicircular-foot biped benchmarks, printed as ratios against a baseline run alongside.
 
 1. The analytic Q-bar sweep (C2, C1, C0 by one augmented matrix exponential per T_set, (22),
-   (33); with and without the integration-free existence check) against the nonlinear numeric
+   (33); one call per T_set, batched over the grid, and with the integration-free existence
+   check) against the nonlinear numeric
    sweep on the same grid (solve_ivp step maps: own fixed point, finite-difference Q-bar,
    (34)-(35)).
 2. MuJoCo throughput with the contact-aware output-following controller (two mj_forwardSkip
@@ -59,11 +60,15 @@ def main() -> None:
     p = params_from_model(W.load().model)
 
     t_q = best(lambda: [analytic_qbar(p, t) for t in grid], args.repeat)
+    t_b = best(lambda: sb.analytic_sweep(p, grid), args.repeat)
     t_a = best(lambda: [sb.predict(p, t) for t in grid], args.repeat)
     t_n = best(lambda: [ref.reference(p, t, "nonlinear") for t in grid], 1)
     print(f"grid: {len(grid)} T_set values")
     print(
         f"analytic Q-bar only        {t_q * 1e3:9.2f} ms   speed-up vs nonlinear {t_n / t_q:9.0f}x"
+    )
+    print(
+        f"analytic Q-bar, batched    {t_b * 1e3:9.2f} ms   speed-up vs nonlinear {t_n / t_b:9.0f}x"
     )
     print(
         f"analytic + existence check {t_a * 1e3:9.2f} ms   speed-up vs nonlinear {t_n / t_a:9.0f}x"

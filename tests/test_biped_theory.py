@@ -197,3 +197,13 @@ def test_integration_free_existence_check_agrees_with_the_lti_integration(tset: 
     except Exception:
         reached = False
     assert a.valid == reached
+
+
+def test_batched_sweep_equals_the_pointwise_prediction() -> None:
+    ts = [0.3, 0.6, 0.9, 1.1]
+    for variant in ("paper", "linear"):
+        v, q = sb.analytic_sweep(P, ts, variant)
+        for t, vv, qq in zip(ts, v, q):
+            a = sb.predict(P, t, variant)
+            assert vv == pytest.approx(a.vminus_eq, rel=1e-12)
+            assert qq == pytest.approx(a.qbar, rel=1e-10, abs=1e-12)

@@ -430,6 +430,34 @@ class StancePropagator:
     w0: float
 
 
+_NXA = 4
+_PIDX = _NZ * _NXA  # index of p_0 in the augmented state
+_IIDX = _PIDX + _NP  # index of the accumulator
+
+
+def _augmented_parts(p: BipedParams) -> tuple[np.ndarray, np.ndarray]:
+    """(G0, GA) with the augmented generator G(T_set) = G0 + T_set GA (see stance_propagator)."""
+    A, B = closed_loop(p)
+    nx = _NXA
+    n = _IIDX + 1
+    G0 = np.zeros((n, n))
+    GA = np.zeros((n, n))
+    for k in range(_NZ):
+        sl = slice(k * nx, (k + 1) * nx)
+        GA[sl, sl] = A
+        if k > 0:
+            G0[sl, (k - 1) * nx : k * nx] += k * np.eye(nx)
+        # T B tau^k yddot_d(tau) = B sum_j d_j p_(j+k)
+        for j, d in _DDY_COEF.items():
+            G0[sl, _PIDX + j + k] += B * d
+        # accumulator: d I / d tau = (dy_d/dtau) theta1 = 120 alpha sum_k c_k e1 . z_k
+        if k in _DY_COEF:
+            G0[_IIDX, k * nx] += 120.0 * p.alpha * _DY_COEF[k]
+    for nn in range(1, _NP):
+        G0[_PIDX + nn, _PIDX + nn - 1] = float(nn)
+    return G0, GA
+
+
 def stance_propagator(p: BipedParams, tset: float, frac: float = 1.0) -> StancePropagator:
     """Exact (matrix-exponential) propagation of the linear closed loop to frac * T_set.
 
@@ -438,32 +466,39 @@ def stance_propagator(p: BipedParams, tset: float, frac: float = 1.0) -> StanceP
     are linear in (z, p) with the monomial basis p_n = sigma tau^n (p_n' = n p_{n-1});
     a Van Loan-type augmentation, no ODE solver.
     """
-    A, B = closed_loop(p)
+    G0, GA = _augmented_parts(p)
     T = float(tset)
-    nx = 4
-    nz = _NZ * nx
-    n = nz + _NP + 1
-    G = np.zeros((n, n))
-    pidx = nz  # index of p_0
-    iidx = nz + _NP  # accumulator
-    for k in range(_NZ):
-        sl = slice(k * nx, (k + 1) * nx)
-        G[sl, sl] = T * A
-        if k > 0:
-            G[sl, (k - 1) * nx : k * nx] += k * np.eye(nx)
-        # T B tau^k yddot_d(tau) = B sum_j d_j p_(j+k)
-        for j, d in _DDY_COEF.items():
-            G[sl, pidx + j + k] += B * d
-        # accumulator: d I / d tau = (dy_d/dtau) theta1 = 120 alpha sum_k c_k e1 . z_k
-        if k in _DY_COEF:
-            G[iidx, k * nx] += 120.0 * p.alpha * _DY_COEF[k]
-    for nn in range(1, _NP):
-        G[pidx + nn, pidx + nn - 1] = float(nn)
-    E = expm(G * frac)
+    E = expm((G0 + T * GA) * frac)
     sig = _sigma(p, T)
+    nx = _NXA
     return StancePropagator(
-        T, E[:nx, :nx], E[:nx, pidx] * sig, E[iidx, :nx], float(E[iidx, pidx]) * sig
+        T, E[:nx, :nx], E[:nx, _PIDX] * sig, E[_IIDX, :nx], float(E[_IIDX, _PIDX]) * sig
     )
+
+
+def analytic_sweep(
+    p: BipedParams, tsets: np.ndarray | list[float], variant: str = "paper"
+) -> tuple[np.ndarray, np.ndarray]:
+    """(v-_eq (22), Q-bar (33)) over a T_set grid in one batched matrix exponential, without
+    the existence check (NaN where F (20) has no positive root). For fast dense sweeps."""
+    ts = np.asarray(tsets, dtype=float)
+    G0, GA = _augmented_parts(p)
+    E = expm(G0[None] + ts[:, None, None] * GA[None])
+    sig = 240.0 * p.alpha / ts
+    w = E[:, _IIDX, :_NXA]
+    w0 = E[:, _IIDX, _PIDX] * sig
+    xi1 = xi1_impulse(p)
+    n1 = float(n_row(p) @ ONES)
+    C1 = -n1 * (w @ np.array([0.0, 0.0, xi1, xi1]))
+    C0 = -n1 * (w @ np.array([-p.alpha, p.alpha, 0.0, 0.0]) + w0)
+    inertia = inertia_impact(p) if variant == "paper" else inertia_linear(p)
+    C2 = 0.5 * (1 - xi1**2) * inertia
+    disc = C1**2 - 4 * C2 * C0
+    with np.errstate(invalid="ignore"):
+        v = (-C1 + np.sqrt(disc)) / (2 * C2)
+    v = np.where((disc >= 0) & (v > 0), v, np.nan)
+    q = xi1 - C1 / (inertia * xi1 * v)
+    return v, q
 
 
 def _small_generator(p: BipedParams, tset: float) -> np.ndarray:
