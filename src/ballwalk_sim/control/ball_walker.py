@@ -401,6 +401,16 @@ class StanceLQR:
         self.m2_g = float(m2_g)
         self.lay = layout
         self.act = act
+        # per stance leg: (ankle actuator, scale), (leg actuator, scale)
+        self._map = [
+            (
+                act.ankle[s],
+                layout.legs[s].ankle_sign / act.gear_ankle[s],
+                act.leg[s],
+                layout.legs[s].leg_sign / act.gear_leg[s],
+            )
+            for s in (0, 1)
+        ]
 
     def command(self, x: np.ndarray, noise: float = 0.0) -> np.ndarray:
         """u = [tau2 (N m), f (N)] = -K x, plus ankle-torque noise (N m)."""
@@ -409,41 +419,13 @@ class StanceLQR:
         return u
 
     def apply(self, data: mujoco.MjData, stance: int, u: np.ndarray) -> None:
-        """Write the stance leg's ankle torque and leg force (static support added) to ctrl."""
-        leg, act = self.lay.legs[stance], self.act
-        # generalized force on q_ankle = tau2 * d theta2 / d q_ankle
-        data.ctrl[act.ankle[stance]] = u[0] * leg.ankle_sign / act.gear_ankle[stance]
-        data.ctrl[act.leg[stance]] = (self.m2_g + u[1]) * leg.leg_sign / act.gear_leg[stance]
+        """Write the stance leg's ankle torque and leg force (static support added) to ctrl.
 
-
-# --- support exchange ------------------------------------------------------------------------
-
-
-def touchdown_configuration(
-    p,
-    p_target: np.ndarray,
-    theta_init: np.ndarray,
-    damping: float = 1e-6,
-    tol: float = 1e-13,
-    max_iter: int = 50,
-) -> np.ndarray:
-    """Swing-leg configuration [theta0, theta1, theta2, l] whose lump-mass position (23)
-    relative to the cylinder centre is ``p_target`` (m), nearest ``theta_init``.
-
-    The touchdown is a geometric event: the new leg must reach from the lump mass to the
-    cylinder. Damped least squares (35) with the Jacobian of (34); used for the exchange when
-    the Section V reset is off (then only the velocity comes from the plan).
-    """
-    from ballwalk_sim.theory.ball_walker.dynamics import com_position, jacobians
-
-    theta = np.array(theta_init, dtype=float)
-    for _ in range(max_iter):
-        err = np.asarray(p_target, float) - com_position(p, theta)
-        if np.max(np.abs(err)) < tol:
-            break
-        J = jacobians(p, theta)["M"] - jacobians(p, theta)["c"]
-        theta = theta + J.T @ np.linalg.solve(J @ J.T + damping * np.eye(2), err)
-    return theta
+        The generalized force on q_ankle is tau2 d theta2 / d q_ankle (theta2 = sign q_ankle)."""
+        ia, sa, il, sl = self._map[stance]
+        ctrl = data.ctrl
+        ctrl[ia] = u[0] * sa
+        ctrl[il] = (self.m2_g + u[1]) * sl
 
 
 def leg_coordinates(

@@ -39,7 +39,6 @@ from ballwalk_sim.control.ball_walker import (
     SwingServo,
     leg_coordinates,
     planar_angle,
-    touchdown_configuration,
     world_pose,
 )
 from ballwalk_sim.errors import BallwalkError
@@ -68,6 +67,7 @@ NO_CONTACT_TIME = 0.01  # s without a stance sole-cylinder contact before it is 
 SLIP_TOL = 5e-3  # m of accumulated slip per step at either contact before it is a slip
 DIVERGE_STATE = 1.5  # |theta_i| (rad) beyond which the run diverged
 DIVERGE_LEG = 0.3  # |l| (m) beyond which the run diverged
+MONITOR_EVERY = 5  # control periods between contact / finiteness checks
 
 
 @dataclass(frozen=True)
@@ -214,14 +214,21 @@ class StepMonitor:
         tau2: float,
         period: float,
     ) -> str | None:
-        """Record one control period; returns a failure message (fall) or None."""
+        """Record one control period; returns a failure message (fall) or None.
+
+        theta1 and the energy every period; contacts (friction use, contact point, loss of
+        contact) every ``MONITOR_EVERY`` periods (the fall tolerances are several of those)."""
         self.samples += 1
+        th1 = float(x[1])
+        if th1 < self.theta1_min:
+            self.theta1_min = th1
+        if th1 > self.theta1_max:
+            self.theta1_max = th1
+        self.energy += tau2 * tau2 * period
+        if self.samples % MONITOR_EVERY:
+            return None
         lay = self.lay
         t = float(data.time)
-        th1 = float(x[1])
-        self.theta1_min = min(self.theta1_min, th1)
-        self.theta1_max = max(self.theta1_max, th1)
-        self.energy += tau2 * tau2 * period
         # rolling contact point on the sole (spec: r0 theta1 ahead of the ankle)
         s = self.r0 * th1
         if s < -self.l_heel or s > self.l_toe:
@@ -281,15 +288,28 @@ class StepMonitor:
 
 
 def _check_state(
-    data: mujoco.MjData, lay: Layout, x: np.ndarray, r0: float, L0: float
+    data: mujoco.MjData, lay: Layout, x: np.ndarray, r0: float, L0: float, full: bool = True
 ) -> tuple[str, str] | None:
-    """(status, message) for a divergence or a fallen lump mass, else None."""
-    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+    """(status, message) for a divergence or a fallen lump mass, else None.
+
+    The cheap part (the observed state, NaN-safe) runs every control period, the rest
+    (every qpos/qvel finite, MuJoCo's instability warning, lump height) when ``full``."""
+    t0, t1, t2, l = float(x[0]), float(x[1]), float(x[2]), float(x[3])
+    if not (
+        abs(t0) <= DIVERGE_STATE
+        and abs(t1) <= DIVERGE_STATE
+        and abs(t2) <= DIVERGE_STATE
+        and abs(l) <= DIVERGE_LEG
+    ):
+        if not all(math.isfinite(v) for v in x):
+            return DIVERGED, f"non-finite state at t = {data.time:.3f} s"
+        return DIVERGED, f"state left the linear model's range at t = {data.time:.3f} s"
+    if not full:
+        return None
+    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
         return DIVERGED, f"non-finite state at t = {data.time:.3f} s"
     if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
         return DIVERGED, f"MuJoCo reported an unstable acceleration at t = {data.time:.3f} s"
-    if np.any(np.abs(x[:3]) > DIVERGE_STATE) or abs(x[3]) > DIVERGE_LEG:
-        return DIVERGED, f"state left the linear model's range at t = {data.time:.3f} s"
     h = data.xipos[lay.torso][2] - data.xpos[lay.cylinder][2]
     if h < r0 + FALL_LUMP_HEIGHT * L0:
         return (
@@ -437,22 +457,29 @@ class BallWalkerRun:
 
     # -- support exchange ---------------------------------------------------------------------
 
-    def swing_plan(self, x_minus: np.ndarray) -> dict[str, Any]:
+    def swing_plan(
+        self, x_now: np.ndarray, t_in_step: float, x_step_start: np.ndarray
+    ) -> dict[str, Any]:
         """Touchdown configuration theta_c and pre-impact swing velocity qc- for this impact.
 
-        Reset on: Section V from the measured pre-impact state (IK (34)-(35), QP (41)) with the
-        nominal model. Reset off: the plan's qc- and the touchdown pose reached by IK from the
+        Reset on: Section V (``swing_reset``: IK (34)-(35), QP (41)) with the nominal model from
+        the measured state x_now at t_in_step into the step (the stance end state is predicted
+        by Phi(T - t)). Reset off: the plan's qc- and the touchdown pose reached by IK from the
         plan's x0 (the leg must reach from the lump mass to the cylinder).
         """
-        th = self.th
-        if self.opts.reset:
-            from ballwalk_sim.theory.ball_walker.reset import swing_reset
+        from ballwalk_sim.theory.ball_walker.dynamics import com_position
+        from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
+        from ballwalk_sim.theory.ball_walker.reset import inverse_kinematics, swing_reset
 
+        th = self.th
+        T = self.opts.step_time
+        if self.opts.reset:
             t0 = time.perf_counter()
-            rr = swing_reset(th.p_nom, x_minus, float(self.d.time), th.plan, th.K, th.cspec)
+            rr = swing_reset(
+                th.p_nom, x_now, t_in_step, th.plan, th.K, th.cspec, x_step_start=x_step_start
+            )
             wall = time.perf_counter() - t0
-            ok = rr.status == "ok" and np.all(np.isfinite(rr.qc_minus))
-            if ok:
+            if rr.status == "ok" and np.all(np.isfinite(rr.qc_minus)):
                 return {
                     "theta_c": np.asarray(rr.predicted_x_plus[:4], float),
                     "qc_minus": np.asarray(rr.qc_minus, float),
@@ -463,25 +490,47 @@ class BallWalkerRun:
             status = str(rr.status)
         else:
             status, wall = "off", 0.0
-        from ballwalk_sim.theory.ball_walker.dynamics import com_position
-
-        theta_c = touchdown_configuration(th.p_nom, com_position(th.p_nom, x_minus[:4]), th.x0[:4])
+        if abs(T - t_in_step) > 1e-12:
+            lm_A = self._lm_AB
+            x_sf = closed_loop_transition(lm_A[0], lm_A[1], th.K, T - t_in_step) @ x_now
+        else:
+            x_sf = np.asarray(x_now, float)
+        rs = th.cspec.reset
+        theta_c, _, ok = inverse_kinematics(
+            th.p_nom,
+            com_position(th.p_nom, x_sf[:4]),
+            th.x0[:4],
+            rs.ik_damping,
+            rs.ik_tol,
+            rs.ik_max_iter,
+        )
+        if not ok:
+            status = f"{status}; ik_failed"
         return {
-            "theta_c": theta_c,
+            "theta_c": np.asarray(theta_c, float),
             "qc_minus": np.asarray(th.qc_minus, float),
             "predicted_x_plus": None,
             "reset_status": status,
             "reset_wall_s": wall,
         }
 
-    def exchange_kinematic(self, x_minus: np.ndarray) -> tuple[dict[str, Any], str | None]:
+    @functools.cached_property
+    def _lm_AB(self) -> tuple[np.ndarray, np.ndarray]:
+        from ballwalk_sim.theory.ball_walker.dynamics import linear_model
+
+        lm = linear_model(self.th.p_nom)
+        return lm.A, lm.B
+
+    def exchange_kinematic(
+        self, x_minus: np.ndarray, x_step_start: np.ndarray
+    ) -> tuple[dict[str, Any], str | None]:
         """Impact from the collision model on the measured state; place the new stance leg.
 
         Returns the impact record and an error message (None if the impact succeeded).
         """
         from ballwalk_sim.theory.ball_walker.collision import solve_impact
 
-        sp = self.swing_plan(x_minus)
+        sp = self.swing_plan(x_minus, self.opts.step_time, x_step_start)
         imp = solve_impact(
             self.th.p_plant, x_minus, sp["qc_minus"], _impact_options(self.th, sp["theta_c"])
         )
@@ -532,7 +581,7 @@ class BallWalkerRun:
         with the nominal closed loop, run the reset (or take the plan's qc-) and plan the
         servo's path to that touchdown pose and velocity at the step time."""
         x_sf = self.th.phi_T @ x_start
-        sp = self.swing_plan(x_sf)
+        sp = self.swing_plan(x_start, 0.0, x_start)
         q1, qd1 = self._swing_joint_target(x_sf, sp["theta_c"], sp["qc_minus"])
         sw = 1 - self.stance
         L = self.lay.legs[sw]
@@ -576,7 +625,14 @@ class BallWalkerRun:
                 return None
             if n % self.nsub == 0:
                 x = self.obs.leg_state(d, self.stance)
-                fail = _check_state(d, self.lay, x, self.th.p_plant.r0, self.th.p_plant.L0)
+                fail = _check_state(
+                    d,
+                    self.lay,
+                    x,
+                    self.th.p_plant.r0,
+                    self.th.p_plant.L0,
+                    (n // self.nsub) % MONITOR_EVERY == 0,
+                )
                 if fail is not None:
                     return fail
                 noise = (
@@ -671,7 +727,9 @@ class BallWalkerRun:
         m, d, st = self.m, self.d, self.stance
         mujoco.mj_step1(m, d)
         x = self.obs.leg_state(d, st)
-        fail = _check_state(d, self.lay, x, self.th.p_plant.r0, self.th.p_plant.L0)
+        fail = _check_state(
+            d, self.lay, x, self.th.p_plant.r0, self.th.p_plant.L0, k % MONITOR_EVERY == 0
+        )
         if fail is not None:
             return fail
         noise = self.rng.normal(0.0, self.opts.noise_sigma) if self.opts.noise_sigma > 0 else 0.0
@@ -681,7 +739,8 @@ class BallWalkerRun:
             return FALL, msg
         self.lqr.apply(d, st, u)
         if self.opts.swing == "kinematic":
-            self._swing_targets(tau)
+            if k % MONITOR_EVERY == 0:  # the massless leg's path is cosmetic: 200 Hz is plenty
+                self._swing_targets(tau)
         else:
             self.servo.apply(d, float(d.time))
         push = self.opts.push
@@ -805,7 +864,7 @@ class BallWalkerRun:
                 imp.update({k: sp[k] for k in ("reset_status", "reset_wall_s")})
                 imp["qc_minus_planned"] = sp["qc_minus"]
             else:
-                imp, err = self.exchange_kinematic(x_minus)
+                imp, err = self.exchange_kinematic(x_minus, x_start)
             rec.update(imp)
             _, phi2 = self.cylinder_state()
             rec["roll"] = phi2 - phi0  # step start to the next step's start (after the impact)
@@ -1035,6 +1094,11 @@ def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
     if theory.x0 is None:
         msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
         return RolloutResult(WALKER, NO_GAIT, msg, [], {"sim": "mujoco", "swing": opts.swing})
+    if opts.swing == "contact" and not opts.bounded:
+        raise BallwalkError(
+            "--swing contact needs the bounded plan (the unbounded optimum's swing velocity "
+            "cannot be produced by a servoed leg); use --swing kinematic with --unbounded"
+        )
     try:
         return BallWalkerRun(plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses

@@ -1,0 +1,67 @@
+"""Ball walker in MuJoCo: throughput with the full controller against raw mj_step, and the
+time of one Section V reset.
+
+Prints physics steps per second of a kinematic-swing rollout (observer, LQR, monitor, impacts
+every T) and of raw ``mj_step`` on the same compiled model from the same initial state
+(constant static-support ctrl, C loop ``mj_step(m, d, n)``), their ratio (target >= 0.5), and
+the wall time of one reset (IK + QP (41)) when the theory module provides it.
+
+    python bench/bench_ball_walker.py [--steps 10] [--swing kinematic|contact]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.scenario import Scenario
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--swing", default="kinematic")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    scenario = Scenario("ball-walker", steps=args.steps, options={"swing": args.swing})
+    opts = bw.RunOptions.from_scenario(scenario)
+    plant = bw.plant_for(scenario)
+    theory = bw.theory_for(scenario, plant, opts)
+    if theory.x0 is None:
+        raise SystemExit("no exact gait in the plan: nothing to benchmark")
+    full, raw, resets = [], [], []
+    for _ in range(args.repeat):
+        run = bw.BallWalkerRun(plant, theory, opts)
+        t0 = time.perf_counter()
+        res = run.run()
+        wall = time.perf_counter() - t0
+        n = res.summary["physics_steps"]
+        full.append(n / wall)
+        resets += [s["reset_wall_s"] for s in res.steps if s.get("reset_wall_s")]
+        # raw mj_step on the same model from the same initial state
+        base = bw.BallWalkerRun(plant, theory, opts)
+        base.hip_lock = 0.0
+        base._set_model(0)
+        base.place(0, theory.x0, np.array([0.0, theory.p_plant.r0]), 0.0)
+        base.lqr.apply(base.d, 0, np.zeros(2))
+        t0 = time.perf_counter()
+        mujoco.mj_step(base.m, base.d, n)
+        raw.append(n / (time.perf_counter() - t0))
+    f, r = float(np.median(full)), float(np.median(raw))
+    print(f"status of the benchmarked rollout: {res.status} ({len(res.steps)} steps)")
+    print(f"full controller: {f:,.0f} physics steps/s")
+    print(f"raw mj_step:     {r:,.0f} physics steps/s")
+    print(f"ratio full/raw:  {f / r:.3f}  (target >= 0.5)")
+    if resets:
+        print(f"one reset (IK + QP (41)): median {1e3 * float(np.median(resets)):.2f} ms "
+              f"over {len(resets)} resets")
+    else:
+        print("one reset: not run (reset off or unavailable)")
+
+
+if __name__ == "__main__":
+    main()
