@@ -4,9 +4,9 @@ Physics loop per step: ``mj_step1`` (kinematics and collision of the current sta
 on those contacts, controller (two ``mj_forwardSkip`` probes), ``mj_step2``. An impact is the
 swing foot's first contact with the floor once its collision is enabled (see the MJCF for the
 swing-foot clearance rule). The pre-impact speed is corrected back to the geometric crossing
-(penetration / approach speed); the post-impact rates are a straight-line fit over a short
-window after the (soft, ~1 ms) impact, extrapolated back to the crossing instant, so the smooth
-stance dynamics during the contact transient does not bias the measured impact ratio.
+(penetration / approach speed); the post-impact rates are a quadratic fit over a short
+window after the (soft, ~1 ms) impact, extrapolated back to the physics step that resolved it,
+so the smooth stance dynamics during the contact transient does not bias the impact ratio.
 
 Leg angles (paper convention, from the floor normal, positive when the hip is ahead of the foot):
 theta_leg1 = qpos[2], theta_leg2 = qpos[2] - qpos[3].
@@ -28,7 +28,7 @@ from ballwalk_sim.theory.semicircular_biped import BipedParams
 
 FEET = ("foot1", "foot2")
 FOOT_CONTYPE = 2
-FIT_WINDOW = (0.002, 0.006)  # s after the crossing: post-impact straight-line fit
+FIT_WINDOW = (0.002, 0.006)  # s after the impact step: post-impact quadratic fit
 MAX_STEP_TIME = 5.0  # s without an impact: the walker stalled or fell
 SLIP_LIMIT = 0.05  # m/s stance-foot slip speed counted as slipping
 SLIP_CHECK_EVERY = 10  # physics steps between slip/penetration samples
@@ -39,7 +39,7 @@ class ImpactRecord:
     """One impact (step). Angles rad, rates rad/s, times s, lengths m, energy J.
 
     t_impact: crossing instant; theta_plus / thetadot_plus: [new stance, new swing] just after
-    the impact (at the physics step that resolves it; rates from a straight-line fit over
+    the impact (at the physics step that resolves it; rates from a quadratic fit over
     FIT_WINDOW after it, extrapolated back); vminus: old stance rate at the crossing;
     vminus_step: the same at the resolving step; vplus: new stance rate just after;
     theta_minus / thetadot_minus: [old stance, old swing] at the crossing;
@@ -355,7 +355,8 @@ class BipedSim:
 
     def _finish(self, pend: _Pending) -> ImpactRecord:
         s = np.array(pend.samples)
-        A = np.column_stack([np.ones(len(s)), s[:, 0]])
+        # quadratic in time: the hip follows y_d, whose rate grows like t^2 after the impact
+        A = np.column_stack([np.ones(len(s)), s[:, 0], s[:, 0] ** 2])
         c_st = np.linalg.lstsq(A, s[:, 1], rcond=None)[0]
         c_sw = np.linalg.lstsq(A, s[:, 2], rcond=None)[0]
         self.n_impacts += 1
