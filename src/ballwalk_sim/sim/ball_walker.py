@@ -68,6 +68,7 @@ SLIP_TOL = 5e-3  # m of accumulated slip per step at either contact before it is
 DIVERGE_STATE = 1.5  # |theta_i| (rad) beyond which the run diverged
 DIVERGE_LEG = 0.3  # |l| (m) beyond which the run diverged
 MONITOR_EVERY = 5  # control periods between contact / finiteness checks
+BIAS_WINDOW = 5  # steps averaged by the reset's speed correction
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,9 @@ class RunOptions:
     noise_sigma: float = 0.0  # N m ankle-torque noise per control period
     seed: int = 0
     push: tuple[int, float] | None = None  # (step, impulse N s on the torso, +x)
+    # reset's speed constraint (36) corrected by the measured per-step roll bias of the linear
+    # prediction (mean over the last steps); False = the paper's reset
+    speed_correction: bool = False
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -108,6 +112,7 @@ class RunOptions:
             speed=speed,
             step_time=step_time,
             reset=bool(o.get("reset", True)),
+            speed_correction=bool(o.get("speed_correction", False)),
             bounded=bool(o.get("bounded", True)),
             steps=int(s.steps),
             noise_sigma=float(s.noise_sigma),
@@ -372,6 +377,7 @@ class BallWalkerRun:
         self.swing_from = np.zeros(3)
         self.swing_to = np.zeros(3)
         self.t_step_start = 0.0
+        self.roll_bias: list[float] = []
         self.servo = SwingServo(self.lay, self.act, pp.m1, pp.I1, pp.L0)
         self._sole_of = {self.lay.legs[i].sole: i for i in (0, 1)}
 
@@ -476,7 +482,13 @@ class BallWalkerRun:
         if self.opts.reset:
             t0 = time.perf_counter()
             rr = swing_reset(
-                th.p_nom, x_now, t_in_step, th.plan, th.K, th.cspec, x_step_start=x_step_start
+                th.p_nom,
+                x_now,
+                t_in_step,
+                self._reset_plan(),
+                th.K,
+                th.cspec,
+                x_step_start=x_step_start,
             )
             wall = time.perf_counter() - t0
             if rr.status == "ok" and np.all(np.isfinite(rr.qc_minus)):
@@ -513,6 +525,17 @@ class BallWalkerRun:
             "reset_status": status,
             "reset_wall_s": wall,
         }
+
+    def _reset_plan(self):
+        """The plan the reset aims at; with speed correction, its speed lowered by the mean
+        bias (measured roll - linear prediction) per step over the last steps."""
+        plan = self.th.plan
+        if not self.opts.speed_correction or not self.roll_bias:
+            return plan
+        import dataclasses
+
+        bias = float(np.mean(self.roll_bias[-BIAS_WINDOW:]))
+        return dataclasses.replace(plan, speed=plan.speed - bias / self.opts.step_time)
 
     @functools.cached_property
     def _lm_AB(self) -> tuple[np.ndarray, np.ndarray]:
@@ -838,6 +861,8 @@ class BallWalkerRun:
             x_minus = self.obs.leg_state(self.d, stance)
             c1, phi1 = self.cylinder_state()
             roll_stance = phi1 - phi0
+            predicted_roll = float((th.phi_T @ x_start)[0] - x_start[0])
+            self.roll_bias.append(roll_stance - predicted_roll)
             mon = self.monitor
             rec: dict[str, Any] = {
                 "step": i,
@@ -845,6 +870,7 @@ class BallWalkerRun:
                 "time": float(self.d.time),
                 "x0": x_start,
                 "x_minus": x_minus,
+                "roll_linear_prediction": predicted_roll,
                 "theta1_min": mon.theta1_min,
                 "theta1_max": mon.theta1_max,
                 "contact_min": mon.contact_min if math.isfinite(mon.contact_min) else None,
@@ -917,6 +943,7 @@ class BallWalkerRun:
             "sim": "mujoco",
             "swing": opts.swing,
             "reset": opts.reset,
+            "speed_correction": opts.speed_correction,
             "bounded": opts.bounded,
             "speed_target": opts.speed,
             "step_time": opts.step_time,
