@@ -44,6 +44,12 @@ def plot_fig8(rows: list[dict], extras: list[dict], path: Path) -> Path:
             dict(color="C1", ls="none", marker="+"),
         ),
         ("qbar_mujoco", "rows", "MuJoCo, finite diff.", dict(color="C3", ls="none", marker="o")),
+        (
+            "qbar34_mujoco",
+            "extras",
+            "MuJoCo, (34)-(35)",
+            dict(color="C3", ls="none", marker="s", mfc="none"),
+        ),
     ]
     data = {}
     for key, src, label, st in styles:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from ballwalk_sim.analysis.step_map import qbar_mean_first
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
 from ballwalk_sim.sim.events import active_contacts, contacts_of, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP, TraceRecorder
@@ -450,6 +451,7 @@ class MujocoStability:
     rbar: float | None = None  # mean measured impact ratio over the settled steps
     period: float | None = None
     records: list[ImpactRecord] = field(default_factory=list)
+    qbar_paper: float | None = None  # (34)-(35)
 
 
 SNAPSHOT_AFTER = 1.5e-3  # s after the impact step: the soft impact is over (~0.7 ms)
@@ -486,10 +488,16 @@ def perturb_post_impact_speed(sim: BipedSim, dv: float) -> None:
 
 
 def mujoco_stability(
-    sim: BipedSim, v_start: float, xi1: float, settle: int = 8, delta: float = 2e-3
+    sim: BipedSim,
+    v_start: float,
+    xi1: float,
+    settle: int = 8,
+    delta: float = 2e-3,
+    paper_dv: float = 0.01,
 ) -> MujocoStability:
     """Settle on the limit cycle from v- = v_start, then one-step re-runs with the post-impact
-    speed perturbed by +-delta (qvel scaled) from a saved state: Q-bar = dv-_next / dv+."""
+    speed perturbed by +-delta (qvel scaled) from a saved state: Q-bar = dv-_next / dv+;
+    also the paper's (34)-(35) from v+_eq + paper_dv."""
     tset = sim.ctrl.spec.tset
     sim.start(xi1 * v_start)
     recs = sim.run(settle)
@@ -510,7 +518,16 @@ def mujoco_stability(
             return MujocoStability(tset, sim.status, sim.message, v_eq, None, rbar, period, recs)
         outs.append(rec.vminus)
     q = (outs[0] - outs[1]) / (2 * delta)
-    return MujocoStability(tset, OK, "", v_eq, q, rbar, period, recs)
+    # the paper's estimator (34)-(35): mean Q-bar_(i) of the first three steps from v+_eq + dv
+    sim.restore(snap)
+    perturb_post_impact_speed(sim, paper_dv)
+    after = sim.run(3)
+    q34 = None
+    if len(after) == 3:
+        vplus_eq = limit_value([r.vplus for r in recs])
+        vp = [vplus_eq + paper_dv] + [r.vplus for r in after[:2]]
+        q34 = qbar_mean_first(vp, [r.vminus for r in after], vplus_eq, v_eq)
+    return MujocoStability(tset, OK, "", v_eq, q, rbar, period, recs, q34)
 
 
 def perturb_section(sim: BipedSim, dz: np.ndarray) -> None:

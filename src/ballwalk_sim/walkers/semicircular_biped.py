@@ -238,6 +238,7 @@ def stability_row(
             mujoco_message=ms.message,
             ratios_mujoco=ratios,
             period_mujoco=ms.period,
+            qbar34_mujoco=ms.qbar_paper,
         )
         if ms.status == "ok":
             row.update(vminus_eq_mujoco=ms.vminus_eq, qbar_mujoco=ms.qbar_fd, rbar_mujoco=ms.rbar)
