@@ -207,3 +207,13 @@ def test_batched_sweep_equals_the_pointwise_prediction() -> None:
             a = sb.predict(P, t, variant)
             assert vv == pytest.approx(a.vminus_eq, rel=1e-12)
             assert qq == pytest.approx(a.qbar, rel=1e-10, abs=1e-12)
+
+
+def test_the_feet_are_essential() -> None:
+    """shared/spec/asano.md: with r = 0 or 0.1 the output-following gait mostly does not exist
+    for these masses; with r = 0.2 it spans T_set up to ~1.13 s."""
+    for r, t_max in ((0.0, 0.35), (0.1, 0.7)):
+        p = P.with_(r=r)
+        assert sb.gait_range(p, "paper", lo=0.1, hi=2.0, n=39)[1] < t_max
+        assert not sb.predict(p, 0.7).valid and not ref.reference(p, 0.7, "nonlinear").valid
+    assert sb.gait_range(P, "paper", lo=0.1, hi=2.0, n=39)[1] > 1.1
