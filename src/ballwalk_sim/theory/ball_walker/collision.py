@@ -119,17 +119,17 @@ def leg_jacobians(p: BallWalkerParams, g: dict, dt: type) -> dict[str, np.ndarra
     J_MC (16) hip (batch axes first)."""
     lam, sa, ca, sb, cb, L = g["lam"], g["sa"], g["ca"], g["sb"], g["cb"], g["L"]
     batch = np.shape(sa)
-    J_OC = np.zeros(batch + (2, 5), dtype=dt)
+    J_OC = np.zeros((*batch, 2, 5), dtype=dt)
     J_OC[..., 0, 0] = 1.0
     J_OC[..., 1, 1] = 1.0
     J_OC[..., 0, 2] = lam * sa
     J_OC[..., 1, 2] = lam * ca
-    J_CO = np.zeros(batch + (2, 3), dtype=dt)
+    J_CO = np.zeros((*batch, 2, 3), dtype=dt)
     J_CO[..., 0, 0] = 1.0
     J_CO[..., 1, 1] = 1.0
     J_CO[..., 0, 2] = p.r0 * ca
     J_CO[..., 1, 2] = -p.r0 * sa
-    J_M = np.zeros(batch + (2, 5), dtype=dt)
+    J_M = np.zeros((*batch, 2, 5), dtype=dt)
     J_M[..., 0, 0] = 1.0
     J_M[..., 1, 1] = 1.0
     J_M[..., 0, 2] = L * cb
@@ -205,8 +205,8 @@ def collision_system(
     MO = np.diag([p.m0, p.m0, p.I0]).astype(dt)
     JFO = np.array([[1.0, 0.0, -p.r0], [0.0, 1.0, 0.0]], dtype=dt)
     qo_m, qs_m = support_velocities(p, x_sf)
-    Q = np.zeros(batch + (23, N_Z), dtype=dt)
-    b = np.zeros(batch + (23,), dtype=dt)
+    Q = np.zeros((*batch, 23, N_Z), dtype=dt)
+    b = np.zeros((*batch, 23), dtype=dt)
     o, s, c, cm = slice(0, 3), slice(3, 8), slice(8, 13), slice(13, 18)
     f0, f1, f2, f3 = slice(18, 20), slice(20, 22), slice(22, 24), slice(24, 26)
     # (17a) M_O qo+ - J_FO^T F0 + J_CO^T F1 + J_SO^T F2 = M_O qo-
@@ -272,7 +272,7 @@ def inequality_rows(
     names: list[str] = []
 
     def add(sl: slice, v, value, name: str) -> None:
-        row = np.zeros(batch + (N_Z,), dtype=dt)
+        row = np.zeros((*batch, N_Z), dtype=dt)
         row[..., sl] = v
         rows.append(row)
         rhs.append(np.broadcast_to(np.asarray(value, dtype=dt), batch))
@@ -314,7 +314,7 @@ def inequality_rows(
                 add(sl, -1.0, -bounds.impulse_max, f"{key}[{k}] <= max")
                 add(sl, 1.0, -bounds.impulse_max, f"{key}[{k}] >= -max")
     if not rows:
-        return np.zeros(batch + (0, N_Z), dtype=dt), np.zeros(batch + (0,), dtype=dt), names
+        return np.zeros((*batch, 0, N_Z), dtype=dt), np.zeros((*batch, 0), dtype=dt), names
     return np.stack(rows, axis=-2), np.stack(rhs, axis=-1), names
 
 

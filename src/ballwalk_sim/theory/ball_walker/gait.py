@@ -285,7 +285,7 @@ class GaitProblem:
                 np.full(5, np.nan),
                 {k: nan2 for k in ("F0", "F1", "F2", "F3")},
                 False,
-                active + [status],
+                [*active, status],
                 nlp_cost,
                 nlp_status,
                 start,
@@ -316,7 +316,7 @@ class GaitProblem:
     def initial_z(self, x0: np.ndarray) -> np.ndarray:
         xf = self.Phi @ x0
         sysm = col.collision_system(self.p, x0[:4], xf, self.spec.collision.beta)
-        status, z, _ = col.fit_qp(self.p, sysm, x0[4:], self.spec.collision, self.bounds_spec)
+        _status, z, _ = col.fit_qp(self.p, sysm, x0[4:], self.spec.collision, self.bounds_spec)
         if z is None:
             z = np.linalg.lstsq(sysm.Q, sysm.b, rcond=None)[0]
         return z
@@ -482,7 +482,8 @@ class GaitProblem:
         # to 1e3): velocities and impulses in units of their initial size
         self.D = np.ones(col.N_Z)
         self.D[18:] = IMPULSE_SCALE
-        self.D = np.maximum(self.D, np.abs(z0))
+        if not self.bounded:
+            self.D = np.maximum(self.D, np.abs(z0))
         vb = self.var_bounds()
         zeta = z0 / self.D
         for k in range(col.N_Z):

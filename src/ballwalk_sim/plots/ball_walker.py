@@ -1,0 +1,82 @@
+"""Ball-walker figures: the paper's Fig. 4 (optima coloured by cost) and Fig. 5 (by energy),
+and the per-step roll / contact range of a linear-model walk (cf. Fig. 7-9)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ballwalk_sim.plots import save_figure
+
+
+def _scatter(plan, values: np.ndarray, label: str, title: str, path: Path, log: bool) -> Path:
+    import matplotlib.pyplot as plt
+
+    x0 = np.array([o.x0 for o in plan.optima])
+    fig = plt.figure(figsize=(9.6, 4.2), dpi=110)
+    c = np.log10(np.maximum(values, 1e-30)) if log else values
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    sc = ax.scatter(x0[:, 0], x0[:, 1], x0[:, 2], c=c, cmap="coolwarm", s=14)
+    ax.set_xlabel("theta0 (rad)")
+    ax.set_ylabel("theta1 (rad)")
+    ax.set_zlabel("theta2 (rad)")
+    ax2 = fig.add_subplot(1, 2, 2)
+    ax2.scatter(x0[:, 4], x0[:, 5], c=c, cmap="coolwarm", s=14)
+    ax2.set_xlabel("theta0dot (rad/s)")
+    ax2.set_ylabel("theta1dot (rad/s)")
+    ax2.grid(True, alpha=0.3)
+    fig.colorbar(sc, ax=[ax, ax2], label=("log10 " if log else "") + label, shrink=0.8)
+    fig.suptitle(title)
+    data = {
+        "x0": x0,
+        label: values,
+        "exact": [o.exact for o in plan.optima],
+        "speed": plan.speed,
+        "step_time": plan.step_time,
+        "bounded": plan.bounded,
+    }
+    return save_figure(fig, path, data)
+
+
+def fig4_cost(plan, path: Path) -> Path:
+    """Fig. 4: optimal initial states coloured by the cost E of (30)."""
+    cost = np.array([o.cost if np.isfinite(o.cost) else 1.0 for o in plan.optima])
+    mode = "bounded" if plan.bounded else "unbounded"
+    return _scatter(plan, cost, "cost E", f"Fig. 4: optima by cost ({mode})", path, True)
+
+
+def fig5_energy(plan, path: Path) -> Path:
+    """Fig. 5: optimal initial states (exact ones) coloured by the step's ankle energy."""
+    energy = np.array([o.energy for o in plan.optima])
+    mode = "bounded" if plan.bounded else "unbounded"
+    return _scatter(
+        plan, energy, "energy (N^2 m^2 s)", f"Fig. 5: optima by energy ({mode})", path, False
+    )
+
+
+def walk_figure(result, path: Path, title: str) -> Path:
+    """Roll per step and the theta1 range per step of a walk."""
+    import matplotlib.pyplot as plt
+
+    steps = result.steps
+    k = np.arange(len(steps))
+    roll = np.array([s["roll"] for s in steps])
+    lo = np.array([s["theta1_min"] for s in steps])
+    hi = np.array([s["theta1_max"] for s in steps])
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.6, 3.6), dpi=110)
+    a1.plot(k, roll, ".-")
+    a1.set_xlabel("step")
+    a1.set_ylabel("roll per step (rad)")
+    a1.grid(True, alpha=0.3)
+    a2.fill_between(k, lo, hi, alpha=0.4)
+    lims = result.summary.get("sole_limits", [np.nan, np.nan])
+    a2.axhline(lims[0], color="r", lw=0.8)
+    a2.axhline(lims[1], color="r", lw=0.8)
+    a2.set_xlabel("step")
+    a2.set_ylabel("theta1 range (rad)")
+    a2.grid(True, alpha=0.3)
+    fig.suptitle(title)
+    return save_figure(
+        fig, path, {"roll": roll, "theta1_min": lo, "theta1_max": hi, "status": result.status}
+    )

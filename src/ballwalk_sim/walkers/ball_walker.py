@@ -1,0 +1,500 @@
+"""The Zheng & Yamane ball walker (seed 000) plugged into the spine.
+
+Theory (``ballwalk_sim.theory.ball_walker``): linear model (1)-(2), LQR, collision QP (27)-(29),
+cyclic-gait optimizer (33), swing-leg reset (Section V), linear-model walking. MuJoCo
+(``ballwalk_sim.sim.ball_walker``, issue 4): the same gait with real contacts.
+
+Parameters (``--param NAME=VALUE``, SI units), read back from models/ball_walker.xml:
+r0, m0, I0, m1, I1, m2, I2, L0, l_heel, l_toe, timestep, friction, gravity. A ``--param``
+perturbs the plant only; the controller (K, plan, reset) keeps the nominal model.
+
+Scenario options: speed (rad/s, default 0.2), step_time (s, 0.5), linear (bool: the paper's
+linear model instead of MuJoCo), reset (Section V on, default true), bounded (bounded qc- plan,
+default true; false = paper-literal), swing ('kinematic' | 'contact', MuJoCo only), starts
+(random starts of the plan, default 100), model (MJCF path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.plant import Plant, load_plant, parse_param_overrides
+from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
+
+NAME = "ball-walker"
+TRACK_BODY = "cylinder"
+DEFAULT_SPEED = 0.2
+DEFAULT_STEP_TIME = 0.5
+
+__all__ = ["MODEL", "NAME", "PARAMETERS", "TRACK_BODY"]
+
+
+# --- plant, nominal model, plan ---------------------------------------------------------------
+
+
+def make_plant(scenario: Scenario) -> Plant:
+    """The (possibly perturbed) plant the scenario runs on."""
+    return load_plant(scenario.options.get("model", MODEL), PARAMETERS, scenario.params)
+
+
+def nominal_params(scenario: Scenario) -> BallWalkerParams:
+    """The controller's nominal parameters: the unmodified MJCF."""
+    model = load_plant(scenario.options.get("model", MODEL), PARAMETERS, None).model
+    return BallWalkerParams.from_model(model)
+
+
+def controller_spec(scenario: Scenario) -> BallWalkerSpec:
+    return load_controller_spec(scenario.controller, scenario.controller_overrides)
+
+
+def get_plan(
+    p_nom: BallWalkerParams,
+    cspec: BallWalkerSpec | None = None,
+    speed: float = DEFAULT_SPEED,
+    step_time: float = DEFAULT_STEP_TIME,
+    bounded: bool = True,
+    starts: int | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+):
+    """The cached gait plan of the nominal model (memory and disk cache, see plan_cache)."""
+    from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS
+    from ballwalk_sim.theory.ball_walker.plan_cache import get_plan as _get
+
+    _check_positive(speed, "speed")
+    _check_positive(step_time, "step time")
+    return _get(
+        p_nom,
+        cspec or BallWalkerSpec(),
+        float(speed),
+        float(step_time),
+        bool(bounded),
+        int(starts or DEFAULT_STARTS),
+        int(seed),
+        workers,
+    )
+
+
+def _check_positive(v: float, what: str) -> None:
+    if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+        raise BallwalkError(f"{what} must be a positive number, got {v}")
+
+
+def _options(scenario: Scenario) -> dict[str, Any]:
+    o = dict(scenario.options)
+    known = {
+        "speed",
+        "step_time",
+        "linear",
+        "reset",
+        "bounded",
+        "swing",
+        "starts",
+        "model",
+        "workers",
+        "control_period",
+    }
+    unknown = set(o) - known
+    if unknown:
+        raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
+    o.setdefault("speed", DEFAULT_SPEED)
+    o.setdefault("step_time", DEFAULT_STEP_TIME)
+    o.setdefault("reset", True)
+    o.setdefault("bounded", True)
+    _check_positive(float(o["speed"]), "speed")
+    _check_positive(float(o["step_time"]), "step time")
+    if scenario.steps < 1:
+        raise BallwalkError(f"steps must be >= 1, got {scenario.steps}")
+    if not (scenario.noise_sigma >= 0 and math.isfinite(scenario.noise_sigma)):
+        raise BallwalkError(f"noise must be >= 0, got {scenario.noise_sigma}")
+    return o
+
+
+# --- runs -------------------------------------------------------------------------------------
+
+
+def run_linear(scenario: Scenario) -> RolloutResult:
+    """The paper's linear model walking (plant/controller split, ZOH, noise, Section V)."""
+    from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
+    from ballwalk_sim.theory.ball_walker.lqr import design_lqr
+
+    o = _options(scenario)
+    cspec = controller_spec(scenario)
+    p_nom = nominal_params(scenario)
+    p_plant = BallWalkerParams.from_model(make_plant(scenario).model)
+    plan = get_plan(
+        p_nom,
+        cspec,
+        float(o["speed"]),
+        float(o["step_time"]),
+        bool(o["bounded"]),
+        o.get("starts"),
+        0,
+        o.get("workers"),
+    )
+    K = design_lqr(p_nom, cspec)
+    result = walk_linear(
+        p_plant,
+        p_nom,
+        plan,
+        K,
+        scenario.steps,
+        scenario.noise_sigma,
+        scenario.seed,
+        bool(o["reset"]),
+        o.get("control_period"),
+        cspec,
+        bool(o["bounded"]),
+    )
+    result.summary["plan_fraction_exact"] = plan.fraction_exact
+    if scenario.push is not None:
+        result.summary["note"] = "push is not modelled by the linear walk"
+    return result
+
+
+def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
+    """Linear model (options linear) or full MuJoCo (ballwalk_sim.sim.ball_walker)."""
+    o = _options(scenario)
+    if o.get("linear"):
+        return run_linear(scenario)
+    try:
+        from ballwalk_sim.sim.ball_walker import run_mujoco
+    except ImportError as exc:
+        raise BallwalkError(f"MuJoCo ball walker not available ({exc}); use --linear") from None
+    return run_mujoco(scenario, record_trace=record_trace)
+
+
+# --- CLI ----------------------------------------------------------------------------------------
+
+
+def _plan_cli(args: argparse.Namespace) -> int:
+    from ballwalk_sim.cli_common import format_table, print_json
+
+    if args.starts < 1:
+        raise BallwalkError(f"--starts must be >= 1, got {args.starts}")
+    if args.workers < 1:
+        raise BallwalkError(f"--workers must be >= 1, got {args.workers}")
+    overrides = parse_param_overrides(args.param)
+    model = args.model or MODEL
+    p = BallWalkerParams.from_model(load_plant(model, PARAMETERS, overrides).model)
+    cspec = load_controller_spec(args.controller)
+    from ballwalk_sim.theory.ball_walker.gait import plan_gait
+
+    _check_positive(args.speed, "--speed")
+    _check_positive(args.step_time, "--step-time")
+    plan = plan_gait(
+        p,
+        args.speed,
+        args.step_time,
+        args.starts,
+        args.seed,
+        args.workers,
+        not args.unbounded,
+        cspec,
+    )
+    if args.out is not None:
+        write_plan_outputs(plan, Path(args.out))
+    if args.json:
+        print_json(plan.to_json())
+        return 0
+    st = plan.stats
+    rows = [
+        ["mode", "bounded" if plan.bounded else "unbounded (paper-literal)"],
+        ["starts", st["starts"]],
+        ["fraction E < 1e-8", st["fraction_below_1e-8"]],
+        ["fraction E < 1e-10 (exact)", plan.fraction_exact],
+        ["fraction E < 1e-12", st["fraction_below_1e-12"]],
+        ["distinct minima", st["distinct_minima"]],
+        ["distinct exact minima", st["distinct_exact"]],
+        ["rank corr |theta0+theta1| ~ energy", st["spearman_abs_theta01_energy"]],
+        ["wall time (s)", plan.wall_s],
+    ]
+    print(format_table(["quantity", "value"], rows))
+    if plan.best is not None:
+        b = plan.best
+        print(f"best (lowest-energy exact): x0 = {np.array2string(b.x0, precision=5)}")
+        print(
+            f"  energy {b.energy:.6g} N^2 m^2 s, cost {b.cost:.3g}, "
+            f"qc- = {np.array2string(b.qc_minus, precision=4)}"
+        )
+    if plan.message:
+        print(plan.message, file=sys.stderr)
+    return 0
+
+
+def write_plan_outputs(plan, out: Path) -> list[Path]:
+    """plan.json and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
+    from ballwalk_sim.jsonio import write_json_atomic
+    from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "plan.json", plan.to_json())
+    return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
+
+
+def _rollout_cli(args: argparse.Namespace) -> int:
+    from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
+
+    scenario = scenario_from_args(
+        NAME,
+        args,
+        speed=args.speed,
+        step_time=args.step_time,
+        linear=bool(args.linear),
+        reset=not args.no_reset,
+        bounded=not args.unbounded,
+        swing=None if args.linear else args.swing,
+        starts=args.starts,
+    )
+    t0 = time.perf_counter()
+    result = run_scenario(scenario, record_trace=args.video is not None or args.out is not None)
+    wall = time.perf_counter() - t0
+    s = result.summary
+    human = (
+        f"{NAME} ({'linear model' if args.linear else 'MuJoCo ' + str(args.swing)}): "
+        f"{result.status} after {len(result.steps)} steps; mean speed "
+        f"{s.get('mean_speed', float('nan')):.6g} rad/s (target {args.speed}); theta1 in "
+        f"[{s.get('theta1_min', float('nan')):.4g}, {s.get('theta1_max', float('nan')):.4g}] "
+        f"rad; {wall:.1f} s" + (f"\n{result.message}" if result.message else "")
+    )
+    return finish_rollout(args, scenario, result, human)
+
+
+def register_cli(commands) -> None:
+    """`ballwalk plan ball-walker` and `ballwalk rollout ball-walker`."""
+    from ballwalk_sim.cli_common import add_plant_options, add_rollout_options
+
+    pl = commands["plan"].add_parser(NAME, help="cyclic-gait optimization (33), many starts")
+    pl.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
+    pl.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")
+    pl.add_argument("--starts", type=int, default=100, help="random starts")
+    pl.add_argument("--seed", type=int, default=0, help="RNG seed of the starts")
+    pl.add_argument("--workers", type=int, default=1, help="parallel processes")
+    pl.add_argument(
+        "--unbounded", action="store_true", help="paper-literal fit: no bounds on qc- and impulses"
+    )
+    pl.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    pl.add_argument("--out", type=Path, default=None, help="write plan.json, Fig. 4 and 5 here")
+    add_plant_options(pl)
+    pl.set_defaults(handler=_plan_cli)
+
+    ro = commands["rollout"].add_parser(NAME, help="walk the ball walker (MuJoCo or --linear)")
+    add_rollout_options(ro, steps=100)
+    ro.add_argument("--linear", action="store_true", help="the paper's linear model")
+    ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
+    ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")
+    ro.add_argument("--no-reset", action="store_true", help="Section V off")
+    ro.add_argument(
+        "--unbounded",
+        action="store_true",
+        help="walk the paper-literal (unbounded qc-) plan, unbounded (41) too",
+    )
+    ro.add_argument(
+        "--swing", choices=("kinematic", "contact"), default="contact", help="MuJoCo swing-leg mode"
+    )
+    ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
+    ro.set_defaults(handler=_rollout_cli)
+
+
+# --- validation ---------------------------------------------------------------------------------
+
+
+def linear_cases(quick: bool) -> list[dict[str, Any]]:
+    """The linear-model walks the report and README show."""
+    steps = 30 if quick else 100
+    a = {"m2": 70.0, "I2": 15.0}
+    b = {"m2": 80.0, "I2": 20.0}
+    cases = []
+    for bounded in (False, True):
+        mode = "bounded" if bounded else "unbounded"
+        cases.append(
+            {
+                "name": f"nominal 0.2 rad/s {mode}",
+                "speed": 0.2,
+                "params": {},
+                "noise": 0.0,
+                "reset": True,
+                "bounded": bounded,
+                "steps": steps,
+            }
+        )
+        for reset in (True, False):
+            tag = "reset" if reset else "no reset"
+            cases.append(
+                {
+                    "name": f"case (a) {mode} {tag}",
+                    "speed": 0.2,
+                    "params": a,
+                    "noise": 0.2,
+                    "reset": reset,
+                    "bounded": bounded,
+                    "steps": steps,
+                }
+            )
+            if not quick:
+                cases.append(
+                    {
+                        "name": f"case (b) {mode} {tag}",
+                        "speed": 0.4,
+                        "params": b,
+                        "noise": 0.5,
+                        "reset": reset,
+                        "bounded": bounded,
+                        "steps": steps,
+                    }
+                )
+    return cases
+
+
+def validate(out_dir: Path, quick: bool = False):
+    """Linear-model rows (plan statistics, 100-step walks, disturbance cases) plus the MuJoCo
+    rows of ballwalk_sim.sim.ball_walker.validate_mujoco when that module provides it."""
+    from ballwalk_sim.analysis.compare import ComparisonRow
+    from ballwalk_sim.plots.ball_walker import walk_figure
+    from ballwalk_sim.walkers import ValidationSection
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    starts = 16 if quick else 100
+    rows: list[ComparisonRow] = []
+    figures: list[Path] = []
+    notes: list[str] = []
+    p = BallWalkerParams.from_model(load_plant(MODEL, PARAMETERS, None).model)
+    cspec = load_controller_spec(None)
+    for bounded in (False, True):
+        mode = "bounded" if bounded else "unbounded"
+        plan = get_plan(p, cspec, 0.2, 0.5, bounded, starts, 0)
+        st = plan.stats
+        for key, label in (
+            ("fraction_below_1e-8", "fraction of starts E < 1e-8"),
+            ("fraction_below_1e-12", "fraction of starts E < 1e-12"),
+        ):
+            rows.append(
+                ComparisonRow(
+                    NAME,
+                    f"{label} ({mode}, {starts} starts)",
+                    None,
+                    st[key],
+                    None,
+                    source="gait optimizer (33)",
+                )
+            )
+        rows.append(
+            ComparisonRow(
+                NAME,
+                f"distinct exact minima ({mode})",
+                None,
+                float(st["distinct_exact"]),
+                None,
+                source="gait optimizer",
+            )
+        )
+        if st["spearman_abs_theta01_energy"] is not None:
+            rows.append(
+                ComparisonRow(
+                    NAME,
+                    f"rank corr |theta0+theta1| ~ energy ({mode})",
+                    None,
+                    st["spearman_abs_theta01_energy"],
+                    None,
+                    source="gait optimizer",
+                    note="paper: smaller |theta0+theta1| has lower energy",
+                )
+            )
+        try:
+            figures += write_plan_outputs(plan, out_dir / f"plan_{mode}")
+        except Exception as exc:  # a figure problem must not sink the report
+            notes.append(f"plan figures ({mode}) failed: {exc}")
+    for case in linear_cases(quick):
+        sc = Scenario(
+            NAME,
+            steps=case["steps"],
+            seed=0,
+            params=case["params"],
+            noise_sigma=case["noise"],
+            options={
+                "linear": True,
+                "speed": case["speed"],
+                "reset": case["reset"],
+                "bounded": case["bounded"],
+                "starts": starts,
+            },
+        )
+        res = run_linear(sc)
+        s = res.summary
+        n_ok = s.get("steps_completed", 0)
+        tol = 0.02 if case["name"].startswith("case (a) unbounded reset") else None
+        if case["name"].startswith("nominal"):
+            rolls = [r["roll"] for r in res.steps]
+            rows.append(
+                ComparisonRow(
+                    NAME,
+                    f"roll per step, {case['name']}",
+                    0.1 * case["speed"] / 0.2,
+                    float(np.mean(rolls)) if rolls else None,
+                    1e-3,
+                    "abs",
+                    "rad",
+                    "linear model walk",
+                )
+            )
+        rows.append(
+            ComparisonRow(
+                NAME,
+                f"mean speed, {case['name']}",
+                case["speed"],
+                s.get("mean_speed"),
+                tol,
+                "rel",
+                "rad/s",
+                "linear model walk",
+                note=f"{res.status}, {n_ok}/{case['steps']} steps, theta1 "
+                f"[{s.get('theta1_min', np.nan):.3f}, "
+                f"{s.get('theta1_max', np.nan):.3f}]",
+            )
+        )
+        rows.append(
+            ComparisonRow(
+                NAME,
+                f"steps survived, {case['name']}",
+                float(case["steps"]),
+                float(n_ok),
+                None,
+                source="linear model walk",
+            )
+        )
+        if res.steps:
+            slug = case["name"].replace(" ", "_").replace("(", "").replace(")", "")
+            try:
+                figures.append(walk_figure(res, out_dir / f"walk_{slug}.png", case["name"]))
+            except Exception as exc:
+                notes.append(f"walk figure failed: {exc}")
+    try:
+        from ballwalk_sim.sim.ball_walker import validate_mujoco
+    except ImportError:
+        validate_mujoco = None
+        notes.append("MuJoCo rows not available (ballwalk_sim.sim.ball_walker.validate_mujoco)")
+    if validate_mujoco is not None:
+        mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick)
+        rows += list(mj_rows)
+        figures += list(mj_figs)
+    return ValidationSection(
+        NAME,
+        "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset"
+        + (" and MuJoCo" if validate_mujoco is not None else ""),
+        rows,
+        figures,
+        [],
+        "\n".join(notes),
+    )
