@@ -659,7 +659,7 @@ class BallWalkerRun:
                 if fail is not None:
                     return fail
                 noise = (
-                    self.rng.normal(0.0, self.opts.noise_sigma)
+                    self.opts.noise_sigma * self.rng.standard_normal()
                     if self.opts.noise_sigma > 0
                     else 0.0
                 )
@@ -755,7 +755,9 @@ class BallWalkerRun:
         )
         if fail is not None:
             return fail
-        noise = self.rng.normal(0.0, self.opts.noise_sigma) if self.opts.noise_sigma > 0 else 0.0
+        noise = (
+            self.opts.noise_sigma * self.rng.standard_normal() if self.opts.noise_sigma > 0 else 0.0
+        )
         u = self.lqr.command(x, noise)
         msg = self.monitor.sample(m, d, st, x, float(u[0]), self.period)
         if msg is not None:
@@ -904,6 +906,11 @@ class BallWalkerRun:
             steps.append(rec)
             if err is not None:
                 status, message = ERROR, f"step {i}: {err}"
+                break
+            if rec.get("impact_cones_ok") is False:
+                rec["slip"] = True
+                status = SLIP
+                message = f"step {i}: impact impulse outside the friction cone (foot would slip)"
                 break
             if rec["slip"]:
                 status = SLIP
@@ -1065,30 +1072,12 @@ def plant_for(scenario: Scenario) -> Plant:
     return load_plant(_model_name(scenario), PARAMETERS, scenario.params)
 
 
-@functools.lru_cache(maxsize=16)
-def _cached_plan(p_key: tuple, speed: float, step_time: float, bounded: bool, spec_key: str):
-    from ballwalk_sim.theory.ball_walker.gait import plan_gait
-    from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
-
-    p, spec = _PLAN_INPUTS[(p_key, spec_key)]
-    assert isinstance(p, BallWalkerParams)
-    return plan_gait(p, speed, step_time, bounded=bounded, spec=spec)
-
-
-_PLAN_INPUTS: dict[tuple, tuple] = {}
-
-
 def plan_for(p_nom, cspec, speed: float, step_time: float, bounded: bool):
-    """The gait plan of the nominal model: the walker module's cache when it has one."""
-    try:
-        from ballwalk_sim.walkers import ball_walker as walker
-    except ImportError:  # the walker module is optional for the MuJoCo engine
-        walker = None
-    if walker is not None and hasattr(walker, "get_plan"):
-        return walker.get_plan(p_nom, cspec, speed, step_time, bounded)
-    key = (p_nom.key(), repr(cspec))
-    _PLAN_INPUTS[key] = (p_nom, cspec)
-    return _cached_plan(key[0], float(speed), float(step_time), bool(bounded), key[1])
+    """The gait plan of the nominal model, from the theory's shared cache (memory and disk),
+    so the MuJoCo run and the linear prediction walk the same optimum."""
+    from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
+
+    return get_plan(p_nom, cspec, float(speed), float(step_time), bool(bounded))
 
 
 def theory_for(scenario: Scenario, plant: Plant, opts: RunOptions) -> Theory:
@@ -1130,3 +1119,300 @@ def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
         return BallWalkerRun(plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
         return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], {"sim": "mujoco"})
+
+
+# --- validation: MuJoCo against the linear model -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validation case: plan speed, plant-only model error, ankle-torque noise."""
+
+    name: str
+    speed: float
+    params: dict[str, float]
+    noise: float
+
+
+CASES = (
+    Case("nominal", 0.2, {}, 0.0),
+    Case("a", 0.2, {"m2": 70.0, "I2": 15.0}, 0.2),
+    Case("b", 0.4, {"m2": 80.0, "I2": 20.0}, 0.5),
+)
+
+
+def case_scenario(
+    case: Case, swing: str, reset: bool, steps: int, seed: int = 0, **options: Any
+) -> Scenario:
+    """The Scenario of one validation run (bounded plan, T = 0.5 s)."""
+    opts = {
+        "speed": case.speed,
+        "step_time": 0.5,
+        "reset": reset,
+        "bounded": True,
+        "swing": swing,
+        **options,
+    }
+    return Scenario(
+        WALKER,
+        steps=steps,
+        seed=seed,
+        params=dict(case.params),
+        noise_sigma=case.noise,
+        options=opts,
+    )
+
+
+def linear_prediction(scenario: Scenario) -> RolloutResult:
+    """The linear model's walk (theory ``walk_linear``) for the same plan, plant, noise, seed
+    and reset setting as a MuJoCo scenario."""
+    from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
+
+    opts = RunOptions.from_scenario(scenario)
+    plant = plant_for(scenario)
+    th = theory_for(scenario, plant, opts)
+    return walk_linear(
+        th.p_plant,
+        th.p_nom,
+        th.plan,
+        th.K,
+        opts.steps,
+        opts.noise_sigma,
+        opts.seed,
+        opts.reset,
+        th.cspec.walk.control_period,
+        th.cspec,
+        opts.bounded,
+    )
+
+
+def _rows_for(
+    label: str, case: Case, swing: str, mj: RolloutResult, lin: RolloutResult, steps: int
+):
+    from ballwalk_sim.analysis.compare import ComparisonRow
+
+    ms, ls = mj.summary, lin.summary
+    nominal = case.name == "nominal"
+    speed_tol = (0.01 if swing == "kinematic" else 0.02) if nominal else None
+    src = f"linear model, same plan/seed ({lin.status})"
+    note = f"MuJoCo status {mj.status}" + (f": {mj.message}" if mj.message else "")
+    w = WALKER
+    rows = [
+        ComparisonRow(
+            w,
+            f"{label}: mean rolling speed",
+            case.speed if nominal else ls.get("mean_speed"),
+            ms.get("mean_speed"),
+            speed_tol,
+            "rel",
+            "rad/s",
+            "plan" if nominal else src,
+            note,
+        ),
+        ComparisonRow(
+            w,
+            f"{label}: steps survived",
+            float(ls.get("steps_completed", 0)),
+            float(ms.get("steps_completed", 0)),
+            0.0 if nominal else None,
+            "abs",
+            "steps",
+            src,
+            note,
+        ),
+        ComparisonRow(
+            w,
+            f"{label}: post-impact state error max|x+ - x0*|",
+            0.0,
+            ms.get("post_impact_error_max"),
+            None,
+            "abs",
+            "rad, rad/s",
+            "plan x0",
+            "max over steps and components",
+        ),
+        ComparisonRow(
+            w,
+            f"{label}: theta1 min",
+            ls.get("theta1_min"),
+            ms.get("theta1_min"),
+            None,
+            "abs",
+            "rad",
+            src,
+            "sole heel at -l_h/r0",
+        ),
+        ComparisonRow(
+            w,
+            f"{label}: theta1 max",
+            ls.get("theta1_max"),
+            ms.get("theta1_max"),
+            None,
+            "abs",
+            "rad",
+            src,
+            "sole toe at l_t/r0",
+        ),
+    ]
+    return rows
+
+
+def validate_mujoco(out_dir, quick: bool = False):
+    """MuJoCo ball walker against the linear model: (rows, figures).
+
+    quick: the model read-back (M, G), one single-support step against the rigid nonlinear
+    model, and 10 kinematic-swing steps (nominal, reset on). Full: every case (nominal, a, b)
+    in both swing modes with the reset on and off, 100 steps each, beside the linear model's
+    walk for the same plan, plant, noise and seed; plus the nominal kinematic run with the
+    reset's speed correction.
+    """
+    from pathlib import Path
+
+    from ballwalk_sim.analysis.compare import ComparisonRow
+    from ballwalk_sim.jsonio import write_json_atomic
+    from ballwalk_sim.plots.ball_walker_mujoco import plot_runs
+    from ballwalk_sim.theory.ball_walker.dynamics import linear_model
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list = []
+    nominal = plant_for(Scenario(WALKER))
+    p = _params_from_model(nominal.model)
+    M, G = linear_model_from_mujoco(nominal)
+    lm = linear_model(p)
+    rows.append(
+        ComparisonRow(
+            WALKER,
+            "M from MuJoCo's mass matrix (max rel. deviation)",
+            0.0,
+            float(np.max(np.abs(M - lm.M)) / np.max(np.abs(lm.M))),
+            1e-6,
+            "abs",
+            "-",
+            "linear model (1)",
+            "J^T M_mj J at the upright state",
+        )
+    )
+    rows.append(
+        ComparisonRow(
+            WALKER,
+            "G from MuJoCo's gravity Hessian (max rel. deviation)",
+            0.0,
+            float(np.max(np.abs(G - lm.G)) / np.max(np.abs(lm.G))),
+            1e-6,
+            "abs",
+            "-",
+            "corrected G (1)",
+            "G22 = -(k - G1)",
+        )
+    )
+    one = single_step_comparison(nominal, SINGLE_STEP_X0)
+    rows.append(
+        ComparisonRow(
+            WALKER,
+            "one LQR step: MuJoCo vs rigid nonlinear model",
+            0.0,
+            one["err_nonlinear"],
+            1e-3,
+            "abs",
+            "rad",
+            "nonlinear single-support model",
+            "soft contacts vs rigid rolling",
+        )
+    )
+    rows.append(
+        ComparisonRow(
+            WALKER,
+            "one LQR step: MuJoCo vs linear prediction",
+            0.0,
+            one["err_linear"],
+            5e-3,
+            "abs",
+            "rad",
+            "Phi(T) x0",
+            "mostly the model's own nonlinearity",
+        )
+    )
+    steps = 10 if quick else 100
+    runs = []
+    plan_cases = [(CASES[0], "kinematic", True, {})]
+    if not quick:
+        plan_cases = [(CASES[0], "kinematic", True, {"speed_correction": True})]
+        plan_cases += [(c, sw, rs, {}) for sw in SWING_MODES for c in CASES for rs in (True, False)]
+    for case, swing, reset, extra in plan_cases:
+        sc = case_scenario(case, swing, reset, steps, **extra)
+        label = f"{case.name} / {swing} / reset {'on' if reset else 'off'}" + (
+            " / speed-corrected" if extra.get("speed_correction") else ""
+        )
+        try:
+            mj = run_mujoco(sc)
+            lin = linear_prediction(sc)
+        except BallwalkError as exc:
+            rows.append(ComparisonRow(WALKER, f"{label}: run", None, None, None, note=str(exc)))
+            continue
+        rows += _rows_for(label, case, swing, mj, lin, steps)
+        runs.append(
+            {
+                "label": label,
+                "case": case.name,
+                "swing": swing,
+                "reset": reset,
+                **extra,
+                "mujoco": mj.to_json(),
+                "linear": lin.to_json(),
+            }
+        )
+    write_json_atomic(out / "mujoco_runs.json", runs)
+    figures = plot_runs(runs, out)
+    return rows, figures
+
+
+def single_step_comparison(plant: Plant, x0: np.ndarray, T: float = 0.5) -> dict[str, Any]:
+    """One LQR single-support step in MuJoCo (kinematic swing, real rolling contacts) from
+    ``x0`` against the rigid nonlinear model (theory ``nonlinear_rhs``, DOP853, same
+    zero-order-hold law) and the linear prediction Phi(T) x0. Errors: max over
+    (theta0, theta1, theta2, l) at T (rad, m); floor slip of the cylinder (m)."""
+    from scipy.integrate import solve_ivp
+
+    from ballwalk_sim.theory.ball_walker.dynamics import linear_model, nonlinear_rhs
+    from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_lqr
+    from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
+
+    p = _params_from_model(plant.model)
+    cs = load_controller_spec()
+    K = design_lqr(p, cs)
+    lm = linear_model(p)
+    x0 = np.asarray(x0, float)
+    th = Theory(p, p, cs, K, None, x0, np.zeros(5), closed_loop_transition(lm.A, lm.B, K, T))
+    run = BallWalkerRun(plant, th, RunOptions(step_time=T))
+    run._set_model(0)
+    run.place(0, x0, np.array([0.0, p.r0]), 0.0, swing_q=run._previous_foot_joints(x0))
+    fail = run.stance_phase(0)
+    if fail is not None:
+        raise BallwalkError(f"single-support check failed: {fail[1]}")
+    c, phi = run.cylinder_state()
+    xf = run.obs.leg_state(run.d, 0)
+    x = x0.copy()
+    for _ in range(run.n_ctrl):
+        u = -K @ x
+        sol = solve_ivp(
+            lambda t, y, u=u: nonlinear_rhs(p, y, u),
+            (0.0, run.period),
+            x,
+            rtol=1e-10,
+            atol=1e-12,
+            method="DOP853",
+        )
+        x = sol.y[:, -1]
+    x_lin = th.phi_T @ x0
+    return {
+        "x_mujoco": xf,
+        "x_nonlinear": x,
+        "x_linear": x_lin,
+        "err_nonlinear": float(np.max(np.abs(xf[:4] - x[:4]))),
+        "err_linear": float(np.max(np.abs(xf[:4] - x_lin[:4]))),
+        "slip_floor": float(c[0] - p.r0 * phi),
+    }
+
+
+SINGLE_STEP_X0 = np.array([-0.03, 0.01, 0.0, 0.0, 0.08, -0.02, 0.0, 0.0])
