@@ -244,6 +244,8 @@ def execute_ray(
     if not ray.is_initialized():
         address = address or os.environ.get("RAY_ADDRESS") or None
         kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if address:
+            _check_reachable(address)
         try:
             if address:
                 ray.init(address=address, **kwargs)
@@ -278,6 +280,23 @@ def execute_ray(
     finally:
         if started:
             ray.shutdown()
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Fail fast with one line if a Ray HOST:PORT (or ray://HOST:PORT) does not answer
+    (ray.init itself keeps retrying for minutes)."""
+    import socket
+
+    if address == "auto" or address.startswith("local"):
+        return
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise BallwalkError(f"cannot reach Ray at {address}: {exc.strerror or exc}") from None
 
 
 # --- the output folder ----------------------------------------------------------------------
@@ -433,6 +452,10 @@ def run_sweep(
     from ballwalk_sim import walkers
 
     walkers.get(spec.base.walker)  # unknown walker: one-line error before any work
+    if executor == "ray":  # an unreachable cluster: one-line error before the folder exists
+        address = ray_address or os.environ.get("RAY_ADDRESS")
+        if address:
+            _check_reachable(address)
     done = prepare_out_dir(out_dir, spec, cases, resume)
     todo = [c for c in cases if c.key not in done]
     size = batch_size or default_batch_size(len(todo), workers)
