@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,9 @@ def save_figure(fig, path: Path, data: dict[str, Any]) -> Path:
     """Save ``fig`` as PNG at ``path`` and ``data`` (the numbers plotted) beside it as JSON."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    with warnings.catch_warnings():  # colour bars etc. may not suit tight_layout: still fine
+        warnings.simplefilter("ignore", UserWarning)
+        fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
     write_json_atomic(path.with_suffix(".json"), data)
