@@ -37,11 +37,17 @@ def main() -> None:
     for outcome in report.outcomes:
         for poster in outcome.posters.values():
             written.append(shutil.copy2(poster, args.out / f"{outcome.name}_frame.png"))
+        walker_dir = (args.report / outcome.name).resolve()
         for fig in outcome.section.figures if outcome.section else []:
-            fig = Path(fig)
+            fig = Path(fig).resolve()
+            try:  # plan_bounded/fig4_cost.png -> <walker>_plan_bounded_fig4_cost.png
+                stem = fig.relative_to(walker_dir).with_suffix("").as_posix().replace("/", "_")
+            except ValueError:
+                stem = fig.stem
             for src in (fig, fig.with_suffix(".json"), fig.with_suffix(".csv")):
                 if src.is_file():
-                    written.append(shutil.copy2(src, args.out / f"{outcome.name}_{src.name}"))
+                    target = args.out / f"{outcome.name}_{stem}{src.suffix}"
+                    written.append(shutil.copy2(src, target))
     written.append(shutil.copy2(args.report / "summary.md", args.out / "summary.md"))
     print(f"{len(written)} files in {args.out} (report: {args.report / 'index.html'})")
 
