@@ -87,6 +87,11 @@ class RunOptions:
     # reset's speed constraint (36) corrected by the measured per-step roll bias of the linear
     # prediction (mean over the last steps); False = the paper's reset
     speed_correction: bool = False
+    starts: int | None = None  # random starts of the plan (None: the plan cache's default)
+    # bounds on qc- and the impulses in the reset (41) and the impact: None = as the plan;
+    # True with an unbounded plan = the paper-literal x0 reached by bounded swing velocities
+    reset_bounded: bool | None = None
+    control_period: float | None = None  # s (None: the controller spec's walk.control_period)
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -113,6 +118,9 @@ class RunOptions:
             step_time=step_time,
             reset=bool(o.get("reset", True)),
             speed_correction=bool(o.get("speed_correction", False)),
+            reset_bounded=None if o.get("reset_bounded") is None else bool(o["reset_bounded"]),
+            starts=None if o.get("starts") is None else int(o["starts"]),
+            control_period=None if o.get("control_period") is None else float(o["control_period"]),
             bounded=bool(o.get("bounded", True)),
             steps=int(s.steps),
             noise_sigma=float(s.noise_sigma),
@@ -361,7 +369,7 @@ class BallWalkerRun:
         self.lqr = StanceLQR(theory.K, pn.m2 * pn.g, self.lay, self.act)
         self.monitor = StepMonitor(self.m, self.lay, pp.r0, pp.l_heel, pp.l_toe)
         self.dt = float(self.m.opt.timestep)
-        period = float(theory.cspec.walk.control_period)
+        period = float(opts.control_period or theory.cspec.walk.control_period)
         self.nsub = max(1, round(period / self.dt))
         self.period = self.nsub * self.dt
         self.n_ctrl = round(opts.step_time / self.period)
@@ -489,6 +497,7 @@ class BallWalkerRun:
                 th.K,
                 th.cspec,
                 x_step_start=x_step_start,
+                bounded=self.opts.reset_bounded,
             )
             wall = time.perf_counter() - t0
             if rr.status == "ok" and np.all(np.isfinite(rr.qc_minus)):
@@ -498,10 +507,18 @@ class BallWalkerRun:
                     "predicted_x_plus": np.asarray(rr.predicted_x_plus, float),
                     "reset_status": rr.status,
                     "reset_wall_s": wall,
+                    "error": None,
                 }
-            status = str(rr.status)
-        else:
-            status, wall = "off", 0.0
+            # as the linear walk: a failed reset ends the run (no silent fallback)
+            return {
+                "theta_c": None,
+                "qc_minus": None,
+                "predicted_x_plus": None,
+                "reset_status": str(rr.status),
+                "reset_wall_s": wall,
+                "error": f"reset failed: {rr.status}",
+            }
+        status, wall = "off", 0.0
         if abs(T - t_in_step) > 1e-12:
             lm_A = self._lm_AB
             x_sf = closed_loop_transition(lm_A[0], lm_A[1], th.K, T - t_in_step) @ x_now
@@ -516,9 +533,8 @@ class BallWalkerRun:
             rs.ik_tol,
             rs.ik_max_iter,
         )
-        if not ok:
-            status = f"{status}; ik_failed"
         return {
+            "error": None if ok else "swing-leg IK failed",
             "theta_c": np.asarray(theta_c, float),
             "qc_minus": np.asarray(th.qc_minus, float),
             "predicted_x_plus": None,
@@ -554,8 +570,13 @@ class BallWalkerRun:
         from ballwalk_sim.theory.ball_walker.collision import solve_impact
 
         sp = self.swing_plan(x_minus, self.opts.step_time, x_step_start)
+        if sp["error"] is not None:
+            return {"reset_status": sp["reset_status"]}, sp["error"]
         imp = solve_impact(
-            self.th.p_plant, x_minus, sp["qc_minus"], _impact_options(self.th, sp["theta_c"])
+            self.th.p_plant,
+            x_minus,
+            sp["qc_minus"],
+            _impact_options(self.th, sp["theta_c"], self.opts.reset_bounded),
         )
         rec: dict[str, Any] = {
             "reset_status": sp["reset_status"],
@@ -605,6 +626,8 @@ class BallWalkerRun:
         servo's path to that touchdown pose and velocity at the step time."""
         x_sf = self.th.phi_T @ x_start
         sp = self.swing_plan(x_start, 0.0, x_start)
+        if sp["error"] is not None:
+            return sp
         q1, qd1 = self._swing_joint_target(x_sf, sp["theta_c"], sp["qc_minus"])
         sw = 1 - self.stance
         L = self.lay.legs[sw]
@@ -708,7 +731,12 @@ class BallWalkerRun:
         old, new = self.stance, 1 - self.stance
         _, qd_c = leg_coordinates(m, d, lay, new, self.th.p_plant.L0)
         x_c = self.obs.leg_state(d, new)
-        pred = solve_impact(self.th.p_plant, x_minus, qd_c, _impact_options(self.th, x_c[:4]))
+        pred = solve_impact(
+            self.th.p_plant,
+            x_minus,
+            qd_c,
+            _impact_options(self.th, x_c[:4], self.opts.reset_bounded),
+        )
         self.servo.active = False
         self.servo.apply(d, float(d.time))
         acc = {k: np.zeros(2) for k in ("F0", "F1", "F2")}
@@ -854,6 +882,9 @@ class BallWalkerRun:
             contact = self.opts.swing == "contact"
             if contact:
                 sp = self.plan_swing(x_start)
+                if sp["error"] is not None:
+                    status, message = ERROR, f"step {i}: {sp['error']}"
+                    break
                 fail = self.contact_phase(i)
             else:
                 fail = self.stance_phase(i)
@@ -951,6 +982,7 @@ class BallWalkerRun:
             "swing": opts.swing,
             "reset": opts.reset,
             "speed_correction": opts.speed_correction,
+            "reset_bounded": opts.reset_bounded,
             "bounded": opts.bounded,
             "speed_target": opts.speed,
             "step_time": opts.step_time,
@@ -1044,10 +1076,12 @@ def _params_from_model(model: mujoco.MjModel):
     return BallWalkerParams.from_model(model)
 
 
-def _impact_options(theory: Theory, theta_c: np.ndarray):
+def _impact_options(theory: Theory, theta_c: np.ndarray, bounded: bool | None = None):
     from ballwalk_sim.theory.ball_walker.collision import ImpactOptions
 
-    bounds = theory.cspec.bounds if theory.plan is None or theory.plan.bounded else None
+    if bounded is None:
+        bounded = theory.plan is None or theory.plan.bounded
+    bounds = theory.cspec.bounds if bounded else None
     return ImpactOptions(
         theta_c=np.asarray(theta_c, float),
         target_rates=np.asarray(theory.x0[4:], float),
@@ -1072,12 +1106,16 @@ def plant_for(scenario: Scenario) -> Plant:
     return load_plant(_model_name(scenario), PARAMETERS, scenario.params)
 
 
-def plan_for(p_nom, cspec, speed: float, step_time: float, bounded: bool):
+def plan_for(
+    p_nom, cspec, speed: float, step_time: float, bounded: bool, starts: int | None = None
+):
     """The gait plan of the nominal model, from the theory's shared cache (memory and disk),
     so the MuJoCo run and the linear prediction walk the same optimum."""
-    from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
+    from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, get_plan
 
-    return get_plan(p_nom, cspec, float(speed), float(step_time), bool(bounded))
+    return get_plan(
+        p_nom, cspec, float(speed), float(step_time), bool(bounded), int(starts or DEFAULT_STARTS)
+    )
 
 
 def theory_for(scenario: Scenario, plant: Plant, opts: RunOptions) -> Theory:
@@ -1094,7 +1132,7 @@ def theory_for(scenario: Scenario, plant: Plant, opts: RunOptions) -> Theory:
     K = design_lqr(p_nom, cspec)
     lm = linear_model(p_nom)
     phi_T = closed_loop_transition(lm.A, lm.B, K, opts.step_time)
-    plan = plan_for(p_nom, cspec, opts.speed, opts.step_time, opts.bounded)
+    plan = plan_for(p_nom, cspec, opts.speed, opts.step_time, opts.bounded, opts.starts)
     best = plan.best
     x0 = None if best is None else np.asarray(best.x0, float)
     qc = None if best is None else np.asarray(best.qc_minus, float)
@@ -1110,7 +1148,7 @@ def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
     if theory.x0 is None:
         msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
         return RolloutResult(WALKER, NO_GAIT, msg, [], {"sim": "mujoco", "swing": opts.swing})
-    if opts.swing == "contact" and not opts.bounded:
+    if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
         raise BallwalkError(
             "--swing contact needs the bounded plan (the unbounded optimum's swing velocity "
             "cannot be produced by a servoed leg); use --swing kinematic with --unbounded"
@@ -1339,6 +1377,8 @@ def validate_mujoco(out_dir, quick: bool = False):
     if not quick:
         plan_cases = [(CASES[0], "kinematic", True, {"speed_correction": True})]
         plan_cases += [(c, sw, rs, {}) for sw in SWING_MODES for c in CASES for rs in (True, False)]
+    if quick:  # the plans of the walker's quick validation (16 starts, shared cache)
+        plan_cases = [(c, sw, rs, {**e, "starts": 16}) for c, sw, rs, e in plan_cases]
     for case, swing, reset, extra in plan_cases:
         sc = case_scenario(case, swing, reset, steps, **extra)
         label = f"{case.name} / {swing} / reset {'on' if reset else 'off'}" + (

@@ -1,0 +1,143 @@
+"""Ball walker walking in MuJoCo: kinematic and contact swing, statuses, reproducibility."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from ballwalk_sim.control.ball_walker import _quintic
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.result import FALL, OK
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
+
+NOMINAL = bw.CASES[0]
+POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over 100 steps (rad, m, rad/s, m/s), measured 0.064
+
+
+@pytest.fixture(scope="module")
+def kinematic_nominal():
+    """100 steps, kinematic swing, paper-literal (unbounded) plan, Section V on, with the
+    reset's speed correction (the linear prediction's per-step roll bias)."""
+    sc = bw.case_scenario(NOMINAL, "kinematic", True, 100, bounded=False, speed_correction=True)
+    return bw.run_mujoco(sc)
+
+
+@pytest.mark.slow
+def test_kinematic_nominal_walks_100_steps_at_plan_speed(kinematic_nominal):
+    r = kinematic_nominal
+    s = r.summary
+    print(
+        f"mean speed {s['mean_speed']:.6f} rad/s, post-impact error max "
+        f"{s['post_impact_error_max']:.4f}, theta1 [{s['theta1_min']:.4f}, "
+        f"{s['theta1_max']:.4f}], slip max {s['slip_max_m']:.2e} m"
+    )
+    assert r.status == OK, r.message
+    assert s["steps_completed"] == 100
+    assert abs(s["mean_speed"] - 0.2) / 0.2 < 0.01
+    assert s["post_impact_error_max"] < POST_IMPACT_BOUND
+    assert s["contact_on_sole"]
+    assert s["slip_max_m"] < bw.SLIP_TOL
+    # the JSON shape of the linear rollout plus sim, swing and per-step slip / contact_on_sole
+    j = r.to_json()
+    assert j["sim"] == "mujoco" and j["swing"] == "kinematic"
+    assert {"roll", "x0", "theta1_min", "theta1_max", "slip", "contact_on_sole"} <= set(
+        j["steps"][0]
+    )
+
+
+@pytest.mark.slow
+def test_kinematic_nominal_roll_per_step_is_the_plan(kinematic_nominal):
+    """Roll per step 0.1 rad (0.2 rad/s x 0.5 s) within 1% on every step after the first few
+    (the speed correction averages the bias of the previous steps)."""
+    rolls = np.array([s["roll"] for s in kinematic_nominal.steps])
+    assert np.all(np.abs(rolls[5:] - 0.1) < 1e-3)
+
+
+def _nonlinear_theta1_range(p, K, x0, T=0.5, period=1e-3):
+    x, lo, hi = np.array(x0, float), np.inf, -np.inf
+    for _ in range(round(T / period)):
+        u = -K @ x
+        x = solve_ivp(
+            lambda t, y, u=u: nonlinear_rhs(p, y, u), (0, period), x, rtol=1e-8, atol=1e-10
+        ).y[:, -1]
+        lo, hi = min(lo, x[1]), max(hi, x[1])
+    return lo, hi
+
+
+@pytest.mark.slow
+def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
+    """The bounded plan's optimum keeps theta1 on the sole in the linear model, but MuJoCo
+    and the rigid nonlinear model (independently) roll the foot off the toe in step 0."""
+    sc = bw.case_scenario(NOMINAL, "kinematic", True, 3)
+    r = bw.run_mujoco(sc)
+    lin = bw.linear_prediction(sc)
+    th = bw.theory_for(sc, bw.plant_for(sc), bw.RunOptions.from_scenario(sc))
+    _, hi = _nonlinear_theta1_range(th.p_nom, th.K, th.x0)
+    toe = th.p_nom.l_toe / th.p_nom.r0
+    print(
+        f"linear theta1 max {lin.summary['theta1_max']:.3f}; rigid nonlinear {hi:.3f}; "
+        f"toe {toe:.3f}; MuJoCo: {r.status} {r.message}"
+    )
+    assert lin.summary["theta1_max"] <= toe
+    assert hi > toe
+    assert r.status == FALL and "off the sole" in r.message
+    assert len(r.steps) == 0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=False,
+    reason=(
+        "measured: with the bounded plan (the only plan whose qc- a servoed leg can produce) "
+        "the contact-mode walker falls in step 0 (contact point off the toe at t = 0.11 s); the "
+        "rigid nonlinear model does the same: the bounded optimum (theta2 = 0.67 rad, "
+        "theta1dot = -1.57 rad/s) is outside the linear model's validity"
+    ),
+)
+def test_contact_nominal_walks_100_steps():
+    r = bw.run_mujoco(bw.case_scenario(NOMINAL, "contact", True, 100))
+    assert r.status == OK, r.message
+    assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
+
+
+@pytest.mark.slow
+def test_noise_runs_are_bit_reproducible():
+    a = bw.case_scenario(bw.CASES[1], "kinematic", True, 2, seed=3, bounded=False)
+    r1, r2 = bw.run_mujoco(a), bw.run_mujoco(a)
+    assert r1.status == r2.status
+    assert [s["roll"] for s in r1.steps] == [s["roll"] for s in r2.steps]
+    r3 = bw.run_mujoco(a.with_(seed=4))
+    assert [s["roll"] for s in r3.steps] != [s["roll"] for s in r1.steps]
+
+
+def test_quintic_meets_its_end_conditions():
+    c = _quintic(0.3, -0.5, -0.2, 1.5)
+    s = np.array([0.0, 1.0])
+    p = np.polyval(c[::-1], s)
+    dp = np.polyval(np.polyder(c[::-1]), s)
+    ddp = np.polyval(np.polyder(c[::-1], 2), s)
+    np.testing.assert_allclose(p, [0.3, -0.2], atol=1e-12)
+    np.testing.assert_allclose(dp, [-0.5, 1.5], atol=1e-12)
+    np.testing.assert_allclose(ddp, [0.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("options", "steps", "match"),
+    [
+        ({"swing": "flying"}, 5, "--swing"),
+        ({"step_time": -1.0}, 5, "step time"),
+        ({}, 0, "--steps"),
+    ],
+)
+def test_bad_input_is_a_one_line_error(options, steps, match):
+    with pytest.raises(BallwalkError, match=match):
+        bw.RunOptions.from_scenario(Scenario("ball-walker", steps=steps, options=options))
+
+
+def test_contact_mode_refuses_the_unbounded_plan():
+    sc = bw.case_scenario(NOMINAL, "contact", True, 1, bounded=False)
+    with pytest.raises(BallwalkError, match="bounded"):
+        bw.run_mujoco(sc)
