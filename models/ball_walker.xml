@@ -70,14 +70,20 @@
   </worldbody>
   <equality>
     <!-- the lump mass rotates with the stance leg: the stance hip is locked (toggle at support
-         exchange via data.eq_active) -->
-    <joint name="lock_hip_a" joint1="hip_a" polycoef="0 1 0 0 0" active="true"/>
-    <joint name="lock_hip_b" joint1="hip_b" polycoef="0 1 0 0 0" active="false"/>
+         exchange via data.eq_active); as stiff as the contacts (solref = 2 timestep): the
+         default 0.02 s lets the lump mass wobble against the leg under the LQR torques -->
+    <joint name="lock_hip_a" joint1="hip_a" polycoef="0 1 0 0 0" active="true"
+           solref="4e-4 1"/>
+    <joint name="lock_hip_b" joint1="hip_b" polycoef="0 1 0 0 0" active="false"
+           solref="4e-4 1"/>
   </equality>
   <actuator>
     <motor name="ankle_a_motor" joint="ankle_a" gear="1"/>
     <motor name="leg_a_force" joint="leg_a" gear="1"/>
     <motor name="ankle_b_motor" joint="ankle_b" gear="1"/>
     <motor name="leg_b_force" joint="leg_b" gear="1"/>
+    <!-- swing-leg servo (contact swing mode): hip torques; the stance hip is locked -->
+    <motor name="hip_a_motor" joint="hip_a" gear="1"/>
+    <motor name="hip_b_motor" joint="hip_b" gear="1"/>
   </actuator>
 </mujoco>
