@@ -2,21 +2,28 @@
 """Every Zheng & Yamane (seed 000) figure this testbed reproduces, into one folder.
 
 Fig. 4-5: optimal initial states of the cyclic-gait optimization coloured by cost and by energy
-(`ballwalk plan ball-walker --out`). Fig. 7-9: phase portraits of the walking cycles (first step
-red, last steps blue/green), nominal and the paper's disturbance cases (a) and (b), the linear
-model's prediction beside MuJoCo, and the per-step rolling speed against the desired speed
-(`ballwalk rollout ball-walker [--linear] --out`). The data behind each PNG is saved beside it.
+(`ballwalk plan ball-walker --out`). The walks of Fig. 7-9 (nominal, the paper's disturbance
+cases (a) and (b)) are run on the linear model and in MuJoCo (`ballwalk rollout ball-walker
+[--linear] --out`); for each, the per-step rolling speed of both is plotted against the desired
+speed, and any figures the rollouts write are collected. The data behind each PNG is beside it.
+(The phase portraits of Fig. 7-9 need the per-step state trajectories, which the ball-walker
+rollout does not save yet; ``ballwalk_sim.plots.phase_portrait`` draws them once it does.)
 
     python scripts/reproduce_zheng_yamane.py [--out figures/zheng_yamane] [--steps 100]
         [--no-mujoco]
 """
 
 import argparse
+import json
 import shutil
 import sys
 from pathlib import Path
 
 from ballwalk_sim.cli import main as ballwalk
+from ballwalk_sim.plots import new_figure, plot_per_step, save_figure
+from ballwalk_sim.walkers.ball_walker import DEFAULT_STEP_TIME
+
+STEP_TIME = DEFAULT_STEP_TIME  # s, the rollouts' step time T
 
 # The paper's cases: (name, figure, extra rollout arguments).
 CASES = (
@@ -45,6 +52,24 @@ def collect(work: Path, out: Path, prefix: str) -> int:
     return n
 
 
+def speed_figure(
+    runs: Path, fig: str, name: str, speed: float, step_time: float, out: Path
+) -> Path | None:
+    """Rolling speed per step (roll / step duration) of the linear model and MuJoCo."""
+    series = {}
+    for sim, label in (("linear", "linear model"), ("mujoco", "MuJoCo")):
+        result = runs / f"{fig}_{name}_{sim}" / "result.json"
+        if result.is_file():
+            steps = json.loads(result.read_text())["steps"]
+            series[label] = [s["roll"] / s.get("duration", step_time) for s in steps]
+    if not series:
+        return None
+    f, ax = new_figure()
+    plot_per_step(ax, series, target=speed, ylabel="rolling speed per step (rad/s)")
+    ax.set_title(f"ball walker, {name.replace('_', ' ')}: rolling speed per step")
+    return save_figure(f, out / f"{fig}_{name}_speed_per_step.png", series)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("figures/zheng_yamane"))
@@ -68,6 +93,9 @@ def main() -> int:
         if ballwalk(cmd) != 0:
             failed.append(prefix)
         figures += collect(work, args.out, prefix) if work.is_dir() else 0
+    for name, fig, extra in CASES:
+        speed = float(extra[extra.index("--speed") + 1])
+        figures += speed_figure(runs, fig, name, speed, STEP_TIME, args.out) is not None
     print(f"{figures} figures in {args.out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
     return 1 if failed else 0
 

@@ -161,6 +161,9 @@ def plot_per_step(
         ax.plot(np.arange(1, len(y) + 1), y, label=label, lw=1.0, **style)
     if target is not None:
         ax.axhline(target, color="0.3", lw=1.0, ls=":", label=f"{target_label} {target:g}")
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("step k")
     if ylabel:
         ax.set_ylabel(ylabel)
