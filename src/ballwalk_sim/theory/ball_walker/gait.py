@@ -123,6 +123,7 @@ class GaitProblem:
     ) -> None:
         self.p, self.spec, self.speed, self.T, self.bounded = p, spec, speed, T, bounded
         self.method = method
+        self.start_shrink = spec.gait.start_shrink
         lm = linear_model(p)
         self.K = design_lqr(p, spec)
         self.Phi = closed_loop_transition(lm.A, lm.B, self.K, T)
@@ -362,7 +363,7 @@ class GaitProblem:
         self._vb = self.var_bounds()
         lo = np.array([b[0] if b[0] is not None else -1e20 for b in self._vb])
         hi = np.array([b[1] if b[1] is not None else 1e20 for b in self._vb])
-        rho, mu_merit = 1e-6, 1e3
+        rho, mu_merit = 1e-8, 1e3
         nc = self._pieces(v[:8])["C"].shape[0]
 
         def merit(w: np.ndarray) -> float:
@@ -372,51 +373,71 @@ class GaitProblem:
         phi = merit(v)
         status = "max_iter"
         n = 34 + nc
+        active = None
         for _ in range(max_iter):
             r, Jr = self.residual(v)
             h, Jh = self.eq(v), self.eq_jac(v)
             g, Jg = self.ineq(v), self.ineq_jac(v)
-            if 0.5 * r @ r < 1e-26 and self._violation(v) < 1e-11:
+            if 0.5 * r @ r < 1e-22 and self._violation(v, False, 1e-12) < 1e-10:
                 status = "converged"
                 break
-            H = np.zeros((n, n))
-            H[:34, :34] = Jr.T @ Jr + rho * np.eye(34)
-            H[34:, 34:] = 1e-10 * np.eye(nc)
-            q = np.concatenate([Jr.T @ r, np.full(nc, mu_merit)])
-            A = np.zeros((len(h), n))
-            A[:, :34] = Jh
-            C = np.zeros((len(g), n))
-            C[:, :34] = Jg
-            C[:nc, 34:] = np.eye(nc)
-            lb = np.concatenate([lo - v, np.zeros(nc)])
-            ub = np.concatenate([hi - v, np.full(nc, 1e20)])
-            res = proxsuite.proxqp.dense.solve(
-                H,
-                q,
-                A,
-                -h,
-                C,
-                -g,
-                np.full(len(g), 1e20),
-                l_box=lb,
-                u_box=ub,
-                eps_abs=1e-12,
-                eps_rel=0.0,
-                max_iter=300,
-            )
-            dv = np.asarray(res.x)[:34]
-            if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(
-                np.isfinite(dv)
-            ):
-                rho *= 10.0
-                if rho > 1e8:
-                    status = "qp_failed"
-                    break
-                continue
+            Hx = Jr.T @ Jr + rho * np.eye(34)
+            qx = Jr.T @ r
+            blo, bhi = lo - v, hi - v
+            # active-set step (exact KKT, deterministic); proxqp when the guess fails
+            dv = _kkt_step(Hx, qx, Jh, -h, Jg, -g, blo, bhi, active) if active else None
+            if dv is None:
+                H = np.zeros((n, n))
+                H[:34, :34] = Hx
+                H[34:, 34:] = 1e-10 * np.eye(nc)
+                q = np.concatenate([qx, np.full(nc, mu_merit)])
+                A = np.zeros((len(h), n))
+                A[:, :34] = Jh
+                C = np.zeros((len(g), n))
+                C[:, :34] = Jg
+                C[:nc, 34:] = np.eye(nc)
+                lb = np.concatenate([blo, np.zeros(nc)])
+                ub = np.concatenate([bhi, np.full(nc, 1e20)])
+                res = proxsuite.proxqp.dense.solve(
+                    H,
+                    q,
+                    A,
+                    -h,
+                    C,
+                    -g,
+                    np.full(len(g), 1e20),
+                    l_box=lb,
+                    u_box=ub,
+                    eps_abs=1e-10,
+                    eps_rel=0.0,
+                    max_iter=100,
+                )
+                x_qp = np.asarray(res.x)
+                if not np.all(np.isfinite(x_qp)):
+                    rho *= 10.0
+                    if rho > 1e8:
+                        status = "qp_failed"
+                        break
+                    continue
+                dv = x_qp[:34]
+                if np.max(x_qp[34:], initial=0.0) < 1e-9:
+                    tol = 1e-8
+                    active = (
+                        np.where(Jg @ dv + g < tol)[0],
+                        np.where(dv - blo < tol)[0],
+                        np.where(bhi - dv < tol)[0],
+                    )
+                    polished = _kkt_step(Hx, qx, Jh, -h, Jg, -g, blo, bhi, active)
+                    if polished is not None:
+                        dv = polished
+                    else:
+                        active = None
+                else:
+                    active = None
             if verbose:
                 print(
                     f"E={0.5 * r @ r:.3e} viol={self._violation(v):.3e} rho={rho:.1e} "
-                    f"|dv|={np.abs(dv).max():.2e} qp={res.info.iter}"
+                    f"|dv|={np.abs(dv).max():.2e} active={active is not None}"
                 )
             if rho <= 1e-8 and np.max(np.abs(dv)) < 1e-10 * max(1.0, float(np.max(np.abs(v)))):
                 status = "stationary"
@@ -425,11 +446,17 @@ class GaitProblem:
             for step in (1.0, 0.5, 0.25, 0.1):
                 w = self.restore(v + step * dv)
                 pw = merit(w)
+                if verbose:
+                    rr, _ = self.residual(w)
+                    print(
+                        f"   step {step}: E={0.5 * rr @ rr:.3e} "
+                        f"viol={self._violation(w, False, 1e-13):.3e} phi={phi:.3e}"
+                    )
                 if pw < phi or (step == 1.0 and pw <= phi * (1 + 1e-12)):
                     v, phi, accepted = w, pw, True
                     break
             if accepted:
-                rho = max(rho / 3.0, 1e-12)
+                rho = max(rho / 10.0, 1e-15)
                 if np.max(np.abs(step * dv)) < 1e-13:
                     status = "small_step"
                     break
@@ -452,20 +479,26 @@ class GaitProblem:
         return out
 
     def project_start(self, x: np.ndarray) -> np.ndarray:
-        """Closest x0 to a random draw that satisfies the linear constraints (31), (32), box."""
+        """Closest x0 to a random draw that satisfies the linear constraints (31), (32) and the
+        box, each tightened by ``shrink`` (a fraction of its width) so that starts lie inside
+        the feasible set rather than on its faces and corners (a plain projection piles the
+        infeasible draws onto the boundary, biasing starts towards constrained minima)."""
         import proxsuite
 
         ng = self.theta1_rows.shape[0]
+        shrink = self.start_shrink
+        c, w = 0.5 * (self.lo + self.hi), 0.5 * (self.hi - self.lo) * (1.0 - shrink)
+        t1c, t1w = 0.5 * (self.t1_lo + self.t1_hi), 0.5 * (self.t1_hi - self.t1_lo) * (1 - shrink)
         res = proxsuite.proxqp.dense.solve(
             np.eye(8),
             -x,
             self.a_speed[None, :],
             np.array([self.speed * self.T]),
             self.theta1_rows,
-            np.full(ng, self.t1_lo),
-            np.full(ng, self.t1_hi),
-            l_box=self.lo,
-            u_box=self.hi,
+            np.full(ng, t1c - t1w),
+            np.full(ng, t1c + t1w),
+            l_box=c - w,
+            u_box=c + w,
             eps_abs=1e-12,
             eps_rel=0.0,
             max_iter=1000,
@@ -512,6 +545,52 @@ class GaitProblem:
         except (ValueError, np.linalg.LinAlgError) as exc:
             x_opt, fun, msg = x_start, np.nan, f"solver error: {exc}"
         return self.score(np.clip(x_opt, self.lo, self.hi), fun, msg, start)
+
+
+def _kkt_step(
+    H: np.ndarray,
+    q: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    d: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    active: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> np.ndarray | None:
+    """min 1/2 x^T H x + q^T x s.t. A x = b, C x >= d, lo <= x <= hi, solved exactly as the
+    equality-constrained KKT system of a guessed active set; None unless the guess is right
+    (all constraints hold and the multipliers of the active inequalities are >= 0)."""
+    rows, at_lo, at_hi = active
+    n = H.shape[0]
+    E = np.eye(n)
+    G = np.vstack([A, C[rows], E[at_lo], E[at_hi]])
+    rhs = np.concatenate([b, d[rows], lo[at_lo], hi[at_hi]])
+    m = G.shape[0]
+    if m > n:
+        return None
+    K = np.block([[H, -G.T], [G, np.zeros((m, m))]])
+    try:
+        sol = np.linalg.solve(K, np.concatenate([-q, rhs]))
+    except np.linalg.LinAlgError:
+        return None
+    x, lam = sol[:n], sol[n:]
+    ne, nr, nl = A.shape[0], len(rows), len(at_lo)
+    mu_rows = lam[ne : ne + nr]
+    mu_lo = lam[ne + nr : ne + nr + nl]
+    mu_hi = -lam[ne + nr + nl :]
+    tol = 1e-9
+    if (
+        np.min(C @ x - d, initial=0.0) < -tol
+        or np.min(x - lo, initial=0.0) < -tol
+        or np.min(hi - x, initial=0.0) < -tol
+        or np.min(mu_rows, initial=0.0) < -tol
+        or np.min(mu_lo, initial=0.0) < -tol
+        or np.min(mu_hi, initial=0.0) < -tol
+        or not np.all(np.isfinite(x))
+    ):
+        return None
+    return x
 
 
 def _random_starts(lo: np.ndarray, hi: np.ndarray, n: int, seed: int) -> np.ndarray:

@@ -54,6 +54,7 @@ class GaitSpec:
     exact_tol: float = 1e-10
     maxiter: int = 60
     ftol: float = 1e-14
+    start_shrink: float = 0.2
 
 
 @dataclass(frozen=True)
