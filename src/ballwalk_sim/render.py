@@ -195,7 +195,8 @@ class FrameRenderer:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.azimuth = self.options.azimuth
         self.camera.elevation = self.options.elevation
-        self._font = None
+        self.camera.distance = self.options.distance or 3.0
+        self.track_body, self.lookat_z = -1, 0.5  # until frame_camera() is called
 
     def __enter__(self) -> FrameRenderer:
         return self
@@ -211,7 +212,11 @@ class FrameRenderer:
     def frame_camera(self, data, track_body: int) -> None:
         """Fix look-at height and distance so the walker (geoms of bodies > 0) fills the view."""
         m = self.model
-        movable = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0 and m.geom_rgba[g, 3] > 0]
+        movable = [
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] > 0 and m.geom_rgba[g, 3] > 0 and m.geom_group[g] < 3
+        ]
         if movable:
             pos = data.geom_xpos[movable]
             rb = np.minimum(m.geom_rbound[movable], 5.0)
