@@ -1231,7 +1231,11 @@ def _rows_for(
 
     ms, ls = mj.summary, lin.summary
     nominal = case.name == "nominal"
-    speed_tol = (0.01 if swing == "kinematic" else 0.02) if nominal else None
+    # asserted targets (issue): kinematic nominal 1 %, contact nominal 2 %; the rest reported
+    target = nominal and (
+        bool(ms.get("speed_correction")) if swing == "kinematic" else bool(ms.get("reset"))
+    )
+    speed_tol = (0.01 if swing == "kinematic" else 0.02) if target else None
     src = f"linear model, same plan/seed ({lin.status})"
     note = f"MuJoCo status {mj.status}" + (f": {mj.message}" if mj.message else "")
     w = WALKER
@@ -1293,6 +1297,34 @@ def _rows_for(
         ),
     ]
     return rows
+
+
+def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]:
+    """(case, swing, reset, extra options) of the MuJoCo validation.
+
+    The kinematic swing walks the paper-literal (unbounded) plan, whose impact it applies from
+    the collision model, and the bounded plan; the contact swing needs the bounded plan.
+    quick: the nominal kinematic run (paper-literal plan, speed-corrected reset, 16-start plan
+    as the walker's quick validation) and the nominal contact run.
+    """
+    if quick:
+        return [
+            (
+                CASES[0],
+                "kinematic",
+                True,
+                {"bounded": False, "speed_correction": True, "starts": 16},
+            ),
+            (CASES[0], "contact", True, {"starts": 16}),
+        ]
+    out = [(CASES[0], "kinematic", True, {"bounded": False, "speed_correction": True})]
+    for case in CASES:
+        for reset in (True, False):
+            out.append((case, "kinematic", reset, {"bounded": False}))
+        out.append((case, "kinematic", True, {}))
+        for reset in (True, False):
+            out.append((case, "contact", reset, {}))
+    return out
 
 
 def validate_mujoco(out_dir, quick: bool = False):
@@ -1373,15 +1405,11 @@ def validate_mujoco(out_dir, quick: bool = False):
     )
     steps = 10 if quick else 100
     runs = []
-    plan_cases = [(CASES[0], "kinematic", True, {})]
-    if not quick:
-        plan_cases = [(CASES[0], "kinematic", True, {"speed_correction": True})]
-        plan_cases += [(c, sw, rs, {}) for sw in SWING_MODES for c in CASES for rs in (True, False)]
-    if quick:  # the plans of the walker's quick validation (16 starts, shared cache)
-        plan_cases = [(c, sw, rs, {**e, "starts": 16}) for c, sw, rs, e in plan_cases]
+    plan_cases = validation_runs(quick)
     for case, swing, reset, extra in plan_cases:
         sc = case_scenario(case, swing, reset, steps, **extra)
-        label = f"{case.name} / {swing} / reset {'on' if reset else 'off'}" + (
+        plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
+        label = f"{case.name} / {swing} / {plan_kind} / reset {'on' if reset else 'off'}" + (
             " / speed-corrected" if extra.get("speed_correction") else ""
         )
         try:
