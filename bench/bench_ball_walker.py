@@ -27,7 +27,12 @@ def main() -> None:
     ap.add_argument("--swing", default="kinematic")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    scenario = Scenario("ball-walker", steps=args.steps, options={"swing": args.swing})
+    # kinematic swing on the paper-literal plan (the bounded plan falls in step 0, see README)
+    scenario = Scenario(
+        "ball-walker",
+        steps=args.steps,
+        options={"swing": args.swing, "bounded": args.swing == "contact"},
+    )
     opts = bw.RunOptions.from_scenario(scenario)
     plant = bw.plant_for(scenario)
     theory = bw.theory_for(scenario, plant, opts)
@@ -57,8 +62,10 @@ def main() -> None:
     print(f"raw mj_step:     {r:,.0f} physics steps/s")
     print(f"ratio full/raw:  {f / r:.3f}  (target >= 0.5)")
     if resets:
-        print(f"one reset (IK + QP (41)): median {1e3 * float(np.median(resets)):.2f} ms "
-              f"over {len(resets)} resets")
+        print(
+            f"one reset (IK + QP (41)): median {1e3 * float(np.median(resets)):.2f} ms "
+            f"over {len(resets)} resets"
+        )
     else:
         print("one reset: not run (reset off or unavailable)")
 
