@@ -246,7 +246,7 @@ def test_summary_table_and_plots(tmp_path):
     assert all(
         r["status"] == "ok" and r["steps_survived"] == 8 for r in rows if r["push.impulse"] == 0.0
     )
-    import pyarrow.parquet as pq
+    pq = pytest.importorskip("pyarrow.parquet")
 
     table = pq.read_table(d / "summary.parquet")
     assert table.num_rows == 12 and "push.impulse" in table.column_names

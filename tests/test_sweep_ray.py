@@ -122,3 +122,48 @@ def test_ray_rimless_wheel_matches_run_scenario(ray_local, tmp_path):
         assert rec["engine"] == "batch"
         assert rec["status"] == ref.status
         assert dumps(rec["steps"]) == dumps(ref.steps)
+
+
+def _other_walker_scenarios():
+    from ballwalk_sim import walkers
+
+    out = []
+    if "biped" in walkers.available():
+        out += [
+            Scenario(
+                "biped", steps=3, seed=7, noise_sigma=0.3, push=Push(1, 1.0), options={"tset": 0.7}
+            )
+        ]
+    if "ball-walker" in walkers.available():
+        out += [
+            Scenario(
+                "ball-walker",
+                steps=3,
+                seed=3,
+                noise_sigma=0.2,
+                params={"m2": 70.0, "I2": 15.0},
+                options={"linear": True},
+            )
+        ]
+    return out
+
+
+def test_single_path_walkers_identical_alone_pool_and_ray(ray_local, tmp_path):
+    """Walkers without a lockstep path run case by case: the same numbers in any process."""
+    from ballwalk_sim import walkers
+
+    scenarios = _other_walker_scenarios()
+    if not scenarios:
+        pytest.skip("biped not installed")
+    spec = _spec_with(scenarios)
+    run_sweep(
+        spec, tmp_path / "ray", executor="ray", batch_size=1, show_progress=False, plots=False
+    )
+    run_sweep(spec, tmp_path / "pool", workers=2, batch_size=1, show_progress=False, plots=False)
+    for s in scenarios:
+        alone = walkers.get(s.walker).run_scenario(s)
+        for where in ("ray", "pool"):
+            rec = read_record(tmp_path / where / "results" / f"{s.key()}.json")
+            assert rec["engine"] == "single"
+            assert rec["status"] == alone.status, (where, s.walker)
+            assert dumps(rec["steps"]) == dumps(alone.steps), (where, s.walker)
