@@ -141,3 +141,25 @@ def test_contact_mode_refuses_the_unbounded_plan():
     sc = bw.case_scenario(NOMINAL, "contact", True, 1, bounded=False)
     with pytest.raises(BallwalkError, match="bounded"):
         bw.run_mujoco(sc)
+
+
+@pytest.mark.slow
+def test_real_mujoco_impact_against_the_collision_model():
+    """Contact swing: a servoed 4 kg swing leg lands near T with the planned (bounded)
+    velocity; MuJoCo's post-impact configuration and cylinder rate match solve_impact applied
+    to the measured pre-impact state and swing velocity. (The foot-rocking mode, 80 rad/s, is
+    excited by the soft, finite-duration impact, so theta1dot and theta2dot are reported.)"""
+    from ballwalk_sim.sim.scenario import Scenario as Sc
+
+    r = bw.impact_check(bw.plant_for(Sc("ball-walker")))
+    xp, xm = r["x_plus_collision"], r["x_plus_mujoco"]
+    print(
+        f"touchdown {r['t_touchdown']:.4f} s; x+ MuJoCo {np.round(xm, 4)}; "
+        f"collision model {np.round(xp, 4)}; rejoin impulse {r['rejoin_impulse']:.3f} N m s"
+    )
+    assert abs(r["t_touchdown"] - 0.5) < 0.02
+    np.testing.assert_allclose(r["qc_minus_measured"], r["qc_minus_planned"], atol=0.1)
+    assert np.max(np.abs(xm[:4] - xp[:4])) < 0.01
+    assert abs(xm[4] - xp[4]) < 0.2 * abs(xp[4])
+    # the lump mass's angular rate follows the leg: b-dot = theta0dot + theta1dot + theta2dot
+    assert abs(np.sum(xm[4:7]) - np.sum(xp[4:7])) < 0.05

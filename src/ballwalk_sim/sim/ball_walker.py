@@ -1484,3 +1484,55 @@ def single_step_comparison(plant: Plant, x0: np.ndarray, T: float = 0.5) -> dict
 
 
 SINGLE_STEP_X0 = np.array([-0.03, 0.01, 0.0, 0.0, 0.08, -0.02, 0.0, 0.0])
+
+
+def impact_check(plant: Plant, approach: float = 0.3, window: int = 10) -> dict[str, Any]:
+    """One real MuJoCo impact (contact swing mode) against the collision model.
+
+    Single support on the paper-literal plan's x0 (which MuJoCo carries through the step);
+    the servoed 4 kg swing leg is sent to the touchdown pose that IK (34)-(35) gives for the
+    predicted stance end state, with a bounded pre-impact velocity: ``approach`` m/s into the
+    cylinder at the ankle, made consistent with the hip constraint (22a). Returns the touchdown
+    time, the planned and measured qc-, and MuJoCo's post-impact state of the new stance leg
+    beside ``solve_impact`` applied to the measured pre-impact state and qc-.
+    """
+    from ballwalk_sim.theory.ball_walker import collision as col
+
+    sc = case_scenario(CASES[0], "contact", False, 1, bounded=False)
+    opts = RunOptions.from_scenario(sc)
+    th = theory_for(sc, plant, opts)
+    run = BallWalkerRun(plant, th, opts)
+    p = th.p_plant
+    run._set_model(0)
+    run.place(0, th.x0, np.array([0.0, p.r0]), 0.0, swing_q=run._previous_foot_joints(th.x0))
+    mujoco.mj_step1(run.m, run.d)
+    x_start = run.obs.leg_state(run.d, 0)
+    sp = run.swing_plan(x_start, 0.0, x_start)  # reset off: IK touchdown pose
+    x_sf = th.phi_T @ x_start
+    sysm = col.collision_system(th.p_nom, sp["theta_c"], x_sf, th.cspec.collision.beta)
+    g = col.leg_geometry(th.p_nom, sp["theta_c"])
+    normal = np.array([g["sa"], g["ca"]])  # outward normal of the cylinder at the foot
+    qc = col.project_qc_minus(sysm, np.concatenate([-approach * normal, np.zeros(3)]))
+    q1, qd1 = run._swing_joint_target(x_sf, sp["theta_c"], qc)
+    L = run.lay.legs[1]
+    run.servo.plan(1, 0.0, run._leg_q(1), np.zeros(3), opts.step_time, q1, qd1)
+    run.t_step_start = 0.0
+    fail = run.contact_phase(0)
+    if fail is not None:
+        raise BallwalkError(f"impact check: {fail[1]}")
+    t_touch = float(run.d.time)
+    x_minus = run.obs.leg_state(run.d, 0)
+    rec = run.exchange_contact(x_minus, window)
+    x_plus = run.obs.leg_state(run.d, 1)
+    del L
+    return {
+        "t_touchdown": t_touch,
+        "qc_minus_planned": qc,
+        "qc_minus_measured": rec["qc_minus_measured"],
+        "x_minus": x_minus,
+        "x_plus_mujoco": x_plus,
+        "x_plus_collision": rec["x_plus_collision"],
+        "impulses_mujoco": rec["impulses"],
+        "impulses_model": rec["impulses_model"],
+        "rejoin_impulse": rec["rejoin_impulse"],
+    }
