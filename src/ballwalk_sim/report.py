@@ -2,7 +2,8 @@
 
 For each registered walker this calls ``validate(out_dir/<walker>, quick)`` (a walker that
 raises is recorded as failed, the others still run), renders one short video per walker (the
-walker's own, or a short default rollout recorded and rendered here), and writes
+videos its validate() returned, else a short rollout recorded and rendered here: the walker's
+optional ``video_scenario(quick) -> Scenario`` or its defaults for a few steps), and writes
 
 * ``summary.json``: every prediction-vs-measurement row of this invocation (quantity, predicted,
   measured, absolute and relative error, tolerance, pass/fail), per-walker status and timings,
@@ -201,7 +202,8 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
     walker_dir = out_dir / outcome.name
     start, r0 = time.perf_counter(), render.STATS.seconds
     try:
-        scenario = Scenario(walker=outcome.name, steps=steps)
+        hook = getattr(module, "video_scenario", None)  # optional: the walker picks its run
+        scenario = hook(quick) if callable(hook) else Scenario(walker=outcome.name, steps=steps)
         result = module.run_scenario(scenario, record_trace=True)
         save_run(walker_dir / "video_run", scenario, result)
         if result.trace is None or len(result.trace.time) == 0:
