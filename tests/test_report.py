@@ -279,3 +279,19 @@ def test_report_without_gl_writes_everything_else(registry, tmp_path, monkeypatc
     assert (tmp_path / "index.html").is_file() and rep.outcomes[0].section.figures
     warnings = [ln for ln in capsys.readouterr().err.splitlines() if "apt-get" in ln]
     assert len(warnings) == 1
+
+
+def test_walker_picks_its_video_scenario(registry, tmp_path, monkeypatch):
+    from ballwalk_sim.sim.scenario import Scenario
+
+    picked = []
+
+    def video_scenario(quick):
+        picked.append(quick)
+        return Scenario(walker=report_toy.NAME, steps=1)
+
+    monkeypatch.setattr(report_toy, "video_scenario", video_scenario, raising=False)
+    rep = report.validate_all(tmp_path, quick=True, only=[report_toy.NAME])
+    assert picked == [True]
+    run = json.loads((tmp_path / report_toy.NAME / "video_run" / "scenario.json").read_text())
+    assert run["steps"] == 1 and rep.outcomes[0].section.videos
