@@ -12,7 +12,13 @@ independent of the other rows, and each scenario draws its noise from its own
 on the batch it runs in: ``run_single(s)`` (a batch of one) and ``run_batch([.., s, ..])``
 give bit-identical logs, in any process, under any executor.
 
-The walker hook (``VectorWalker``) a walker provides for this path:
+The walker hook (``VectorWalker``) a walker provides for this path: a module-level
+``vector_walker(scenarios)`` in the walker module (picked up automatically), or a module of
+this package written against the walker's public functions (``_OWN_HOOKS``; the rimless
+wheel's is sim/batch_rimless_wheel.py). The same numbers as the walker's own single path
+need the same operations: the most robust form is a walker whose ``run_scenario`` is
+``run_single`` (one loop for both paths); a hand-written mirror must be kept in step with the
+walker's loop (its bit-identity test says when it is not).
 
     factory(scenarios) -> VectorWalker        registered in BATCH_WALKERS[walker name]
     .models: list[MjModel]                    the plant each scenario runs on
