@@ -238,11 +238,8 @@ class StepMonitor:
         if th1 > self.theta1_max:
             self.theta1_max = th1
         self.energy += tau2 * tau2 * period
-        if self.samples % MONITOR_EVERY:
-            return None
-        lay = self.lay
-        t = float(data.time)
         # rolling contact point on the sole (spec: r0 theta1 ahead of the ankle)
+        t = float(data.time)
         s = self.r0 * th1
         if s < -self.l_heel or s > self.l_toe:
             self.on_sole = False
@@ -252,6 +249,9 @@ class StepMonitor:
                 return f"contact point off the sole (r0 theta1 = {s:.3f} m) at t = {t:.3f} s"
         else:
             self.off_sole_since = None
+        if self.samples % MONITOR_EVERY:
+            return None
+        lay = self.lay
         sole = lay.legs[stance].foot
         sole_geom = lay.legs[stance].sole
         cyl = lay.cylinder_geom
@@ -386,6 +386,7 @@ class BallWalkerRun:
         self.swing_to = np.zeros(3)
         self.t_step_start = 0.0
         self.roll_bias: list[float] = []
+        self._partial: tuple[float, float] = (math.inf, -math.inf)
         self.servo = SwingServo(self.lay, self.act, pp.m1, pp.I1, pp.L0)
         self._sole_of = {self.lay.legs[i].sole: i for i in (0, 1)}
 
@@ -671,16 +672,6 @@ class BallWalkerRun:
                 return None
             if n % self.nsub == 0:
                 x = self.obs.leg_state(d, self.stance)
-                fail = _check_state(
-                    d,
-                    self.lay,
-                    x,
-                    self.th.p_plant.r0,
-                    self.th.p_plant.L0,
-                    (n // self.nsub) % MONITOR_EVERY == 0,
-                )
-                if fail is not None:
-                    return fail
                 noise = (
                     self.opts.noise_sigma * self.rng.standard_normal()
                     if self.opts.noise_sigma > 0
@@ -690,6 +681,18 @@ class BallWalkerRun:
                 msg = self.monitor.sample(m, d, self.stance, x, float(u[0]), self.period)
                 if msg is not None:
                     return FALL, msg
+                fail = _check_state(
+                    d,
+                    self.lay,
+                    x,
+                    self.th.p_plant.r0,
+                    self.th.p_plant.L0,
+                    (n // self.nsub) % MONITOR_EVERY == 0,
+                )
+                if fail is not None:
+                    if self.monitor.off_sole_since is not None:
+                        return FALL, f"contact point off the sole, then {fail[1]}"
+                    return fail
                 self.lqr.apply(d, self.stance, u)
             self.servo.apply(d, float(d.time))
             mujoco.mj_step2(m, d)
@@ -778,18 +781,21 @@ class BallWalkerRun:
         m, d, st = self.m, self.d, self.stance
         mujoco.mj_step1(m, d)
         x = self.obs.leg_state(d, st)
-        fail = _check_state(
-            d, self.lay, x, self.th.p_plant.r0, self.th.p_plant.L0, k % MONITOR_EVERY == 0
-        )
-        if fail is not None:
-            return fail
         noise = (
             self.opts.noise_sigma * self.rng.standard_normal() if self.opts.noise_sigma > 0 else 0.0
         )
         u = self.lqr.command(x, noise)
+        # a foot rolling off the sole is a fall even when the state then runs away
         msg = self.monitor.sample(m, d, st, x, float(u[0]), self.period)
         if msg is not None:
             return FALL, msg
+        fail = _check_state(
+            d, self.lay, x, self.th.p_plant.r0, self.th.p_plant.L0, k % MONITOR_EVERY == 0
+        )
+        if fail is not None:
+            if self.monitor.off_sole_since is not None:
+                return FALL, f"contact point off the sole, then {fail[1]}"
+            return fail
         self.lqr.apply(d, st, u)
         if self.opts.swing == "kinematic":
             if k % MONITOR_EVERY == 0:  # the massless leg's path is cosmetic: 200 Hz is plenty
@@ -890,6 +896,7 @@ class BallWalkerRun:
                 fail = self.stance_phase(i)
             if fail is not None:
                 status, message = fail
+                self._partial = (self.monitor.theta1_min, self.monitor.theta1_max)
                 break
             x_minus = self.obs.leg_state(self.d, stance)
             c1, phi1 = self.cylinder_state()
@@ -975,8 +982,11 @@ class BallWalkerRun:
         errs = [s["x_plus_error"] for s in steps if "x_plus_error" in s]
         cmin = [s["contact_min"] for s in steps if s["contact_min"] is not None]
         cmax = [s["contact_max"] for s in steps if s["contact_max"] is not None]
-        t1min = min((s["theta1_min"] for s in steps), default=None)
-        t1max = max((s["theta1_max"] for s in steps), default=None)
+        # theta1 over the completed steps and the step the run failed in (if any)
+        lo = [s["theta1_min"] for s in steps] + [v for v in self._partial[:1] if math.isfinite(v)]
+        hi = [s["theta1_max"] for s in steps] + [v for v in self._partial[1:] if math.isfinite(v)]
+        t1min = min(lo, default=None)
+        t1max = max(hi, default=None)
         return {
             "sim": "mujoco",
             "swing": opts.swing,
@@ -1299,6 +1309,33 @@ def _rows_for(
     return rows
 
 
+def _f(v: Any, fmt: str = ".4g") -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def comparison_table(runs: list[dict[str, Any]]) -> str:
+    """Markdown table of the validation runs: linear prediction beside MuJoCo."""
+    head = (
+        "| run | linear: status, steps, speed (rad/s), theta1 range | MuJoCo: status, steps, "
+        "speed (rad/s), theta1 range | post-impact max err | sole used (heel, toe) | "
+        "friction use (floor, sole) | MuJoCo failure |\n|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in runs:
+        m, lin = r["mujoco"], r["linear"]
+        lines.append(
+            f"| {r['label']} | {lin['status']}, {lin.get('steps_completed')}, "
+            f"{_f(lin.get('mean_speed'), '.5f')}, [{_f(lin.get('theta1_min'), '.3f')}, "
+            f"{_f(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
+            f"{_f(m.get('mean_speed'), '.5f')}, [{_f(m.get('theta1_min'), '.3f')}, "
+            f"{_f(m.get('theta1_max'), '.3f')}] | {_f(m.get('post_impact_error_max'), '.3g')} | "
+            f"{_f(m.get('sole_use_heel'), '.2f')}, {_f(m.get('sole_use_toe'), '.2f')} | "
+            f"{_f(m.get('friction_use_floor_max'), '.2f')}, "
+            f"{_f(m.get('friction_use_sole_max'), '.2f')} | {m.get('message', '')} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
 def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]:
     """(case, swing, reset, extra options) of the MuJoCo validation.
 
@@ -1431,6 +1468,7 @@ def validate_mujoco(out_dir, quick: bool = False):
             }
         )
     write_json_atomic(out / "mujoco_runs.json", runs)
+    (out / "mujoco_table.md").write_text(comparison_table(runs))
     figures = plot_runs(runs, out)
     return rows, figures
 
