@@ -331,17 +331,33 @@ def null_space(Q: np.ndarray, b: np.ndarray, rank: int = 23) -> tuple[np.ndarray
 def solve_small_qp(
     H: np.ndarray, g: np.ndarray, C: np.ndarray, d: np.ndarray
 ) -> tuple[str, np.ndarray | None]:
-    """min 1/2 w^T H w + g^T w s.t. C w >= d with proxqp, polished on the active set.
-
-    H has a nearly flat direction (eigenvalue ~1e-10 of 0.5 in the unbounded fit, whose optimum
-    lies at |w| ~ 1e3), so the QP is solved in whitened variables w = V diag(lambda^-1/2) u
-    (H becomes I) with unit-norm constraint rows; proxqp then converges at tight tolerance."""
-
-    n = H.shape[0]
+    """min 1/2 w^T H w + g^T w s.t. C w >= d (H symmetric PSD): see solve_lsq_qp."""
     lam, V = np.linalg.eigh(0.5 * (H + H.T))
     lam = np.maximum(lam, 1e-14 * max(float(np.sum(np.abs(lam))), 1e-300))
-    S = V / np.sqrt(lam)
-    gu = S.T @ g
+    R = np.sqrt(lam)[:, None] * V.T
+    c = (V.T @ g) / np.sqrt(lam)
+    return solve_lsq_qp(R, c, C, d)
+
+
+def whiten(R: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """w = S u with |R w + c|^2 = |u + g_u|^2 + const (thin SVD of R, no squaring of its
+    condition number); returns (S, g_u)."""
+    U, sv, Vt = np.linalg.svd(R, full_matrices=False)
+    sv = np.maximum(sv, 1e-14 * max(float(sv.max(initial=0.0)), 1e-300))
+    return Vt.T / sv, U.T @ c
+
+
+def solve_lsq_qp(
+    R: np.ndarray, c: np.ndarray, C: np.ndarray, d: np.ndarray
+) -> tuple[str, np.ndarray | None]:
+    """min 1/2 |R w + c|^2 s.t. C w >= d with proxqp, polished on the active set.
+
+    The fit has a nearly flat direction (singular value ~1e-5 of R in the unbounded fit,
+    whose optimum lies at |w| ~ 1e3), so it is solved in whitened variables w = S u (the
+    objective becomes 1/2 |u + g_u|^2) with unit-norm constraint rows; proxqp then converges
+    at tight tolerance and the KKT polish is well conditioned."""
+    S, gu = whiten(R, c)
+    n = S.shape[1]
     if C.shape[0] == 0:
         return "ok", S @ (-gu)
     Cu = C @ S
@@ -390,23 +406,28 @@ def _proxqp(H, g, C, d) -> tuple[str, np.ndarray | None]:
     return f"qp_failed: {status}", None
 
 
-def _polish(H, g, C, d, w, tol: float = 1e-7) -> np.ndarray:
-    """Exact KKT solve on the active set that proxqp found (when it keeps feasibility and KKT)."""
-    for _ in range(5):
+def _polish(H, g, C, d, w) -> np.ndarray:
+    """Exact KKT solve on the active set proxqp found (several identification tolerances);
+    if none gives a KKT point, the exact active-set enumeration (small problems)."""
+    n = H.shape[0]
+    for tol in (1e-9, 1e-7, 1e-5, 1e-3):
         act = np.where(C @ w - d < tol)[0]
-        n, k = H.shape[0], len(act)
+        k = len(act)
         if k > n:
-            return w
+            continue
         Ca = C[act]
         K = np.block([[H, -Ca.T], [Ca, np.zeros((k, k))]])
         try:
             sol = np.linalg.solve(K, np.concatenate([-g, d[act]]))
         except np.linalg.LinAlgError:
-            return w
+            continue
         w_new, lam = sol[:n], sol[n:]
-        if np.min(C @ w_new - d) >= -1e-10 and (k == 0 or np.min(lam) >= -1e-9):
+        if np.min(C @ w_new - d, initial=0.0) >= -1e-10 and (k == 0 or np.min(lam) >= -1e-9):
             return w_new
-        return w
+    if n <= 3 and C.shape[0] <= 12:
+        w_e = enumerate_active_sets(H, g, C, d)
+        if w_e is not None:
+            return w_e
     return w
 
 
@@ -450,16 +471,15 @@ def fit_qp(
     """The fit (29) in the null-space parametrization: returns (status, z, pieces)."""
     z_p, N = null_space(sysm.Q, sysm.b)
     PN = sysm.P @ N
-    H = PN.T @ PN
-    g = PN.T @ (sysm.P @ z_p - target)
+    c = sysm.P @ z_p - target
     C, d, names = inequality_rows(sysm, coll, bounds)
     Cw, dw = C @ N, d - C @ z_p
-    status, w = solve_small_qp(H, g, Cw, dw)
+    status, w = solve_lsq_qp(PN, c, Cw, dw)
     pieces = {
         "z_p": z_p,
         "N": N,
-        "H": H,
-        "g": g,
+        "R": PN,
+        "c": c,
         "Cw": Cw,
         "dw": dw,
         "names": names,

@@ -141,9 +141,9 @@ def swing_reset(
         # linearized objective in w_new: 1/2 Wp |pcf + Jp (w_new - w) - p_ref|^2
         #                                + 1/2 Ws |Pz + PN w_new - rate_ref|^2
         c0 = pcf - Jp @ w - p_ref
-        H = Wp * Jp.T @ Jp + Ws * PN.T @ PN
-        g = Wp * Jp.T @ c0 + Ws * PN.T @ (Pz - rate_ref)
-        status, w_new = col.solve_small_qp(H, g, Cw, dw)
+        R = np.vstack([np.sqrt(Wp) * Jp, np.sqrt(Ws) * PN])
+        c = np.concatenate([np.sqrt(Wp) * c0, np.sqrt(Ws) * (Pz - rate_ref)])
+        status, w_new = col.solve_lsq_qp(R, c, Cw, dw)
         if w_new is None:
             return ResetResult(
                 status,
