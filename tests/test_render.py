@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import mediapy
@@ -55,6 +56,17 @@ def test_frame_indices_pick_latest_sample_at_display_rate():
     slow = render.frame_indices(t, fps=10, speed=0.5)  # slow motion: twice the frames
     assert len(slow) == 21
     assert len(render.frame_indices(t, fps=10, max_seconds=0.5)) == 6
+
+
+def test_video_ends_on_the_final_state_with_its_status(toy_run):
+    _, result = toy_run
+    opts = render.RenderOptions(fps=7.0).validated()
+    idx, captions = render._trace_plan(result.trace, opts, "toy", "fall", 2)
+    end = len(result.trace.time) - 1
+    assert idx[-1] == end and idx.count(end) == 1 + round(0.5 * 7)
+    assert captions[-1].endswith("fall") and "running" in captions[0]
+    cut = render._trace_plan(result.trace, replace(opts, max_seconds=0.5), "toy", "fall", 2)
+    assert cut[0][-1] < end and "video ends here; run fall" in cut[1][-1]
 
 
 def test_toy_frames_not_blank_and_moving(toy_registry, toy_run):
@@ -142,8 +154,9 @@ def test_render_cli_renders_saved_run_without_simulating(
     )
     assert rc == 0 and out.is_file()
     video = mediapy.read_video(out)
-    duration = float(result.trace.time[-1] - result.trace.time[0])
-    expected = int(np.floor(duration * 12 + 1e-9)) + 1 + round(0.5 * 12)  # + held last frame
+    idx = render.frame_indices(result.trace.time, 12)
+    # display-rate frames, the final sample if it falls between frames, the held last frame
+    expected = len(idx) + int(idx[-1] != len(result.trace.time) - 1) + round(0.5 * 12)
     assert video.shape == (expected, 120, 160, 3)
     assert "wrote" in capsys.readouterr().out
     still = mediapy.read_image(tmp_path / "still.png")

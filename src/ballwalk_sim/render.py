@@ -400,11 +400,14 @@ def _trace_plan(
     idx = list(frame_indices(trace.time, options.fps, options.speed, options.max_seconds))
     if not idx:
         raise BallwalkError("the trace is empty: nothing to render")
+    end = len(trace.time) - 1
+    duration = float(trace.time[-1] - trace.time[0])
+    if idx[-1] != end and (options.max_seconds is None or duration <= options.max_seconds):
+        idx.append(end)  # the video always shows the run's final state, with its status
     hold = max(0, round(options.hold_s * options.fps))
     idx += [idx[-1]] * hold
     n = len(trace.time)
     steps = np.asarray(trace.step_index) if len(trace.step_index) == n else np.zeros(n, int)
-    end = n - 1
     captions = []
     for k, i in enumerate(idx):
         if i == end:
