@@ -1354,8 +1354,9 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
             ),
             (CASES[0], "contact", True, {"starts": 16}),
         ]
-    out = [(CASES[0], "kinematic", True, {"bounded": False, "speed_correction": True})]
+    out = []
     for case in CASES:
+        out.append((case, "kinematic", True, {"bounded": False, "speed_correction": True}))
         for reset in (True, False):
             out.append((case, "kinematic", reset, {"bounded": False}))
         out.append((case, "kinematic", True, {}))
