@@ -57,7 +57,9 @@ from mujoco import batch as mjbatch
 from ballwalk_sim.sim.result import ERROR, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
-NOISE_BLOCK = 1024  # control periods of noise drawn at once per scenario (draw order is fixed)
+NOISE_BLOCK = (
+    256  # control periods of noise drawn at once per scenario (values do not depend on it)
+)
 
 
 class VectorWalker(Protocol):
@@ -114,31 +116,35 @@ def supports(walker: str) -> bool:
 
 
 class _Noise:
-    """Per-scenario Gaussian noise, drawn in blocks of NOISE_BLOCK control periods."""
+    """Per-scenario Gaussian noise, drawn in blocks of NOISE_BLOCK control periods.
+
+    A generator's stream does not depend on how it is chunked, so the values are those of one
+    ``standard_normal(nu)`` call per control period; rows with sigma = 0 draw nothing.
+    """
 
     def __init__(self, scenarios: Sequence[Scenario], nu: int) -> None:
+        n = len(scenarios)
         self.sigma = np.array([s.noise_sigma for s in scenarios], dtype=float)
         self.rngs = [np.random.default_rng(s.seed) for s in scenarios]
         self.nu = nu
-        self.blocks: list[np.ndarray | None] = [None] * len(scenarios)
-        self.pos = np.zeros(len(scenarios), dtype=int)
         self.noisy = np.flatnonzero(self.sigma > 0)
+        self.slot = np.full(n, -1)  # row -> its block in self.blocks (noisy rows only)
+        self.slot[self.noisy] = np.arange(self.noisy.size)
+        self.blocks = np.zeros((self.noisy.size, NOISE_BLOCK, nu))
+        self.pos = np.full(n, NOISE_BLOCK)  # next unused draw of each row's block
 
     def draw(self, ids: np.ndarray) -> np.ndarray:
         """(len(ids), nu) noise for one control period of the rows ``ids`` (0 where sigma 0)."""
         out = np.zeros((len(ids), self.nu))
         if self.noisy.size == 0:
             return out
-        for j, i in enumerate(ids):
-            if self.sigma[i] <= 0:
-                continue
-            block = self.blocks[i]
-            if block is None or self.pos[i] == NOISE_BLOCK:
-                block = self.rngs[i].standard_normal((NOISE_BLOCK, self.nu))
-                self.blocks[i] = block
-                self.pos[i] = 0
-            out[j] = self.sigma[i] * block[self.pos[i]]
-            self.pos[i] += 1
+        mask = self.sigma[ids] > 0
+        rows = ids[mask]
+        for i in rows[self.pos[rows] == NOISE_BLOCK]:
+            self.blocks[self.slot[i]] = self.rngs[i].standard_normal((NOISE_BLOCK, self.nu))
+            self.pos[i] = 0
+        out[mask] = self.sigma[rows, None] * self.blocks[self.slot[rows], self.pos[rows]]
+        self.pos[rows] += 1
         return out
 
 
