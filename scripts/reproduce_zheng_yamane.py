@@ -6,7 +6,9 @@ Fig. 4-5: optimal initial states of the cyclic-gait optimization coloured by cos
 cases (a) and (b)) are run on the linear model and in MuJoCo (`ballwalk rollout ball-walker
 [--linear] --out`); for each, the per-step rolling speed of both is plotted against the desired
 speed, and any figures the rollouts write are collected. The data behind each PNG is beside it.
-(The phase portraits of Fig. 7-9 need the per-step state trajectories, which the ball-walker
+MuJoCo's side of Fig. 7-9(a), the cylinder-roll phase portrait (first step red, last steps
+blue/green, each step from a dot to a square), is drawn from the saved trace. (The linear
+model's portraits and panels (b)-(d) need per-step state trajectories, which the ball-walker
 rollout does not save yet; ``ballwalk_sim.plots.phase_portrait`` draws them once it does.)
 
     python scripts/reproduce_zheng_yamane.py [--out figures/zheng_yamane] [--steps 100]
@@ -19,8 +21,10 @@ import shutil
 import sys
 from pathlib import Path
 
+from ballwalk_sim import walkers
 from ballwalk_sim.cli import main as ballwalk
-from ballwalk_sim.plots import new_figure, plot_per_step, save_figure
+from ballwalk_sim.plots import new_figure, plot_per_step, save_figure, trace_phase_portrait
+from ballwalk_sim.sim.rundir import load_run
 from ballwalk_sim.walkers.ball_walker import DEFAULT_STEP_TIME
 
 STEP_TIME = DEFAULT_STEP_TIME  # s, the rollouts' step time T
@@ -70,6 +74,19 @@ def speed_figure(
     return save_figure(f, out / f"{fig}_{name}_speed_per_step.png", series)
 
 
+def roll_portrait(runs: Path, fig: str, name: str, out: Path) -> Path | None:
+    """Cylinder roll vs roll rate per step from a saved MuJoCo run (Fig. 7-9 (a))."""
+    run = runs / f"{fig}_{name}_mujoco"
+    if not (run / "trace.npz").is_file():
+        return None
+    scenario, result, trace = load_run(run)
+    model = walkers.get(scenario.walker).make_plant(scenario).model
+    title = f"ball walker, {name.replace('_', ' ')}, MuJoCo ({result['status']})"
+    return trace_phase_portrait(
+        model, trace, "cyl_rot", out / f"{fig}_{name}_roll_phase.png", title
+    )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("figures/zheng_yamane"))
@@ -96,6 +113,7 @@ def main() -> int:
     for name, fig, extra in CASES:
         speed = float(extra[extra.index("--speed") + 1])
         figures += speed_figure(runs, fig, name, speed, STEP_TIME, args.out) is not None
+        figures += roll_portrait(runs, fig, name, args.out) is not None
     print(f"{figures} figures in {args.out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
     return 1 if failed else 0
 

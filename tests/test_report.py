@@ -295,3 +295,28 @@ def test_walker_picks_its_video_scenario(registry, tmp_path, monkeypatch):
     assert picked == [True]
     run = json.loads((tmp_path / report_toy.NAME / "video_run" / "scenario.json").read_text())
     assert run["steps"] == 1 and rep.outcomes[0].section.videos
+
+
+def test_trace_phase_portrait_from_a_run(tmp_path):
+    """One curve per step (zero crossings of the toy), rate by finite differences ~ exact."""
+    import numpy as np
+
+    from ballwalk_sim import plots
+    from ballwalk_sim.sim.scenario import Scenario
+
+    scenario = Scenario(walker=report_toy.NAME, steps=3)
+    result = report_toy.run_scenario(scenario, record_trace=True)
+    model = report_toy.make_plant(scenario).model
+    png = plots.trace_phase_portrait(
+        model, result.trace, "hinge", tmp_path / "pp.png", rezero=False
+    )
+    data = json.loads(png.with_suffix(".json").read_text())
+    assert [s["step"] for s in data["steps"]] == [0, 1, 2]  # the run ends at the 3rd crossing
+    # energy: qdot^2 = 2 omega0^2 (cos q - cos q0), omega0 from the small-angle period
+    _, small = report_toy.predicted_period(model, report_toy.THETA0)
+    omega0 = 2 * np.pi / small
+    q = np.array(data["steps"][1]["q"])
+    qd = np.array(data["steps"][1]["qdot"])
+    expected = np.sqrt(2 * omega0**2 * (np.cos(q) - np.cos(report_toy.THETA0)))
+    inner = slice(1, -1)  # one-sided differences at the ends
+    assert np.max(np.abs(np.abs(qd[inner]) - expected[inner])) < 0.02 * expected.max()

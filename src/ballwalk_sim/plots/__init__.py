@@ -100,7 +100,8 @@ def step_colors(n: int, last: int = 3) -> list[str]:
 
 
 def phase_portrait(ax, cycles: list[tuple[Any, Any]], last: int = 3, label: str = "") -> None:
-    """Draw one (q, qdot) curve per step, coloured by ``step_colors``; the latest on top."""
+    """Draw one (q, qdot) curve per step, coloured by ``step_colors``; the highlighted steps
+    (first, last ones) run from a dot (start) to a square (end), as in Zheng & Yamane Fig. 7."""
     colors = step_colors(len(cycles), last)
     for k, (q, qd) in enumerate(cycles):
         tag = None
@@ -108,14 +109,50 @@ def phase_portrait(ax, cycles: list[tuple[Any, Any]], last: int = 3, label: str 
             tag = f"{label} first step".strip()
         elif k == len(cycles) - 1:
             tag = f"{label} last steps".strip()
-        ax.plot(
-            q,
-            qd,
-            color=colors[k],
-            lw=1.6 if colors[k] != "0.75" else 0.8,
-            zorder=3 if colors[k] != "0.75" else 1,
-            label=tag,
-        )
+        grey = colors[k] == "0.75"
+        ax.plot(q, qd, color=colors[k], lw=0.8 if grey else 1.6, zorder=1 if grey else 3, label=tag)
+        if not grey and len(q):
+            ax.plot(q[0], qd[0], "o", color=colors[k], ms=4, zorder=4)
+            ax.plot(q[-1], qd[-1], "s", color=colors[k], ms=4, zorder=4)
+
+
+def trace_phase_portrait(
+    model, trace, joint: str, path: Path, title: str = "", rezero: bool = True, last: int = 3
+) -> Path | None:
+    """Phase portrait of one hinge or slide joint from a recorded qpos trace, one curve per step.
+
+    Steps are the trace's ``step_index`` segments; the rate is the central finite difference of
+    the sampled position within a step (s^-1, so it is as good as the trace's sample rate);
+    with ``rezero`` the position is measured from the step's start (Zheng & Yamane re-zero
+    theta0 at every step). Returns None when no step has three samples.
+    """
+    import numpy as np
+
+    adr = int(model.jnt_qposadr[model.joint(joint).id])
+    q_all, t_all = np.asarray(trace.qpos)[:, adr], np.asarray(trace.time)
+    steps = np.asarray(trace.step_index)
+    cycles, data = [], {"joint": joint, "steps": []}
+    for s in np.unique(steps):
+        sel = steps == s
+        if sel.sum() < 3:
+            continue
+        q, t = q_all[sel], t_all[sel]
+        qd = np.gradient(q, t)
+        if rezero:
+            q = q - q[0]
+        cycles.append((q, qd))
+        data["steps"].append({"step": int(s), "t": t, "q": q, "qdot": qd})
+    if not cycles:
+        return None
+    fig, ax = new_figure()
+    phase_portrait(ax, cycles, last, label="MuJoCo")
+    unit = "m" if model.jnt_type[model.joint(joint).id] == 2 else "rad"
+    ax.set_xlabel(f"{joint} {'from step start ' if rezero else ''}({unit})")
+    ax.set_ylabel(f"d{joint}/dt ({unit}/s)")
+    if title:
+        ax.set_title(title)
+    ax.legend(fontsize=8)
+    return save_figure(fig, path, data)
 
 
 def error_overview(rows: list[dict[str, Any]], path: Path) -> Path:
