@@ -136,6 +136,7 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
 
     if RAISE_IN_VALIDATE:
         raise RuntimeError("toy failure requested")
+    print("toy validate: chatter on stdout")  # the report must keep stdout clean
     scenario = Scenario(walker=NAME, steps=5, params=dict(VALIDATE_PARAMS))
     plant = make_plant(scenario)
     exact, small = predicted_period(plant.model, THETA0)

@@ -17,6 +17,7 @@ optional ``video_scenario(quick) -> Scenario`` or its defaults for a few steps),
 from __future__ import annotations
 
 import argparse
+import contextlib
 import html
 import json
 import platform
@@ -136,9 +137,11 @@ def validate_all(
     for name in bar:
         bar.set_postfix_str(name)
         print(f"[validate] {name} ...", file=sys.stderr, flush=True)
-        outcome = _validate_one(name, registry[name], out_dir, quick)
-        if video and outcome.section is not None:
-            _ensure_video(outcome, registry[name], out_dir, quick)
+        # walkers may print; keep stdout clean for --json (their output goes to stderr)
+        with contextlib.redirect_stdout(sys.stderr):
+            outcome = _validate_one(name, registry[name], out_dir, quick)
+            if video and outcome.section is not None:
+                _ensure_video(outcome, registry[name], out_dir, quick)
         outcomes.append(outcome)
     report = ValidationReport(
         out_dir=out_dir,
