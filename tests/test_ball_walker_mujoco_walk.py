@@ -91,10 +91,12 @@ def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
 @pytest.mark.xfail(
     strict=False,
     reason=(
-        "measured: with the bounded plan (the only plan whose qc- a servoed leg can produce) "
-        "the contact-mode walker falls in step 0 (contact point off the toe at t = 0.11 s); the "
-        "rigid nonlinear model does the same: the bounded optimum (theta2 = 0.67 rad, "
-        "theta1dot = -1.57 rad/s) is outside the linear model's validity"
+        "measured: with the bounded plan (the only plan whose qc- a servoed leg can produce; "
+        "its optimum has theta2 = 0.69 rad, theta1dot = -1.5 rad/s) the contact-mode walker "
+        "rolls off the toe in step 0 (t = 0.10 s, theta1 > 0.3 rad); the rigid nonlinear "
+        "model does the same (theta1 max 0.50 rad vs 0.29 linear): every bounded exact gait "
+        "(also with 20-40 rad/s rate bounds or a 0.06-0.12 rad sole margin: none) lies outside "
+        "the linear model's validity, while the small paper-literal gait needs qc- ~ 400 rad/s"
     ),
 )
 def test_contact_nominal_walks_100_steps():
