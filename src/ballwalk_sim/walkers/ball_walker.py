@@ -475,7 +475,9 @@ def validate(out_dir: Path, quick: bool = False):
             )
         )
         if res.steps:
-            slug = case["name"].replace(" ", "_").replace("(", "").replace(")", "")
+            slug = (
+                case["name"].replace(" ", "_").replace("(", "").replace(")", "").replace("/", "_")
+            )
             try:
                 figures.append(walk_figure(res, out_dir / f"walk_{slug}.png", case["name"]))
             except Exception as exc:
