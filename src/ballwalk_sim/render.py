@@ -232,7 +232,7 @@ class FrameRenderer:
         else:
             tan_half = math.tan(math.radians(float(m.vis.global_.fovy)) / 2)
             aspect = self.options.width / self.options.height
-            d_vertical = 1.5 * height / (2 * tan_half)
+            d_vertical = 1.7 * height / (2 * tan_half)
             d_horizontal = 2.2 * width / (2 * tan_half * aspect)
             self.camera.distance = max(d_vertical, d_horizontal)
         self.track_body = track_body
