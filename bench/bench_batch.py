@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -108,26 +109,43 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=4000, help="lockstep physics steps")
     ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
     ap.add_argument("--walker", default=None)
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved repetitions (best kept)")
     args = ap.parse_args()
     names = [args.walker] if args.walker else list(walkers.available())
     for name in names:
         if not batch_mod.supports(name):
-            single = single_path(scenarios_for(name, args.single, steps=3), 3.0)
+            single = max(
+                single_path(scenarios_for(name, args.single, steps=3), 3.0)
+                for _ in range(args.rounds)
+            )
             print(f"{name}: no lockstep batched path; single-rollout path {single:.0f} steps/s")
             continue
         scen = scenarios_for(name, args.batch, steps=10_000)
-        st = closed_loop(scen, args.threads, args.steps)
-        closed = st["rate"]
         walker = batch_mod.BATCH_WALKERS[name](scen[:1])
         model = walker.models[0]
         b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
         walker.initialize(b)
         state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        raw = raw_rollout(model, args.batch, args.threads, args.steps, state0)
-        single = single_path(scenarios_for(name, args.single, steps=3), 3.0)
+        # interleaved rounds, best of each: the machine is shared, load comes and goes
+        best: dict[str, Any] = {"closed": None, "raw": 0.0, "single": 0.0}
+        for _ in range(args.rounds):
+            st = closed_loop(scen, args.threads, args.steps)
+            if best["closed"] is None or st["rate"] > best["closed"]["rate"]:
+                best["closed"] = st
+            best["raw"] = max(
+                best["raw"], raw_rollout(model, args.batch, args.threads, args.steps, state0)
+            )
+            best["single"] = max(
+                best["single"], single_path(scenarios_for(name, args.single, steps=3), 3.0)
+            )
+        st, raw, single = best["closed"], best["raw"], best["single"]
+        closed = st["rate"]
         loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
-        print(f"{name}: batch {args.batch}, {args.threads} thread(s), {args.steps} steps")
+        print(
+            f"{name}: batch {args.batch}, {args.threads} thread(s), {args.steps} steps, "
+            f"best of {args.rounds} interleaved rounds"
+        )
         print(f"  closed-loop lockstep   {closed:12.0f} steps/s")
         print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
         print(f"  single-rollout path    {single:12.0f} steps/s")
