@@ -320,3 +320,14 @@ def test_trace_phase_portrait_from_a_run(tmp_path):
     expected = np.sqrt(2 * omega0**2 * (np.cos(q) - np.cos(report_toy.THETA0)))
     inner = slice(1, -1)  # one-sided differences at the ends
     assert np.max(np.abs(np.abs(qd[inner]) - expected[inner])) < 0.02 * expected.max()
+
+
+def test_embed_inlines_the_pngs(registry, tmp_path):
+    import base64
+
+    report.validate_all(tmp_path, quick=True, only=[report_toy.NAME], embed=True)
+    page = (tmp_path / "index.html").read_text()
+    uris = re.findall(r"(?:src|poster)='data:image/png;base64,([A-Za-z0-9+/=]+)'", page)
+    assert len(uris) >= 3  # overview, the angle figure, the video poster
+    assert all(base64.b64decode(u)[:8] == b"\x89PNG\r\n\x1a\n" for u in uris)
+    assert "<img class='fig' src='toy-pendulum/" not in page

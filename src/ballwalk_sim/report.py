@@ -17,6 +17,7 @@ optional ``video_scenario(quick) -> Scenario`` or its defaults for a few steps),
 from __future__ import annotations
 
 import argparse
+import base64
 import contextlib
 import html
 import json
@@ -70,6 +71,7 @@ class ValidationReport:
     render_s: float
     render_frames: int
     command: str = ""
+    embed: bool = False  # PNGs inlined into index.html as data URIs
 
     @property
     def sections(self) -> list[ValidationSection]:
@@ -114,6 +116,7 @@ def validate_all(
     only: list[str] | None = None,
     video: bool = True,
     command: str = "",
+    embed: bool = False,
 ) -> ValidationReport:
     """Run the walkers, render their videos, write summary.json, summary.md and index.html."""
     from ballwalk_sim import render
@@ -151,6 +154,7 @@ def validate_all(
         render_s=render.STATS.seconds - render_s0,
         render_frames=render.STATS.frames - frames0,
         command=command,
+        embed=embed,
     )
     _overview_figure(report)
     report.wall_s = time.perf_counter() - t0
@@ -484,6 +488,14 @@ def _walker_table(summary: dict) -> str:
     return "".join(out)
 
 
+def _src(report: ValidationReport, rel: str) -> str:
+    """An image's src: the relative path, or (``embed``) the PNG inlined as a data URI."""
+    path = report.out_dir / rel
+    if report.embed and path.suffix.lower() == ".png" and path.is_file():
+        return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+    return html.escape(rel)
+
+
 def _html(report: ValidationReport, summary: dict) -> str:
     esc = html.escape
     rows = summary["rows"]
@@ -542,7 +554,8 @@ def _html(report: ValidationReport, summary: dict) -> str:
     parts.append("</table>")
     if (report.out_dir / "overview.png").is_file():
         parts.append(
-            "<p><img class='fig' src='overview.png' alt='error over tolerance per prediction'></p>"
+            f"<p><img class='fig' src='{_src(report, 'overview.png')}' "
+            "alt='error over tolerance per prediction'></p>"
         )
     parts.append(
         "<p>Data: <a href='summary.json'>summary.json</a>, <a href='summary.md'>summary.md</a>. "
@@ -566,7 +579,9 @@ def _html(report: ValidationReport, summary: dict) -> str:
             poster_abs = next(
                 (p for k, p in o.posters.items() if _rel(report, k, o.name) == v), None
             )
-            poster = f" poster='{esc(_rel(report, poster_abs, o.name))}'" if poster_abs else ""
+            poster = (
+                f" poster='{_src(report, _rel(report, poster_abs, o.name))}'" if poster_abs else ""
+            )
             parts.append(
                 f"<div><video controls preload='none'{poster}>"
                 f"<source src='{esc(v)}' type='video/mp4'></video><br>"
@@ -582,7 +597,8 @@ def _html(report: ValidationReport, summary: dict) -> str:
             ]
             links = " ".join(f"<a href='{esc(d)}'>{esc(Path(d).suffix[1:])}</a>" for d in data)
             parts.append(
-                f"<figure style='display:inline-block;margin:0'><img class='fig' src='{esc(f)}' "
+                f"<figure style='display:inline-block;margin:0'><img class='fig' "
+                f"src='{_src(report, f)}' "
                 f"alt='{esc(Path(f).name)}'><figcaption>{esc(Path(f).name)} {links}"
                 "</figcaption></figure>"
             )
@@ -663,6 +679,7 @@ def _handle(args: argparse.Namespace) -> int:
         only=args.walker or None,
         video=not args.no_video,
         command=command,
+        embed=args.embed,
     )
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     if args.json:
@@ -681,4 +698,7 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--walker", action="append", default=[], help="only this walker (repeatable)")
     p.add_argument("--no-video", action="store_true", help="skip the per-walker videos")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
+    p.add_argument(
+        "--embed", action="store_true", help="inline the PNGs into index.html (one-file report)"
+    )
     p.set_defaults(handler=_handle)
