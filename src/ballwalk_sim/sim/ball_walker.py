@@ -69,6 +69,10 @@ DIVERGE_STATE = 1.5  # |theta_i| (rad) beyond which the run diverged
 DIVERGE_LEG = 0.3  # |l| (m) beyond which the run diverged
 MONITOR_EVERY = 5  # control periods between contact / finiteness checks
 BIAS_WINDOW = 5  # steps averaged by the reset's speed correction
+# friction use |f_t| / (mu f_n) per contact is recorded only above this normal force (N): a
+# contact that is just forming or about to open has a meaningless ratio (the stance sole
+# carries ~640 N in two contact points, the floor ~2200 N)
+MIN_NORMAL_FORCE = 20.0
 
 
 @dataclass(frozen=True)
@@ -229,8 +233,8 @@ class StepMonitor:
     ) -> str | None:
         """Record one control period; returns a failure message (fall) or None.
 
-        theta1 and the energy every period; contacts (friction use, contact point, loss of
-        contact) every ``MONITOR_EVERY`` periods (the fall tolerances are several of those)."""
+        theta1, the energy and the contact point's position on the sole (r0 theta1) every
+        period; the MuJoCo contacts are sampled by ``sample_contacts``."""
         self.samples += 1
         th1 = float(x[1])
         if th1 < self.theta1_min:
@@ -249,47 +253,45 @@ class StepMonitor:
                 return f"contact point off the sole (r0 theta1 = {s:.3f} m) at t = {t:.3f} s"
         else:
             self.off_sole_since = None
-        if self.samples % MONITOR_EVERY:
-            return None
+        return None
+
+    def sample_contacts(
+        self, model: mujoco.MjModel, data: mujoco.MjData, stance: int
+    ) -> str | None:
+        """Contacts of the last physics step (call before ``mj_step1``: after it the contact
+        list is new but ``efc_force`` still belongs to the previous one): friction-cone use,
+        contact point on the sole, loss of the stance contact."""
         lay = self.lay
+        t = float(data.time)
         sole = lay.legs[stance].foot
         sole_geom = lay.legs[stance].sole
         cyl = lay.cylinder_geom
         floor = lay.floor
-        fz = fx = 0.0  # floor: normal (z) and tangential (x) force sums
-        sn = st = 0.0  # stance sole: along the foot's z and x axes
-        mu_floor = mu_sole = 1.0
         n_sole = 0
         xm = data.xmat[sole]
-        ax, az = (xm[0], xm[6]), (xm[2], xm[8])  # foot x and z axes (world x, z comps)
+        ax = (xm[0], xm[6])  # foot x axis (world x, z components)
         pf = data.xpos[sole]
+        f = self._f
         for i in range(data.ncon):
             c = data.contact[i]
             g1, g2 = int(c.geom[0]), int(c.geom[1])
-            pair = {g1, g2}
-            if cyl not in pair:
+            if cyl != g1 and cyl != g2:
                 continue
-            mujoco.mj_contactForce(model, data, i, self._f)
-            fr = c.frame
-            # world force (up to sign; the ratios use magnitudes)
-            wx = fr[0] * self._f[0] + fr[3] * self._f[1] + fr[6] * self._f[2]
-            wz = fr[2] * self._f[0] + fr[5] * self._f[1] + fr[8] * self._f[2]
-            if floor in pair:
-                fz += wz
-                fx += wx
-                mu_floor = float(c.friction[0])
-            elif sole_geom in pair:
+            # friction-cone use of this contact in its own frame: |f_t| / (mu f_n)
+            mujoco.mj_contactForce(model, data, i, f)
+            use = (
+                math.hypot(f[1], f[2]) / (float(c.friction[0]) * f[0])
+                if f[0] > MIN_NORMAL_FORCE
+                else 0.0
+            )
+            if floor == g1 or floor == g2:
+                self.use_floor = max(self.use_floor, use)
+            elif sole_geom == g1 or sole_geom == g2:
                 n_sole += 1
-                sn += wx * az[0] + wz * az[1]
-                st += wx * ax[0] + wz * ax[1]
-                mu_sole = float(c.friction[0])
+                self.use_sole = max(self.use_sole, use)
                 local = (c.pos[0] - pf[0]) * ax[0] + (c.pos[2] - pf[2]) * ax[1]
                 self.contact_min = min(self.contact_min, local)
                 self.contact_max = max(self.contact_max, local)
-        if abs(fz) > 1e-9:
-            self.use_floor = max(self.use_floor, abs(fx) / (mu_floor * abs(fz)))
-        if abs(sn) > 1e-9:
-            self.use_sole = max(self.use_sole, abs(st) / (mu_sole * abs(sn)))
         if n_sole == 0:
             if self.no_contact_since is None:
                 self.no_contact_since = t
@@ -667,6 +669,10 @@ class BallWalkerRun:
         while True:
             if d.time > self.t_step_start + 1.5 * T:
                 return FALL, f"swing foot did not touch down by t = {d.time:.3f} s"
+            if n % (self.nsub * MONITOR_EVERY) == self.nsub * MONITOR_EVERY - 1:
+                msg = self.monitor.sample_contacts(m, d, self.stance)
+                if msg is not None:
+                    return FALL, msg
             mujoco.mj_step1(m, d)
             if d.time >= earliest and self._touchdown():
                 return None
@@ -779,6 +785,10 @@ class BallWalkerRun:
     def _control_period(self, step: int, k: int, tau: float) -> tuple[str, str] | None:
         """One control period: observe, check, command, step the physics (nsub steps)."""
         m, d, st = self.m, self.d, self.stance
+        if k % MONITOR_EVERY == MONITOR_EVERY - 1:
+            msg = self.monitor.sample_contacts(m, d, st)
+            if msg is not None:
+                return FALL, msg
         mujoco.mj_step1(m, d)
         x = self.obs.leg_state(d, st)
         noise = (
