@@ -504,7 +504,32 @@ class GaitProblem:
             max_iter=1000,
         )
         xs = np.asarray(res.x)
-        return xs if np.all(np.isfinite(xs)) else x
+        if not np.all(np.isfinite(xs)):
+            return x
+        # exact, deterministic answer on proxqp's active set (proxqp's last bits vary run to run)
+        C = np.vstack([self.theta1_rows, -self.theta1_rows])
+        d = np.concatenate([np.full(ng, t1c - t1w), np.full(ng, -(t1c + t1w))])
+        lo, hi = c - w, c + w
+        for tol in (1e-9, 1e-7, 1e-5):
+            act = (
+                np.where(C @ xs - d < tol)[0],
+                np.where(xs - lo < tol)[0],
+                np.where(hi - xs < tol)[0],
+            )
+            exact = _kkt_step(
+                np.eye(8),
+                -x,
+                self.a_speed[None, :],
+                np.array([self.speed * self.T]),
+                C,
+                d,
+                lo,
+                hi,
+                act,
+            )
+            if exact is not None:
+                return exact
+        return xs
 
     def solve_from(self, x_start: np.ndarray, start: int = -1) -> Optimum:
         """Local solve from x_start (projected onto the linear constraints; the collision
