@@ -76,6 +76,11 @@ class RimlessWheelVector:
         self.countdown = np.zeros(n, dtype=int)
         self.ncon = np.full(n, -1)  # contacts at the last torque evaluation
         self.probe_s = 0.0  # time in the forward probes (benchmarks)
+        # rows whose qacc holds mj_forward of their current state under the held torque (the
+        # step's ACC stage); not after a push step (the push force was still applied then)
+        self.acc_fresh = np.zeros(n, dtype=bool)
+        self.push_step = np.array([s.push.step if s.push else -1 for s in scenarios])
+        self.push_fired = self.push_step < 0
         # model error: the controller probes a nominal copy compiled from the unmodified file
         self.use_nominal = np.array([bool(s.params) and not self.passive for s in scenarios])
         self.nominal_batch: mjbatch.Batch | None = None
@@ -87,7 +92,10 @@ class RimlessWheelVector:
             self.nominal_batch.set_models(self.nominal_models)
         self.noise_mask = np.ones(m.nu)
         self.push_body = m.body("hub").id
-        self.step_stage = int(mujoco.mjtStage.mjSTAGE_VEL)
+        # the step ends with mj_forward at the new state under the held torque: its qacc is
+        # the controller's first probe (act probes at u0 = the held torque) for the rows that
+        # probe their own plant; the step's own acceleration is then read from qacc_warmstart
+        self.step_stage = int(mujoco.mjtStage.mjSTAGE_ACC)
         self.cfg = SimConfig()
         wp = [rw.wheel_params(mm) for mm in self.models]
         self.n_spokes = wp[0].n_spokes
@@ -173,7 +181,17 @@ class RimlessWheelVector:
         from ballwalk_sim.sim.rimless_wheel import WheelSim
 
         spec_state = mujoco.mjtState.mjSTATE_INTEGRATION
-        names = ("time", "qpos", "qvel", "qacc", "ctrl", "ncon", "geom_xpos", "xpos")
+        names = (
+            "time",
+            "qpos",
+            "qvel",
+            "qacc",
+            "qacc_warmstart",
+            "ctrl",
+            "ncon",
+            "geom_xpos",
+            "xpos",
+        )
         self._b = {name: batch.bind(name) for name in names}
         self.batch_warning = batch.warning
         if self.nominal_batch is not None:
@@ -277,9 +295,18 @@ class RimlessWheelVector:
                     self._nb[name][r] = self._b[name][r]
             bound = self._b if b is batch else self._nb
             ctrl, qacc = bound["ctrl"], bound["qacc"]
-            ctrl[r, 0] = u0[sel]
-            b.forward(r)
-            a0[sel] = qacc[r, i]
+            if b is batch:
+                fresh = self.acc_fresh[r]
+                a0[sel] = qacc[r, i]  # the step's forward at this state under u0
+                stale = r[~fresh]
+                if stale.size:
+                    ctrl[stale, 0] = u0[sel][~fresh]
+                    b.forward(stale)
+                    a0[np.flatnonzero(sel)[~fresh]] = qacc[stale, i]
+            else:
+                ctrl[r, 0] = u0[sel]
+                b.forward(r)
+                a0[sel] = qacc[r, i]
             ctrl[r, 0] = u0[sel] + 1.0
             b.forward(r)
             a1[sel] = qacc[r, i] - a0[sel]
@@ -295,7 +322,10 @@ class RimlessWheelVector:
 
     def after_step(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
         """The acceleration of the step just taken, then the events of the new state."""
-        self.prev_acc[ids] = self._b["qacc"][ids, self.i_wheel]
+        self.prev_acc[ids] = self._b["qacc_warmstart"][ids, self.i_wheel]
+        pushed = ~self.push_fired[ids] & (self.count[ids] >= self.push_step[ids])
+        self.push_fired[ids[pushed]] = True
+        self.acc_fresh[ids] = ~pushed
         return self._events(batch, ids)
 
     def _events(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
