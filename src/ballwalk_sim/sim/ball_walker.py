@@ -69,9 +69,9 @@ DIVERGE_STATE = 1.5  # |theta_i| (rad) beyond which the run diverged
 DIVERGE_LEG = 0.3  # |l| (m) beyond which the run diverged
 MONITOR_EVERY = 5  # control periods between contact / finiteness checks
 BIAS_WINDOW = 5  # steps averaged by the reset's speed correction
-# friction use |f_t| / (mu f_n) per contact is recorded only above this normal force (N): a
-# contact that is just forming or about to open has a meaningless ratio (the stance sole
-# carries ~640 N in two contact points, the floor ~2200 N)
+# friction use |f_t| / (mu f_n) of a contact pair is recorded only above this normal force (N):
+# a contact that is just forming or about to open has a meaningless ratio (the stance sole
+# carries ~640 N, the floor ~2200 N)
 MIN_NORMAL_FORCE = 20.0
 
 
@@ -272,26 +272,35 @@ class StepMonitor:
         ax = (xm[0], xm[6])  # foot x axis (world x, z components)
         pf = data.xpos[sole]
         f = self._f
+        # per pair (floor-cylinder, sole-cylinder): sums of normal and tangential force in the
+        # contact frame (the points of one pair share the normal, so their frames coincide)
+        fl = [0.0, 0.0, 0.0]
+        so = [0.0, 0.0, 0.0]
+        mu_fl = mu_so = 1.0
         for i in range(data.ncon):
             c = data.contact[i]
             g1, g2 = int(c.geom[0]), int(c.geom[1])
             if cyl != g1 and cyl != g2:
                 continue
-            # friction-cone use of this contact in its own frame: |f_t| / (mu f_n)
             mujoco.mj_contactForce(model, data, i, f)
-            use = (
-                math.hypot(f[1], f[2]) / (float(c.friction[0]) * f[0])
-                if f[0] > MIN_NORMAL_FORCE
-                else 0.0
-            )
             if floor == g1 or floor == g2:
-                self.use_floor = max(self.use_floor, use)
+                acc, mu_fl = fl, float(c.friction[0])
             elif sole_geom == g1 or sole_geom == g2:
+                acc, mu_so = so, float(c.friction[0])
                 n_sole += 1
-                self.use_sole = max(self.use_sole, use)
                 local = (c.pos[0] - pf[0]) * ax[0] + (c.pos[2] - pf[2]) * ax[1]
                 self.contact_min = min(self.contact_min, local)
                 self.contact_max = max(self.contact_max, local)
+            else:
+                continue
+            acc[0] += f[0]
+            acc[1] += f[1]
+            acc[2] += f[2]
+        # friction-cone use |f_t| / (mu f_n) of each contact pair
+        if fl[0] > MIN_NORMAL_FORCE:
+            self.use_floor = max(self.use_floor, math.hypot(fl[1], fl[2]) / (mu_fl * fl[0]))
+        if so[0] > MIN_NORMAL_FORCE:
+            self.use_sole = max(self.use_sole, math.hypot(so[1], so[2]) / (mu_so * so[0]))
         if n_sole == 0:
             if self.no_contact_since is None:
                 self.no_contact_since = t
