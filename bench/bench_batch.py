@@ -92,14 +92,17 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
             steps += sim.data.time / nominal.model.opt.timestep
         return steps / wall
     module = walkers.get(name)
-    steps = 0.0
-    t0 = time.perf_counter()
+    steps, wall = 0.0, 0.0
     for s in scenarios:
+        t0 = time.perf_counter()
         res = module.run_scenario(s)
+        dt = time.perf_counter() - t0
         last = res.steps[-1] if res.steps else {}
-        t_end = last.get("t_impact", sim_time)
-        steps += t_end / module.make_plant(s).model.opt.timestep
-    return steps / (time.perf_counter() - t0)
+        if res.status != "ok" or "t_impact" not in last:
+            continue  # a failed run's length is unknown here: leave it out
+        steps += last["t_impact"] / module.make_plant(s).model.opt.timestep
+        wall += dt
+    return steps / wall if wall else float("nan")
 
 
 def main() -> None:
@@ -114,11 +117,13 @@ def main() -> None:
     names = [args.walker] if args.walker else list(walkers.available())
     for name in names:
         if not batch_mod.supports(name):
-            single = max(
+            rates = [
                 single_path(scenarios_for(name, args.single, steps=3), 3.0)
                 for _ in range(args.rounds)
-            )
-            print(f"{name}: no lockstep batched path; single-rollout path {single:.0f} steps/s")
+            ]
+            single = max((r for r in rates if r == r), default=float("nan"))
+            rate = "n/a (its runs did not finish)" if single != single else f"{single:.0f} steps/s"
+            print(f"{name}: no lockstep batched path; single-rollout path {rate}")
             continue
         scen = scenarios_for(name, args.batch, steps=10_000)
         walker = batch_mod.BATCH_WALKERS[name](scen[:1])
