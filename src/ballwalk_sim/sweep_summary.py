@@ -298,7 +298,12 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
         ax.plot(pred, meas, "o", ms=4, label="cases")
         lo, hi = min(pred + meas), max(pred + meas)
         ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="measured = predicted")
-        ax.set_xlabel("predicted Q-bar")
+        pred_key = (manifest.get("compare") or {}).get("predicted")
+        ax.set_xlabel(
+            f"predicted Q-bar ({pred_key})"
+            if pred_key
+            else "predicted Q-bar (the paper's analytic (33), point feet)"
+        )
         ax.set_ylabel("measured Q-bar (MuJoCo)")
         ax.set_title(f"{title}: Q-bar over the sweep")
         ax.legend()
