@@ -86,3 +86,10 @@ def test_no_gait_is_recorded_in_a_batch():
     recs = run_batch([bad.to_dict(), good.to_dict()], engine="batch")
     assert recs[0]["status"] == "no_gait" and "slope" in recs[0]["message"]
     assert recs[1]["status"] == "ok" and len(recs[1]["steps"]) == 1
+
+
+def test_push_at_step_zero_is_treated_as_the_walker_does():
+    """WheelSim.run arms a push only after recording impact number push.step >= 1."""
+    s = Scenario("rimless-wheel", steps=1, push=Push(0, 0.5), options={"tset": 0.7})
+    ref = walkers.get("rimless-wheel").run_scenario(s)
+    assert dumps(batch_mod.run_single(s).steps) == dumps(ref.steps)

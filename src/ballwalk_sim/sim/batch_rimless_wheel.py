@@ -314,7 +314,9 @@ class RimlessWheelVector:
         return a0, a1
 
     def step_count(self, ids: np.ndarray) -> np.ndarray:
-        return self.count[ids]
+        """Impacts so far; -1 for a push at step 0, which WheelSim.run never applies (it arms
+        the push right after recording impact number push.step >= 1)."""
+        return np.where(self.push_step[ids] == 0, -1, self.count[ids])
 
     def abort(self, ids: np.ndarray, message: str) -> None:
         for i in ids:
@@ -323,7 +325,7 @@ class RimlessWheelVector:
     def after_step(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
         """The acceleration of the step just taken, then the events of the new state."""
         self.prev_acc[ids] = self._b["qacc_warmstart"][ids, self.i_wheel]
-        pushed = ~self.push_fired[ids] & (self.count[ids] >= self.push_step[ids])
+        pushed = ~self.push_fired[ids] & (self.step_count(ids) >= self.push_step[ids])
         self.push_fired[ids[pushed]] = True
         self.acc_fresh[ids] = ~pushed
         return self._events(batch, ids)
