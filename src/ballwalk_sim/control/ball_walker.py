@@ -163,24 +163,29 @@ class Observer:
         return self._v  # [wx, wy, wz, vx, vy, vz]
 
     def leg_state(self, data: mujoco.MjData, leg: int) -> np.ndarray:
-        """The 8-vector x of leg ``leg`` (0 = a, 1 = b) from the current MuJoCo data."""
+        """The 8-vector x of leg ``leg`` (0 = a, 1 = b) from the current MuJoCo data.
+
+        Hot path (once per control period): positions from xpos/xipos/xmat, velocities from
+        ``mj_objectVelocity`` (cylinder and ankle frames, torso CoM), plain-float arithmetic."""
         lay, r0 = self.lay, self.r0
         foot = lay.legs[leg].foot
-        c = data.xpos[lay.cylinder]
-        pa = data.xpos[foot]
-        pm = data.xipos[lay.torso]
-        alpha = planar_angle(data.xmat[foot])
-        v = self._vel(data, lay.cylinder, False)
-        cvx, cvz = v[3], v[5]
-        v = self._vel(data, foot, False)
-        adot, avx, avz = v[1], v[3], v[5]
-        v = self._vel(data, lay.torso, True)
-        mvx, mvz = v[3], v[5]
+        m, v = self.model, self._v
+        cx, _, cz = data.xpos[lay.cylinder].tolist()
+        ax_, _, az_ = data.xpos[foot].tolist()
+        mx, _, mz = data.xipos[lay.torso].tolist()
+        xm = data.xmat[foot]
+        alpha = math.atan2(float(xm[2]), float(xm[0]))
+        mujoco.mj_objectVelocity(m, data, _XBODY, lay.cylinder, v, 0)
+        cvx, cvz = float(v[3]), float(v[5])
+        mujoco.mj_objectVelocity(m, data, _XBODY, foot, v, 0)
+        adot, avx, avz = float(v[1]), float(v[3]), float(v[5])
+        mujoco.mj_objectVelocity(m, data, _BODY, lay.torso, v, 0)
+        mvx, mvz = float(v[3]), float(v[5])
         ca, sa = math.cos(alpha), math.sin(alpha)
-        rx, rz = pa[0] - c[0], pa[2] - c[2]
+        rx, rz = ax_ - cx, az_ - cz
         th1 = (-rx * ca + rz * sa) / r0
         th1d = (-(avx - cvx) * ca + (avz - cvz) * sa + (rx * sa + rz * ca) * adot) / r0
-        dx, dz = pm[0] - pa[0], pm[2] - pa[2]
+        dx, dz = mx - ax_, mz - az_
         ddx, ddz = mvx - avx, mvz - avz
         L2 = dx * dx + dz * dz
         L = math.sqrt(L2)
@@ -198,6 +203,10 @@ class Observer:
                 (dx * ddx + dz * ddz) / L,
             ]
         )
+
+
+_XBODY = mujoco.mjtObj.mjOBJ_XBODY
+_BODY = mujoco.mjtObj.mjOBJ_BODY
 
 
 @dataclass
@@ -414,7 +423,8 @@ class StanceLQR:
 
     def command(self, x: np.ndarray, noise: float = 0.0) -> np.ndarray:
         """u = [tau2 (N m), f (N)] = -K x, plus ankle-torque noise (N m)."""
-        u = -(self.K @ x)
+        u = self.K @ x
+        np.negative(u, out=u)
         u[0] += noise
         return u
 
