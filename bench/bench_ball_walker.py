@@ -47,19 +47,30 @@ def main() -> None:
         n = res.summary["physics_steps"]
         full.append(n / wall)
         resets += [s["reset_wall_s"] for s in res.steps if s.get("reset_wall_s")]
-        # raw mj_step on the same model from the same initial state
+        # raw mj_step on the same model, same contacts and locks: from the plan's initial
+        # state with the static leg force, in 0.1 s chunks (before the uncontrolled walker
+        # drifts off its contacts), restarting each chunk from that state
         base = bw.BallWalkerRun(plant, theory, opts)
         base.hip_lock = 0.0
         base._set_model(0)
         base.place(0, theory.x0, np.array([0.0, theory.p_plant.r0]), 0.0)
         base.lqr.apply(base.d, 0, np.zeros(2))
-        t0 = time.perf_counter()
-        mujoco.mj_step(base.m, base.d, n)
-        raw.append(n / (time.perf_counter() - t0))
+        q0, v0, chunk = base.d.qpos.copy(), base.d.qvel.copy(), 500
+        ncon = []
+        elapsed = 0.0
+        for _ in range(max(1, n // chunk)):
+            base.d.qpos[:], base.d.qvel[:] = q0, v0
+            base.d.time = 0.0
+            mujoco.mj_forward(base.m, base.d)
+            t0 = time.perf_counter()
+            mujoco.mj_step(base.m, base.d, chunk)
+            elapsed += time.perf_counter() - t0
+            ncon.append(base.d.ncon)
+        raw.append(max(1, n // chunk) * chunk / elapsed)
     f, r = float(np.median(full)), float(np.median(raw))
     print(f"status of the benchmarked rollout: {res.status} ({len(res.steps)} steps)")
     print(f"full controller: {f:,.0f} physics steps/s")
-    print(f"raw mj_step:     {r:,.0f} physics steps/s")
+    print(f"raw mj_step:     {r:,.0f} physics steps/s (contacts at chunk end: {ncon[-1]})")
     print(f"ratio full/raw:  {f / r:.3f}  (target >= 0.5)")
     if resets:
         print(
