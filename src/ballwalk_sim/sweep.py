@@ -439,6 +439,14 @@ def run_sweep(
     from ballwalk_sim import walkers
 
     walkers.get(spec.base.walker)  # unknown walker: one-line error before any work
+    if engine == "batch":
+        from ballwalk_sim.sim import batch as batch_mod
+
+        if not batch_mod.supports(spec.base.walker):
+            raise BallwalkError(
+                f"walker '{spec.base.walker}' has no lockstep batched path "
+                "(use --engine auto or single)"
+            )
     if executor == "ray":  # an unreachable cluster: one-line error before the folder exists
         address = ray_address or os.environ.get("RAY_ADDRESS")
         if address:
