@@ -139,3 +139,11 @@ def register() -> None:
     sys.modules.setdefault("sweep_toy", sys.modules[__name__])
     walkers.WALKER_MODULES[NAME] = "sweep_toy"
     batch_mod.BATCH_WALKERS.pop(NAME, None)
+
+
+def unregister() -> None:
+    """Take the toy out of the registry again (other test modules must not see it)."""
+    from ballwalk_sim import walkers
+
+    walkers.WALKER_MODULES.pop(NAME, None)
+    batch_mod.BATCH_WALKERS.pop(NAME, None)

@@ -26,7 +26,15 @@ from ballwalk_sim.sim.scenario import Push, Scenario  # noqa: E402
 from ballwalk_sim.sweep import read_record, run_batch, run_sweep  # noqa: E402
 from ballwalk_sim.sweep_spec import load_sweep_spec, parse_sweep_spec  # noqa: E402
 
-sweep_toy.register()
+
+@pytest.fixture(autouse=True, scope="module")
+def _toy_walker():
+    """The test-only toy walker is registered while this module's tests run, then removed
+    (the rest of the suite, e.g. the validate report, must not see it)."""
+    sweep_toy.register()
+    yield
+    sweep_toy.unregister()
+
 
 TOY = sweep_toy.NAME
 

@@ -20,7 +20,15 @@ from ballwalk_sim.sweep import read_record, run_sweep  # noqa: E402
 from ballwalk_sim.sweep_spec import SweepCase, parse_sweep_spec  # noqa: E402
 
 ray = pytest.importorskip("ray")
-sweep_toy.register()
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _toy_walker():
+    """The test-only toy walker is registered while this module's tests run, then removed
+    (the rest of the suite, e.g. the validate report, must not see it)."""
+    sweep_toy.register()
+    yield
+    sweep_toy.unregister()
 
 
 @pytest.fixture(scope="module")
