@@ -46,9 +46,11 @@ def main() -> None:
                 t0 = time.perf_counter()
                 costs = [pr.solve_from(x).cost for x in xs]
                 times[method] = time.perf_counter() - t0
-                print(f"  {method:5s} ({'bounded' if bounded else 'unbounded'}), "
-                      f"{args.compare} starts serial: {times[method]:.2f} s, costs "
-                      + ", ".join(f"{c:.1e}" for c in costs))
+                print(
+                    f"  {method:5s} ({'bounded' if bounded else 'unbounded'}), "
+                    f"{args.compare} starts serial: {times[method]:.2f} s, costs "
+                    + ", ".join(f"{c:.1e}" for c in costs)
+                )
             print(f"  speed-up Gauss-Newton over SLSQP: {times['slsqp'] / times['gn']:.1f}x")
 
 

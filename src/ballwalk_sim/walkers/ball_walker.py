@@ -243,6 +243,11 @@ def write_plan_outputs(plan, out: Path) -> list[Path]:
     return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
 
 
+def _num(v: Any, fmt: str = ".4g") -> str:
+    """A summary number for the terminal; "n/a" where the run produced none (e.g. no step)."""
+    return "n/a" if v is None else format(v, fmt)
+
+
 def _rollout_cli(args: argparse.Namespace) -> int:
     from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
 
@@ -264,8 +269,8 @@ def _rollout_cli(args: argparse.Namespace) -> int:
     human = (
         f"{NAME} ({'linear model' if args.linear else 'MuJoCo ' + str(args.swing)}): "
         f"{result.status} after {len(result.steps)} steps; mean speed "
-        f"{s.get('mean_speed', float('nan')):.6g} rad/s (target {args.speed}); theta1 in "
-        f"[{s.get('theta1_min', float('nan')):.4g}, {s.get('theta1_max', float('nan')):.4g}] "
+        f"{_num(s.get('mean_speed'), '.6g')} rad/s (target {args.speed}); theta1 in "
+        f"[{_num(s.get('theta1_min'))}, {_num(s.get('theta1_max'))}] "
         f"rad; {wall:.1f} s" + (f"\n{result.message}" if result.message else "")
     )
     return finish_rollout(args, scenario, result, human)
