@@ -137,3 +137,75 @@ def format_table(headers: list[str], rows: list[list[Any]]) -> str:
     lines = ["  ".join(h.rjust(w) for h, w in zip(headers, widths))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
     return "\n".join(lines)
+
+
+# --- `stability` and T_set rollouts, shared by the output-following walkers --------------------
+
+
+def add_stability_parser(
+    commands, name: str, help: str, default_tset: str, mujoco_help: str, out_help: str, handler
+) -> None:
+    """`ballwalk stability NAME --tset START:STOP:N [--mujoco] [--json] [--out DIR]`."""
+    st = commands["stability"].add_parser(name, help=help)
+    st.add_argument(
+        "--tset",
+        default=default_tset,
+        metavar="START:STOP:N",
+        help=f"T_set grid in s (default {default_tset})",
+    )
+    st.add_argument("--mujoco", action="store_true", help=mujoco_help)
+    st.add_argument("--json", action="store_true", help="one JSON object {rows: [...]}")
+    st.add_argument("--out", type=Path, default=None, help=out_help)
+    add_plant_options(st)
+    st.set_defaults(handler=handler)
+
+
+def add_tset_rollout_parser(
+    commands, name: str, help: str, steps: int, passive_help: str, handler
+) -> None:
+    """`ballwalk rollout NAME [--tset T] [--passive]` plus the common rollout options."""
+    ro = commands["rollout"].add_parser(name, help=help)
+    add_rollout_options(ro, steps=steps)
+    ro.add_argument(
+        "--tset", type=float, default=None, help="T_set in s (default: the controller file's, 0.7)"
+    )
+    ro.add_argument("--passive", action="store_true", help=passive_help)
+    ro.set_defaults(handler=handler)
+
+
+def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
+    """The Scenario of `rollout rimless-wheel|biped`, with --tset and --steps checked."""
+    from ballwalk_sim.errors import BallwalkError
+
+    if args.tset is not None and not args.tset > 0:
+        raise BallwalkError(f"--tset must be positive, got {args.tset}")
+    if args.steps < 1:
+        raise BallwalkError("--steps must be >= 1")
+    return scenario_from_args(walker, args, tset=args.tset, passive=True if args.passive else None)
+
+
+def stability_rows(args: argparse.Namespace, stability_table, what: str) -> tuple[list, list]:
+    """Parse --tset and --param, run ``stability_table`` and refuse a range without any gait."""
+    from ballwalk_sim.errors import BallwalkError, NoGaitError
+
+    tsets = parse_range(args.tset)
+    if any(not t > 0 for t in tsets):
+        raise BallwalkError("--tset values must be positive")
+    overrides = parse_param_overrides(args.param)
+    rows, extras = stability_table(
+        tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
+    )
+    if not any(r["valid"] for r in rows):
+        reasons = "; ".join(f"T_set={r['tset']:g}: {e['reason']}" for r, e in zip(rows, extras))
+        raise NoGaitError(f"no {what} in the requested T_set range ({reasons})")
+    return rows, extras
+
+
+def print_stability_table(
+    rows: list[dict], extras: list[dict], headers: list[str], keys: list[str]
+) -> None:
+    """The terminal table of `stability` and one line per T_set without a gait."""
+    print(format_table(headers, [[r[k] for k in keys] for r in rows]))
+    for r, e in zip(rows, extras):
+        if not r["valid"]:
+            print(f"T_set = {r['tset']:g} s: no gait ({e['reason']})")

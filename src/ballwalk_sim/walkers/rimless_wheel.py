@@ -406,21 +406,10 @@ def deadbeat_tset(p: WheelParams, lo: float = 0.5, hi: float = 1.0) -> float:
 
 
 def _stability_cli(args) -> int:
-    from ballwalk_sim.cli_common import format_table, parse_range, print_json
-    from ballwalk_sim.errors import NoGaitError
+    from ballwalk_sim.cli_common import print_json, print_stability_table, stability_rows
     from ballwalk_sim.jsonio import write_json_atomic
-    from ballwalk_sim.plant import parse_param_overrides
 
-    tsets = parse_range(args.tset)
-    if any(not t > 0 for t in tsets):
-        raise BallwalkError("--tset values must be positive")
-    overrides = parse_param_overrides(args.param)
-    rows, extras = stability_table(
-        tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
-    )
-    if not any(r["valid"] for r in rows):
-        reasons = "; ".join(f"T_set={r['tset']:g}: {e['reason']}" for r, e in zip(rows, extras))
-        raise NoGaitError(f"no gait in the requested T_set range ({reasons})")
+    rows, extras = stability_rows(args, stability_table, "gait")
     if args.out is not None:
         from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
 
@@ -431,53 +420,20 @@ def _stability_cli(args) -> int:
     if args.json:
         print_json({"rows": rows})
         return 0
-    headers = [
-        "tset",
-        "valid",
-        "Q_ana",
-        "Q_lin",
-        "Q_nl",
-        "Q_mj",
-        "v-_ana",
-        "v-_lin",
-        "v-_nl",
-        "v-_mj",
-        "R_mj",
-    ]
-    table = [
-        [
-            r["tset"],
-            r["valid"],
-            r["qbar_analytic"],
-            r["qbar_linear"],
-            r["qbar_nonlinear"],
-            r["qbar_mujoco"],
-            r["vminus_eq_analytic"],
-            r["vminus_eq_linear"],
-            r["vminus_eq_nonlinear"],
-            r["vminus_eq_mujoco"],
-            r["rbar_mujoco"],
-        ]
-        for r in rows
-    ]
+    headers = ["tset", "valid", "Q_ana", "Q_lin", "Q_nl", "Q_mj"]
+    headers += ["v-_ana", "v-_lin", "v-_nl", "v-_mj", "R_mj"]
+    keys = ["tset", "valid", "qbar_analytic", "qbar_linear", "qbar_nonlinear", "qbar_mujoco"]
+    keys += ["vminus_eq_analytic", "vminus_eq_linear", "vminus_eq_nonlinear"]
+    keys += ["vminus_eq_mujoco", "rbar_mujoco"]
     print(f"R-bar (5) = {rows[0]['rbar']:.6g}")
-    print(format_table(headers, table))
-    for r, e in zip(rows, extras):
-        if not r["valid"]:
-            print(f"T_set = {r['tset']:g} s: no gait ({e['reason']})")
+    print_stability_table(rows, extras, headers, keys)
     return 0
 
 
 def _rollout_cli(args) -> int:
-    from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
+    from ballwalk_sim.cli_common import finish_rollout, tset_rollout_scenario
 
-    if args.tset is not None and not args.tset > 0:
-        raise BallwalkError(f"--tset must be positive, got {args.tset}")
-    if args.steps < 1:
-        raise BallwalkError("--steps must be >= 1")
-    scenario = scenario_from_args(
-        NAME, args, tset=args.tset, passive=True if args.passive else None
-    )
+    scenario = tset_rollout_scenario(NAME, args)
     result = run_scenario(scenario, record_trace=args.out is not None or args.video is not None)
     s = result.summary
     lines = [
@@ -494,34 +450,25 @@ def _rollout_cli(args) -> int:
 
 def register_cli(commands) -> None:
     """`ballwalk stability rimless-wheel` and `ballwalk rollout rimless-wheel`."""
-    from pathlib import Path
+    from ballwalk_sim.cli_common import add_stability_parser, add_tset_rollout_parser
 
-    from ballwalk_sim.cli_common import add_plant_options, add_rollout_options
-
-    st = commands["stability"].add_parser(
-        NAME, help="Q-bar and equilibrium speed vs T_set: analytic, linear, nonlinear, MuJoCo"
+    add_stability_parser(
+        commands,
+        NAME,
+        "Q-bar and equilibrium speed vs T_set: analytic, linear, nonlinear, MuJoCo",
+        "0.3:1.5:25",
+        "also measure in MuJoCo (slow)",
+        "write JSON and Fig. 4/5 PNGs here",
+        _stability_cli,
     )
-    st.add_argument(
-        "--tset",
-        default="0.3:1.5:25",
-        metavar="START:STOP:N",
-        help="T_set grid in s (default 0.3:1.5:25)",
+    add_tset_rollout_parser(
+        commands,
+        NAME,
+        "simulate the rimless wheel with torso",
+        30,
+        "torso welded, u = 0 (needs --param slope=...)",
+        _rollout_cli,
     )
-    st.add_argument("--mujoco", action="store_true", help="also measure in MuJoCo (slow)")
-    st.add_argument("--json", action="store_true", help="one JSON object {rows: [...]}")
-    st.add_argument("--out", type=Path, default=None, help="write JSON and Fig. 4/5 PNGs here")
-    add_plant_options(st)
-    st.set_defaults(handler=_stability_cli)
-
-    ro = commands["rollout"].add_parser(NAME, help="simulate the rimless wheel with torso")
-    add_rollout_options(ro, steps=30)
-    ro.add_argument(
-        "--tset", type=float, default=None, help="T_set in s (default: the controller file's, 0.7)"
-    )
-    ro.add_argument(
-        "--passive", action="store_true", help="torso welded, u = 0 (needs --param slope=...)"
-    )
-    ro.set_defaults(handler=_rollout_cli)
 
 
 # --- validation ---------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ballwalk_sim.errors import BallwalkError, NoGaitError
+from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.plant import Plant, load_plant
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.walkers.semicircular_biped_params import PARAMETERS, params_from_model
@@ -395,20 +395,10 @@ def passive_check(
 
 
 def _stability_cli(args) -> int:
-    from ballwalk_sim.cli_common import format_table, parse_range, print_json
+    from ballwalk_sim.cli_common import print_json, print_stability_table, stability_rows
     from ballwalk_sim.jsonio import write_json_atomic
-    from ballwalk_sim.plant import parse_param_overrides
 
-    tsets = parse_range(args.tset)
-    if any(not t > 0 for t in tsets):
-        raise BallwalkError("--tset values must be positive")
-    overrides = parse_param_overrides(args.param)
-    rows, extras = stability_table(
-        tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
-    )
-    if not any(r["valid"] for r in rows):
-        reasons = "; ".join(f"T_set={r['tset']:g}: {e['reason']}" for r, e in zip(rows, extras))
-        raise NoGaitError(f"no biped gait in the requested T_set range ({reasons})")
+    rows, extras = stability_rows(args, stability_table, "biped gait")
     if args.out is not None:
         from ballwalk_sim.plots.biped import plot_fig7, plot_fig8
 
@@ -420,40 +410,17 @@ def _stability_cli(args) -> int:
     if args.json:
         print_json({"rows": rows})
         return 0
-    headers = [
-        "tset",
-        "valid",
-        "R",
-        "v-_ana",
-        "Q_ana",
-        "Q_ana_lin",
-        "v-_lin",
-        "Q_lin",
-        "v-_nl",
-        "Q_nl",
-        "v-_mj",
-        "Q_mj",
-        "R_mj",
-    ]
-    body = [[r[k] for k in ROW_KEYS] for r in rows]
-    print(format_table(headers, body))
-    for r, e in zip(rows, extras):
-        if not r["valid"]:
-            print(f"T_set = {r['tset']:g} s: no gait ({e['reason']})")
+    headers = ["tset", "valid", "R", "v-_ana", "Q_ana", "Q_ana_lin", "v-_lin", "Q_lin"]
+    headers += ["v-_nl", "Q_nl", "v-_mj", "Q_mj", "R_mj"]
+    print_stability_table(rows, extras, headers, list(ROW_KEYS))
     return 0
 
 
 def _rollout_cli(args) -> int:
-    from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
+    from ballwalk_sim.cli_common import finish_rollout, tset_rollout_scenario
     from ballwalk_sim.sim.result import NO_GAIT
 
-    if args.tset is not None and not args.tset > 0:
-        raise BallwalkError(f"--tset must be positive, got {args.tset}")
-    if args.steps < 1:
-        raise BallwalkError("--steps must be >= 1")
-    scenario = scenario_from_args(
-        NAME, args, tset=args.tset, passive=True if args.passive else None
-    )
+    scenario = tset_rollout_scenario(NAME, args)
     result = run_scenario(scenario, record_trace=args.out is not None or args.video is not None)
     if result.status == NO_GAIT:
         raise NoGaitError(result.message)
@@ -472,34 +439,25 @@ def _rollout_cli(args) -> int:
 
 def register_cli(commands) -> None:
     """`ballwalk stability biped` and `ballwalk rollout biped`."""
-    from ballwalk_sim.cli_common import add_plant_options, add_rollout_options
+    from ballwalk_sim.cli_common import add_stability_parser, add_tset_rollout_parser
 
-    st = commands["stability"].add_parser(
-        NAME, help="biped Q-bar and equilibrium speed vs T_set: analytic, LTI, nonlinear, MuJoCo"
+    add_stability_parser(
+        commands,
+        NAME,
+        "biped Q-bar and equilibrium speed vs T_set: analytic, LTI, nonlinear, MuJoCo",
+        "0.3:1.1:17",
+        "also measure in MuJoCo (~2 s each)",
+        "write JSON and Fig. 7/8 PNGs here",
+        _stability_cli,
     )
-    st.add_argument(
-        "--tset",
-        default="0.3:1.1:17",
-        metavar="START:STOP:N",
-        help="T_set grid in s (default 0.3:1.1:17)",
+    add_tset_rollout_parser(
+        commands,
+        NAME,
+        "simulate the semicircular-foot biped",
+        20,
+        "u = 0, passive walking (needs --param slope=...; e.g. foot_radius=0.005)",
+        _rollout_cli,
     )
-    st.add_argument("--mujoco", action="store_true", help="also measure in MuJoCo (~2 s each)")
-    st.add_argument("--json", action="store_true", help="one JSON object {rows: [...]}")
-    st.add_argument("--out", type=Path, default=None, help="write JSON and Fig. 7/8 PNGs here")
-    add_plant_options(st)
-    st.set_defaults(handler=_stability_cli)
-
-    ro = commands["rollout"].add_parser(NAME, help="simulate the semicircular-foot biped")
-    add_rollout_options(ro, steps=20)
-    ro.add_argument(
-        "--tset", type=float, default=None, help="T_set in s (default: the controller file's, 0.7)"
-    )
-    ro.add_argument(
-        "--passive",
-        action="store_true",
-        help="u = 0, passive walking (needs --param slope=...; e.g. foot_radius=0.005)",
-    )
-    ro.set_defaults(handler=_rollout_cli)
 
 
 # --- validation ---------------------------------------------------------------------------------
