@@ -14,9 +14,8 @@ glselect.select_gl()  # MUJOCO_GL must be chosen before anything imports mujoco
 import argparse  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from ballwalk_sim import render, walkers  # noqa: E402
+from ballwalk_sim import render  # noqa: E402
 from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
-from ballwalk_sim.sim.rundir import save_run  # noqa: E402
 from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
 
 
@@ -34,13 +33,7 @@ def main() -> None:
     scenario = Scenario(
         walker="biped", steps=args.steps, params=parse_param_overrides(args.param), options=options
     )
-    result = walkers.get(scenario.walker).run_scenario(scenario, record_trace=True)
-    save_run(args.out, scenario, result)
-    video = render.render_result_video(scenario, result, args.out / "video.mp4")
-    print(
-        f"status {result.status}, {len(result.steps)} steps; run folder {args.out}; "
-        f"video {video or 'not written'}"
-    )
+    print(render.simulate_save_render(scenario, args.out))
 
 
 if __name__ == "__main__":

@@ -584,6 +584,22 @@ def render_result_video(
         return None
 
 
+def simulate_save_render(scenario, out_dir: Path) -> str:
+    """Simulate ``scenario`` once (trace recorded), save it as a run folder ``out_dir`` and
+    render ``out_dir/video.mp4`` from the trace; returns a one-line account of what it did.
+    The body of the scripts/rollout_*.py scripts."""
+    from ballwalk_sim import walkers
+    from ballwalk_sim.sim.rundir import save_run
+
+    result = walkers.get(scenario.walker).run_scenario(scenario, record_trace=True)
+    save_run(out_dir, scenario, result)
+    video = render_result_video(scenario, result, Path(out_dir) / "video.mp4")
+    return (
+        f"status {result.status}, {len(result.steps)} steps; run folder {out_dir}; "
+        f"video {video or 'not written'}" + (f"\n{result.message}" if result.message else "")
+    )
+
+
 def render_run(
     run_dir: Path,
     out: Path | None = None,
