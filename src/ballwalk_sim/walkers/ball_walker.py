@@ -104,6 +104,8 @@ def _options(scenario: Scenario) -> dict[str, Any]:
         "model",
         "workers",
         "control_period",
+        "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
+        "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
     }
     unknown = set(o) - known
     if unknown:
