@@ -1360,8 +1360,9 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
 
     The kinematic swing walks the paper-literal (unbounded) plan, whose impact it applies from
     the collision model, and the bounded plan; the contact swing needs the bounded plan.
-    quick: the nominal kinematic run (paper-literal plan, speed-corrected reset, 16-start plan
-    as the walker's quick validation) and the nominal contact run.
+    quick: the nominal kinematic run (paper-literal plan, speed-corrected reset) and the
+    nominal contact run, both on the default 100-start plans (measured: the best optimum of a
+    16-start plan is a different exact gait, which MuJoCo walks for 3 steps only).
     """
     if quick:
         return [
@@ -1369,9 +1370,9 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
                 CASES[0],
                 "kinematic",
                 True,
-                {"bounded": False, "speed_correction": True, "starts": 16},
+                {"bounded": False, "speed_correction": True},
             ),
-            (CASES[0], "contact", True, {"starts": 16}),
+            (CASES[0], "contact", True, {}),
         ]
     out = []
     for case in CASES:

@@ -177,6 +177,13 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
     return run_mujoco(scenario, record_trace=record_trace)
 
 
+def video_scenario(quick: bool) -> Scenario:
+    """The run `ballwalk validate` films: the configuration that walks in MuJoCo (kinematic
+    swing, paper-literal plan, Section V reset with the speed correction)."""
+    options: dict[str, Any] = {"swing": "kinematic", "bounded": False, "speed_correction": True}
+    return Scenario(NAME, steps=4 if quick else 10, options=options)
+
+
 # --- CLI ----------------------------------------------------------------------------------------
 
 
@@ -373,7 +380,7 @@ def validate(out_dir: Path, quick: bool = False):
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    starts = 16 if quick else 100
+    starts = 100  # also in quick mode: the MuJoCo runs walk the 100-start plans
     rows: list[ComparisonRow] = []
     figures: list[Path] = []
     notes: list[str] = []
