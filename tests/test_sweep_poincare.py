@@ -110,3 +110,67 @@ def test_biped_floquet_output_following_and_passive():
     model = np.asarray(passive.extra["prediction"]["multipliers"])
     # measured -0.178 +- 0.572j, 0.141 against the model's -0.194 +- 0.545j, 0.132
     assert np.allclose(np.sort_complex(passive.multipliers), np.sort_complex(model), atol=0.05)
+
+
+@pytest.mark.slow
+def test_ball_walker_floquet_mujoco_matches_linear_model():
+    """Ball walker (kinematic swing, paper-literal plan, Section V reset on): MuJoCo's
+    finite-difference return map at the impact section against the same map of the linear
+    model (walk_linear, one step). The reset's blending (39)-(40) puts the two leading
+    multipliers at 1 - k_p = 1 - k_s = 0.8 in both; the MuJoCo spectrum follows the linear one
+    to within the single-support model error (measured: MuJoCo 0.799993, 0.7818, 0.2605,
+    0.0166, 0.0066, < 1e-6 against 0.800000, 0.7985, 0.2527, 0.0081 (pair), < 1e-6; the largest
+    gap 0.017 is the second multiplier). The FD error is small against the Jacobian's entries
+    (up to ~7): max |J(d) - J(d/2)| 2.3e-4, multipliers change by 1e-4."""
+    from ballwalk_sim.analysis.poincare import ball_walker_floquet, ball_walker_scenario
+
+    res = ball_walker_floquet(ball_walker_scenario(0.2, reset=True))
+    pred = res.extra["prediction"]
+    assert res.residual < 1e-6  # MuJoCo's own fixed point (measured 5e-8)
+    # spectral radius: set by the reset gain in both (measured |0.799993 - 0.800000| = 7e-6);
+    # 5e-3 is 50x the FD change of the MuJoCo multipliers
+    assert res.spectral_radius == pytest.approx(pred["spectral_radius"], abs=5e-3)
+    assert res.spectral_radius == pytest.approx(max(pred["reset_gain_multipliers"]), abs=5e-3)
+    # every multiplier (by modulus): within 0.03 of the linear model's (measured max 0.017,
+    # the single-support MuJoCo-vs-linear difference of ~1e-3 rad per step)
+    assert np.allclose(np.abs(res.multipliers), np.abs(pred["multipliers"]), atol=0.03)
+    # the finite-difference estimates are converged
+    assert res.fd_error < 2e-3
+    assert res.extra["multipliers_fd_change"] < 1e-3
+    # the linear model's FD multipliers against its chain-rule (exact Phi_d) ones
+    assert np.allclose(
+        np.abs(pred["multipliers"]), np.abs(pred["multipliers_chain_rule"]), atol=1e-3
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="reset off, the paper-literal plan's qc- (ydot -95 m/s, alphadot 489 rad/s) makes "
+    "theta1dot+ depend on the pre-impact pose at ~1000 (rad/s)/rad, so MuJoCo's ~1e-3 rad "
+    "single-support difference from the linear model changes the map: measured MuJoCo "
+    "spectral radius 1.604 (unstable; the rollout falls after 7 steps) against 0.768 (linear)",
+)
+def test_ball_walker_floquet_reset_off_matches_linear_model():
+    from ballwalk_sim.analysis.poincare import ball_walker_floquet, ball_walker_scenario
+
+    res = ball_walker_floquet(ball_walker_scenario(0.2, reset=False))
+    assert res.spectral_radius == pytest.approx(
+        res.extra["prediction"]["spectral_radius"], abs=0.05
+    )
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["floquet", "rimless-wheel", "--no-reset"],
+        ["floquet", "biped", "--speed", "0.4"],
+        ["floquet", "ball-walker", "--speed", "-1"],
+    ],
+)
+def test_floquet_cli_bad_ball_walker_options_are_one_line_errors(argv, capsys):
+    from ballwalk_sim import cli
+
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ballwalk: error:") and "\n" not in err

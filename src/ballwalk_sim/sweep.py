@@ -547,9 +547,18 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
     p.set_defaults(handler=_cmd_sweep)
     f = top.add_parser("floquet", help="Floquet multipliers of a MuJoCo limit cycle (Poincare)")
-    f.add_argument("walker", choices=("rimless-wheel", "biped"), help="walker")
+    f.add_argument("walker", choices=("rimless-wheel", "biped", "ball-walker"), help="walker")
     f.add_argument("--tset", type=float, default=0.7, help="T_set of the quintic (s)")
     f.add_argument("--passive", action="store_true", help="biped: passive walking (u = 0)")
+    f.add_argument(
+        "--speed",
+        type=float,
+        default=0.2,
+        help="ball walker: the plan's mean roll rate (rad/s; kinematic swing, paper-literal plan)",
+    )
+    f.add_argument(
+        "--no-reset", action="store_true", help="ball walker: Section V reset off (plan's qc-)"
+    )
     f.add_argument(
         "--param",
         action="append",
@@ -562,7 +571,12 @@ def register_cli(top: argparse._SubParsersAction) -> None:
 
 
 def _cmd_floquet(args: argparse.Namespace) -> int:
-    from ballwalk_sim.analysis.poincare import biped_floquet, rimless_wheel_floquet
+    from ballwalk_sim.analysis.poincare import (
+        ball_walker_floquet,
+        ball_walker_scenario,
+        biped_floquet,
+        rimless_wheel_floquet,
+    )
     from ballwalk_sim.cli_common import format_table, print_json
     from ballwalk_sim.plant import parse_param_overrides
 
@@ -571,8 +585,15 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         if args.walker != "biped":
             raise BallwalkError("--passive applies to the biped only")
         options = {"passive": True}
+    if args.walker != "ball-walker" and (args.no_reset or args.speed != 0.2):
+        raise BallwalkError("--speed and --no-reset apply to the ball walker only")
+    if args.walker == "ball-walker" and not args.speed > 0:
+        raise BallwalkError(f"--speed must be positive, got {args.speed}")
     scenario = Scenario(args.walker, params=parse_param_overrides(args.param), options=options)
-    if args.walker == "biped":
+    if args.walker == "ball-walker":
+        scenario = ball_walker_scenario(args.speed, not args.no_reset, scenario.params)
+        res = ball_walker_floquet(scenario)
+    elif args.walker == "biped":
         delta = (0.01, 0.02, 0.02) if args.passive else (1e-3, 5e-3, 5e-3)
         res = biped_floquet(scenario, delta=delta)
     else:
@@ -603,7 +624,30 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
     extra = {k: v for k, v in pred.items() if k.startswith("lambda")}
     if extra:
         print("theory: " + ", ".join(f"{k} = {v:.6g}" for k, v in extra.items() if v is not None))
+    if args.walker == "ball-walker":
+        _print_ball_walker_floquet(res)
     return 0
+
+
+def _print_ball_walker_floquet(res: Any) -> None:
+    """The ball walker's extra lines: spectral radii, FD error, chain-rule multipliers."""
+    pred, x = res.extra["prediction"], res.extra
+    print(
+        f"swing {x['swing']}, reset {'on' if x['reset'] else 'off'}, speed {x['speed']} rad/s; "
+        f"{x['mujoco_evaluations']} MuJoCo steps; FD error max|J(d) - J(d/2)| {res.fd_error:.2g}"
+    )
+    print(
+        f"spectral radius: MuJoCo {res.spectral_radius:.6g}, linear model (FD) "
+        f"{pred['spectral_radius']:.6g}, linear model (chain rule) "
+        f"{pred['spectral_radius_chain_rule']:.6g}"
+    )
+    if pred.get("reset_gain_multipliers"):
+        k = ", ".join(f"{v:.3g}" for v in pred["reset_gain_multipliers"])
+        print(f"reset (39)-(40): 1 - k_p, 1 - k_s = {k}")
+    chain = ", ".join(f"{abs(m):.3g}" for m in pred["multipliers_chain_rule"])
+    print(f"linear model |multipliers|, chain rule (exact Phi_d x FD impact): {chain}")
+    stance = ", ".join(f"{abs(m):.3g}" for m in pred["stance_multipliers"])
+    print(f"single support alone |eig Phi_d|: {stance}")
 
 
 def _replay(spec: SweepSpec, key: str, as_json: bool) -> int:

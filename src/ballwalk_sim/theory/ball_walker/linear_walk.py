@@ -51,8 +51,10 @@ def walk_linear(
     control_period: float | None = None,
     spec: BallWalkerSpec | None = None,
     bounded: bool | None = None,
+    x_init: np.ndarray | None = None,
 ) -> RolloutResult:
-    """Walk ``steps`` steps from the plan's best exact optimum; never raises for a fall."""
+    """Walk ``steps`` steps from the plan's best exact optimum (or from ``x_init``, the first
+    step's initial state, 8-vector in rad, m, rad/s, m/s); never raises for a fall."""
     spec = spec or plan.spec or BallWalkerSpec()
     h = float(control_period or spec.walk.control_period)
     bounded = plan.bounded if bounded is None else bounded
@@ -69,12 +71,10 @@ def walk_linear(
     Ad, Bd = zoh(lm.A, lm.B, h)
     rng = np.random.default_rng(seed)
     lo1, hi1 = p_plant.theta1_limits
-    x = plan.best.x0.copy()
+    x = plan.best.x0.copy() if x_init is None else np.array(x_init, dtype=float)
     records: list[dict] = []
     total_roll = 0.0
     status, message = OK, ""
-    coll = spec.collision
-    opts_bounds = spec.bounds if bounded else None
     for k in range(int(steps)):
         x_start = x.copy()
         th1_min, th1_max = x[1], x[1]
@@ -106,43 +106,27 @@ def walk_linear(
                 f"[{th1_min:.4f}, {th1_max:.4f}], sole [{lo1:.3f}, {hi1:.3f}] rad"
             )
             break
-        # swing leg touchdown: Section V or the plan's swing velocity
-        if reset_on:
-            r = swing_reset(p_nominal, x, T, plan, K, spec, x_step_start=x_start, bounded=bounded)
-            if not r.status.startswith("ok"):
-                records.append(rec)
-                status, message = ERROR, f"reset failed in step {k}: {r.status}"
-                break
-            theta_c, qc_minus = r.theta_c, r.qc_minus
-        else:
-            theta_c, _, ok = inverse_kinematics(
-                p_nominal,
-                com_position(p_plant, x[:4]),
-                plan.best.x0[:4],
-                spec.reset.ik_damping,
-                spec.reset.ik_tol,
-                spec.reset.ik_max_iter,
-            )
-            if not ok:
-                records.append(rec)
-                status, message = ERROR, f"swing-leg IK failed in step {k}"
-                break
-            qc_minus = plan.best.qc_minus
-        imp = col.solve_impact(
-            p_plant, x, qc_minus, col.ImpactOptions(theta_c, None, coll, opts_bounds)
+        # swing leg touchdown: Section V or the plan's swing velocity, then the impact
+        err, imp = touchdown_impact(
+            p_plant, p_nominal, plan, K, spec, x, x_start, reset_on, bounded
         )
+        if imp is None:
+            records.append(rec)
+            status, message = ERROR, f"{err} in step {k}"
+            break
         rec["qc_minus"] = imp.qc_minus
         rec["cone_ok"] = imp.cone_ok
         rec["slip"] = not imp.cone_ok
         records.append(rec)
-        if not imp.status.startswith("ok") or not np.all(np.isfinite(imp.x_plus)):
-            status, message = ERROR, f"impact failed in step {k}: {imp.status}"
+        if err is not None:
+            status, message = ERROR, f"{err} in step {k}"
             break
         if not imp.cone_ok:
             status = SLIP
             message = f"impact impulse outside the friction cone in step {k} (foot would slip)"
             break
         x = imp.x_plus
+        rec["x_plus"] = x
     n_done = len(records)
     duration = n_done * T
     rolls = [r["roll"] for r in records]
@@ -166,3 +150,49 @@ def walk_linear(
         "plan_x0": plan.best.x0,
     }
     return RolloutResult(WALKER, status, message, records, summary)
+
+
+def touchdown_impact(
+    p_plant: BallWalkerParams,
+    p_nominal: BallWalkerParams,
+    plan,
+    K: np.ndarray,
+    spec: BallWalkerSpec,
+    x_minus: np.ndarray,
+    x_start: np.ndarray,
+    reset_on: bool,
+    bounded: bool,
+) -> tuple[str | None, col.ImpactResult | None]:
+    """The swing leg's touchdown and the plant's impact at the end of a step.
+
+    x_minus: the support leg's pre-impact state, x_start: the step's initial state (the reset
+    (40) uses its rates). Section V on: reset (IK (34)-(35), QP (41)) with the nominal model;
+    off: IK of the plant's lump position from the plan's theta* and the plan's qc-. Returns
+    (error message or None, impact result; None when the touchdown itself failed).
+    """
+    if reset_on:
+        r = swing_reset(
+            p_nominal, x_minus, plan.step_time, plan, K, spec, x_step_start=x_start, bounded=bounded
+        )
+        if not r.status.startswith("ok"):
+            return f"reset failed ({r.status})", None
+        theta_c, qc_minus = r.theta_c, r.qc_minus
+    else:
+        theta_c, _, ok = inverse_kinematics(
+            p_nominal,
+            com_position(p_plant, x_minus[:4]),
+            plan.best.x0[:4],
+            spec.reset.ik_damping,
+            spec.reset.ik_tol,
+            spec.reset.ik_max_iter,
+        )
+        if not ok:
+            return "swing-leg IK failed", None
+        qc_minus = plan.best.qc_minus
+    bounds = spec.bounds if bounded else None
+    imp = col.solve_impact(
+        p_plant, x_minus, qc_minus, col.ImpactOptions(theta_c, None, spec.collision, bounds)
+    )
+    if not imp.status.startswith("ok") or not np.all(np.isfinite(imp.x_plus)):
+        return f"impact failed ({imp.status})", imp
+    return None, imp
