@@ -174,3 +174,16 @@ def test_floquet_cli_bad_ball_walker_options_are_one_line_errors(argv, capsys):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("ballwalk: error:") and "\n" not in err
+
+
+def test_complex_multipliers_are_json_ready():
+    """A map with a complex pair: to_dict() (with the extra spectra) is strict JSON."""
+    import json
+
+    from ballwalk_sim.jsonio import dumps
+
+    R = np.array([[0.5, -0.4], [0.4, 0.5]])  # multipliers 0.5 +- 0.4j
+    res = floquet(lambda x: R @ x, [0.1, 0.0], delta=1e-4)
+    assert np.allclose(np.sort_complex(res.multipliers), [0.5 - 0.4j, 0.5 + 0.4j])
+    d = json.loads(dumps(res.to_dict()))
+    assert sorted(d["multipliers_half_delta"]["imag"]) == pytest.approx([-0.4, 0.4])

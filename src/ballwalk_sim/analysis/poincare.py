@@ -57,8 +57,21 @@ class FloquetResult:
             "multipliers_abs": np.abs(mult),
             "spectral_radius": self.spectral_radius,
             "fd_error": self.fd_error,
-            **self.extra,
+            **_split_complex(self.extra),
         }
+
+
+def _split_complex(obj):
+    """JSON-ready copy: complex arrays and numbers become {"real": ..., "imag": ...}."""
+    if isinstance(obj, dict):
+        return {k: _split_complex(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_split_complex(v) for v in obj]
+    if isinstance(obj, np.ndarray) and np.iscomplexobj(obj):
+        return {"real": obj.real.copy(), "imag": obj.imag.copy()}
+    if isinstance(obj, complex | np.complexfloating):
+        return {"real": float(obj.real), "imag": float(obj.imag)}
+    return obj
 
 
 def _as_many(step_map: Map, many: bool) -> Map:
