@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Ball walker (Zheng & Yamane): one MuJoCo rollout, saved as a run folder, rendered to mp4.
 
-    python scripts/rollout_ball_walker.py [--speed 0.2] [--steps 20] [--swing contact]
+    python scripts/rollout_ball_walker.py [--speed 0.2] [--steps 20] [--swing kinematic|contact]
         [--noise 0.2] [--param m2=70 --param I2=15] [--no-reset] [--out runs/ball_walker]
 
 Re-render the saved run later without simulating: ``ballwalk render runs/ball_walker``.
@@ -23,16 +23,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speed", type=float, default=0.2, help="planned rolling speed (rad/s)")
     ap.add_argument("--steps", type=int, default=20)
-    ap.add_argument("--swing", choices=("kinematic", "contact"), default=None)
+    ap.add_argument("--swing", choices=("kinematic", "contact"), default="kinematic")
     ap.add_argument("--noise", type=float, default=0.0, help="ankle-torque noise sigma (N m)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-reset", action="store_true", help="Section V swing-leg reset off")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--out", type=Path, default=Path("runs/ball_walker"))
     args = ap.parse_args()
-    options = {"speed": args.speed, "reset": not args.no_reset}
-    if args.swing:
-        options["swing"] = args.swing
+    # the kinematic swing walks the paper-literal plan, the contact swing needs the bounded one
+    options = {
+        "speed": args.speed,
+        "reset": not args.no_reset,
+        "swing": args.swing,
+        "bounded": args.swing == "contact",
+    }
     scenario = Scenario(
         walker="ball-walker",
         steps=args.steps,

@@ -257,6 +257,18 @@ def _num(v: Any, fmt: str = ".4g") -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
+def _rollout_bounded(args: argparse.Namespace) -> bool:
+    """Which plan `rollout ball-walker` walks: --unbounded / --bounded if given; otherwise the
+    bounded-qc- plan for the linear model and the contact swing (a real swing leg must produce
+    its qc-) and the paper-literal plan for the kinematic swing, whose impact comes from the
+    collision model (measured: every bounded plan rolls off the toe in step 0 in MuJoCo)."""
+    if args.unbounded and args.bounded:
+        raise BallwalkError("--bounded and --unbounded exclude each other")
+    if args.unbounded or args.bounded:
+        return bool(args.bounded)
+    return bool(args.linear or args.swing == "contact")
+
+
 def _rollout_cli(args: argparse.Namespace) -> int:
     from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
 
@@ -267,7 +279,7 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         step_time=args.step_time,
         linear=bool(args.linear),
         reset=not args.no_reset,
-        bounded=not args.unbounded,
+        bounded=_rollout_bounded(args),
         swing=None if args.linear else args.swing,
         starts=args.starts,
     )
@@ -315,7 +327,16 @@ def register_cli(commands) -> None:
         help="walk the paper-literal (unbounded qc-) plan, unbounded (41) too",
     )
     ro.add_argument(
-        "--swing", choices=("kinematic", "contact"), default="contact", help="MuJoCo swing-leg mode"
+        "--bounded",
+        action="store_true",
+        help="walk the bounded-qc- plan (default for --linear and --swing contact)",
+    )
+    ro.add_argument(
+        "--swing",
+        choices=("kinematic", "contact"),
+        default="kinematic",
+        help="MuJoCo swing-leg mode: kinematic (massless leg, impact from the collision model; "
+        "the default: the contact mode does not walk yet, see README) or contact",
     )
     ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
     ro.set_defaults(handler=_rollout_cli)
