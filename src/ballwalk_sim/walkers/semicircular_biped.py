@@ -254,16 +254,11 @@ def stability_table(
     show_progress: bool = True,
 ):
     """Rows and extras over a T_set grid (plant overrides only reach the MuJoCo plant)."""
-    from ballwalk_sim.cli_common import progress
+    from ballwalk_sim.analysis.step_map import tset_grid
 
-    nominal = load(None, model)
-    plant = load(overrides, model) if overrides else None
-    rows, extras = [], []
-    for t in progress(tsets, desc="T_set", disable=not show_progress or None):
-        r, e = stability_row(nominal, float(t), with_mujoco, plant, controller)
-        rows.append(r)
-        extras.append(e)
-    return rows, extras
+    return tset_grid(
+        load, stability_row, tsets, with_mujoco, overrides, model, controller, show_progress
+    )
 
 
 def gait_summary(p, numeric: bool = True, tol: float = 1e-3, mu: float | None = None) -> dict:
