@@ -106,6 +106,36 @@ def test_contact_nominal_walks_100_steps():
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(
+    strict=False,
+    reason=(
+        "measured: plan_model = nonlinear finds no exact gait (continuation of the bounded "
+        "linear optima onto the rigid nonlinear model stalls at E = 1.87e-4, an impulse-free "
+        "touchdown with the sole's toe active; blending linear -> nonlinear, the exact family "
+        "ends between 6% and 12.5% of the way): the run is NO_GAIT. Its on-sole stationary "
+        "point walked anyway (contact, reset off) rolls off the toe in MuJoCo at t = 0.106 s "
+        "(theta1 max 0.302 vs 0.29 planned on the nonlinear model; toe 0.30)"
+    ),
+)
+def test_contact_nonlinear_plan_walks_100_steps():
+    """The issue's contact-mode target with the plan cyclic on the nonlinear model."""
+    r = bw.run_mujoco(bw.case_scenario(NOMINAL, "contact", True, 100, plan_model="nonlinear"))
+    assert r.summary["plan_model"] == "nonlinear"
+    assert r.status == OK, r.message
+    assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
+
+
+def test_linear_plan_model_predicts_with_phi_T():
+    """The default plan model is the paper's: the stance end state is Phi(T) x."""
+    sc = bw.case_scenario(NOMINAL, "kinematic", True, 1, bounded=False)
+    opts = bw.RunOptions.from_scenario(sc)
+    assert opts.plan_model == "linear"
+    th = bw.theory_for(sc, bw.plant_for(sc), opts)
+    x = np.linspace(-0.1, 0.1, 8)
+    assert np.array_equal(th.end_state(x), th.phi_T @ x)
+
+
+@pytest.mark.slow
 def test_noise_runs_are_bit_reproducible():
     a = bw.case_scenario(bw.CASES[1], "kinematic", True, 2, seed=3, bounded=False)
     r1, r2 = bw.run_mujoco(a), bw.run_mujoco(a)
@@ -131,6 +161,7 @@ def test_quintic_meets_its_end_conditions():
     [
         ({"swing": "flying"}, 5, "--swing"),
         ({"step_time": -1.0}, 5, "step time"),
+        ({"plan_model": "quadratic"}, 5, "--plan-model"),
         ({}, 0, "--steps"),
     ],
 )

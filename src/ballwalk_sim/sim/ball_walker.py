@@ -58,6 +58,7 @@ from ballwalk_sim.sim.scenario import Scenario
 WALKER = "ball-walker"
 STATE_NAMES = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
 SWING_MODES = ("kinematic", "contact")
+PLAN_MODELS = ("linear", "nonlinear")
 
 MASSLESS_MASS = 1e-5  # kg, kinematic swing foot
 MASSLESS_INERTIA = 1e-7  # kg m^2
@@ -96,6 +97,11 @@ class RunOptions:
     # True with an unbounded plan = the paper-literal x0 reached by bounded swing velocities
     reset_bounded: bool | None = None
     control_period: float | None = None  # s (None: the controller spec's walk.control_period)
+    # model the plan (33) is cyclic on, and that predicts the stance end state for the swing
+    # leg: "linear" (the paper's Phi(T)) or "nonlinear" (the rigid nonlinear single-support
+    # model under the same LQR, theory nonlinear_gait, continued from the linear optima).
+    # The Section V reset (reset on) still predicts with the linear model either way.
+    plan_model: str = "linear"
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -113,6 +119,11 @@ class RunOptions:
             raise BallwalkError(f"--steps must be >= 1, got {s.steps}")
         if s.noise_sigma < 0:
             raise BallwalkError(f"--noise must be >= 0, got {s.noise_sigma}")
+        plan_model = str(o.get("plan_model", "linear"))
+        if plan_model not in PLAN_MODELS:
+            raise BallwalkError(
+                f"--plan-model must be one of {', '.join(PLAN_MODELS)}, got '{plan_model}'"
+            )
         speed, step_time = float(o.get("speed", 0.2)), float(o.get("step_time", 0.5))
         if not step_time > 0:
             raise BallwalkError(f"step time must be positive, got {step_time}")
@@ -126,6 +137,7 @@ class RunOptions:
             starts=None if o.get("starts") is None else int(o["starts"]),
             control_period=None if o.get("control_period") is None else float(o["control_period"]),
             bounded=bool(o.get("bounded", True)),
+            plan_model=plan_model,
             steps=int(s.steps),
             noise_sigma=float(s.noise_sigma),
             seed=int(s.seed),
@@ -358,6 +370,18 @@ class Theory:
     x0: np.ndarray  # the plan's initial state (best exact optimum)
     qc_minus: np.ndarray  # its pre-impact swing velocity
     phi_T: np.ndarray  # Phi(T) of the nominal closed loop
+    plan_model: str = "linear"  # "linear" | "nonlinear" (RunOptions.plan_model)
+    step_time: float = 0.5  # s
+    period: float = 1e-3  # s, control period of the nonlinear prediction (zero-order hold)
+
+    def end_state(self, x: np.ndarray) -> np.ndarray:
+        """The stance leg's predicted state one step time T after x, by the plan's model:
+        Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x)."""
+        if self.plan_model == "linear":
+            return self.phi_T @ x
+        from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
+
+        return step_flow(self.p_nom, self.K, x, self.step_time, self.period, deriv=False).xf
 
 
 class BallWalkerRun:
@@ -445,7 +469,7 @@ class BallWalkerRun:
     def _nominal_touchdown_joints(self, x_start: np.ndarray) -> np.ndarray:
         """Swing joints (hip, slide, ankle) at the planned touchdown (plan x0 on the predicted
         end state of this step): only shapes the massless leg's path in kinematic mode."""
-        xf = self.th.phi_T @ x_start
+        xf = self.th.end_state(x_start)
         b_f = float(np.sum(xf[:3]))
         psi = b_f - self.hip_lock
         x0 = self.th.x0
@@ -470,8 +494,9 @@ class BallWalkerRun:
 
     def _previous_foot_joints(self, x0: np.ndarray) -> np.ndarray:
         """Swing joints at a step start in the planned gait: the old leg at the planned
-        pre-impact state Phi(T) x0 (the cyclic gait puts both legs' lump at one point)."""
-        xf = self.th.phi_T @ x0
+        pre-impact state (Phi(T) x0, or the nonlinear step with plan_model nonlinear; the
+        cyclic gait puts both legs' lump at one point)."""
+        xf = self.th.end_state(x0)
         L = self.lay.legs[1 - self.stance]
         return np.array(
             [
@@ -531,7 +556,9 @@ class BallWalkerRun:
                 "error": f"reset failed: {rr.status}",
             }
         status, wall = "off", 0.0
-        if abs(T - t_in_step) > 1e-12:
+        if abs(t_in_step) < 1e-12:
+            x_sf = th.end_state(np.asarray(x_now, float))
+        elif abs(T - t_in_step) > 1e-12:
             lm_A = self._lm_AB
             x_sf = closed_loop_transition(lm_A[0], lm_A[1], th.K, T - t_in_step) @ x_now
         else:
@@ -634,9 +661,10 @@ class BallWalkerRun:
 
     def plan_swing(self, x_start: np.ndarray) -> dict[str, Any]:
         """Once per step (contact mode): predict the stance end state x_sf = Phi(T) x_start
-        with the nominal closed loop, run the reset (or take the plan's qc-) and plan the
-        servo's path to that touchdown pose and velocity at the step time."""
-        x_sf = self.th.phi_T @ x_start
+        (or the nonlinear step, plan_model nonlinear) with the nominal closed loop, run the
+        reset (or take the plan's qc-) and plan the servo's path to that touchdown pose and
+        velocity at the step time."""
+        x_sf = self.th.end_state(x_start)
         sp = self.swing_plan(x_start, 0.0, x_start)
         if sp["error"] is not None:
             return sp
@@ -920,7 +948,7 @@ class BallWalkerRun:
             x_minus = self.obs.leg_state(self.d, stance)
             c1, phi1 = self.cylinder_state()
             roll_stance = phi1 - phi0
-            predicted_roll = float((th.phi_T @ x_start)[0] - x_start[0])
+            predicted_roll = float(th.end_state(x_start)[0] - x_start[0])
             self.roll_bias.append(roll_stance - predicted_roll)
             mon = self.monitor
             rec: dict[str, Any] = {
@@ -929,7 +957,7 @@ class BallWalkerRun:
                 "time": float(self.d.time),
                 "x0": x_start,
                 "x_minus": x_minus,
-                "roll_linear_prediction": predicted_roll,
+                f"roll_{th.plan_model}_prediction": predicted_roll,
                 "theta1_min": mon.theta1_min,
                 "theta1_max": mon.theta1_max,
                 "contact_min": mon.contact_min if math.isfinite(mon.contact_min) else None,
@@ -1013,6 +1041,7 @@ class BallWalkerRun:
             "speed_correction": opts.speed_correction,
             "reset_bounded": opts.reset_bounded,
             "bounded": opts.bounded,
+            "plan_model": opts.plan_model,
             "speed_target": opts.speed,
             "step_time": opts.step_time,
             "noise_sigma": opts.noise_sigma,
@@ -1162,10 +1191,17 @@ def theory_for(scenario: Scenario, plant: Plant, opts: RunOptions) -> Theory:
     lm = linear_model(p_nom)
     phi_T = closed_loop_transition(lm.A, lm.B, K, opts.step_time)
     plan = plan_for(p_nom, cspec, opts.speed, opts.step_time, opts.bounded, opts.starts)
+    if opts.plan_model == "nonlinear" and plan.best is not None:
+        from ballwalk_sim.theory.ball_walker.nonlinear_gait import get_nonlinear_plan
+
+        plan = get_nonlinear_plan(p_nom, cspec, plan)
     best = plan.best
     x0 = None if best is None else np.asarray(best.x0, float)
     qc = None if best is None else np.asarray(best.qc_minus, float)
-    return Theory(p_nom, p_plant, cspec, K, plan, x0, qc, phi_T)
+    period = float(opts.control_period or cspec.walk.control_period)
+    return Theory(
+        p_nom, p_plant, cspec, K, plan, x0, qc, phi_T, opts.plan_model, opts.step_time, period
+    )
 
 
 def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
@@ -1176,7 +1212,8 @@ def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
     theory = theory_for(scenario, plant, opts)
     if theory.x0 is None:
         msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
-        return RolloutResult(WALKER, NO_GAIT, msg, [], {"sim": "mujoco", "swing": opts.swing})
+        summary = {"sim": "mujoco", "swing": opts.swing, "plan_model": opts.plan_model}
+        return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
     if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
         raise BallwalkError(
             "--swing contact needs the bounded plan (the unbounded optimum's swing velocity "

@@ -244,18 +244,30 @@ class GaitProblem:
         return out + zb
 
     # -- scoring ----------------------------------------------------------------------------
+    def end_state(self, x0: np.ndarray) -> np.ndarray:
+        """The support leg's pre-impact state after one step from x0 (linear: Phi(T) x0)."""
+        return self.Phi @ x0
+
+    def theta1_path(self, x0: np.ndarray) -> np.ndarray:
+        """theta1 over the step on the fine grid that (31) is checked on (rad)."""
+        return self.theta1_fine @ x0
+
+    def speed_residual(self, x0: np.ndarray) -> float:
+        """(32): roll per step minus speed T (rad)."""
+        return float(self.a_speed @ x0 - self.speed * self.T)
+
     def e_com(self, x0: np.ndarray) -> float:
-        dp = com_position(self.p, (self.Phi @ x0)[:4]) - com_position(self.p, x0[:4])
+        dp = com_position(self.p, self.end_state(x0)[:4]) - com_position(self.p, x0[:4])
         return 0.5 * self.spec.gait.w_p * float(dp @ dp)
 
     def score(
         self, x0: np.ndarray, nlp_cost: float = np.nan, nlp_status: str = "", start: int = -1
     ) -> Optimum:
         """Re-score x0 with the hard inner QP (29) and classify it."""
-        xf = self.Phi @ x0
+        xf = self.end_state(x0)
         sysm = col.collision_system(self.p, x0[:4], xf, self.spec.collision.beta)
         status, z, pieces = col.fit_qp(self.p, sysm, x0[4:], self.spec.collision, self.bounds_spec)
-        th1 = self.theta1_fine @ x0
+        th1 = self.theta1_path(x0)
         lo1, hi1 = self.p.theta1_limits
         tol = 1e-9
         feas = bool(
@@ -263,7 +275,7 @@ class GaitProblem:
             and np.all(x0 <= self.hi + tol)
             and th1.min() >= lo1 - tol
             and th1.max() <= hi1 + tol
-            and abs(self.a_speed @ x0 - self.speed * self.T) < 1e-8
+            and abs(self.speed_residual(x0)) < 1e-8
         )
         active: list[str] = []
         names = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
@@ -315,7 +327,7 @@ class GaitProblem:
 
     # -- one start --------------------------------------------------------------------------
     def initial_z(self, x0: np.ndarray) -> np.ndarray:
-        xf = self.Phi @ x0
+        xf = self.end_state(x0)
         sysm = col.collision_system(self.p, x0[:4], xf, self.spec.collision.beta)
         _status, z, _ = col.fit_qp(self.p, sysm, x0[4:], self.spec.collision, self.bounds_spec)
         if z is None:

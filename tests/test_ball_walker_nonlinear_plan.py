@@ -1,0 +1,133 @@
+"""Cyclic gait (33) on the rigid nonlinear single-support model (plan_model = "nonlinear")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from ballwalk_sim.plant import load_plant
+from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.theory.ball_walker import collision as col
+from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
+from ballwalk_sim.theory.ball_walker.lqr import design_lqr
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import rhs_batch, step_flow
+from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
+    NonlinearGaitProblem,
+    get_nonlinear_plan,
+)
+from ballwalk_sim.theory.ball_walker.params import PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
+
+X0 = np.array([-0.03, 0.01, 0.02, 0.005, 0.08, -0.02, 0.05, -0.01])
+
+
+@pytest.fixture(scope="module")
+def model():
+    p = BallWalkerParams.from_model(load_plant("ball_walker.xml", PARAMETERS, {}).model)
+    spec = load_controller_spec()
+    return p, spec, design_lqr(p, spec)
+
+
+def test_batched_rhs_is_the_nonlinear_model(model):
+    p, _, _ = model
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(6, 8)) * 0.5
+    U = rng.normal(size=(6, 2)) * 20.0
+    batch = rhs_batch(p, X, U)
+    for x, u, xd in zip(X, U, batch):
+        ref = nonlinear_rhs(p, x, u)
+        assert np.max(np.abs(xd - ref)) < 1e-8 * max(1.0, np.max(np.abs(ref)))
+
+
+def test_step_flow_jacobian_is_the_finite_difference_one(model):
+    p, _, K = model
+    f = step_flow(p, K, X0, 0.5, 1e-3)
+    h = 1e-6
+    for k in (1, 5):
+        e = np.zeros(8)
+        e[k] = h
+        fp = step_flow(p, K, X0 + e, 0.5, 1e-3, deriv=False)
+        fm = step_flow(p, K, X0 - e, 0.5, 1e-3, deriv=False)
+        np.testing.assert_allclose(f.dxf[:, k], (fp.xf - fm.xf) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(f.dtheta1[:, k], (fp.theta1 - fm.theta1) / (2 * h), atol=1e-6)
+
+
+def _adaptive_step(p, K, x0, T=0.5, period=1e-3):
+    """The same zero-order-hold LQR step by DOP853 on dynamics.nonlinear_rhs (reference)."""
+    x = np.array(x0, float)
+    for _ in range(round(T / period)):
+        u = -K @ x
+        x = solve_ivp(
+            lambda t, y, u=u: nonlinear_rhs(p, y, u),
+            (0.0, period),
+            x,
+            method="DOP853",
+            rtol=1e-11,
+            atol=1e-13,
+        ).y[:, -1]
+    return x
+
+
+@pytest.mark.slow
+def test_step_flow_matches_an_adaptive_integrator(model):
+    p, _, K = model
+    f = step_flow(p, K, X0, 0.5, 1e-3, deriv=False)
+    assert np.max(np.abs(f.xf - _adaptive_step(p, K, X0))) < 1e-6
+
+
+@pytest.fixture(scope="module")
+def nonlinear_plan(model):
+    p, spec, _ = model
+    linear = bw.plan_for(p, spec, 0.2, 0.5, True)
+    return linear, get_nonlinear_plan(p, spec, linear)
+
+
+@pytest.mark.slow
+def test_bounded_linear_optima_continue_to_an_impulse_free_non_cyclic_point(model, nonlinear_plan):
+    """The finding: from the bounded linear plan's exact optima, (33) on the nonlinear model
+    (same cones, qc-/impulse bounds, box and sole) stalls at E ~ 1.9e-4 (not an exact gait):
+    a touchdown with all four impulses zero, the sole's toe limit (31) and the theta1 box
+    active. The linear optima themselves leave the sole on the nonlinear model."""
+    p, spec, _ = model
+    linear, plan = nonlinear_plan
+    prob = NonlinearGaitProblem(p, spec, 0.2, 0.5, True)
+    lin_best = linear.best.x0
+    assert prob.theta1_path(lin_best).max() > p.theta1_limits[1]
+    costs = [o.cost for o in plan.optima]
+    best = min(plan.optima, key=lambda o: o.cost)
+    print(
+        f"nonlinear continuation: E = {costs}; x0 {np.round(best.x0, 4)}; qc- "
+        f"{np.round(best.qc_minus, 4)}; active {best.active}"
+    )
+    assert plan.best is None and "no exact cyclic gait" in plan.message
+    assert 1e-5 < best.cost < 1e-3
+    assert "sole toe (31)" in best.active
+    assert max(np.max(np.abs(v)) for v in best.impulses.values()) < 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=False,
+    reason=(
+        "measured: no exact gait on the nonlinear model; from the bounded linear optima the "
+        "continuation stalls at E = 1.87e-4 (T = 0.5 s, paper box), 1.62e-4 (theta1 box = "
+        "sole), 1.34e-4 (sole box, x0 rates +-3 rad/s), 9.0e-5 (T = 0.4 s): always the "
+        "impulse-free touchdown with the sole's toe (31) and the theta1dot box active"
+    ),
+)
+def test_nonlinear_plan_is_cyclic_on_the_nonlinear_model(model, nonlinear_plan):
+    p, spec, K = model
+    _, plan = nonlinear_plan
+    assert plan.best is not None, plan.message
+    x0 = plan.best.x0
+    xf = _adaptive_step(p, K, x0)
+    prob = NonlinearGaitProblem(p, spec, 0.2, 0.5, True)
+    sysm = col.collision_system(p, x0[:4], xf, spec.collision.beta)
+    status, z, _ = col.fit_qp(p, sysm, x0[4:], spec.collision, spec.bounds)
+    r = prob.P @ z - x0[4:]
+    assert status.startswith("ok")
+    assert prob.e_com(x0) + 0.5 * float(r @ r) < 1e-8
+    lo, hi = p.theta1_limits
+    th1 = prob.theta1_path(x0)
+    assert lo <= th1.min() and th1.max() <= hi
