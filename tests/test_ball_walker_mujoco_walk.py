@@ -109,12 +109,13 @@ def test_contact_nominal_walks_100_steps():
 @pytest.mark.xfail(
     strict=False,
     reason=(
-        "measured: plan_model = nonlinear finds no exact gait (continuation of the bounded "
-        "linear optima onto the rigid nonlinear model stalls at E = 1.87e-4, an impulse-free "
-        "touchdown with the sole's toe active; blending linear -> nonlinear, the exact family "
-        "ends between 6% and 12.5% of the way): the run is NO_GAIT. Its on-sole stationary "
-        "point walked anyway (contact, reset off) rolls off the toe in MuJoCo at t = 0.106 s "
-        "(theta1 max 0.302 vs 0.29 planned on the nonlinear model; toe 0.30)"
+        "measured: plan_model = nonlinear finds no exact gait, so the run is NO_GAIT: "
+        "continuing the bounded linear optima onto the rigid nonlinear model (blend linear -> "
+        "nonlinear), the exact family ends at 6-12% of the blend (paper box), at 69-75% with "
+        "the x0 box widened (theta1 to the sole, rates +-6 rad/s) where both sole limits are "
+        "active. An on-sole non-exact point (E = 1.9e-4, theta1 max 0.29 on the nonlinear "
+        "model) walked anyway (contact, reset off) rolls off the toe in MuJoCo at t = 0.106 s "
+        "(theta1 max 0.302; toe 0.30): ~0.01 rad of swing-leg/soft-contact error on top"
     ),
 )
 def test_contact_nonlinear_plan_walks_100_steps():

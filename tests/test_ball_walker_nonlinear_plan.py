@@ -84,36 +84,37 @@ def nonlinear_plan(model):
 
 
 @pytest.mark.slow
-def test_bounded_linear_optima_continue_to_an_impulse_free_non_cyclic_point(model, nonlinear_plan):
-    """The finding: from the bounded linear plan's exact optima, (33) on the nonlinear model
-    (same cones, qc-/impulse bounds, box and sole) stalls at E ~ 1.9e-4 (not an exact gait):
-    a touchdown with all four impulses zero, the sole's toe limit (31) and the theta1 box
-    active. The linear optima themselves leave the sole on the nonlinear model."""
+def test_bounded_linear_optima_do_not_continue_to_an_exact_nonlinear_gait(model, nonlinear_plan):
+    """The finding: (33) on the nonlinear model (same cones, qc-/impulse bounds, box, sole),
+    continued from the bounded linear plan's exact optima by blending the step linear ->
+    nonlinear, keeps an exact gait only for a small part of the blend; at the nonlinear model
+    it stalls above the exact threshold with the sole's toe limit (31) active. The linear
+    optimum itself leaves the sole on the nonlinear model."""
     p, spec, _ = model
     linear, plan = nonlinear_plan
     prob = NonlinearGaitProblem(p, spec, 0.2, 0.5, True)
-    lin_best = linear.best.x0
-    assert prob.theta1_path(lin_best).max() > p.theta1_limits[1]
-    costs = [o.cost for o in plan.optima]
+    assert prob.theta1_path(linear.best.x0).max() > p.theta1_limits[1]
     best = min(plan.optima, key=lambda o: o.cost)
     print(
-        f"nonlinear continuation: E = {costs}; x0 {np.round(best.x0, 4)}; qc- "
-        f"{np.round(best.qc_minus, 4)}; active {best.active}"
+        f"{plan.message}; E = {[o.cost for o in plan.optima]}; blend reached "
+        f"{plan.stats['homotopy_s_exact']}; x0 {np.round(best.x0, 4)}; active {best.active}"
     )
     assert plan.best is None and "no exact cyclic gait" in plan.message
-    assert 1e-5 < best.cost < 1e-3
+    assert best.cost > 1e3 * spec.gait.exact_tol
+    assert max(plan.stats["homotopy_s_exact"]) < 0.25
     assert "sole toe (31)" in best.active
-    assert max(np.max(np.abs(v)) for v in best.impulses.values()) < 1e-6
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=False,
     reason=(
-        "measured: no exact gait on the nonlinear model; from the bounded linear optima the "
-        "continuation stalls at E = 1.87e-4 (T = 0.5 s, paper box), 1.62e-4 (theta1 box = "
-        "sole), 1.34e-4 (sole box, x0 rates +-3 rad/s), 9.0e-5 (T = 0.4 s): always the "
-        "impulse-free touchdown with the sole's toe (31) and the theta1dot box active"
+        "measured: no exact gait on the nonlinear model with this sole. Blending the step "
+        "linear -> nonlinear from the bounded linear optima, the exact family ends at blend "
+        "s in (0.0625, 0.125) with the paper box (then E = 1.9e-4 at s = 1), in (0.5, 0.625) "
+        "with the theta1 box = sole and x0 rates +-3 rad/s, in (0.6875, 0.75) with rates "
+        "+-6 rad/s, where both sole limits (31) are active: the nonlinear step needs more sole "
+        "than l_h + l_t = 0.25 m at these bounded-qc- gaits"
     ),
 )
 def test_nonlinear_plan_is_cyclic_on_the_nonlinear_model(model, nonlinear_plan):
@@ -131,3 +132,17 @@ def test_nonlinear_plan_is_cyclic_on_the_nonlinear_model(model, nonlinear_plan):
     lo, hi = p.theta1_limits
     th1 = prob.theta1_path(x0)
     assert lo <= th1.min() and th1.max() <= hi
+
+
+@pytest.mark.slow
+def test_blend_zero_is_the_linear_problem(model, nonlinear_plan):
+    """At blend s = 0 the nonlinear problem is the linear (33): the linear plan's exact
+    optimum scores exact there, and not on the nonlinear model (s = 1)."""
+    p, spec, _ = model
+    linear, _ = nonlinear_plan
+    x = linear.best.x0
+    prob = NonlinearGaitProblem(p, spec, 0.2, 0.5, True, blend=0.0)
+    assert prob.score(x).exact
+    np.testing.assert_allclose(prob.end_state(x), prob.Phi @ x, atol=1e-14)
+    prob.set_blend(1.0)
+    assert not prob.score(x).exact

@@ -8,8 +8,11 @@ nominal K, zero-order hold at the control period, as the MuJoCo loop applies it)
 linear Phi(t) x0. (31) is imposed at every control instant. Exact x0-derivatives of the flow by
 complex steps; the Gauss-Newton/SQP solver of ``gait`` is reused unchanged.
 
-Starts: the exact optima of the bounded linear plan (a continuation from the linear model),
-then random starts from the same box if none of those converges.
+Starts and continuation: the lowest-energy exact optimum of the bounded linear plan, carried
+onto the nonlinear model by a homotopy in the step model ((1 - s) linear + s nonlinear, s from
+0 to 1, ``continue_to_nonlinear``); the plan records the largest s with an exact gait.
+Optional deviation from the paper's x0 box (``rate_box``, and box "sole"), labelled in the
+plan's stats. The energy of an optimum stays the linear torque Gramian's x0^T W x0 (ranking).
 """
 
 from __future__ import annotations
@@ -25,7 +28,6 @@ from ballwalk_sim.theory.ball_walker.gait import (
     GaitPlan,
     GaitProblem,
     Optimum,
-    _random_starts,
     plan_statistics,
 )
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
@@ -68,6 +70,12 @@ class NonlinearGaitProblem(GaitProblem):
                 for k in range(n + 1)
             ]
         )
+
+    def set_blend(self, s: float) -> None:
+        """Homotopy parameter s in [0, 1] (1 = the nonlinear model); clears the caches."""
+        self.blend = float(s)
+        self._flow_key = None
+        self._cache_key = None
 
     # -- the nonlinear step -----------------------------------------------------------------
     def flow(self, x0: np.ndarray, deriv: bool = False) -> StepFlow:
@@ -185,36 +193,69 @@ class NonlinearGaitProblem(GaitProblem):
         return np.clip(np.asarray(x, float), self.lo, self.hi)
 
 
+HOMOTOPY_DS = 0.25  # first blend step of the linear -> nonlinear continuation
+HOMOTOPY_DS_MIN = 0.05  # the continuation stops when the blend step falls below this
+
+
+def continue_to_nonlinear(
+    problem: NonlinearGaitProblem, x_linear: np.ndarray, start: int = -1
+) -> tuple[Optimum, float]:
+    """Homotopy from an exact linear optimum to the nonlinear model: the step is blended,
+    (1 - s) Phi(T) x0 + s F(x0) (theta1 path likewise), s raised from 0 to 1, each solve
+    started from the last exact gait; a failed step is halved down to HOMOTOPY_DS_MIN.
+
+    Returns the optimum at s = 1 (exact, or the non-exact point reached from the last exact
+    gait) and s_exact, the largest blend with an exact gait (1.0 when the continuation made
+    it; 0.0 when none beyond the linear start)."""
+    x, s, ds = np.asarray(x_linear, float), 0.0, HOMOTOPY_DS
+    while s < 1.0 and ds >= HOMOTOPY_DS_MIN:
+        problem.set_blend(min(1.0, s + ds))
+        o = problem.solve_from(x, start)
+        if o.exact:
+            s, x = problem.blend, o.x0
+        else:
+            ds *= 0.5
+    problem.set_blend(1.0)
+    return problem.solve_from(x, start), s
+
+
 def plan_gait_nonlinear(
     p: BallWalkerParams,
     spec: BallWalkerSpec,
     speed: float,
     step_time: float,
     starts_x0: list[np.ndarray],
-    random_starts: int = 0,
-    seed: int = 0,
     bounded: bool = True,
     box: str = "auto",
+    rate_box: float | None = None,
 ) -> GaitPlan:
-    """Solve (33) on the nonlinear model from the given starts (then ``random_starts`` seeded
-    random draws from the box if none converged to an exact gait). Single process."""
+    """Solve (33) on the nonlinear model by continuation (``continue_to_nonlinear``) from each
+    given exact linear optimum. Single process. stats: plan_model, box, rate_box and the
+    largest blend with an exact gait per start (homotopy_s_exact)."""
     t0 = time.perf_counter()
-    problem = NonlinearGaitProblem(p, spec, float(speed), float(step_time), bounded, box)
-    optima: list[Optimum] = [problem.solve_from(x, i) for i, x in enumerate(starts_x0)]
-    if random_starts and not any(o.exact for o in optima):
-        xs = _random_starts(problem.lo, problem.hi, int(random_starts), int(seed))
-        optima += [problem.solve_from(x, len(starts_x0) + i) for i, x in enumerate(xs)]
+    problem = NonlinearGaitProblem(
+        p, spec, float(speed), float(step_time), bounded, box, rate_box=rate_box
+    )
+    runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
+    optima: list[Optimum] = [o for o, _ in runs]
     exact = [o for o in optima if o.exact]
     best = min(exact, key=lambda o: o.energy) if exact else None
-    stats = {**plan_statistics(optima), "plan_model": "nonlinear"}
+    stats = {
+        **plan_statistics(optima),
+        "plan_model": "nonlinear",
+        "box": box,
+        "rate_box": rate_box,
+        "homotopy_s_exact": [s for _, s in runs],
+    }
     best_cost = min((o.cost for o in optima), default=np.inf)
     msg = (
         ""
         if exact
         else (
             f"no exact cyclic gait (E < {spec.gait.exact_tol:g}) on the nonlinear model at "
-            f"speed {speed} rad/s, T = {step_time} s from {len(optima)} starts "
-            f"(lowest E = {best_cost:.3g})"
+            f"speed {speed} rad/s, T = {step_time} s from {len(optima)} starts (lowest E = "
+            f"{best_cost:.3g}; exact gaits end at blend s = "
+            f"{max(stats['homotopy_s_exact'], default=0.0):.3g} of linear -> nonlinear)"
         )
     )
     return GaitPlan(
@@ -232,14 +273,19 @@ def plan_gait_nonlinear(
     )
 
 
-LINEAR_STARTS = 2  # distinct exact optima of the bounded linear plan used as starts
+LINEAR_STARTS = 1  # distinct exact optima of the linear plan used as starts
+LINEAR_RANDOM_STARTS = 40  # random starts of the linear problem with a widened box
 
 
 def linear_plan_starts(linear_plan: GaitPlan, n: int = LINEAR_STARTS) -> list[np.ndarray]:
     """The ``n`` lowest-energy distinct exact optima of a linear plan (starts of the
     continuation onto the nonlinear model)."""
+    return _lowest_distinct([o for o in linear_plan.optima if o.exact], n)
+
+
+def _lowest_distinct(optima: list[Optimum], n: int) -> list[np.ndarray]:
     out: list[np.ndarray] = []
-    for o in sorted((o for o in linear_plan.optima if o.exact), key=lambda o: o.energy):
+    for o in sorted(optima, key=lambda o: o.energy):
         if not any(np.max(np.abs(o.x0 - x)) < 1e-4 for x in out):
             out.append(np.asarray(o.x0, float))
         if len(out) == n:
@@ -247,35 +293,60 @@ def linear_plan_starts(linear_plan: GaitPlan, n: int = LINEAR_STARTS) -> list[np
     return out
 
 
+def linear_starts_widened(
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+    speed: float,
+    step_time: float,
+    bounded: bool,
+    box: str,
+    rate_box: float,
+    n: int = LINEAR_STARTS,
+    seed: int = 0,
+) -> list[np.ndarray]:
+    """Exact optima of the LINEAR (33) with the x0 rate box widened to +-rate_box (rad/s)
+    (seeded random starts, single process): the starts for a widened nonlinear plan."""
+    from ballwalk_sim.theory.ball_walker.gait import _random_starts
+
+    lin = GaitProblem(p, spec, float(speed), float(step_time), bounded, box)
+    lin.lo[4:7], lin.hi[4:7] = -float(rate_box), float(rate_box)
+    xs = _random_starts(lin.lo, lin.hi, LINEAR_RANDOM_STARTS, seed)
+    optima = [lin.solve_from(x, i) for i, x in enumerate(xs)]
+    return _lowest_distinct([o for o in optima if o.exact], n)
+
+
 def get_nonlinear_plan(
     p: BallWalkerParams,
     spec: BallWalkerSpec,
     linear_plan: GaitPlan,
-    random_starts: int = 0,
-    seed: int = 0,
+    box: str = "auto",
+    rate_box: float | None = None,
 ) -> GaitPlan:
-    """The nonlinear-model plan continued from ``linear_plan`` (same speed, T, bounds), from
-    the plan cache (memory and disk, as ``plan_cache``) or computed (single process)."""
+    """The nonlinear-model plan continued from linear optima (same speed, T, bounds): from
+    ``linear_plan`` (paper box) or, with ``rate_box``, from the linear problem with that rate
+    box; from the plan cache (memory and disk, as ``plan_cache``) or computed."""
     import hashlib
     import os
     import pickle
 
     from ballwalk_sim.theory.ball_walker import plan_cache as pc
 
-    starts = linear_plan_starts(linear_plan)
+    sp, T, bd = linear_plan.speed, linear_plan.step_time, linear_plan.bounded
     text = repr(
         (
             pc.CACHE_VERSION,
-            "nonlinear-1",
+            "nonlinear-2",
             SUBSTEPS,
+            HOMOTOPY_DS,
+            HOMOTOPY_DS_MIN,
             p.key(),
             repr(spec),
-            linear_plan.speed,
-            linear_plan.step_time,
-            linear_plan.bounded,
-            [tuple(np.round(x, 12)) for x in starts],
-            int(random_starts),
-            int(seed),
+            sp,
+            T,
+            bd,
+            box,
+            rate_box,
+            [tuple(np.round(x, 12)) for x in linear_plan_starts(linear_plan)],
         )
     )
     key = "nl-" + hashlib.sha256(text.encode()).hexdigest()[:20]
@@ -291,16 +362,12 @@ def get_nonlinear_plan(
             return plan
         except Exception:  # a corrupt or stale cache file is recomputed
             pass
-    plan = plan_gait_nonlinear(
-        p,
-        spec,
-        linear_plan.speed,
-        linear_plan.step_time,
-        starts,
-        random_starts,
-        seed,
-        linear_plan.bounded,
-    )
+    if rate_box is None and box == "auto":
+        starts = linear_plan_starts(linear_plan)
+    else:
+        rb = np.pi / 2 if rate_box is None else rate_box
+        starts = linear_starts_widened(p, spec, sp, T, bd, box, rb)
+    plan = plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box)
     pc._MEMORY[key] = plan
     if path is not None:
         try:
