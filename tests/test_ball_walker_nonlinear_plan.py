@@ -146,3 +146,36 @@ def test_blend_zero_is_the_linear_problem(model, nonlinear_plan):
     np.testing.assert_allclose(prob.end_state(x), prob.Phi @ x, atol=1e-14)
     prob.set_blend(1.0)
     assert not prob.score(x).exact
+
+
+@pytest.mark.slow
+def test_a_longer_sole_admits_an_exact_nonlinear_gait(model):
+    """What would fix it (a diagnostic, not the paper's walker): with the sole lengthened to
+    l_h = 0.15, l_t = 0.20 m (theta1 in [-0.3, 0.4]), the theta1 box = sole and the x0 rates
+    widened to +-6 rad/s, the continuation reaches the nonlinear model with an exact gait,
+    cyclic on the nonlinear model (checked by DOP853: E < 1e-8) with the sole kept. Measured:
+    an impulse-free touchdown using both sole limits, qc- within 4 rad/s."""
+    import dataclasses
+
+    from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
+        continue_to_nonlinear,
+        linear_starts_widened,
+    )
+
+    p0, spec, K = model
+    p = dataclasses.replace(p0, l_heel=0.15, l_toe=0.20)
+    starts = linear_starts_widened(p, spec, 0.2, 0.5, True, "sole", 6.0, n=1)
+    prob = NonlinearGaitProblem(p, spec, 0.2, 0.5, True, "sole", rate_box=6.0)
+    o, s = continue_to_nonlinear(prob, starts[0])
+    print(f"s {s}; E {o.cost:.3g}; x0 {np.round(o.x0, 4)}; qc- {np.round(o.qc_minus, 4)}")
+    assert s == 1.0 and o.exact
+    xf = _adaptive_step(p, K, o.x0)
+    sysm = col.collision_system(p, o.x0[:4], xf, spec.collision.beta)
+    status, z, _ = col.fit_qp(p, sysm, o.x0[4:], spec.collision, spec.bounds)
+    r = prob.P @ z - o.x0[4:]
+    assert status.startswith("ok")
+    assert prob.e_com(o.x0) + 0.5 * float(r @ r) < 1e-8
+    lo, hi = p.theta1_limits
+    th1 = prob.theta1_path(o.x0)
+    assert lo <= th1.min() and th1.max() <= hi
+    assert np.max(np.abs(o.qc_minus)) < 6.0
