@@ -107,6 +107,14 @@ def _options(scenario: Scenario) -> dict[str, Any]:
         "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
         "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
     }
+    try:  # every option of the MuJoCo run (sim.ball_walker.RunOptions) is a scenario option
+        from dataclasses import fields
+
+        from ballwalk_sim.sim.ball_walker import RunOptions
+
+        known |= {f.name for f in fields(RunOptions)}
+    except ImportError:  # pragma: no cover - MuJoCo missing: linear-model options only
+        pass
     unknown = set(o) - known
     if unknown:
         raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
@@ -281,6 +289,7 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         reset=not args.no_reset,
         bounded=_rollout_bounded(args),
         swing=None if args.linear else args.swing,
+        plan_model=None if args.linear or args.plan_model == "linear" else args.plan_model,
         starts=args.starts,
     )
     t0 = time.perf_counter()
@@ -337,6 +346,13 @@ def register_cli(commands) -> None:
         default="kinematic",
         help="MuJoCo swing-leg mode: kinematic (massless leg, impact from the collision model; "
         "the default: the contact mode does not walk yet, see README) or contact",
+    )
+    ro.add_argument(
+        "--plan-model",
+        choices=("linear", "nonlinear"),
+        default="linear",
+        help="MuJoCo: gait (33) on the linear model (the paper) or on the rigid nonlinear "
+        "single-support model (measured: no exact gait on the paper's sole)",
     )
     ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
     ro.set_defaults(handler=_rollout_cli)
