@@ -195,6 +195,17 @@ def test_gait_statistics_bounded(plans) -> None:
         assert (PHI @ o.x0)[0] - o.x0[0] == pytest.approx(0.1, abs=1e-8)
 
 
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=False,
+    reason="measured -0.41 to -0.78 (seed 0, 100 starts): the bounded exact optima (14-15 "
+    "starts) sit on only 2-3 distinct minima, so the correlation ranks 2-3 gaits, and the "
+    "lowest-energy one is not the one with the smallest |theta0 + theta1|",
+)
+def test_gait_bounded_energy_ordering_paper_claim(plans) -> None:
+    assert plans[True].stats["spearman_abs_theta01_energy"] > 0.5  # as the paper claims
+
+
 def test_infeasible_speed_gives_a_message_not_an_exception() -> None:
     plan = plan_gait(P, 20.0, 0.5, 4, 0, 1, True, SPEC)
     assert plan.best is None and plan.fraction_exact == 0.0
