@@ -171,12 +171,16 @@ class WheelSim:
         has_torso = self.has_torso
         front_arr = [np.array([feet[(j - 1) % n]]) for j in range(n)]
         counter = 0
+        # hot-loop locals: MjData array views (each d.<array> access builds a new view) and
+        # bound functions
+        qvel, qacc = d.qvel, d.qacc
+        step1, step2, act, isfinite = mujoco.mj_step1, mujoco.mj_step2, ctrl.act, math.isfinite
         while True:
-            mujoco.mj_step1(m, d)
+            step1(m, d)
             counter += 1
             # -- failures -------------------------------------------------------------------
             # (sim/batch.py mirrors this loop bit for bit: keep the two in step)
-            if not math.isfinite(d.qvel[wheel_dof]):
+            if not isfinite(qvel[wheel_dof]):
                 status, message = DIVERGED, f"non-finite state at t = {d.time:.4f} s"
                 break
             if counter % 64 == 0:
@@ -260,16 +264,16 @@ class WheelSim:
                 ):
                     break
             # -- control and integration ----------------------------------------------------
-            ctrl.act(m, d)
+            act(m, d)
             if has_torso and ctrl.last_error > max_track:
                 max_track = ctrl.last_error
             if push_left:
                 d.xfrc_applied[hub, 0] = push.impulse / dt
-            mujoco.mj_step2(m, d)
+            step2(m, d)
             if push_left:
                 d.xfrc_applied[hub, 0] = 0.0
                 push_left = 0
-            prev_acc = float(d.qacc[wheel_dof])
+            prev_acc = float(qacc[wheel_dof])
             if trace is not None:
                 trace.maybe_record(d.time, d.qpos, len(records))
         summary = summarize(records)
