@@ -713,17 +713,30 @@ def plan_gait(
     else:
         _init_worker(problem)
         optima = [_solve_index(j) for j in jobs]
+    no_gait = (
+        f"no exact cyclic gait (E < {spec.gait.exact_tol:g}) found at speed {speed} rad/s, "
+        f"T = {step_time} s{' with the qc-/impulse bounds' if bounded else ''}"
+    )
+    return assemble_plan(
+        optima, plan_statistics(optima), no_gait, t0, speed, step_time, bounded, p, spec
+    )
+
+
+def assemble_plan(
+    optima: list[Optimum],
+    stats: dict[str, Any],
+    no_gait_message: str,
+    t0: float,
+    speed: float,
+    step_time: float,
+    bounded: bool,
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+) -> GaitPlan:
+    """The GaitPlan of a set of optima: best = the lowest-energy exact one; the message is
+    ``no_gait_message`` when none is exact; wall time since ``t0`` (perf_counter, s)."""
     exact = [o for o in optima if o.exact]
     best = min(exact, key=lambda o: o.energy) if exact else None
-    stats = plan_statistics(optima)
-    msg = (
-        ""
-        if exact
-        else (
-            f"no exact cyclic gait (E < {spec.gait.exact_tol:g}) found at speed {speed} rad/s, "
-            f"T = {step_time} s{' with the qc-/impulse bounds' if bounded else ''}"
-        )
-    )
     return GaitPlan(
         optima,
         best,
@@ -735,5 +748,5 @@ def plan_gait(
         p,
         spec,
         stats,
-        msg,
+        "" if exact else no_gait_message,
     )

@@ -28,6 +28,7 @@ from ballwalk_sim.theory.ball_walker.gait import (
     GaitPlan,
     GaitProblem,
     Optimum,
+    assemble_plan,
     plan_statistics,
 )
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
@@ -238,8 +239,6 @@ def plan_gait_nonlinear(
     )
     runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
     optima: list[Optimum] = [o for o, _ in runs]
-    exact = [o for o in optima if o.exact]
-    best = min(exact, key=lambda o: o.energy) if exact else None
     stats = {
         **plan_statistics(optima),
         "plan_model": "nonlinear",
@@ -248,29 +247,13 @@ def plan_gait_nonlinear(
         "homotopy_s_exact": [s for _, s in runs],
     }
     best_cost = min((o.cost for o in optima), default=np.inf)
-    msg = (
-        ""
-        if exact
-        else (
-            f"no exact cyclic gait (E < {spec.gait.exact_tol:g}) on the nonlinear model at "
-            f"speed {speed} rad/s, T = {step_time} s from {len(optima)} starts (lowest E = "
-            f"{best_cost:.3g}; exact gaits end at blend s = "
-            f"{max(stats['homotopy_s_exact'], default=0.0):.3g} of linear -> nonlinear)"
-        )
+    no_gait = (
+        f"no exact cyclic gait (E < {spec.gait.exact_tol:g}) on the nonlinear model at "
+        f"speed {speed} rad/s, T = {step_time} s from {len(optima)} starts (lowest E = "
+        f"{best_cost:.3g}; exact gaits end at blend s = "
+        f"{max(stats['homotopy_s_exact'], default=0.0):.3g} of linear -> nonlinear)"
     )
-    return GaitPlan(
-        optima,
-        best,
-        len(exact) / max(len(optima), 1),
-        time.perf_counter() - t0,
-        float(step_time),
-        float(speed),
-        bounded,
-        p,
-        spec,
-        stats,
-        msg,
-    )
+    return assemble_plan(optima, stats, no_gait, t0, speed, step_time, bounded, p, spec)
 
 
 LINEAR_STARTS = 1  # distinct exact optima of the linear plan used as starts
@@ -326,8 +309,6 @@ def get_nonlinear_plan(
     ``linear_plan`` (paper box) or, with ``rate_box``, from the linear problem with that rate
     box; from the plan cache (memory and disk, as ``plan_cache``) or computed."""
     import hashlib
-    import os
-    import pickle
 
     from ballwalk_sim.theory.ball_walker import plan_cache as pc
 
@@ -350,32 +331,13 @@ def get_nonlinear_plan(
         )
     )
     key = "nl-" + hashlib.sha256(text.encode()).hexdigest()[:20]
-    if key in pc._MEMORY:
-        return pc._MEMORY[key]
-    folder = pc._cache_dir()
-    path = folder / f"{key}.pkl" if folder else None
-    if path is not None and path.is_file():
-        try:
-            with open(path, "rb") as fh:
-                plan = pickle.load(fh)
-            pc._MEMORY[key] = plan
-            return plan
-        except Exception:  # a corrupt or stale cache file is recomputed
-            pass
-    if rate_box is None and box == "auto":
-        starts = linear_plan_starts(linear_plan)
-    else:
-        rb = np.pi / 2 if rate_box is None else rate_box
-        starts = linear_starts_widened(p, spec, sp, T, bd, box, rb)
-    plan = plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box)
-    pc._MEMORY[key] = plan
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".tmp{os.getpid()}")
-            with open(tmp, "wb") as fh:
-                pickle.dump(plan, fh)
-            os.replace(tmp, path)
-        except OSError:
-            pass
-    return plan
+
+    def compute() -> GaitPlan:
+        if rate_box is None and box == "auto":
+            starts = linear_plan_starts(linear_plan)
+        else:
+            rb = np.pi / 2 if rate_box is None else rate_box
+            starts = linear_starts_widened(p, spec, sp, T, bd, box, rb)
+        return plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box)
+
+    return pc.cached(key, compute)

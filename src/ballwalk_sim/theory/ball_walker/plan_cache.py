@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+from collections.abc import Callable
 from pathlib import Path
 
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
@@ -69,6 +70,15 @@ def get_plan(
     """The plan for these inputs: from memory, from disk, or computed (and stored)."""
     spec = spec or BallWalkerSpec()
     key = plan_key(p, spec, speed, step_time, bounded, starts, seed, box)
+    workers = workers or max(1, min(os.cpu_count() or 1, 4))
+    return cached(
+        key, lambda: plan_gait(p, speed, step_time, starts, seed, workers, bounded, spec, box)
+    )
+
+
+def cached(key: str, compute: Callable[[], GaitPlan]) -> GaitPlan:
+    """The plan stored under ``key`` (memory, then disk), else ``compute()``, stored in both
+    (the disk file written atomically: temp file + rename; a corrupt file is recomputed)."""
     if key in _MEMORY:
         return _MEMORY[key]
     folder = _cache_dir()
@@ -81,8 +91,7 @@ def get_plan(
             return plan
         except Exception:  # a corrupt or stale cache file is recomputed
             pass
-    workers = workers or max(1, min(os.cpu_count() or 1, 4))
-    plan = plan_gait(p, speed, step_time, starts, seed, workers, bounded, spec, box)
+    plan = compute()
     _MEMORY[key] = plan
     if path is not None:
         try:
