@@ -28,11 +28,11 @@ from ballwalk_sim.theory.ball_walker.lqr import (
     design_lqr,
     torque_gramian,
 )
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import H_CS, complex_step_points
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
 IMPULSE_SCALE = 100.0  # N s per NLP unit (variables are scaled for SLSQP)
-H_CS = 1e-20  # complex step
 
 
 @dataclass
@@ -147,6 +147,15 @@ class GaitProblem:
         self._cache: dict[str, Any] = {}
 
     # -- collision pieces and their x0-derivatives ------------------------------------------
+    def _step_points(self, x0: np.ndarray, deriv: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Start states X (x0, and with deriv also x0 + i h e_k) and their end-of-step states
+        XF (linear model: Phi(T) X); the nonlinear problem overrides this."""
+        if deriv:
+            X = complex_step_points(x0)
+        else:
+            X = x0[None, :]
+        return X, X @ self.Phi.T
+
     def _pieces(self, x0: np.ndarray, deriv: bool = False) -> dict[str, Any]:
         """Q, b, C, d at x0 and (deriv) their x0-derivatives by complex steps, in one batched
         build of the collision model (batch of 9: x0 and x0 + i h e_k)."""
@@ -154,11 +163,7 @@ class GaitProblem:
         if key == self._cache_key and (not deriv or "dQ" in self._cache):
             return self._cache
         coll = self.spec.collision
-        if deriv:
-            X = x0[None, :] + 1j * H_CS * np.vstack([np.zeros(8), np.eye(8)])
-        else:
-            X = x0[None, :]
-        XF = X @ self.Phi.T
+        X, XF = self._step_points(x0, deriv)
         sysm = col.collision_system(self.p, X[:, :4], XF, coll.beta)
         C, d, names = col.inequality_rows(sysm, coll, self.bounds_spec, include_box=False)
         out = {

@@ -24,6 +24,16 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 H_CS = 1e-20  # complex step
 
 
+def complex_step_points(x: np.ndarray, tangents: np.ndarray | None = None) -> np.ndarray:
+    """Batch of complex-step evaluation points (n+1, m): x itself, then x + i H_CS t_k for each
+    row t_k of ``tangents`` (default: the unit vectors, n = m). A function f analytic in x
+    evaluated on the batch gives f(x) in row 0 and the directional derivatives
+    imag(f(row k)) / H_CS, exact to rounding."""
+    x = np.asarray(x)
+    t = np.eye(x.shape[-1]) if tangents is None else tangents
+    return x[None, :] + 1j * H_CS * np.vstack([np.zeros(x.shape[-1]), t])
+
+
 def rhs_batch(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     """xdot of the nonlinear single-support model, batched: x (..., 8), u (..., 2).
 
@@ -130,7 +140,7 @@ def step_flow(
     """F(x0) and (deriv) dF/dx0 by complex steps (one batched integration of 9 states)."""
     x0 = np.asarray(x0, float)
     if deriv:
-        X = x0[None, :] + 1j * H_CS * np.vstack([np.zeros(8), np.eye(8)])
+        X = complex_step_points(x0)
     else:
         X = x0[None, :]
     xf, traj = flow_batch(p, K, X, T, period, substeps)

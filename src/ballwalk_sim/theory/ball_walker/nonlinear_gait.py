@@ -21,10 +21,8 @@ import time
 
 import numpy as np
 
-from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.gait import (
-    H_CS,
     GaitPlan,
     GaitProblem,
     Optimum,
@@ -32,7 +30,7 @@ from ballwalk_sim.theory.ball_walker.gait import (
     plan_statistics,
 )
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
-from ballwalk_sim.theory.ball_walker.nonlinear_flow import StepFlow, step_flow
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import StepFlow, complex_step_points, step_flow
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
@@ -109,33 +107,13 @@ class NonlinearGaitProblem(GaitProblem):
         return float(self.flow(x0).xf[0] - x0[0] - self.speed * self.T)
 
     # -- NLP pieces (overrides of the linear ones) ------------------------------------------
-    def _pieces(self, x0: np.ndarray, deriv: bool = False) -> dict:
-        key = x0.tobytes()
-        if key == self._cache_key and (not deriv or "dQ" in self._cache):
-            return self._cache
-        coll = self.spec.collision
+    def _step_points(self, x0: np.ndarray, deriv: bool) -> tuple[np.ndarray, np.ndarray]:
+        """End-of-step states from the nonlinear step; their x0-derivatives (exact, from the
+        flow's Jacobian) enter as the complex-step directions of the collision build."""
         f = self.flow(x0, deriv)
-        if deriv:
-            X = x0[None, :] + 1j * H_CS * np.vstack([np.zeros(8), np.eye(8)])
-            XF = f.xf[None, :] + 1j * H_CS * np.vstack([np.zeros(8), f.dxf.T])
-        else:
-            X, XF = x0[None, :], f.xf[None, :]
-        sysm = col.collision_system(self.p, X[:, :4], XF, coll.beta)
-        C, d, names = col.inequality_rows(sysm, coll, self.bounds_spec, include_box=False)
-        out = {
-            "Q": np.real(sysm.Q[0]),
-            "b": np.real(sysm.b[0]),
-            "C": np.real(C[0]),
-            "d": np.real(d[0]),
-            "names": names,
-        }
-        if deriv:
-            out["dQ"] = np.imag(sysm.Q[1:]) / H_CS
-            out["db"] = np.imag(sysm.b[1:]) / H_CS
-            out["dC"] = np.imag(C[1:]) / H_CS
-            out["dd"] = np.imag(d[1:]) / H_CS
-        self._cache, self._cache_key = out, key
-        return out
+        if not deriv:
+            return x0[None, :], f.xf[None, :]
+        return complex_step_points(x0), complex_step_points(f.xf, f.dxf.T)
 
     def residual(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x0, z = v[:8], self.D * v[8:]
