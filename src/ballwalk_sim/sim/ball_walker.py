@@ -957,7 +957,7 @@ class BallWalkerRun:
                 "time": float(self.d.time),
                 "x0": x_start,
                 "x_minus": x_minus,
-                f"roll_{th.plan_model}_prediction": predicted_roll,
+                "roll_prediction": predicted_roll,  # by the plan_model (summary)
                 "theta1_min": mon.theta1_min,
                 "theta1_max": mon.theta1_max,
                 "contact_min": mon.contact_min if math.isfinite(mon.contact_min) else None,

@@ -106,15 +106,8 @@ def _options(scenario: Scenario) -> dict[str, Any]:
         "control_period",
         "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
         "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
+        "plan_model",  # MuJoCo: the model the plan is cyclic on ("linear" | "nonlinear")
     }
-    try:  # every option of the MuJoCo run (sim.ball_walker.RunOptions) is a scenario option
-        from dataclasses import fields
-
-        from ballwalk_sim.sim.ball_walker import RunOptions
-
-        known |= {f.name for f in fields(RunOptions)}
-    except ImportError:  # pragma: no cover - MuJoCo missing: linear-model options only
-        pass
     unknown = set(o) - known
     if unknown:
         raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
