@@ -22,6 +22,11 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ballwalk_sim.theory.ball_walker import collision as col
+from ballwalk_sim.theory.ball_walker.contact_forces import (
+    RealizabilityLimits,
+    contact_forces,
+    force_report,
+)
 from ballwalk_sim.theory.ball_walker.dynamics import com_position, jacobians, linear_model
 from ballwalk_sim.theory.ball_walker.lqr import (
     closed_loop_transition,
@@ -33,6 +38,7 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
 IMPULSE_SCALE = 100.0  # N s per NLP unit (variables are scaled for SLSQP)
+FORCE_SCREEN = 400.0  # N: realizability rows above this are left out of one Gauss-Newton QP
 
 
 @dataclass
@@ -145,6 +151,18 @@ class GaitProblem:
         self.bounds_spec = spec.bounds if bounded else None
         self._cache_key: bytes | None = None
         self._cache: dict[str, Any] = {}
+        # single-support realizability at the control instants k period, k = 0..n
+        self.period = float(spec.walk.control_period)
+        n = round(T / self.period)
+        self.Phi_k = np.stack(
+            [closed_loop_transition(lm.A, lm.B, self.K, k * self.period) for k in range(n + 1)]
+        )
+        self.realizable = bool(spec.gait.realizable)
+        self.limits = RealizabilityLimits(
+            spec.gait.normal_force_min, spec.collision.mu, spec.gait.friction_use
+        )
+        self._force_key: bytes | None = None
+        self._force_val: tuple[np.ndarray, np.ndarray | None] | None = None
 
     # -- collision pieces and their x0-derivatives ------------------------------------------
     def _step_points(self, x0: np.ndarray, deriv: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -185,6 +203,59 @@ class GaitProblem:
         J = jacobians(self.p, theta)
         return com_position(self.p, theta), J["M"] - J["c"]
 
+    # -- single-support realizability -------------------------------------------------------
+    def force_path(self, x0: np.ndarray, deriv: bool = False) -> tuple[np.ndarray, Any]:
+        """Contact forces [N1, T1, N0, T0] (n+1, 4) at the control instants of the step from
+        x0 (the linear plan's states Phi(k period) x0, u = -K x, the rigid model's forces,
+        ``contact_forces``) and (deriv) their x0-derivatives (n+1, 4, 8), else None."""
+        X = complex_step_points(x0) if deriv else x0[None, :]
+        traj = np.einsum("kij,bj->kbi", self.Phi_k, X)
+        F = contact_forces(self.p, traj, -(traj @ self.K.T))
+        return self._split(F, deriv)
+
+    @staticmethod
+    def _split(F: np.ndarray, deriv: bool) -> tuple[np.ndarray, Any]:
+        """Value and complex-step derivative of a batch (n+1, 1 or 9, 4) of forces."""
+        val = np.real(F[:, 0])
+        if not deriv:
+            return val, None
+        return val, np.swapaxes(np.imag(F[:, 1:]) / H_CS, 1, 2)
+
+    def force_rows(self, x0: np.ndarray, deriv: bool = False) -> tuple[np.ndarray, Any]:
+        """Realizability rows g >= 0 ((n+1) 6,) and (deriv) dg/dx0 ((n+1) 6, 8); empty when
+        realizability is off (problem (33) as written)."""
+        if not self.realizable:
+            return np.zeros(0), np.zeros((0, 8))
+        key = x0.tobytes()
+        cached = self._force_val
+        if key != self._force_key or cached is None or (deriv and cached[1] is None):
+            F, dF = self.force_path(x0, deriv)
+            g = self.limits.rows(F).ravel()
+            dg = None
+            if deriv:  # the rows are affine in the forces
+                zero = self.limits.rows(np.zeros(4))
+                dg = np.moveaxis(self.limits.rows(np.moveaxis(dF, 2, 1)), 1, 2) - zero[:, None]
+                dg = dg.reshape(-1, 8)
+            cached = (g, dg)
+            self._force_val, self._force_key = cached, key
+        return cached
+
+    def realizability(self, x0: np.ndarray) -> dict[str, Any]:
+        """Minimum normal forces, worst friction ratios and largest commands over the step."""
+        F, _ = self.force_path(np.asarray(x0, float))
+        xs = self.step_states(np.asarray(x0, float))
+        return {
+            **force_report(F, -(xs @ self.K.T)),
+            "constraints": self.realizable,
+            "normal_force_min": self.limits.normal_min,
+            "friction_use": self.limits.friction_use,
+            "mu": self.limits.mu,
+        }
+
+    def step_states(self, x0: np.ndarray) -> np.ndarray:
+        """States at the control instants of the step (n+1, 8) (linear: Phi(k period) x0)."""
+        return self.Phi_k @ x0
+
     # -- NLP functions ----------------------------------------------------------------------
     def objective(self, v: np.ndarray) -> tuple[float, np.ndarray]:
         x0, z = v[:8], self.D * v[8:]
@@ -220,20 +291,14 @@ class GaitProblem:
         x0, z = v[:8], self.D * v[8:]
         pc = self._pieces(x0)
         th1 = self.theta1_rows @ x0
-        return np.concatenate([pc["C"] @ z - pc["d"], th1 - self.t1_lo, self.t1_hi - th1])
+        g = self.force_rows(x0)[0]
+        return np.concatenate([pc["C"] @ z - pc["d"], g, th1 - self.t1_lo, self.t1_hi - th1])
 
     def ineq_jac(self, v: np.ndarray) -> np.ndarray:
         x0, z = v[:8], self.D * v[8:]
         pc = self._pieces(x0, deriv=True)
-        nc = pc["C"].shape[0]
-        ng = self.theta1_rows.shape[0]
-        J = np.zeros((nc + 2 * ng, 34))
-        if nc:
-            J[:nc, :8] = (pc["dC"] @ z - pc["dd"]).T
-            J[:nc, 8:] = pc["C"] * self.D
-        J[nc : nc + ng, :8] = self.theta1_rows
-        J[nc + ng :, :8] = -self.theta1_rows
-        return J
+        dg = self.force_rows(x0, deriv=True)[1]
+        return _ineq_jacobian(pc, z, self.D, dg, self.theta1_rows)
 
     def var_bounds(self) -> list[tuple[float | None, float | None]]:
         out: list[tuple[float | None, float | None]] = list(zip(self.lo, self.hi))
@@ -275,12 +340,14 @@ class GaitProblem:
         th1 = self.theta1_path(x0)
         lo1, hi1 = self.p.theta1_limits
         tol = 1e-9
+        forces_ok = bool(np.min(self.force_rows(x0)[0], initial=0.0) >= -1e-6)
         feas = bool(
             np.all(x0 >= self.lo - tol)
             and np.all(x0 <= self.hi + tol)
             and th1.min() >= lo1 - tol
             and th1.max() <= hi1 + tol
             and abs(self.speed_residual(x0)) < 1e-8
+            and forces_ok
         )
         active: list[str] = []
         names = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
@@ -293,6 +360,10 @@ class GaitProblem:
             active.append("sole heel (31)")
         if th1.max() >= self.t1_hi - 1e-6:
             active.append("sole toe (31)")
+        if not forces_ok:
+            active.append("realizability violated")
+        elif self.realizable and np.min(self.force_rows(x0)[0]) < 1e-6:
+            active.append("realizability")
         if z is None:
             nan2 = np.full(2, np.nan)
             return Optimum(
@@ -382,6 +453,8 @@ class GaitProblem:
         hi = np.array([b[1] if b[1] is not None else 1e20 for b in self._vb])
         rho, mu_merit = 1e-8, 1e3
         nc = self._pieces(v[:8])["C"].shape[0]
+        nf = 1 if self.realizable else 0  # one shared l-inf slack for the realizability rows
+        nfr = self.force_rows(v[:8])[0].shape[0]
 
         def merit(w: np.ndarray) -> float:
             r, _ = self.residual(w)
@@ -389,12 +462,22 @@ class GaitProblem:
 
         phi = merit(v)
         status = "max_iter"
-        n = 34 + nc
+        n = 34 + nc + nf
         active = None
+        keep_prev: np.ndarray | None = None
         for _ in range(max_iter):
             r, Jr = self.residual(v)
             h, Jh = self.eq(v), self.eq_jac(v)
             g, Jg = self.ineq(v), self.ineq_jac(v)
+            # realizability rows far from their limit are screened out of this QP (a step
+            # moves them far less than FORCE_SCREEN); the merit function keeps them all
+            keep = np.ones(len(g), bool)
+            keep[nc : nc + nfr] = g[nc : nc + nfr] < FORCE_SCREEN
+            if keep_prev is None or not np.array_equal(keep, keep_prev):
+                active = None
+            keep_prev = keep
+            g, Jg = g[keep], Jg[keep]
+            nfk = int(np.sum(keep[nc : nc + nfr]))
             if 0.5 * r @ r < 1e-22 and self._violation(v, False, 1e-12) < 1e-10:
                 status = "converged"
                 break
@@ -406,15 +489,17 @@ class GaitProblem:
             if dv is None:
                 H = np.zeros((n, n))
                 H[:34, :34] = Hx
-                H[34:, 34:] = 1e-10 * np.eye(nc)
-                q = np.concatenate([qx, np.full(nc, mu_merit)])
+                H[34:, 34:] = 1e-10 * np.eye(nc + nf)
+                q = np.concatenate([qx, np.full(nc + nf, mu_merit)])
                 A = np.zeros((len(h), n))
                 A[:, :34] = Jh
                 C = np.zeros((len(g), n))
                 C[:, :34] = Jg
-                C[:nc, 34:] = np.eye(nc)
-                lb = np.concatenate([blo, np.zeros(nc)])
-                ub = np.concatenate([bhi, np.full(nc, 1e20)])
+                C[:nc, 34 : 34 + nc] = np.eye(nc)
+                if nf:
+                    C[nc : nc + nfk, 34 + nc] = 1.0
+                lb = np.concatenate([blo, np.zeros(nc + nf)])
+                ub = np.concatenate([bhi, np.full(nc + nf, 1e20)])
                 res = proxsuite.proxqp.dense.solve(
                     H,
                     q,
@@ -589,6 +674,22 @@ class GaitProblem:
         return self.score(np.clip(x_opt, self.lo, self.hi), fun, msg, start)
 
 
+def _ineq_jacobian(
+    pc: dict[str, Any], z: np.ndarray, D: np.ndarray, dg: np.ndarray, dth1: np.ndarray
+) -> np.ndarray:
+    """Jacobian (rows, 34) of the inequalities [cones/approach (C z - d); realizability rows
+    (dg = their x0-derivatives); theta1 - lower (31); upper - theta1], dth1 = dtheta1/dx0."""
+    nc, nf, ng = pc["C"].shape[0], dg.shape[0], dth1.shape[0]
+    J = np.zeros((nc + nf + 2 * ng, 34))
+    if nc:
+        J[:nc, :8] = (pc["dC"] @ z - pc["dd"]).T
+        J[:nc, 8:] = pc["C"] * D
+    J[nc : nc + nf, :8] = dg
+    J[nc + nf : nc + nf + ng, :8] = dth1
+    J[nc + nf + ng :, :8] = -dth1
+    return J
+
+
 def _kkt_step(
     H: np.ndarray,
     q: np.ndarray,
@@ -722,9 +823,17 @@ def plan_gait(
         f"no exact cyclic gait (E < {spec.gait.exact_tol:g}) found at speed {speed} rad/s, "
         f"T = {step_time} s{' with the qc-/impulse bounds' if bounded else ''}"
     )
-    return assemble_plan(
+    plan = assemble_plan(
         optima, plan_statistics(optima), no_gait, t0, speed, step_time, bounded, p, spec
     )
+    return with_realizability(plan, problem)
+
+
+def with_realizability(plan: GaitPlan, problem: GaitProblem) -> GaitPlan:
+    """plan.stats['realizability']: the best optimum's minimum normal forces, worst friction
+    ratios and largest commands over its step on the plan's model (None without a gait)."""
+    plan.stats["realizability"] = None if plan.best is None else problem.realizability(plan.best.x0)
+    return plan
 
 
 def assemble_plan(

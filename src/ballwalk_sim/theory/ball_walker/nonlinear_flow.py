@@ -39,6 +39,13 @@ def rhs_batch(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndarray:
 
     M(theta) theta'' + C(theta, thetadot) + dV/dtheta = [0, 0, tau2, f + m2 g]; same model as
     ``dynamics.nonlinear_rhs`` (the velocity-product terms m J^T (Jdot thetadot) analytic)."""
+    return np.concatenate([x[..., 4:], accelerations(p, x, u)["qdd"]], -1)
+
+
+def accelerations(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
+    """Batched single-support accelerations: theta'' ('qdd', (..., 4)) and the world
+    accelerations (m/s^2, x forward, y up) of the ankle ('aA') and the lump mass ('aM')
+    (..., 2), a = J theta'' + Jdot thetadot; 'a' is the contact angle theta0 + theta1 (rad)."""
     t0, t1, t2, l = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
     w0, w1, w2, wl = x[..., 4], x[..., 5], x[..., 6], x[..., 7]
     r0, L = p.r0, p.L0 + l
@@ -54,7 +61,7 @@ def rhs_batch(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     Lcb, Lsb = L * cb, L * sb
     JM[..., 0, 0], JM[..., 0, 1], JM[..., 0, 2], JM[..., 0, 3] = a00 + Lcb, a01 + Lcb, Lcb, sb
     JM[..., 1, 0], JM[..., 1, 1], JM[..., 1, 2], JM[..., 1, 3] = a10 - Lsb, a11 - Lsb, -Lsb, cb
-    JA = np.zeros_like(JM[..., :2])
+    JA = np.zeros_like(JM)
     JA[..., 0, 0], JA[..., 0, 1], JA[..., 1, 0], JA[..., 1, 1] = a00, a01, a10, a11
     # velocity-product terms Jdot thetadot of the ankle and the lump
     ad2 = ad * ad
@@ -64,16 +71,16 @@ def rhs_batch(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     hA = np.stack([hA0, hA1], -1)
     hM = np.stack([hA0 + 2.0 * wl * bd * cb - Lsb * bd2, hA1 - 2.0 * wl * bd * sb - Lcb * bd2], -1)
     JAt, JMt = np.swapaxes(JA, -1, -2), np.swapaxes(JM, -1, -2)
-    M = p.m2 * (JMt @ JM) + _const_inertia(p)
-    M[..., :2, :2] += p.m1 * (JAt @ JA)
-    rhs = -p.m2 * (JMt @ hM[..., None])[..., 0]
-    rhs[..., :2] -= p.m1 * (JAt @ hA[..., None])[..., 0]
-    rhs[..., :2] -= p.g * p.m1 * JA[..., 1, :]  # gravity (the cylinder's height is fixed)
+    M = p.m2 * (JMt @ JM) + p.m1 * (JAt @ JA) + _const_inertia(p)
+    rhs = -p.m2 * (JMt @ hM[..., None])[..., 0] - p.m1 * (JAt @ hA[..., None])[..., 0]
+    rhs -= p.g * p.m1 * JA[..., 1, :]  # gravity (the cylinder's height is fixed)
     rhs -= p.g * p.m2 * JM[..., 1, :]
     rhs[..., 2] += u[..., 0]
     rhs[..., 3] += u[..., 1] + p.m2 * p.g
     qdd = np.linalg.solve(M, rhs[..., None])[..., 0]
-    return np.concatenate([x[..., 4:], qdd], -1)
+    aA = (JA @ qdd[..., None])[..., 0] + hA
+    aM = (JM @ qdd[..., None])[..., 0] + hM
+    return {"qdd": qdd, "aA": aA, "aM": aM, "a": a}
 
 
 def _const_inertia(p: BallWalkerParams) -> np.ndarray:
@@ -119,13 +126,16 @@ def flow_batch(
 @dataclass
 class StepFlow:
     """The nonlinear step from x0: end state xf = F(x0), its Jacobian dxf = dF/dx0 (8x8),
-    theta1 at every control instant (n+1,) and its Jacobian (n+1, 8)."""
+    theta1 at every control instant (n+1,) and its Jacobian (n+1, 8); traj: the states at the
+    control instants (n+1, batch, 8), complex with deriv (batch 9: x0, then the complex-step
+    directions e_k), else real with batch 1."""
 
     x0: np.ndarray
     xf: np.ndarray
     dxf: np.ndarray
     theta1: np.ndarray
     dtheta1: np.ndarray
+    traj: np.ndarray | None = None
 
 
 def step_flow(
@@ -151,4 +161,4 @@ def step_flow(
     else:
         dxf = np.full((8, 8), np.nan)
         dth1 = np.full((th1.shape[0], 8), np.nan)
-    return StepFlow(x0.copy(), np.real(xf[0]), dxf, np.real(th1[:, 0]), dth1)
+    return StepFlow(x0.copy(), np.real(xf[0]), dxf, np.real(th1[:, 0]), dth1, traj)

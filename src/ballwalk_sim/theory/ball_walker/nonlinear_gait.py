@@ -18,16 +18,20 @@ plan's stats. The energy of an optimum stays the linear torque Gramian's x0^T W 
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
+from ballwalk_sim.theory.ball_walker.contact_forces import contact_forces
 from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.gait import (
     GaitPlan,
     GaitProblem,
     Optimum,
+    _ineq_jacobian,
     assemble_plan,
     plan_statistics,
+    with_realizability,
 )
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import StepFlow, complex_step_points, step_flow
@@ -51,10 +55,13 @@ class NonlinearGaitProblem(GaitProblem):
         substeps: int = SUBSTEPS,
         rate_box: float | None = None,
         blend: float = 1.0,
+        sole_margin: float | None = None,
     ) -> None:
         super().__init__(p, spec, speed, T, bounded, box, "gn")
         if rate_box is not None:  # |theta0dot|, |theta1dot|, |theta2dot| <= rate_box (rad/s)
             self.lo[4:7], self.hi[4:7] = -float(rate_box), float(rate_box)
+        if sole_margin is not None:  # centre-of-pressure margin inside both sole limits (rad)
+            set_sole_margin(self, sole_margin)
         self.period = float(spec.walk.control_period)
         self.lm = linear_model(p)
         self.substeps = int(substeps)
@@ -75,6 +82,7 @@ class NonlinearGaitProblem(GaitProblem):
         self.blend = float(s)
         self._flow_key = None
         self._cache_key = None
+        self._force_key = None
 
     # -- the nonlinear step -----------------------------------------------------------------
     def flow(self, x0: np.ndarray, deriv: bool = False) -> StepFlow:
@@ -87,18 +95,30 @@ class NonlinearGaitProblem(GaitProblem):
         f = step_flow(self.p, self.K, x0, self.T, self.period, self.substeps, deriv)
         s = self.blend
         if s != 1.0:
+            X = f.traj[0]
             f = StepFlow(
                 f.x0,
                 (1 - s) * (self.Phi @ x0) + s * f.xf,
                 (1 - s) * self.Phi + s * f.dxf,
                 (1 - s) * (self._theta1_lin @ x0) + s * f.theta1,
                 (1 - s) * self._theta1_lin + s * f.dtheta1,
+                (1 - s) * np.einsum("kij,bj->kbi", self.Phi_k, X) + s * f.traj,
             )
         self._flow, self._flow_key = f, key
         return f
 
     def end_state(self, x0: np.ndarray) -> np.ndarray:
         return self.flow(x0).xf
+
+    def step_states(self, x0: np.ndarray) -> np.ndarray:
+        return np.real(self.flow(x0).traj[:, 0])
+
+    def force_path(self, x0: np.ndarray, deriv: bool = False) -> tuple[np.ndarray, Any]:
+        """The rigid model's contact forces along the (blended) nonlinear step's states at the
+        control instants, u = -K x (zero-order hold: the force just after each update)."""
+        traj = self.flow(np.asarray(x0, float), deriv).traj
+        F = contact_forces(self.p, traj, -(traj @ self.K.T))
+        return self._split(F, deriv)
 
     def theta1_path(self, x0: np.ndarray) -> np.ndarray:
         return self.flow(x0).theta1
@@ -151,20 +171,14 @@ class NonlinearGaitProblem(GaitProblem):
         x0, z = v[:8], self.D * v[8:]
         pc = self._pieces(x0)
         th1 = self.theta1_path(x0)
-        return np.concatenate([pc["C"] @ z - pc["d"], th1 - self.t1_lo, self.t1_hi - th1])
+        g = self.force_rows(x0)[0]
+        return np.concatenate([pc["C"] @ z - pc["d"], g, th1 - self.t1_lo, self.t1_hi - th1])
 
     def ineq_jac(self, v: np.ndarray) -> np.ndarray:
         x0, z = v[:8], self.D * v[8:]
         pc = self._pieces(x0, deriv=True)
         dth = self.flow(x0, deriv=True).dtheta1
-        nc, ng = pc["C"].shape[0], dth.shape[0]
-        J = np.zeros((nc + 2 * ng, 34))
-        if nc:
-            J[:nc, :8] = (pc["dC"] @ z - pc["dd"]).T
-            J[:nc, 8:] = pc["C"] * self.D
-        J[nc : nc + ng, :8] = dth
-        J[nc + ng :, :8] = -dth
-        return J
+        return _ineq_jacobian(pc, z, self.D, self.force_rows(x0, deriv=True)[1], dth)
 
     def project_start(self, x: np.ndarray) -> np.ndarray:
         """Starts are used as given (clipped to the box): the linear optima, or random draws
@@ -172,6 +186,16 @@ class NonlinearGaitProblem(GaitProblem):
         return np.clip(np.asarray(x, float), self.lo, self.hi)
 
 
+def set_sole_margin(problem: GaitProblem, margin: float) -> None:
+    """(31) tightened: the contact point's theta1 stays ``margin`` (rad) inside both sole
+    limits over the whole step."""
+    lo1, hi1 = problem.p.theta1_limits
+    if not 0.0 <= margin < 0.5 * (hi1 - lo1):
+        raise ValueError(f"sole margin must be in [0, {0.5 * (hi1 - lo1):.3g}) rad, got {margin}")
+    problem.t1_lo, problem.t1_hi = lo1 + float(margin), hi1 - float(margin)
+
+
+SOLE_MARGIN = 0.03  # rad, default --sole-margin of the nonlinear plan (MuJoCo adds ~0.01 rad)
 HOMOTOPY_DS = 0.25  # first blend step of the linear -> nonlinear continuation
 HOMOTOPY_DS_MIN = 0.05  # the continuation stops when the blend step falls below this
 
@@ -207,13 +231,22 @@ def plan_gait_nonlinear(
     bounded: bool = True,
     box: str = "auto",
     rate_box: float | None = None,
+    sole_margin: float = SOLE_MARGIN,
 ) -> GaitPlan:
     """Solve (33) on the nonlinear model by continuation (``continue_to_nonlinear``) from each
-    given exact linear optimum. Single process. stats: plan_model, box, rate_box and the
-    largest blend with an exact gait per start (homotopy_s_exact)."""
+    given exact linear optimum. Single process. stats: plan_model, box, rate_box, sole_margin,
+    the largest blend with an exact gait per start (homotopy_s_exact), the sole margin the
+    best gait achieves (sole_margin_achieved, rad) and its realizability."""
     t0 = time.perf_counter()
     problem = NonlinearGaitProblem(
-        p, spec, float(speed), float(step_time), bounded, box, rate_box=rate_box
+        p,
+        spec,
+        float(speed),
+        float(step_time),
+        bounded,
+        box,
+        rate_box=rate_box,
+        sole_margin=sole_margin,
     )
     runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
     optima: list[Optimum] = [o for o, _ in runs]
@@ -222,6 +255,7 @@ def plan_gait_nonlinear(
         "plan_model": "nonlinear",
         "box": box,
         "rate_box": rate_box,
+        "sole_margin": sole_margin,
         "homotopy_s_exact": [s for _, s in runs],
     }
     best_cost = min((o.cost for o in optima), default=np.inf)
@@ -231,7 +265,12 @@ def plan_gait_nonlinear(
         f"{best_cost:.3g}; exact gaits end at blend s = "
         f"{max(stats['homotopy_s_exact'], default=0.0):.3g} of linear -> nonlinear)"
     )
-    return assemble_plan(optima, stats, no_gait, t0, speed, step_time, bounded, p, spec)
+    plan = assemble_plan(optima, stats, no_gait, t0, speed, step_time, bounded, p, spec)
+    if plan.best is not None:
+        th1 = problem.theta1_path(plan.best.x0)
+        lo1, hi1 = p.theta1_limits
+        plan.stats["sole_margin_achieved"] = float(min(th1.min() - lo1, hi1 - th1.max()))
+    return with_realizability(plan, problem)
 
 
 LINEAR_STARTS = 1  # distinct exact optima of the linear plan used as starts
@@ -264,6 +303,7 @@ def linear_starts_widened(
     rate_box: float,
     n: int = LINEAR_STARTS,
     seed: int = 0,
+    sole_margin: float | None = None,
 ) -> list[np.ndarray]:
     """Exact optima of the LINEAR (33) with the x0 rate box widened to +-rate_box (rad/s)
     (seeded random starts, single process): the starts for a widened nonlinear plan."""
@@ -271,6 +311,8 @@ def linear_starts_widened(
 
     lin = GaitProblem(p, spec, float(speed), float(step_time), bounded, box)
     lin.lo[4:7], lin.hi[4:7] = -float(rate_box), float(rate_box)
+    if sole_margin is not None:
+        set_sole_margin(lin, sole_margin)
     xs = _random_starts(lin.lo, lin.hi, LINEAR_RANDOM_STARTS, seed)
     optima = [lin.solve_from(x, i) for i, x in enumerate(xs)]
     return _lowest_distinct([o for o in optima if o.exact], n)
@@ -282,6 +324,7 @@ def get_nonlinear_plan(
     linear_plan: GaitPlan,
     box: str = "auto",
     rate_box: float | None = None,
+    sole_margin: float = SOLE_MARGIN,
 ) -> GaitPlan:
     """The nonlinear-model plan continued from linear optima (same speed, T, bounds): from
     ``linear_plan`` (paper box) or, with ``rate_box``, from the linear problem with that rate
@@ -294,7 +337,8 @@ def get_nonlinear_plan(
     text = repr(
         (
             pc.CACHE_VERSION,
-            "nonlinear-2",
+            "nonlinear-3",
+            sole_margin,
             SUBSTEPS,
             HOMOTOPY_DS,
             HOMOTOPY_DS_MIN,
@@ -315,7 +359,7 @@ def get_nonlinear_plan(
             starts = linear_plan_starts(linear_plan)
         else:
             rb = np.pi / 2 if rate_box is None else rate_box
-            starts = linear_starts_widened(p, spec, sp, T, bd, box, rb)
-        return plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box)
+            starts = linear_starts_widened(p, spec, sp, T, bd, box, rb, sole_margin=sole_margin)
+        return plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box, sole_margin)
 
     return pc.cached(key, compute)

@@ -17,7 +17,7 @@ from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
-CACHE_VERSION = "bw-plan-4"  # 4: plans from the plain (deterministic) proxsuite build
+CACHE_VERSION = "bw-plan-5"  # 5: single-support realizability constraints (gait.realizable)
 DEFAULT_STARTS = 100
 _MEMORY: dict[str, GaitPlan] = {}
 

@@ -2,7 +2,11 @@
 planned cyclic gait is recovered after a disturbance.
 
 1. Predict the support leg's final state x_sf = Phi(T - t_now) x_now (eq. (5)) and its lump
-   position p_sf (23).
+   position p_sf (23). With ``reset_model = "nonlinear"`` (``StepPredictor.nonlinear``) the
+   prediction is the rigid nonlinear step linearized about the planned orbit instead:
+   x_sf = x*(T) + D(t_now) (x_now - x*(t_now)), D the Jacobian of the nonlinear flow from
+   t_now to T along the plan's orbit x*(t) (at t = 0: the Jacobian at the plan's x0), and the
+   next step in (36) and (39) is the affine x*(T) + D(0) (x - x0*) in place of Phi(T) x.
 2. IK (34)-(35): the swing leg's configuration theta_c0 with p_c(theta_c0) = p_sf, by damped
    least squares from the plan's theta* (J relative to the cylinder centre, spec correction).
 3. QP (41): min e_CoM (39) + e_state (40) over qdot subject to (37) = (27) + (36) and the cones
@@ -13,6 +17,7 @@ planned cyclic gait is recovered after a disturbance.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -43,6 +48,62 @@ class ResetResult:
     e_state: float = np.nan
     ik_iterations: int = 0
     gn_iterations: int = 0
+
+
+RESET_MODELS = ("linear", "nonlinear")
+
+
+@dataclass
+class StepPredictor:
+    """The step model the reset predicts with: x(T) = c(t) + A(t) x(t) from t into the step.
+    Linear (the paper's): A = Phi(T - t), c = 0. Nonlinear: the rigid nonlinear step
+    (``nonlinear_flow``, u = -K x, zero-order hold) linearized about the planned orbit from
+    the plan's x0 (t rounded to a control instant)."""
+
+    model: str
+    p: BallWalkerParams
+    K: np.ndarray
+    T: float
+    x_star: np.ndarray | None = None  # the plan's x0 (nonlinear)
+    period: float = 1e-3
+
+    @classmethod
+    def linear(cls, p: BallWalkerParams, K: np.ndarray, T: float) -> StepPredictor:
+        return cls("linear", p, np.asarray(K, float), float(T))
+
+    @classmethod
+    def nonlinear(
+        cls, p: BallWalkerParams, K: np.ndarray, T: float, x_star: np.ndarray, period: float
+    ) -> StepPredictor:
+        return cls(
+            "nonlinear", p, np.asarray(K, float), float(T), np.asarray(x_star, float), float(period)
+        )
+
+    @cached_property
+    def _orbit(self) -> np.ndarray:
+        from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
+
+        f = step_flow(self.p, self.K, self.x_star, self.T, self.period, deriv=False)
+        return np.real(f.traj[:, 0])
+
+    def affine(self, t_now: float) -> tuple[np.ndarray, np.ndarray]:
+        """(A, c) with x(T) ~ c + A x(t_now)."""
+        if self.model == "linear":
+            lm = linear_model(self.p)
+            return closed_loop_transition(lm.A, lm.B, self.K, self.T - t_now), np.zeros(8)
+        from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
+
+        n = round(self.T / self.period)
+        k = min(max(round(t_now / self.period), 0), n)
+        xk = self._orbit[k]
+        if k == n:
+            return np.eye(8), np.zeros(8)
+        f = step_flow(self.p, self.K, xk, (n - k) * self.period, self.period)
+        return f.dxf, f.xf - f.dxf @ xk
+
+    def end_state(self, x_now: np.ndarray, t_now: float) -> np.ndarray:
+        A, c = self.affine(t_now)
+        return c + A @ np.asarray(x_now, float)
 
 
 def com_jacobian(p: BallWalkerParams, theta: np.ndarray) -> np.ndarray:
@@ -84,12 +145,14 @@ def swing_reset(
     spec: BallWalkerSpec,
     x_step_start: np.ndarray | None = None,
     bounded: bool | None = None,
+    predictor: StepPredictor | None = None,
 ) -> ResetResult:
     """Section V from the support leg's state x_now at time t_now into the step.
 
     plan: GaitPlan (its best exact optimum x0* and step time T). x_step_start: the current
     step's initial state (for theta_s0dot in (40)); default Phi(-t_now) x_now. bounded: use the
-    qc-/impulse bounds in (41) (default: as the plan was computed).
+    qc-/impulse bounds in (41) (default: as the plan was computed). predictor: the step model
+    of the prediction (default ``StepPredictor.linear``, the paper's Phi).
     """
     nan5 = np.full(5, np.nan)
     if plan is None or plan.best is None:
@@ -98,8 +161,9 @@ def swing_reset(
     T = plan.step_time
     bounded = plan.bounded if bounded is None else bounded
     lm = linear_model(p)
+    predictor = predictor or StepPredictor.linear(p, K, T)
     x_now = np.asarray(x_now, dtype=float)
-    x_sf = closed_loop_transition(lm.A, lm.B, K, T - t_now) @ x_now
+    x_sf = predictor.end_state(x_now, t_now)
     if x_step_start is None:
         x_step_start = closed_loop_transition(lm.A, lm.B, K, -t_now) @ x_now
     xs = plan.best.x0
@@ -112,12 +176,12 @@ def swing_reset(
         return ResetResult(
             "ik_failed", nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
         )
-    PhiT = closed_loop_transition(lm.A, lm.B, K, T)
+    PhiT, cT = predictor.affine(0.0)  # next step: x(T) = cT + PhiT x(0)
     a1 = PhiT[0]
     sysm = col.collision_system(p, theta_c, x_sf, spec.collision.beta)
     # (36): a12^T thetadot_c0 = speed T - (a11 - e1)^T theta_c0, thetadot_c0 = P qdot
     speed_row = a1[4:] @ sysm.P
-    speed_rhs = plan.speed * T - (a1[:4] - np.eye(4)[0]) @ theta_c
+    speed_rhs = plan.speed * T - cT[0] - (a1[:4] - np.eye(4)[0]) @ theta_c
     Qa = np.vstack([sysm.Q, speed_row])
     ba = np.concatenate([sysm.b, [speed_rhs]])
     z_p, N = col.null_space(Qa, ba, rank=24)
@@ -135,7 +199,7 @@ def swing_reset(
     gn_it = 0
     for gn_it in range(1, rs.gn_iter + 1):
         rates = Pz + PN @ w
-        theta_cf = PhiT[:4, :4] @ theta_c + B_rates @ rates
+        theta_cf = cT[:4] + PhiT[:4, :4] @ theta_c + B_rates @ rates
         pcf = com_position(p, theta_cf)
         Jp = com_jacobian(p, theta_cf) @ B_rates @ PN  # d p_cf / d w
         # linearized objective in w_new: 1/2 Wp |pcf + Jp (w_new - w) - p_ref|^2
@@ -161,7 +225,7 @@ def swing_reset(
             break
     z = z_p + N @ w
     rates = sysm.P @ z
-    theta_cf = PhiT[:4, :4] @ theta_c + B_rates @ rates
+    theta_cf = cT[:4] + PhiT[:4, :4] @ theta_c + B_rates @ rates
     e_com = 0.5 * Wp * float(np.sum((com_position(p, theta_cf) - p_ref) ** 2))
     e_state = 0.5 * Ws * float(np.sum((rates - rate_ref) ** 2))
     return ResetResult(

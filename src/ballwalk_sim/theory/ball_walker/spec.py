@@ -55,6 +55,12 @@ class GaitSpec:
     maxiter: int = 60
     ftol: float = 1e-14
     start_shrink: float = 0.2
+    # single-support realizability (contact_forces): at every control instant of the step under
+    # the closed loop, both contacts push with >= normal_force_min (N) and stay inside
+    # friction_use times the friction cone mu (collision.mu); False = problem (33) as written
+    realizable: bool = True
+    normal_force_min: float = 100.0
+    friction_use: float = 0.8
 
 
 @dataclass(frozen=True)
