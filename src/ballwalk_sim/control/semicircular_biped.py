@@ -66,6 +66,8 @@ class BipedOutputFollowing:
         self.stance = 0
         self.t0 = 0.0  # time of the last impact (s)
         self.last_error = 0.0  # y_d - y (rad)
+        self._model: mujoco.MjModel | None = None
+        self._data: mujoco.MjData | None = None
 
     # -- protocol -------------------------------------------------------------------------
     def reset(
@@ -90,27 +92,38 @@ class BipedOutputFollowing:
         s = self.sigma()
         return s * float(data.qpos[HIP_DOF]), s * float(data.qvel[HIP_DOF])
 
+    def _bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Cache views into ``data`` and the spec's numbers (hot path: every MjData attribute
+        access builds a new view)."""
+        self._model, self._data = model, data
+        self._qpos, self._qvel, self._qacc, self._ctrl = data.qpos, data.qvel, data.qacc, data.ctrl
+        sp = self.spec
+        self._T, self._kp, self._kd, self._probe = sp.tset, sp.kp, sp.kd, sp.probe
+        self._vel = mujoco.mjtStage.mjSTAGE_VEL
+
     def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """Hip torque command (N m on the MJCF hip joint). Call after mj_step1 (positions,
-        velocities and contacts of the current state computed); leaves data.ctrl as returned."""
+        velocities and contacts of the current state computed); leaves data.ctrl as returned
+        (the returned array is ``data.ctrl``)."""
+        if data is not self._data or model is not self._model:
+            self._bind(model, data)
+        ctrl = self._ctrl
         if self.spec.passive:
-            data.ctrl[0] = 0.0
-            return np.zeros(1)
-        t = float(data.time) - self.t0
-        T = self.spec.tset
-        y, yd = self.output(data)
-        e = y_desired(self.alpha, T, t) - y
-        ed = yd_desired(self.alpha, T, t) - yd
+            ctrl[0] = 0.0
+            return ctrl
+        t = data.time - self.t0
+        T, alpha = self._T, self.alpha
+        s = 1.0 if self.stance == 0 else -1.0
+        e = y_desired(alpha, T, t) - s * float(self._qpos[HIP_DOF])
+        ed = yd_desired(alpha, T, t) - s * float(self._qvel[HIP_DOF])
         self.last_error = e
-        target = ydd_desired(self.alpha, T, t) + self.spec.kp * e + self.spec.kd * ed
-        s = self.sigma()
-        data.ctrl[0] = 0.0
-        mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 0)
-        a0 = s * float(data.qacc[HIP_DOF])
-        data.ctrl[0] = self.spec.probe
-        mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 0)
-        a1 = s * float(data.qacc[HIP_DOF])
-        gain = (a1 - a0) / self.spec.probe
-        u = (target - a0) / gain if gain != 0 else 0.0
-        data.ctrl[0] = u
-        return np.array([u])
+        target = ydd_desired(alpha, T, t) + self._kp * e + self._kd * ed
+        qacc, vel = self._qacc, self._vel
+        ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(model, data, vel, 0)
+        a0 = s * float(qacc[HIP_DOF])
+        ctrl[0] = self._probe
+        mujoco.mj_forwardSkip(model, data, vel, 0)
+        gain = (s * float(qacc[HIP_DOF]) - a0) / self._probe
+        ctrl[0] = (target - a0) / gain if gain != 0 else 0.0
+        return ctrl

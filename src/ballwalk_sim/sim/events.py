@@ -15,6 +15,7 @@ Frames: all vectors are in the world frame; the contact normal ``frame[0:3]`` po
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -65,11 +66,10 @@ def active_contacts(
     n = data.ncon
     if n == 0:
         return out
-    pairs = data.contact.geom[:n]
-    tracked_set = set(int(g) for g in tracked)
-    other_set = None if others is None else set(int(g) for g in others)
-    for i in range(n):
-        g1, g2 = int(pairs[i, 0]), int(pairs[i, 1])
+    pairs = data.contact.geom[:n].tolist()
+    tracked_set = set(np.asarray(tracked).tolist())
+    other_set = None if others is None else set(np.asarray(others).tolist())
+    for i, (g1, g2) in enumerate(pairs):
         if g1 in tracked_set and (other_set is None or g2 in other_set):
             out.setdefault(g1, []).append(i)
         elif g2 in tracked_set and (other_set is None or g1 in other_set):
@@ -87,25 +87,36 @@ def _geom_point_velocity(
     return jacp @ data.qvel
 
 
+def contact_motion(
+    model: mujoco.MjModel, data: mujoco.MjData, index: int, geom: int
+) -> tuple[int, float, np.ndarray, np.ndarray, float, float]:
+    """(other geom, dist, pos, normal, normal_speed, slip_speed) of contact row ``index``
+    seen from tracked geom ``geom`` (the fields of :class:`ContactInfo` but the force; the
+    cheap part for per-step sampling). Needs kinematics of the current state."""
+    c = data.contact[index]
+    g1, g2 = c.geom.tolist()
+    other = g2 if g1 == geom else g1
+    sign = 1.0 if g2 == geom else -1.0  # MuJoCo's normal points geom1 -> geom2
+    normal = sign * c.frame[:3]
+    pos = c.pos.copy()
+    v_rel = _geom_point_velocity(model, data, geom, pos)
+    if model.geom_bodyid[other] != 0:  # a geom of the world body (a floor) does not move
+        v_rel = v_rel - _geom_point_velocity(model, data, other, pos)
+    vn = float(normal @ v_rel)
+    tangential = v_rel - vn * normal
+    slip = math.sqrt(tangential.dot(tangential))  # = np.linalg.norm, bit for bit
+    return other, float(c.dist), pos, normal, vn, slip
+
+
 def contact_info(model: mujoco.MjModel, data: mujoco.MjData, index: int, geom: int) -> ContactInfo:
     """Full description of contact row ``index`` seen from tracked geom ``geom``.
 
     Needs kinematics of the current state (``mj_forward`` / ``mj_step1`` done).
     """
-    c = data.contact[index]
-    g1, g2 = int(c.geom[0]), int(c.geom[1])
-    other = g2 if g1 == geom else g1
-    sign = 1.0 if g2 == geom else -1.0  # MuJoCo's normal points geom1 -> geom2
-    normal = sign * np.array(c.frame[:3])
-    pos = np.array(c.pos)
-    v_rel = _geom_point_velocity(model, data, geom, pos) - _geom_point_velocity(
-        model, data, other, pos
-    )
-    vn = float(normal @ v_rel)
-    slip = float(np.linalg.norm(v_rel - vn * normal))
+    other, dist, pos, normal, vn, slip = contact_motion(model, data, index, geom)
     force6 = np.zeros(6)
     mujoco.mj_contactForce(model, data, index, force6)
-    return ContactInfo(index, geom, other, float(c.dist), pos, normal, vn, slip, force6[:3].copy())
+    return ContactInfo(index, geom, other, dist, pos, normal, vn, slip, force6[:3].copy())
 
 
 def crossing_time_back(dist: float, normal_speed: float, dt: float) -> float:

@@ -22,7 +22,12 @@ import numpy as np
 
 from ballwalk_sim.analysis.step_map import qbar_mean_first
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
-from ballwalk_sim.sim.events import active_contacts, contacts_of, crossing_time_back
+from ballwalk_sim.sim.events import (
+    active_contacts,
+    contact_motion,
+    contacts_of,
+    crossing_time_back,
+)
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP, TraceRecorder
 from ballwalk_sim.sim.scenario import Push
 from ballwalk_sim.theory.semicircular_biped import BipedParams
@@ -33,6 +38,26 @@ FIT_WINDOW = (0.002, 0.006)  # s after the impact step: post-impact quadratic fi
 MAX_STEP_TIME = 5.0  # s without an impact: the walker stalled or fell
 SLIP_LIMIT = 0.05  # m/s stance-foot slip speed counted as slipping
 SLIP_CHECK_EVERY = 10  # physics steps between slip/penetration samples
+CONTACT_PREFILTER = 1e-3  # m: swing-foot height above the floor below which contacts are read
+NOISE_BLOCK = 256  # torque-noise draws per generator call (the values do not depend on it)
+
+
+class _NormalStream:
+    """Standard normal draws of one generator, fetched in blocks: the same values, in the same
+    order, as one ``standard_normal()`` call per draw (a generator's stream does not depend
+    on how it is chunked)."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.block: list[float] = []
+        self.pos = 0
+
+    def next(self) -> float:
+        if self.pos == len(self.block):
+            self.block = self.rng.standard_normal(NOISE_BLOCK).tolist()
+            self.pos = 0
+        self.pos += 1
+        return self.block[self.pos - 1]
 
 
 @dataclass
@@ -139,6 +164,27 @@ class BipedSim:
         self.n_impacts = 0
         self.status = OK
         self.message = ""
+        # hot-loop views (each MjData attribute access builds a new view) and the floor plane
+        # (static): the swing foot's contact is looked up only once its sphere is within
+        # CONTACT_PREFILTER of the plane (MuJoCo's own test decides)
+        d = self.d
+        self._qvel, self._ctrl, self._geom_xpos = d.qvel, d.ctrl, d.geom_xpos
+        self._xfrc = d.xfrc_applied
+        floor = int(self.floor[0])
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, model.geom_quat[floor])
+        self._floor_normal = rot.reshape(3, 3)[:, 2].copy()  # a plane's normal is its local z
+        self._floor_offset = float(self._floor_normal @ model.geom_pos[floor])
+        static = (
+            model.geom_bodyid[floor] == 0 and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE
+        )
+        self._foot_reach = [
+            float(model.geom_size[g][0] + model.geom_margin[g] + model.geom_margin[floor])
+            if static
+            else -math.inf  # not a static plane: always ask MuJoCo's contact list
+            for g in self.foot
+        ]
+        self._noise = _NormalStream(self.rng)
         self._reset_counters()
 
     # -- state ----------------------------------------------------------------------------
@@ -269,44 +315,59 @@ class BipedSim:
     def _fail(self, status: str, message: str) -> None:
         self.status, self.message = status, message
 
+    def _swing_touches(self, swing: int) -> int | None:
+        """Contact row of the swing foot on the floor (None if none): MuJoCo's contact list,
+        read only when the foot sphere is within CONTACT_PREFILTER of the floor plane."""
+        x = self._geom_xpos[swing]
+        n = self._floor_normal
+        height = n[0] * x[0] + n[1] * x[1] + n[2] * x[2] - self._floor_offset
+        if height - self._foot_reach[self.ctrl.stance ^ 1] > CONTACT_PREFILTER:
+            return None
+        rows = active_contacts(self.m, self.d, np.array([swing]), self.floor).get(swing)
+        return rows[0] if rows else None
+
     def step_physics(self) -> ImpactRecord | None:
         """One physics step; returns a finished impact record when one completes."""
-        m, d = self.m, self.d
+        m, d, ctrl = self.m, self.d, self.ctrl
         mujoco.mj_step1(m, d)
-        t = float(d.time)
+        t = d.time
         done: ImpactRecord | None = None
-        if self.pending is not None:
-            pend = self.pending
+        pend = self.pending
+        if pend is not None:
             if t >= pend.t_det + FIT_WINDOW[0]:
                 w_st, w_sw = self.stance_rates()
                 pend.samples.append((t - pend.t_det, w_st, w_sw))
             if t >= pend.t_det + FIT_WINDOW[1]:
                 done = self._finish(pend)
-                self.pending = None
-        t_phase = t - self.ctrl.t0
+                self.pending = pend = None
         if not self.swing_enabled:
-            if self.pending is None and self._enable_rule(t_phase):
-                self._set_contype(self.ctrl.stance, True)
+            if pend is None and self._enable_rule(t - ctrl.t0):
+                self._set_contype(ctrl.stance, True)
         else:
-            swing = self.foot[1 - self.ctrl.stance]
-            rows = active_contacts(m, d, np.array([swing]), self.floor).get(swing)
-            if rows:
-                self._touchdown(rows[0], swing)
+            swing = self.foot[1 - ctrl.stance]
+            row = self._swing_touches(swing)
+            if row is not None:
+                self._touchdown(row, swing)
         if self.k % SLIP_CHECK_EVERY == 0 and self.pending is None:
-            for c in contacts_of(m, d, self.foot[self.ctrl.stance], self.floor):
-                self.slip = max(self.slip, c.slip_speed)
-                self.pen = max(self.pen, -c.dist)
-        self.ctrl.act(m, d)
-        self.track = max(self.track, abs(self.ctrl.last_error))
+            foot = self.foot[ctrl.stance]
+            for row in active_contacts(m, d, np.array([foot]), self.floor).get(foot, ()):
+                _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
+                self.slip = max(self.slip, slip)
+                self.pen = max(self.pen, -dist)
+        ctrl.act(m, d)
+        err = abs(ctrl.last_error)
+        if err > self.track:
+            self.track = err
         if self.noise_sigma > 0:
-            d.ctrl[0] += self.noise_sigma * self.rng.standard_normal()
-        if self.push_countdown == 0:
-            d.xfrc_applied[self.hip_body, 0] = self.push.impulse / self.dt
+            self._ctrl[0] += self.noise_sigma * self._noise.next()
+        countdown = self.push_countdown
+        if countdown == 0:
+            self._xfrc[self.hip_body, 0] = self.push.impulse / self.dt
         mujoco.mj_step2(m, d)
-        if self.push_countdown >= 0:
-            if self.push_countdown == 0:
-                d.xfrc_applied[self.hip_body, :] = 0.0
-            self.push_countdown -= 1
+        if countdown >= 0:
+            if countdown == 0:
+                self._xfrc[self.hip_body, :] = 0.0
+            self.push_countdown = countdown - 1
         if self.recorder is not None:
             self.recorder.maybe_record(float(d.time), d.qpos, self.n_impacts)
         self.k += 1
