@@ -462,6 +462,7 @@ class RimlessWheelVector:
             steps = [{k: r[k] for k in ("t_impact", "vminus", "vplus")} for r in details]
             summary = {
                 **summarize(details),
+                "physics_steps": int(self.counter[i]) - 1,  # events run once before stepping
                 "tset": self.specs[i].tset,
                 "passive": self.passive,
                 "vplus_start": self.v0[i],

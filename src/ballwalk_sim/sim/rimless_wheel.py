@@ -276,7 +276,7 @@ class WheelSim:
             prev_acc = float(qacc[wheel_dof])
             if trace is not None:
                 trace.maybe_record(d.time, d.qpos, len(records))
-        summary = summarize(records)
+        summary = {**summarize(records), "physics_steps": counter - 1}  # mj_step2 calls
         return RolloutResult(
             WALKER, status, message, records, summary, trace.trace() if trace is not None else None
         )

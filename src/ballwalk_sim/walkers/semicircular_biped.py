@@ -168,6 +168,7 @@ def run_scenario(scenario: Scenario, record_trace: bool = False):
         "tset": None if passive else spec.tset,
         "passive": passive,
         "impacts": len(recs),
+        "physics_steps": sim.k,
     }
     if half:
         summary["vminus_limit"] = float(np.mean([r.vminus for r in half[-4:]]))
