@@ -21,6 +21,17 @@ from ballwalk_sim.sim import ball_walker as bw
 from ballwalk_sim.sim.scenario import Scenario
 
 
+def raw_start(plant, theory, opts) -> bw.BallWalkerRun:
+    """A run placed at the plan's initial state with the static leg force (no controller):
+    the state raw ``mj_step`` is timed from (same model, contacts and locks as the rollout)."""
+    base = bw.BallWalkerRun(plant, theory, opts)
+    base.hip_lock = 0.0
+    base._set_model(0)
+    base.place(0, theory.x0, np.array([0.0, theory.p_plant.r0]), 0.0)
+    base.lqr.apply(base.d, 0, np.zeros(2))
+    return base
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=10)
@@ -50,11 +61,7 @@ def main() -> None:
         # raw mj_step on the same model, same contacts and locks: from the plan's initial
         # state with the static leg force, in 0.1 s chunks (before the uncontrolled walker
         # drifts off its contacts), restarting each chunk from that state
-        base = bw.BallWalkerRun(plant, theory, opts)
-        base.hip_lock = 0.0
-        base._set_model(0)
-        base.place(0, theory.x0, np.array([0.0, theory.p_plant.r0]), 0.0)
-        base.lqr.apply(base.d, 0, np.zeros(2))
+        base = raw_start(plant, theory, opts)
         q0, v0, chunk = base.d.qpos.copy(), base.d.qvel.copy(), 500
         ncon = []
         elapsed = 0.0
