@@ -9,7 +9,6 @@ A line-by-line vectorized mirror of ``sim/rimless_wheel.WheelSim.run`` and of
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import time
@@ -20,7 +19,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ballwalk_sim.sim.result import ERROR, RolloutResult
+from ballwalk_sim.sim.result import ERROR, OK, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
 # --- rimless wheel with torso: the lockstep version of sim/rimless_wheel.WheelSim.run ----------
@@ -159,7 +158,7 @@ class RimlessWheelVector:
         self.rear_clear = np.zeros(n, dtype=bool)
         self.count = np.zeros(n, dtype=int)
         self.records: list[list[dict]] = [[] for _ in range(n)]
-        self.status = [OK_STATUS] * n
+        self.status = [OK] * n
         self.message = [""] * n
         self._data = mujoco.MjData(m)
 
@@ -172,7 +171,7 @@ class RimlessWheelVector:
             self.rw.wheel_params(self.nominal_plants[i]),
             slope=self.rw.wheel_params(self.plants[i]).slope,
         )
-        v = _start_speed_cached(p_start, sp.tset, self.passive)
+        v = float(self.rw.start_speed(p_start, sp.tset, self.passive))
         return v + float(s.init_perturbation.get("dv_plus", 0.0))
 
     # --- the VectorWalker protocol ---------------------------------------------------------
@@ -472,17 +471,6 @@ class RimlessWheelVector:
                 RolloutResult("rimless-wheel", self.status[i], self.message[i], steps, summary)
             )
         return out
-
-
-OK_STATUS = "ok"
-
-
-@functools.lru_cache(maxsize=64)
-def _start_speed_cached(p: Any, tset: float, passive: bool) -> float:
-    """The walker's start speed (a nonlinear-reference fixed point: worth caching)."""
-    from ballwalk_sim.walkers import rimless_wheel as rw
-
-    return float(rw.start_speed(p, tset, passive))
 
 
 def vector_walker(scenarios: Sequence[Scenario]) -> RimlessWheelVector:

@@ -16,6 +16,7 @@ ratio, tracking error, slip, penetration, energy) are under ``details``.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 
@@ -220,9 +221,11 @@ def build_sim(
     return WheelSim(plant.model, ctrl, p.n_spokes, p.l, p.foot_radius)
 
 
+@functools.lru_cache(maxsize=64)
 def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
     """Post-impact speed to start from (rad/s): the nonlinear reference's own fixed point of
     the given (nominal) geometry; passive: the closed-form passive fixed point times R-bar.
+    Cached per process (a sweep's cases share a few T_set values; ~0.3 s each).
 
     Raises NoGaitError (one line, with the reason) when there is no gait.
     """

@@ -13,6 +13,7 @@ derivative of each model's own stance map v+ -> v-_next at its own fixed point.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from pathlib import Path
@@ -86,8 +87,10 @@ def build_sim(plant: Plant, spec, alpha: float, passive: bool = False, **kw):
     return BipedSim(plant.model, params_from_model(plant.model), ctrl, passive=passive, **kw)
 
 
+@functools.lru_cache(maxsize=64)
 def start_vminus(p, tset: float) -> float:
-    """Pre-impact speed to start from (rad/s): the nonlinear reference's own fixed point.
+    """Pre-impact speed to start from (rad/s): the nonlinear reference's own fixed point
+    (cached per process: a sweep's cases share a few T_set values; ~0.3 s each).
 
     Raises NoGaitError (one line, with the reason) when the analytic model or the nonlinear
     reference has no gait at this T_set.
