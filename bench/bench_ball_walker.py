@@ -17,7 +17,8 @@ import time
 import mujoco
 import numpy as np
 
-from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.ball_walker import BallWalkerRun
+from ballwalk_sim.sim.ball_walker_setup import setup_for
 from ballwalk_sim.sim.scenario import Scenario
 
 
@@ -33,14 +34,13 @@ def main() -> None:
         steps=args.steps,
         options={"swing": args.swing, "bounded": args.swing == "contact"},
     )
-    opts = bw.RunOptions.from_scenario(scenario)
-    plant = bw.plant_for(scenario)
-    theory = bw.theory_for(scenario, plant, opts)
+    setup = setup_for(scenario)
+    opts, plant, theory = setup.options, setup.plant, setup.theory
     if theory.x0 is None:
         raise SystemExit("no exact gait in the plan: nothing to benchmark")
     full, raw, resets = [], [], []
     for _ in range(args.repeat):
-        run = bw.BallWalkerRun(plant, theory, opts)
+        run = BallWalkerRun(plant, theory, opts)
         t0 = time.perf_counter()
         res = run.run()
         wall = time.perf_counter() - t0
@@ -50,9 +50,9 @@ def main() -> None:
         # raw mj_step on the same model, same contacts and locks: from the plan's initial
         # state with the static leg force, in 0.1 s chunks (before the uncontrolled walker
         # drifts off its contacts), restarting each chunk from that state
-        base = bw.BallWalkerRun(plant, theory, opts)
+        base = BallWalkerRun(plant, theory, opts)
         base.hip_lock = 0.0
-        base._set_model(0)
+        base.set_stance(0)
         base.place(0, theory.x0, np.array([0.0, theory.p_plant.r0]), 0.0)
         base.lqr.apply(base.d, 0, np.zeros(2))
         q0, v0, chunk = base.d.qpos.copy(), base.d.qvel.copy(), 500

@@ -6,9 +6,14 @@ import mujoco
 import numpy as np
 import pytest
 
+from ballwalk_sim.analysis.ball_walker_model_check import (
+    SINGLE_STEP_X0,
+    linear_model_from_mujoco,
+    single_step_comparison,
+)
 from ballwalk_sim.control.ball_walker import Layout, Observer, Placer, world_pose
 from ballwalk_sim.plant import load_plant
-from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.ball_walker_mjcf import build_models
 from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.params import PARAMETERS, BallWalkerParams
 
@@ -26,7 +31,7 @@ def params(plant):
 def test_mass_matrix_and_stiffness_match_linear_model(plant, params):
     """MuJoCo's mass matrix and gravity Hessian pulled back to (theta0, theta1, theta2, l)
     reproduce M and the corrected G of eq. (1) (G22 = -159.9)."""
-    M, G = bw.linear_model_from_mujoco(plant)
+    M, G = linear_model_from_mujoco(plant)
     lm = linear_model(params)
     assert np.max(np.abs(M - lm.M)) / np.max(np.abs(lm.M)) < 1e-6
     assert np.max(np.abs(G - lm.G)) / np.max(np.abs(lm.G)) < 1e-6
@@ -35,7 +40,7 @@ def test_mass_matrix_and_stiffness_match_linear_model(plant, params):
 
 def test_observer_inverts_placement(plant, params):
     """Observer(place(x)) = x for states across the sole and leg range."""
-    m = bw.build_models(plant, "kinematic")[0]
+    m = build_models(plant, "kinematic")[0]
     d = mujoco.MjData(m)
     lay = Layout.from_model(m)
     obs, placer = Observer(m, lay, params.r0, params.L0), Placer(m, lay)
@@ -53,7 +58,7 @@ def test_observer_inverts_placement(plant, params):
 def test_single_support_matches_rigid_and_linear_models(plant):
     """One LQR step in MuJoCo (real rolling contacts) against the rigid nonlinear model
     (independent integration) and the linear prediction Phi(T) x0."""
-    one = bw.single_step_comparison(plant, bw.SINGLE_STEP_X0)
+    one = single_step_comparison(plant, SINGLE_STEP_X0)
     print(
         f"MuJoCo - rigid nonlinear: {one['err_nonlinear']:.2e} rad; "
         f"MuJoCo - linear: {one['err_linear']:.2e} rad; slip {one['slip_floor']:.1e} m"

@@ -6,14 +6,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from ballwalk_sim.analysis.ball_walker_model_check import impact_check
+from ballwalk_sim.analysis.ball_walker_validation import CASES, case_scenario
 from ballwalk_sim.control.ball_walker import _quintic
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.ball_walker import SLIP_TOL
+from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
+from ballwalk_sim.sim.ball_walker_setup import linear_prediction, run_mujoco, setup_for
 from ballwalk_sim.sim.result import FALL, OK
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
 
-NOMINAL = bw.CASES[0]
+NOMINAL = CASES[0]
 POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over 100 steps (rad, m, rad/s, m/s), measured 0.064
 
 
@@ -21,8 +25,8 @@ POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over 100 steps (rad, m, rad/s, m/s), m
 def kinematic_nominal():
     """100 steps, kinematic swing, paper-literal (unbounded) plan, Section V on, with the
     reset's speed correction (the linear prediction's per-step roll bias)."""
-    sc = bw.case_scenario(NOMINAL, "kinematic", True, 100, bounded=False, speed_correction=True)
-    return bw.run_mujoco(sc)
+    sc = case_scenario(NOMINAL, "kinematic", True, 100, bounded=False, speed_correction=True)
+    return run_mujoco(sc)
 
 
 @pytest.mark.slow
@@ -39,7 +43,7 @@ def test_kinematic_nominal_walks_100_steps_at_plan_speed(kinematic_nominal):
     assert abs(s["mean_speed"] - 0.2) / 0.2 < 0.01
     assert s["post_impact_error_max"] < POST_IMPACT_BOUND
     assert s["contact_on_sole"]
-    assert s["slip_max_m"] < bw.SLIP_TOL
+    assert s["slip_max_m"] < SLIP_TOL
     # the JSON shape of the linear rollout plus sim, swing and per-step slip / contact_on_sole
     j = r.to_json()
     assert j["sim"] == "mujoco" and j["swing"] == "kinematic"
@@ -71,10 +75,10 @@ def _nonlinear_theta1_range(p, K, x0, T=0.5, period=1e-3):
 def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
     """The bounded plan's optimum keeps theta1 on the sole in the linear model, but MuJoCo
     and the rigid nonlinear model (independently) roll the foot off the toe in step 0."""
-    sc = bw.case_scenario(NOMINAL, "kinematic", True, 3)
-    r = bw.run_mujoco(sc)
-    lin = bw.linear_prediction(sc)
-    th = bw.theory_for(sc, bw.plant_for(sc), bw.RunOptions.from_scenario(sc))
+    sc = case_scenario(NOMINAL, "kinematic", True, 3)
+    r = run_mujoco(sc)
+    lin = linear_prediction(sc)
+    th = setup_for(sc).theory
     _, hi = _nonlinear_theta1_range(th.p_nom, th.K, th.x0)
     toe = th.p_nom.l_toe / th.p_nom.r0
     print(
@@ -100,7 +104,7 @@ def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
     ),
 )
 def test_contact_nominal_walks_100_steps():
-    r = bw.run_mujoco(bw.case_scenario(NOMINAL, "contact", True, 100))
+    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 100))
     assert r.status == OK, r.message
     assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
 
@@ -120,7 +124,7 @@ def test_contact_nominal_walks_100_steps():
 )
 def test_contact_nonlinear_plan_walks_100_steps():
     """The issue's contact-mode target with the plan cyclic on the nonlinear model."""
-    r = bw.run_mujoco(bw.case_scenario(NOMINAL, "contact", True, 100, plan_model="nonlinear"))
+    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 100, plan_model="nonlinear"))
     assert r.summary["plan_model"] == "nonlinear"
     assert r.status == OK, r.message
     assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
@@ -128,21 +132,21 @@ def test_contact_nonlinear_plan_walks_100_steps():
 
 def test_linear_plan_model_predicts_with_phi_T():
     """The default plan model is the paper's: the stance end state is Phi(T) x."""
-    sc = bw.case_scenario(NOMINAL, "kinematic", True, 1, bounded=False)
-    opts = bw.RunOptions.from_scenario(sc)
-    assert opts.plan_model == "linear"
-    th = bw.theory_for(sc, bw.plant_for(sc), opts)
+    sc = case_scenario(NOMINAL, "kinematic", True, 1, bounded=False)
+    setup = setup_for(sc)
+    assert setup.options.plan_model == "linear"
+    th = setup.theory
     x = np.linspace(-0.1, 0.1, 8)
     assert np.array_equal(th.end_state(x), th.phi_T @ x)
 
 
 @pytest.mark.slow
 def test_noise_runs_are_bit_reproducible():
-    a = bw.case_scenario(bw.CASES[1], "kinematic", True, 2, seed=3, bounded=False)
-    r1, r2 = bw.run_mujoco(a), bw.run_mujoco(a)
+    a = case_scenario(CASES[1], "kinematic", True, 2, seed=3, bounded=False)
+    r1, r2 = run_mujoco(a), run_mujoco(a)
     assert r1.status == r2.status
     assert [s["roll"] for s in r1.steps] == [s["roll"] for s in r2.steps]
-    r3 = bw.run_mujoco(a.with_(seed=4))
+    r3 = run_mujoco(a.with_(seed=4))
     assert [s["roll"] for s in r3.steps] != [s["roll"] for s in r1.steps]
 
 
@@ -168,13 +172,13 @@ def test_quintic_meets_its_end_conditions():
 )
 def test_bad_input_is_a_one_line_error(options, steps, match):
     with pytest.raises(BallwalkError, match=match):
-        bw.RunOptions.from_scenario(Scenario("ball-walker", steps=steps, options=options))
+        BallWalkerOptions.from_scenario(Scenario("ball-walker", steps=steps, options=options))
 
 
 def test_contact_mode_refuses_the_unbounded_plan():
-    sc = bw.case_scenario(NOMINAL, "contact", True, 1, bounded=False)
+    sc = case_scenario(NOMINAL, "contact", True, 1, bounded=False)
     with pytest.raises(BallwalkError, match="bounded"):
-        bw.run_mujoco(sc)
+        run_mujoco(sc)
 
 
 @pytest.mark.slow
@@ -183,9 +187,7 @@ def test_real_mujoco_impact_against_the_collision_model():
     velocity; MuJoCo's post-impact configuration and cylinder rate match solve_impact applied
     to the measured pre-impact state and swing velocity. (The foot-rocking mode, 80 rad/s, is
     excited by the soft, finite-duration impact, so theta1dot and theta2dot are reported.)"""
-    from ballwalk_sim.sim.scenario import Scenario as Sc
-
-    r = bw.impact_check(bw.plant_for(Sc("ball-walker")))
+    r = impact_check()
     xp, xm = r["x_plus_collision"], r["x_plus_mujoco"]
     print(
         f"touchdown {r['t_touchdown']:.4f} s; x+ MuJoCo {np.round(xm, 4)}; "

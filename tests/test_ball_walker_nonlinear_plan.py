@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from ballwalk_sim.plant import load_plant
-from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.ball_walker_setup import plan_for
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
 from ballwalk_sim.theory.ball_walker.lqr import design_lqr
@@ -79,7 +79,7 @@ def test_step_flow_matches_an_adaptive_integrator(model):
 @pytest.fixture(scope="module")
 def nonlinear_plan(model):
     p, spec, _ = model
-    linear = bw.plan_for(p, spec, 0.2, 0.5, True)
+    linear = plan_for(p, spec, 0.2, 0.5, True)
     return linear, get_nonlinear_plan(p, spec, linear)
 
 

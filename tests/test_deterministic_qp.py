@@ -10,7 +10,7 @@ import hashlib, numpy as np
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import plan_gait
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
-from ballwalk_sim.walkers.ball_walker import nominal_params
+from ballwalk_sim.sim.ball_walker_setup import nominal_params
 import proxsuite
 plan = plan_gait(nominal_params(Scenario("ball-walker")), 0.2, 0.5, 8, 0, 1, True, BallWalkerSpec())
 data = np.concatenate([np.r_[o.cost, o.x0] for o in plan.optima])

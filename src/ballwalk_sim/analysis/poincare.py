@@ -551,15 +551,16 @@ class BallWalkerSection:
     def __init__(self, scenario) -> None:
         from dataclasses import replace
 
-        from ballwalk_sim.sim import ball_walker as bw
+        from ballwalk_sim.sim.ball_walker_setup import setup_for
 
-        self.bw = bw
-        opts = bw.RunOptions.from_scenario(scenario)
+        setup = setup_for(scenario)
+        opts = setup.options
         if opts.swing != "kinematic" or opts.speed_correction or opts.noise_sigma > 0:
             raise NoGaitError("the ball-walker section map needs kinematic swing, no noise")
         self.opts = replace(opts, steps=1, push=None, init_perturbation={})
-        self.plant = bw.plant_for(scenario)
-        self.theory = bw.theory_for(scenario, self.plant, self.opts)
+        self.setup = replace(setup, options=self.opts)
+        self.plant = setup.plant
+        self.theory = setup.theory
         if self.theory.x0 is None:
             raise NoGaitError(getattr(self.theory.plan, "message", "") or "no exact cyclic gait")
         self.x0 = np.asarray(self.theory.x0, dtype=float)
@@ -569,11 +570,13 @@ class BallWalkerSection:
         """One MuJoCo step from the post-impact state x (a RolloutResult)."""
         from dataclasses import replace
 
-        names = self.bw.STATE_NAMES
-        pert = {names[i]: float(x[i] - self.x0[i]) for i in range(len(names))}
+        from ballwalk_sim.sim.ball_walker import BallWalkerRun
+        from ballwalk_sim.sim.ball_walker_options import STATE_NAMES
+
+        pert = {name: float(x[i] - self.x0[i]) for i, name in enumerate(STATE_NAMES)}
         opts = replace(self.opts, init_perturbation=pert)
         self.evaluations += 1
-        return self.bw.BallWalkerRun(self.plant, self.theory, opts).run()
+        return BallWalkerRun(self.plant, self.theory, opts).run()
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x+ of step k -> x+ of step k + 1 (NaN where the step fails)."""
@@ -592,23 +595,9 @@ class LinearBallWalkerSection:
         self.mj = mj
 
     def walk(self, x: np.ndarray):
-        from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
+        from ballwalk_sim.sim.ball_walker_setup import run_linear
 
-        th, o = self.mj.theory, self.mj.opts
-        return walk_linear(
-            th.p_plant,
-            th.p_nom,
-            th.plan,
-            th.K,
-            1,
-            0.0,
-            0,
-            o.reset,
-            o.control_period or th.cspec.walk.control_period,
-            th.cspec,
-            o.bounded,
-            x_init=np.asarray(x, dtype=float),
-        )
+        return run_linear(self.mj.setup, x_init=np.asarray(x, dtype=float))
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         res = self.walk(x)
@@ -622,8 +611,8 @@ class LinearBallWalkerSection:
         from ballwalk_sim.theory.ball_walker.dynamics import linear_model
         from ballwalk_sim.theory.ball_walker.linear_walk import zoh
 
-        th, o = self.mj.theory, self.mj.opts
-        h = float(o.control_period or th.cspec.walk.control_period)
+        th = self.mj.theory
+        h = th.period
         lm = linear_model(th.p_plant)
         Ad, Bd = zoh(lm.A, lm.B, h)
         n = round(th.plan.step_time / h)

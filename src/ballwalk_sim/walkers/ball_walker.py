@@ -1,23 +1,26 @@
-"""The Zheng & Yamane ball walker (seed 000) plugged into the spine.
+"""The ball walker plugged into the spine: CLI, rollout dispatch (linear model or MuJoCo)
+and the `ballwalk validate` section.
 
-Theory (``ballwalk_sim.theory.ball_walker``): linear model (1)-(2), LQR, collision QP (27)-(29),
-cyclic-gait optimizer (33), swing-leg reset (Section V), linear-model walking. MuJoCo
-(``ballwalk_sim.sim.ball_walker``, issue 4): the same gait with real contacts.
+Zheng & Yamane, "Ball walker: a case study of humanoid robot locomotion in non-stationary
+environments". Theory (``ballwalk_sim.theory.ball_walker``): linear model (1)-(2), LQR,
+collision QP (27)-(29), cyclic-gait optimizer (33), swing-leg reset (Section V), linear-model
+walking. MuJoCo (``ballwalk_sim.sim.ball_walker``): the same gait with real contacts; its
+inputs (plant, nominal theory, plan) come from ``ballwalk_sim.sim.ball_walker_setup``.
 
 Parameters (``--param NAME=VALUE``, SI units), read back from models/ball_walker.xml:
 r0, m0, I0, m1, I1, m2, I2, L0, l_heel, l_toe, timestep, friction, gravity. A ``--param``
 perturbs the plant only; the controller (K, plan, reset) keeps the nominal model.
 
-Scenario options: speed (rad/s, default 0.2), step_time (s, 0.5), linear (bool: the paper's
-linear model instead of MuJoCo), reset (Section V on, default true), bounded (bounded qc- plan,
-default true; false = paper-literal), swing ('kinematic' | 'contact', MuJoCo only), starts
-(random starts of the plan, default 100), model (MJCF path).
+Scenario options (``sim.ball_walker_options.BallWalkerOptions``): speed (rad/s, default 0.2),
+step_time (s, 0.5), linear (bool: the paper's linear model instead of MuJoCo), reset (Section V
+on, default true), bounded (bounded qc- plan, default true; false = paper-literal), swing
+('kinematic' | 'contact', MuJoCo only), starts (random starts of the plan, default 100), model
+(MJCF path), workers, control_period, speed_correction, reset_bounded, plan_model.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path
@@ -25,157 +28,62 @@ from typing import Any
 
 import numpy as np
 
+from ballwalk_sim.analysis.ball_walker_validation import validate_mujoco
+from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.cli_common import (
+    add_plant_options,
+    add_rollout_options,
+    finish_rollout,
+    format_table,
+    print_json,
+    scenario_from_args,
+)
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plant import Plant, load_plant, parse_param_overrides
+from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy, walk_figure
+from ballwalk_sim.sim.ball_walker_options import (
+    DEFAULT_SPEED,
+    DEFAULT_STEP_TIME,
+    check_positive,
+)
+from ballwalk_sim.sim.ball_walker_setup import (
+    mujoco_rollout,
+    plan_for,
+    plant_for,
+    run_linear,
+    setup_for,
+)
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
+from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
 NAME = "ball-walker"
 TRACK_BODY = "cylinder"
-DEFAULT_SPEED = 0.2
-DEFAULT_STEP_TIME = 0.5
 
 __all__ = ["MODEL", "NAME", "PARAMETERS", "TRACK_BODY"]
-
-
-# --- plant, nominal model, plan ---------------------------------------------------------------
-
-
-def make_plant(scenario: Scenario) -> Plant:
-    """The (possibly perturbed) plant the scenario runs on."""
-    return load_plant(scenario.options.get("model", MODEL), PARAMETERS, scenario.params)
-
-
-def nominal_params(scenario: Scenario) -> BallWalkerParams:
-    """The controller's nominal parameters: the unmodified MJCF."""
-    model = load_plant(scenario.options.get("model", MODEL), PARAMETERS, None).model
-    return BallWalkerParams.from_model(model)
-
-
-def controller_spec(scenario: Scenario) -> BallWalkerSpec:
-    return load_controller_spec(scenario.controller, scenario.controller_overrides)
-
-
-def get_plan(
-    p_nom: BallWalkerParams,
-    cspec: BallWalkerSpec | None = None,
-    speed: float = DEFAULT_SPEED,
-    step_time: float = DEFAULT_STEP_TIME,
-    bounded: bool = True,
-    starts: int | None = None,
-    seed: int = 0,
-    workers: int | None = None,
-):
-    """The cached gait plan of the nominal model (memory and disk cache, see plan_cache)."""
-    from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS
-    from ballwalk_sim.theory.ball_walker.plan_cache import get_plan as _get
-
-    _check_positive(speed, "speed")
-    _check_positive(step_time, "step time")
-    return _get(
-        p_nom,
-        cspec or BallWalkerSpec(),
-        float(speed),
-        float(step_time),
-        bool(bounded),
-        int(starts or DEFAULT_STARTS),
-        int(seed),
-        workers,
-    )
-
-
-def _check_positive(v: float, what: str) -> None:
-    if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-        raise BallwalkError(f"{what} must be a positive number, got {v}")
-
-
-def _options(scenario: Scenario) -> dict[str, Any]:
-    o = dict(scenario.options)
-    known = {
-        "speed",
-        "step_time",
-        "linear",
-        "reset",
-        "bounded",
-        "swing",
-        "starts",
-        "model",
-        "workers",
-        "control_period",
-        "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
-        "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
-        "plan_model",  # MuJoCo: the model the plan is cyclic on ("linear" | "nonlinear")
-    }
-    unknown = set(o) - known
-    if unknown:
-        raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
-    o.setdefault("speed", DEFAULT_SPEED)
-    o.setdefault("step_time", DEFAULT_STEP_TIME)
-    o.setdefault("reset", True)
-    o.setdefault("bounded", True)
-    _check_positive(float(o["speed"]), "speed")
-    _check_positive(float(o["step_time"]), "step time")
-    if scenario.steps < 1:
-        raise BallwalkError(f"steps must be >= 1, got {scenario.steps}")
-    if not (scenario.noise_sigma >= 0 and math.isfinite(scenario.noise_sigma)):
-        raise BallwalkError(f"noise must be >= 0, got {scenario.noise_sigma}")
-    return o
 
 
 # --- runs -------------------------------------------------------------------------------------
 
 
-def run_linear(scenario: Scenario) -> RolloutResult:
-    """The paper's linear model walking (plant/controller split, ZOH, noise, Section V)."""
-    from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
-    from ballwalk_sim.theory.ball_walker.lqr import design_lqr
-
-    o = _options(scenario)
-    cspec = controller_spec(scenario)
-    p_nom = nominal_params(scenario)
-    p_plant = BallWalkerParams.from_model(make_plant(scenario).model)
-    plan = get_plan(
-        p_nom,
-        cspec,
-        float(o["speed"]),
-        float(o["step_time"]),
-        bool(o["bounded"]),
-        o.get("starts"),
-        0,
-        o.get("workers"),
-    )
-    K = design_lqr(p_nom, cspec)
-    result = walk_linear(
-        p_plant,
-        p_nom,
-        plan,
-        K,
-        scenario.steps,
-        scenario.noise_sigma,
-        scenario.seed,
-        bool(o["reset"]),
-        o.get("control_period"),
-        cspec,
-        bool(o["bounded"]),
-    )
-    result.summary["plan_fraction_exact"] = plan.fraction_exact
-    if scenario.push is not None:
-        result.summary["note"] = "push is not modelled by the linear walk"
-    return result
+def make_plant(scenario: Scenario) -> Plant:
+    """The walker contract's plant: the scenario's (possibly perturbed) MJCF."""
+    return plant_for(scenario)
 
 
 def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
-    """Linear model (options linear) or full MuJoCo (ballwalk_sim.sim.ball_walker)."""
-    o = _options(scenario)
-    if o.get("linear"):
-        return run_linear(scenario)
-    try:
-        from ballwalk_sim.sim.ball_walker import run_mujoco
-    except ImportError as exc:
-        raise BallwalkError(f"MuJoCo ball walker not available ({exc}); use --linear") from None
-    return run_mujoco(scenario, record_trace=record_trace)
+    """Linear model (option linear) or full MuJoCo, on the scenario's one setup."""
+    setup = setup_for(scenario)
+    if not setup.options.linear:
+        return mujoco_rollout(setup, record_trace=record_trace)
+    result = run_linear(setup)
+    result.summary["plan_fraction_exact"] = setup.theory.plan.fraction_exact
+    if scenario.push is not None:
+        result.summary["note"] = "push is not modelled by the linear walk"
+    return result
 
 
 def video_scenario(quick: bool) -> Scenario:
@@ -189,8 +97,6 @@ def video_scenario(quick: bool) -> Scenario:
 
 
 def _plan_cli(args: argparse.Namespace) -> int:
-    from ballwalk_sim.cli_common import format_table, print_json
-
     if args.starts < 1:
         raise BallwalkError(f"--starts must be >= 1, got {args.starts}")
     if args.workers < 1:
@@ -199,10 +105,8 @@ def _plan_cli(args: argparse.Namespace) -> int:
     model = args.model or MODEL
     p = BallWalkerParams.from_model(load_plant(model, PARAMETERS, overrides).model)
     cspec = load_controller_spec(args.controller)
-    from ballwalk_sim.theory.ball_walker.gait import plan_gait
-
-    _check_positive(args.speed, "--speed")
-    _check_positive(args.step_time, "--step-time")
+    check_positive(args.speed, "--speed")
+    check_positive(args.step_time, "--step-time")
     plan = plan_gait(
         p,
         args.speed,
@@ -243,11 +147,8 @@ def _plan_cli(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_plan_outputs(plan, out: Path) -> list[Path]:
+def write_plan_outputs(plan: GaitPlan, out: Path) -> list[Path]:
     """plan.json and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
-    from ballwalk_sim.jsonio import write_json_atomic
-    from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy
-
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "plan.json", plan.to_json())
     return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
@@ -271,8 +172,6 @@ def _rollout_bounded(args: argparse.Namespace) -> bool:
 
 
 def _rollout_cli(args: argparse.Namespace) -> int:
-    from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
-
     scenario = scenario_from_args(
         NAME,
         args,
@@ -301,8 +200,6 @@ def _rollout_cli(args: argparse.Namespace) -> int:
 
 def register_cli(commands) -> None:
     """`ballwalk plan ball-walker` and `ballwalk rollout ball-walker`."""
-    from ballwalk_sim.cli_common import add_plant_options, add_rollout_options
-
     pl = commands["plan"].add_parser(NAME, help="cyclic-gait optimization (33), many starts")
     pl.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     pl.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")
@@ -403,10 +300,8 @@ def linear_cases(quick: bool) -> list[dict[str, Any]]:
 
 def validate(out_dir: Path, quick: bool = False):
     """Linear-model rows (plan statistics, 100-step walks, disturbance cases) plus the MuJoCo
-    rows of ballwalk_sim.sim.ball_walker.validate_mujoco when that module provides it."""
-    from ballwalk_sim.analysis.compare import ComparisonRow
-    from ballwalk_sim.plots.ball_walker import walk_figure
-    from ballwalk_sim.walkers import ValidationSection
+    rows of ``analysis.ball_walker_validation.validate_mujoco``."""
+    from ballwalk_sim.walkers import ValidationSection  # the registry imports this module
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -414,11 +309,11 @@ def validate(out_dir: Path, quick: bool = False):
     rows: list[ComparisonRow] = []
     figures: list[Path] = []
     notes: list[str] = []
-    p = BallWalkerParams.from_model(load_plant(MODEL, PARAMETERS, None).model)
-    cspec = load_controller_spec(None)
+    setup = setup_for(Scenario(NAME, options={"starts": starts}))
+    p, cspec = setup.theory.p_nom, setup.theory.cspec
     for bounded in (False, True):
         mode = "bounded" if bounded else "unbounded"
-        plan = get_plan(p, cspec, 0.2, 0.5, bounded, starts, 0)
+        plan = plan_for(p, cspec, DEFAULT_SPEED, DEFAULT_STEP_TIME, bounded, starts)
         st = plan.stats
         for key, label in (
             ("fraction_below_1e-8", "fraction of starts E < 1e-8"),
@@ -426,32 +321,32 @@ def validate(out_dir: Path, quick: bool = False):
         ):
             rows.append(
                 ComparisonRow(
-                    NAME,
-                    f"{label} ({mode}, {starts} starts)",
-                    None,
-                    st[key],
-                    None,
+                    walker=NAME,
+                    quantity=f"{label} ({mode}, {starts} starts)",
+                    predicted=None,
+                    measured=st[key],
+                    tolerance=None,
                     source="gait optimizer (33)",
                 )
             )
         rows.append(
             ComparisonRow(
-                NAME,
-                f"distinct exact minima ({mode})",
-                None,
-                float(st["distinct_exact"]),
-                None,
+                walker=NAME,
+                quantity=f"distinct exact minima ({mode})",
+                predicted=None,
+                measured=float(st["distinct_exact"]),
+                tolerance=None,
                 source="gait optimizer",
             )
         )
         if st["spearman_abs_theta01_energy"] is not None:
             rows.append(
                 ComparisonRow(
-                    NAME,
-                    f"rank corr |theta0+theta1| ~ energy ({mode})",
-                    None,
-                    st["spearman_abs_theta01_energy"],
-                    None,
+                    walker=NAME,
+                    quantity=f"rank corr |theta0+theta1| ~ energy ({mode})",
+                    predicted=None,
+                    measured=st["spearman_abs_theta01_energy"],
+                    tolerance=None,
                     source="gait optimizer",
                     note="paper: smaller |theta0+theta1| has lower energy",
                 )
@@ -475,7 +370,7 @@ def validate(out_dir: Path, quick: bool = False):
                 "starts": starts,
             },
         )
-        res = run_linear(sc)
+        res = run_scenario(sc)
         s = res.summary
         n_ok = s.get("steps_completed", 0)
         tol = 0.02 if case["name"].startswith("case (a) unbounded reset") else None
@@ -483,26 +378,26 @@ def validate(out_dir: Path, quick: bool = False):
             rolls = [r["roll"] for r in res.steps]
             rows.append(
                 ComparisonRow(
-                    NAME,
-                    f"roll per step, {case['name']}",
-                    0.1 * case["speed"] / 0.2,
-                    float(np.mean(rolls)) if rolls else None,
-                    1e-3,
-                    "abs",
-                    "rad",
-                    "linear model walk",
+                    walker=NAME,
+                    quantity=f"roll per step, {case['name']}",
+                    predicted=0.1 * case["speed"] / 0.2,
+                    measured=float(np.mean(rolls)) if rolls else None,
+                    tolerance=1e-3,
+                    tolerance_kind="abs",
+                    unit="rad",
+                    source="linear model walk",
                 )
             )
         rows.append(
             ComparisonRow(
-                NAME,
-                f"mean speed, {case['name']}",
-                case["speed"],
-                s.get("mean_speed"),
-                tol,
-                "rel",
-                "rad/s",
-                "linear model walk",
+                walker=NAME,
+                quantity=f"mean speed, {case['name']}",
+                predicted=case["speed"],
+                measured=s.get("mean_speed"),
+                tolerance=tol,
+                tolerance_kind="rel",
+                unit="rad/s",
+                source="linear model walk",
                 note=f"{res.status}, {n_ok}/{case['steps']} steps, theta1 "
                 f"[{s.get('theta1_min', np.nan):.3f}, "
                 f"{s.get('theta1_max', np.nan):.3f}]",
@@ -510,11 +405,11 @@ def validate(out_dir: Path, quick: bool = False):
         )
         rows.append(
             ComparisonRow(
-                NAME,
-                f"steps survived, {case['name']}",
-                float(case["steps"]),
-                float(n_ok),
-                None,
+                walker=NAME,
+                quantity=f"steps survived, {case['name']}",
+                predicted=float(case["steps"]),
+                measured=float(n_ok),
+                tolerance=None,
                 source="linear model walk",
             )
         )
@@ -526,19 +421,12 @@ def validate(out_dir: Path, quick: bool = False):
                 figures.append(walk_figure(res, out_dir / f"walk_{slug}.png", case["name"]))
             except Exception as exc:
                 notes.append(f"walk figure failed: {exc}")
-    try:
-        from ballwalk_sim.sim.ball_walker import validate_mujoco
-    except ImportError:
-        validate_mujoco = None
-        notes.append("MuJoCo rows not available (ballwalk_sim.sim.ball_walker.validate_mujoco)")
-    if validate_mujoco is not None:
-        mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick)
-        rows += list(mj_rows)
-        figures += list(mj_figs)
+    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick)
+    rows += list(mj_rows)
+    figures += list(mj_figs)
     return ValidationSection(
         NAME,
-        "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset"
-        + (" and MuJoCo" if validate_mujoco is not None else ""),
+        "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset and MuJoCo",
         rows,
         figures,
         [],

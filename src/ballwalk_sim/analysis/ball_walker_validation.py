@@ -1,0 +1,313 @@
+"""The MuJoCo ball walker against the linear model: the validation cases (nominal, (a), (b)),
+their comparison rows and table, and the `ballwalk validate` section that runs them.
+
+Zheng & Yamane, "Ball walker: a case study of humanoid robot locomotion in non-stationary
+environments", Section VI: case (a) plant m2 = 70 kg, I2 = 15 kg m^2, ankle-torque noise
+0.2 N m; case (b) 0.4 rad/s, m2 = 80, I2 = 20, noise 0.5. Every MuJoCo run is set beside the
+linear model's walk of the same plan, plant, noise and seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballwalk_sim.analysis.ball_walker_model_check import (
+    SINGLE_STEP_X0,
+    linear_model_from_mujoco,
+    single_step_comparison,
+)
+from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.plots.ball_walker_mujoco import plot_runs
+from ballwalk_sim.sim.ball_walker import WALKER
+from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, plant_for, run_linear, setup_for
+from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.dynamics import linear_model
+from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validation case: plan speed, plant-only model error, ankle-torque noise."""
+
+    name: str
+    speed: float
+    params: dict[str, float]
+    noise: float
+
+
+CASES = (
+    Case("nominal", 0.2, {}, 0.0),
+    Case("a", 0.2, {"m2": 70.0, "I2": 15.0}, 0.2),
+    Case("b", 0.4, {"m2": 80.0, "I2": 20.0}, 0.5),
+)
+
+
+def case_scenario(
+    case: Case, swing: str, reset: bool, steps: int, seed: int = 0, **options: Any
+) -> Scenario:
+    """The Scenario of one validation run (bounded plan, T = 0.5 s)."""
+    opts = {
+        "speed": case.speed,
+        "step_time": 0.5,
+        "reset": reset,
+        "bounded": True,
+        "swing": swing,
+        **options,
+    }
+    return Scenario(
+        WALKER,
+        steps=steps,
+        seed=seed,
+        params=dict(case.params),
+        noise_sigma=case.noise,
+        options=opts,
+    )
+
+
+def _rows_for(
+    label: str, case: Case, swing: str, mj: RolloutResult, lin: RolloutResult, steps: int
+):
+    ms, ls = mj.summary, lin.summary
+    nominal = case.name == "nominal"
+    # asserted targets (issue): kinematic nominal 1 %, contact nominal 2 %; the rest reported
+    target = nominal and (
+        bool(ms.get("speed_correction")) if swing == "kinematic" else bool(ms.get("reset"))
+    )
+    speed_tol = (0.01 if swing == "kinematic" else 0.02) if target else None
+    src = f"linear model, same plan/seed ({lin.status})"
+    note = f"MuJoCo status {mj.status}" + (f": {mj.message}" if mj.message else "")
+    w = WALKER
+    rows = [
+        ComparisonRow(
+            walker=w,
+            quantity=f"{label}: mean rolling speed",
+            predicted=case.speed if nominal else ls.get("mean_speed"),
+            measured=ms.get("mean_speed"),
+            tolerance=speed_tol,
+            tolerance_kind="rel",
+            unit="rad/s",
+            source="plan" if nominal else src,
+            note=note,
+        ),
+        ComparisonRow(
+            walker=w,
+            quantity=f"{label}: steps survived",
+            predicted=float(ls.get("steps_completed", 0)),
+            measured=float(ms.get("steps_completed", 0)),
+            tolerance=0.0 if nominal else None,
+            tolerance_kind="abs",
+            unit="steps",
+            source=src,
+            note=note,
+        ),
+        ComparisonRow(
+            walker=w,
+            quantity=f"{label}: post-impact state error max|x+ - x0*|",
+            predicted=0.0,
+            measured=ms.get("post_impact_error_max"),
+            tolerance=None,
+            tolerance_kind="abs",
+            unit="rad, rad/s",
+            source="plan x0",
+            note="max over steps and components",
+        ),
+        ComparisonRow(
+            walker=w,
+            quantity=f"{label}: theta1 min",
+            predicted=ls.get("theta1_min"),
+            measured=ms.get("theta1_min"),
+            tolerance=None,
+            tolerance_kind="abs",
+            unit="rad",
+            source=src,
+            note="sole heel at -l_h/r0",
+        ),
+        ComparisonRow(
+            walker=w,
+            quantity=f"{label}: theta1 max",
+            predicted=ls.get("theta1_max"),
+            measured=ms.get("theta1_max"),
+            tolerance=None,
+            tolerance_kind="abs",
+            unit="rad",
+            source=src,
+            note="sole toe at l_t/r0",
+        ),
+    ]
+    return rows
+
+
+def _f(v: Any, fmt: str = ".4g") -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def comparison_table(runs: list[dict[str, Any]]) -> str:
+    """Markdown table of the validation runs: linear prediction beside MuJoCo."""
+    head = (
+        "| run | linear: status, steps, speed (rad/s), theta1 range | MuJoCo: status, steps, "
+        "speed (rad/s), theta1 range | post-impact max err | sole used (heel, toe) | "
+        "friction use (floor, sole) | MuJoCo failure |\n|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in runs:
+        m, lin = r["mujoco"], r["linear"]
+        lines.append(
+            f"| {r['label']} | {lin['status']}, {lin.get('steps_completed')}, "
+            f"{_f(lin.get('mean_speed'), '.5f')}, [{_f(lin.get('theta1_min'), '.3f')}, "
+            f"{_f(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
+            f"{_f(m.get('mean_speed'), '.5f')}, [{_f(m.get('theta1_min'), '.3f')}, "
+            f"{_f(m.get('theta1_max'), '.3f')}] | {_f(m.get('post_impact_error_max'), '.3g')} | "
+            f"{_f(m.get('sole_use_heel'), '.2f')}, {_f(m.get('sole_use_toe'), '.2f')} | "
+            f"{_f(m.get('friction_use_floor_max'), '.2f')}, "
+            f"{_f(m.get('friction_use_sole_max'), '.2f')} | {m.get('message', '')} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]:
+    """(case, swing, reset, extra options) of the MuJoCo validation.
+
+    The kinematic swing walks the paper-literal (unbounded) plan, whose impact it applies from
+    the collision model, and the bounded plan; the contact swing needs the bounded plan.
+    quick: the nominal kinematic run (paper-literal plan, speed-corrected reset) and the
+    nominal contact run, both on the default 100-start plans (measured: the best optimum of a
+    16-start plan is a different exact gait, which MuJoCo walks for 3 steps only).
+    """
+    if quick:
+        return [
+            (
+                CASES[0],
+                "kinematic",
+                True,
+                {"bounded": False, "speed_correction": True},
+            ),
+            (CASES[0], "contact", True, {}),
+        ]
+    out = []
+    for case in CASES:
+        out.append((case, "kinematic", True, {"bounded": False, "speed_correction": True}))
+        for reset in (True, False):
+            out.append((case, "kinematic", reset, {"bounded": False}))
+        out.append((case, "kinematic", True, {}))
+        for reset in (True, False):
+            out.append((case, "contact", reset, {}))
+    return out
+
+
+def validate_mujoco(out_dir, quick: bool = False):
+    """MuJoCo ball walker against the linear model: (rows, figures).
+
+    quick: the model read-back (M, G), one single-support step against the rigid nonlinear
+    model, and 10 kinematic-swing steps (nominal, reset on). Full: every case (nominal, a, b)
+    in both swing modes with the reset on and off, 100 steps each, beside the linear model's
+    walk for the same plan, plant, noise and seed; plus the nominal kinematic run with the
+    reset's speed correction.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list = []
+    nominal = plant_for(Scenario(WALKER))
+    p = BallWalkerParams.from_model(nominal.model)
+    M, G = linear_model_from_mujoco(nominal)
+    lm = linear_model(p)
+    rows.append(
+        ComparisonRow(
+            walker=WALKER,
+            quantity="M from MuJoCo's mass matrix (max rel. deviation)",
+            predicted=0.0,
+            measured=float(np.max(np.abs(M - lm.M)) / np.max(np.abs(lm.M))),
+            tolerance=1e-6,
+            tolerance_kind="abs",
+            unit="-",
+            source="linear model (1)",
+            note="J^T M_mj J at the upright state",
+        )
+    )
+    rows.append(
+        ComparisonRow(
+            walker=WALKER,
+            quantity="G from MuJoCo's gravity Hessian (max rel. deviation)",
+            predicted=0.0,
+            measured=float(np.max(np.abs(G - lm.G)) / np.max(np.abs(lm.G))),
+            tolerance=1e-6,
+            tolerance_kind="abs",
+            unit="-",
+            source="corrected G (1)",
+            note="G22 = -(k - G1)",
+        )
+    )
+    one = single_step_comparison(nominal, SINGLE_STEP_X0)
+    rows.append(
+        ComparisonRow(
+            walker=WALKER,
+            quantity="one LQR step: MuJoCo vs rigid nonlinear model",
+            predicted=0.0,
+            measured=one["err_nonlinear"],
+            tolerance=1e-3,
+            tolerance_kind="abs",
+            unit="rad",
+            source="nonlinear single-support model",
+            note="soft contacts vs rigid rolling",
+        )
+    )
+    rows.append(
+        ComparisonRow(
+            walker=WALKER,
+            quantity="one LQR step: MuJoCo vs linear prediction",
+            predicted=0.0,
+            measured=one["err_linear"],
+            tolerance=5e-3,
+            tolerance_kind="abs",
+            unit="rad",
+            source="Phi(T) x0",
+            note="mostly the model's own nonlinearity",
+        )
+    )
+    steps = 10 if quick else 100
+    runs = []
+    plan_cases = validation_runs(quick)
+    for case, swing, reset, extra in plan_cases:
+        sc = case_scenario(case, swing, reset, steps, **extra)
+        plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
+        label = f"{case.name} / {swing} / {plan_kind} / reset {'on' if reset else 'off'}" + (
+            " / speed-corrected" if extra.get("speed_correction") else ""
+        )
+        try:
+            setup = setup_for(sc)
+            mj = mujoco_rollout(setup)
+            lin = run_linear(setup)
+        except BallwalkError as exc:
+            rows.append(
+                ComparisonRow(
+                    walker=WALKER,
+                    quantity=f"{label}: run",
+                    predicted=None,
+                    measured=None,
+                    tolerance=None,
+                    note=str(exc),
+                )
+            )
+            continue
+        rows += _rows_for(label, case, swing, mj, lin, steps)
+        runs.append(
+            {
+                "label": label,
+                "case": case.name,
+                "swing": swing,
+                "reset": reset,
+                **extra,
+                "mujoco": mj.to_json(),
+                "linear": lin.to_json(),
+            }
+        )
+    write_json_atomic(out / "mujoco_runs.json", runs)
+    (out / "mujoco_table.md").write_text(comparison_table(runs))
+    figures = plot_runs(runs, out)
+    return rows, figures

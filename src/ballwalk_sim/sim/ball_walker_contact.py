@@ -1,0 +1,198 @@
+"""The ball walker's contact swing in MuJoCo: a servoed real swing foot sent to the touchdown
+pose and velocity at T, single support until its sole touches the cylinder, and MuJoCo's own
+impact with the collision model's prediction beside it.
+
+``ContactSwing`` works on the ``BallWalkerRun`` that owns it (its model, data, observer, LQR,
+servo and monitor). Frames: MuJoCo x forward, z up; impulses in world (x, z), N s.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.control.ball_walker import leg_coordinates
+from ballwalk_sim.sim.ball_walker_monitor import MONITOR_EVERY, check_state
+from ballwalk_sim.sim.ball_walker_record import MujocoImpact
+from ballwalk_sim.sim.result import FALL
+from ballwalk_sim.theory.ball_walker.collision import solve_impact
+
+if TYPE_CHECKING:  # the run owns its contact swing; imported for the annotation only
+    from ballwalk_sim.sim.ball_walker import BallWalkerRun, SwingPlan
+
+FINE_WINDOW = 0.04  # s before T from which the phase runs physics step by physics step
+
+
+class ContactSwing:
+    """Real swing foot, real touchdown, real impact (contact mode of ``BallWalkerRun``)."""
+
+    def __init__(self, run: BallWalkerRun) -> None:
+        self.run = run
+
+    def swing_joint_target(
+        self, x_sf: np.ndarray, theta_c: np.ndarray, qc_minus: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Swing joints (hip, slide, ankle) and rates at touchdown from the touchdown pose and
+        pre-impact velocity qc- = [xdot, ydot, alphadot, theta2dot, ldot], given the stance
+        leg's (predicted) end state x_sf (the torso is locked to the stance leg)."""
+        run = self.run
+        L = run.lay.legs[1 - run.stance]
+        b_s, bd_s = float(np.sum(x_sf[:3])), float(np.sum(x_sf[4:7]))
+        b_c = float(np.sum(theta_c[:3]))
+        bd_c = float(qc_minus[2] + qc_minus[3])
+        q1 = np.array(
+            [b_c - b_s + run.hip_lock, theta_c[3] * L.leg_sign, theta_c[2] / L.ankle_sign]
+        )
+        qd1 = np.array([bd_c - bd_s, qc_minus[4] * L.leg_sign, qc_minus[3] / L.ankle_sign])
+        return q1, qd1
+
+    def plan_swing(self, x_start: np.ndarray) -> SwingPlan:
+        """Once per step: predict the stance end state x_sf = Phi(T) x_start (or the nonlinear
+        step, plan_model nonlinear) with the nominal closed loop, run the reset (or take the
+        plan's qc-) and plan the servo's path to that touchdown pose and velocity at T."""
+        run = self.run
+        x_sf = run.th.end_state(x_start)
+        sp = run.swing_plan(x_start, 0.0, x_start)
+        if sp.error is not None:
+            return sp
+        q1, qd1 = self.swing_joint_target(x_sf, sp.theta_c, sp.qc_minus)
+        sw = 1 - run.stance
+        L = run.lay.legs[sw]
+        q0 = run.leg_q(sw)
+        qd0 = run.d.qvel[[L.hip_v, L.leg_v, L.ankle_v]].copy()
+        t0 = float(run.d.time)
+        run.servo.plan(sw, t0, q0, qd0, run.t_step_start + run.opts.step_time, q1, qd1)
+        return sp
+
+    def touchdown(self) -> bool:
+        """True when the swing sole touches the cylinder (contacts of the current step1)."""
+        run = self.run
+        d, sw_sole, cyl = run.d, run.lay.legs[1 - run.stance].sole, run.lay.cylinder_geom
+        for i in range(d.ncon):
+            g = d.contact[i].geom
+            if (g[0] == sw_sole and g[1] == cyl) or (g[1] == sw_sole and g[0] == cyl):
+                return True
+        return False
+
+    def phase(self, step: int) -> tuple[str, str] | None:
+        """Single support until the swing sole touches the cylinder (real MuJoCo contact).
+
+        Coarse (one control period per call) until 40 ms before T, then physics step by
+        physics step so the touchdown is caught in the step it happens (control still ZOH)."""
+        run = self.run
+        m, d = run.m, run.d
+        T = run.opts.step_time
+        run.monitor.start(float(d.time))
+        k = 0
+        fine_from = run.t_step_start + T - FINE_WINDOW
+        earliest = run.t_step_start + 0.5 * T
+        while d.time < fine_from:
+            fail = run.control_period(step, k, 0.0)
+            k += 1
+            if fail is not None:
+                return fail
+        n = 0
+        nsub = run.nsub
+        while True:
+            if d.time > run.t_step_start + 1.5 * T:
+                return FALL, f"swing foot did not touch down by t = {d.time:.3f} s"
+            if n % (nsub * MONITOR_EVERY) == nsub * MONITOR_EVERY - 1:
+                msg = run.monitor.sample_contacts(m, d, run.stance)
+                if msg is not None:
+                    return FALL, msg
+            mujoco.mj_step1(m, d)
+            if d.time >= earliest and self.touchdown():
+                return None
+            if n % nsub == 0:
+                x = run.obs.leg_state(d, run.stance)
+                u = run.lqr.command(x, run.noise())
+                msg = run.monitor.sample(m, d, run.stance, x, float(u[0]), run.period)
+                if msg is not None:
+                    return FALL, msg
+                p = run.th.p_plant
+                full = (n // nsub) % MONITOR_EVERY == 0
+                fail = check_state(d, run.lay, x, p.r0, p.L0, full)
+                if fail is not None:
+                    if run.monitor.off_sole_since is not None:
+                        return FALL, f"contact point off the sole, then {fail[1]}"
+                    return fail
+                run.lqr.apply(d, run.stance, u)
+            run.servo.apply(d, float(d.time))
+            mujoco.mj_step2(m, d)
+            if run.recorder is not None:
+                run.recorder.maybe_record(float(d.time), d.qpos, step)
+            n += 1
+
+    def _contact_impulses(self, acc: dict[str, np.ndarray]) -> None:
+        """Add this physics step's contact forces times dt (world x, z; on the cylinder's
+        partner from the cylinder, F0 on the cylinder from the floor) to ``acc``."""
+        run = self.run
+        m, d, lay = run.m, run.d, run.lay
+        f = np.zeros(6)
+        new_sole = lay.legs[1 - run.stance].sole
+        old_sole = lay.legs[run.stance].sole
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if lay.cylinder_geom not in (g1, g2):
+                continue
+            mujoco.mj_contactForce(m, d, i, f)
+            fr = np.asarray(c.frame).reshape(3, 3)
+            w = fr.T @ f[:3]  # force on geom2 from geom1 (world)
+            other = g1 if g2 == lay.cylinder_geom else g2
+            on_other = w if g2 == other else -w
+            key = {lay.floor: "F0", new_sole: "F1", old_sole: "F2"}.get(other)
+            if key is None:
+                continue
+            vec = -on_other if key == "F0" else on_other  # F0: floor -> cylinder
+            acc[key] += np.array([vec[0], vec[2]]) * run.dt
+
+    def exchange(self, x_minus: np.ndarray, sp: SwingPlan, window: int = 10) -> MujocoImpact:
+        """Real MuJoCo impact: the new leg's joints go free, the contacts resolve for
+        ``window`` physics steps, then the hip lock moves to the new stance leg (its current
+        angle, so no jump; the lump's rotation re-joins the new leg: an impulse the lumped model
+        does not have, measured as the change of I2 * psidot), then ``window`` more steps."""
+        run = self.run
+        m, d, lay = run.m, run.d, run.lay
+        old, new = run.stance, 1 - run.stance
+        _, qd_c = leg_coordinates(m, d, lay, new, run.th.p_plant.L0)
+        x_c = run.obs.leg_state(d, new)
+        pred = solve_impact(run.th.p_plant, x_minus, qd_c, run.impact_options(x_c[:4]))
+        run.servo.active = False
+        run.servo.apply(d, float(d.time))
+        acc = {k: np.zeros(2) for k in ("F0", "F1", "F2")}
+        for j in range(window):
+            if j:
+                mujoco.mj_step1(m, d)
+            mujoco.mj_step2(m, d)
+            self._contact_impulses(acc)
+        mujoco.mj_step1(m, d)
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, lay.torso, v, 0)
+        psid_before = float(v[1])
+        Lnew = lay.legs[new]
+        run.hip_lock = float(d.qpos[Lnew.hip_q])
+        run.swing_from = run.leg_q(old)
+        run.set_stance(new)
+        for j in range(window):
+            if j:
+                mujoco.mj_step1(m, d)
+            x = run.obs.leg_state(d, new)
+            run.lqr.apply(d, new, run.lqr.command(x))
+            mujoco.mj_step2(m, d)
+        mujoco.mj_step1(m, d)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, lay.torso, v, 0)
+        rejoin = run.th.p_plant.I2 * (float(v[1]) - psid_before)
+        return MujocoImpact(
+            qc_minus_measured=qd_c,
+            x_plus_collision=pred.x_plus,
+            impact_status=pred.status,
+            impulses_model={k: getattr(pred, k) for k in ("F0", "F1", "F2", "F3")},
+            impulses=acc,
+            rejoin_impulse=rejoin,
+            reset_status=sp.reset_status,
+            reset_wall_s=sp.reset_wall_s,
+            qc_minus_planned=sp.qc_minus,
+        )

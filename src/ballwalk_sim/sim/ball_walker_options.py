@@ -1,0 +1,123 @@
+"""The ball walker's scenario options, typed and validated once (linear walk and MuJoCo run).
+
+Option names are the Scenario ``options`` keys (and the CLI flags of `ballwalk rollout
+ball-walker`): speed (rad/s), step_time (s), linear, reset, bounded, swing, starts, model,
+workers, control_period (s), speed_correction, reset_bounded, plan_model. Bad input is a
+one-line ``BallwalkError``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
+
+STATE_NAMES = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
+DEFAULT_SPEED = 0.2  # rad/s
+DEFAULT_STEP_TIME = 0.5  # s
+OPTION_NAMES = (
+    "speed",
+    "step_time",
+    "linear",
+    "reset",
+    "bounded",
+    "swing",
+    "starts",
+    "model",
+    "workers",
+    "control_period",
+    "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
+    "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
+    "plan_model",  # the model the plan is cyclic on ("linear" | "nonlinear")
+)
+
+
+def check_positive(v: Any, what: str) -> float:
+    """``v`` as a float, or a one-line error unless it is a finite positive number."""
+    if isinstance(v, bool) or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+        raise BallwalkError(f"{what} must be a positive number, got {v}")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class BallWalkerOptions:
+    """What one ball-walker rollout (linear model or MuJoCo) needs beyond the plant."""
+
+    swing: str = "kinematic"  # MuJoCo swing-leg mode: "kinematic" | "contact"
+    speed: float = DEFAULT_SPEED  # rad/s desired mean rolling speed of the plan
+    step_time: float = DEFAULT_STEP_TIME  # s
+    reset: bool = True  # Section V reset at every impact
+    bounded: bool = True  # bounded-qc- plan
+    linear: bool = False  # walk the paper's linear model instead of MuJoCo
+    steps: int = 100
+    noise_sigma: float = 0.0  # N m ankle-torque noise per control period
+    seed: int = 0
+    push: tuple[int, float] | None = None  # (step, impulse N s on the torso, +x)
+    # reset's speed constraint (36) corrected by the measured per-step roll bias of the linear
+    # prediction (mean over the last steps); False = the paper's reset
+    speed_correction: bool = False
+    starts: int | None = None  # random starts of the plan (None: the plan cache's default)
+    workers: int | None = None  # processes of the plan's multistart (results do not depend)
+    # bounds on qc- and the impulses in the reset (41) and the impact: None = as the plan;
+    # True with an unbounded plan = the paper-literal x0 reached by bounded swing velocities
+    reset_bounded: bool | None = None
+    control_period: float | None = None  # s (None: the controller spec's walk.control_period)
+    # model the plan (33) is cyclic on, and that predicts the stance end state for the swing
+    # leg: "linear" (the paper's Phi(T)) or "nonlinear" (the rigid nonlinear single-support
+    # model under the same LQR, theory nonlinear_gait, continued from the linear optima).
+    # The Section V reset (reset on) still predicts with the linear model either way.
+    plan_model: str = "linear"
+    model: str | None = None  # MJCF path (None: models/ball_walker.xml)
+    init_perturbation: dict[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def from_scenario(cls, s: Scenario) -> BallWalkerOptions:
+        """Parse and validate ``s.options`` and the run fields of ``s`` (one-line errors)."""
+        o = dict(s.options)
+        unknown = set(o) - set(OPTION_NAMES)
+        if unknown:
+            raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
+        swing = str(o.get("swing") or "kinematic")
+        if swing not in SWING_MODES:
+            raise BallwalkError(f"--swing must be one of {', '.join(SWING_MODES)}, got '{swing}'")
+        for k in s.init_perturbation:
+            if k not in STATE_NAMES:
+                raise BallwalkError(
+                    f"unknown init perturbation '{k}' (known: {', '.join(STATE_NAMES)})"
+                )
+        if s.steps < 1:
+            raise BallwalkError(f"--steps must be >= 1, got {s.steps}")
+        if not (s.noise_sigma >= 0 and math.isfinite(s.noise_sigma)):
+            raise BallwalkError(f"--noise must be >= 0, got {s.noise_sigma}")
+        plan_model = str(o.get("plan_model") or "linear")
+        if plan_model not in PLAN_MODELS:
+            raise BallwalkError(
+                f"--plan-model must be one of {', '.join(PLAN_MODELS)}, got '{plan_model}'"
+            )
+        speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
+        step_time = check_positive(o.get("step_time", DEFAULT_STEP_TIME), "step time")
+        return cls(
+            swing=swing,
+            speed=speed,
+            step_time=step_time,
+            reset=bool(o.get("reset", True)),
+            bounded=bool(o.get("bounded", True)),
+            linear=bool(o.get("linear", False)),
+            speed_correction=bool(o.get("speed_correction", False)),
+            reset_bounded=None if o.get("reset_bounded") is None else bool(o["reset_bounded"]),
+            starts=None if o.get("starts") is None else int(o["starts"]),
+            workers=None if o.get("workers") is None else int(o["workers"]),
+            control_period=None if o.get("control_period") is None else float(o["control_period"]),
+            plan_model=plan_model,
+            model=None if o.get("model") is None else str(o["model"]),
+            steps=int(s.steps),
+            noise_sigma=float(s.noise_sigma),
+            seed=int(s.seed),
+            push=None if s.push is None else (int(s.push.step), float(s.push.impulse)),
+            init_perturbation={k: float(v) for k, v in s.init_perturbation.items()},
+        )

@@ -1,0 +1,153 @@
+"""What a ball-walker rollout receives, assembled from its scenario: the plant, the controller's
+nominal theory and the plan (theory -> plan -> run); and the two rollouts that take it.
+
+The run modules (``sim.ball_walker``, ``theory.ball_walker.linear_walk``) never build a model
+or a plan themselves; every caller (the walker plug-in, the comparisons in ``analysis``, the
+benchmarks) goes through ``setup_for`` here, so the MuJoCo run and the linear prediction of one
+scenario walk the same optimum of the same nominal model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.plant import Plant, load_plant
+from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun
+from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions, check_positive
+from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.gait import GaitPlan
+from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
+from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
+from ballwalk_sim.theory.ball_walker.nonlinear_gait import get_nonlinear_plan
+from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, get_plan
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One scenario's plant, its parsed options and the controller's theory (with the plan)."""
+
+    scenario: Scenario
+    options: BallWalkerOptions
+    plant: Plant
+    theory: Theory
+
+
+def plant_for(scenario: Scenario) -> Plant:
+    """The (possibly perturbed) plant the scenario runs on: ``--param`` overrides on the MJCF."""
+    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, scenario.params)
+
+
+def nominal_plant(scenario: Scenario) -> Plant:
+    """The controller's nominal model: the same MJCF without the plant-only overrides."""
+    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {})
+
+
+def nominal_params(scenario: Scenario) -> BallWalkerParams:
+    """The controller's nominal parameters (see ``nominal_plant``)."""
+    return BallWalkerParams.from_model(nominal_plant(scenario).model)
+
+
+def controller_spec(scenario: Scenario) -> BallWalkerSpec:
+    """The scenario's controller spec (controllers/ball_walker.toml and its overrides)."""
+    return load_controller_spec(scenario.controller, scenario.controller_overrides)
+
+
+def plan_for(
+    p_nom: BallWalkerParams,
+    cspec: BallWalkerSpec | None = None,
+    speed: float = 0.2,
+    step_time: float = 0.5,
+    bounded: bool = True,
+    starts: int | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+) -> GaitPlan:
+    """The gait plan (33) of the nominal model, from the shared cache (memory and disk)."""
+    return get_plan(
+        p_nom,
+        cspec or BallWalkerSpec(),
+        check_positive(speed, "speed"),
+        check_positive(step_time, "step time"),
+        bool(bounded),
+        int(starts or DEFAULT_STARTS),
+        int(seed),
+        workers,
+    )
+
+
+def setup_for(scenario: Scenario) -> Setup:
+    """Parse the options, build the plant, the nominal model, K, Phi(T) and the plan."""
+    o = BallWalkerOptions.from_scenario(scenario)
+    plant = plant_for(scenario)
+    p_nom = nominal_params(scenario)
+    cspec = controller_spec(scenario)
+    plan = plan_for(p_nom, cspec, o.speed, o.step_time, o.bounded, o.starts, 0, o.workers)
+    if o.plan_model == "nonlinear" and plan.best is not None:
+        plan = get_nonlinear_plan(p_nom, cspec, plan)
+    theory = build_theory(
+        p_nom,
+        BallWalkerParams.from_model(plant.model),
+        cspec,
+        plan,
+        step_time=o.step_time,
+        control_period=float(o.control_period or cspec.walk.control_period),
+        plan_model=o.plan_model,
+    )
+    return Setup(scenario, o, plant, theory)
+
+
+def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
+    """The paper's linear model walking the setup's plan (plant/controller split, ZOH at the
+    control period, noise, Section V on or off): the linear prediction of a MuJoCo run.
+    ``x_init``: the first step's initial state instead of the plan's x0."""
+    th, o = setup.theory, setup.options
+    return walk_linear(
+        th.p_plant,
+        th.p_nom,
+        th.plan,
+        th.K,
+        steps=o.steps,
+        noise_sigma=o.noise_sigma,
+        seed=o.seed,
+        reset_on=o.reset,
+        control_period=th.period,
+        spec=th.cspec,
+        bounded=o.bounded,
+        x_init=x_init,
+    )
+
+
+def linear_prediction(scenario: Scenario) -> RolloutResult:
+    """``run_linear`` of the scenario's setup (same plan, plant, noise, seed and reset)."""
+    return run_linear(setup_for(scenario))
+
+
+def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
+    """The setup's MuJoCo rollout. Physical failures are statuses; bad input raises
+    BallwalkError."""
+    opts, theory = setup.options, setup.theory
+    if theory.x0 is None:
+        msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
+        summary = {"sim": "mujoco", "swing": opts.swing, "plan_model": opts.plan_model}
+        return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
+    if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
+        raise BallwalkError(
+            "--swing contact needs the bounded plan (the unbounded optimum's swing velocity "
+            "cannot be produced by a servoed leg); use --swing kinematic with --unbounded"
+        )
+    try:
+        return BallWalkerRun(setup.plant, theory, opts, record_trace).run()
+    except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
+        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], {"sim": "mujoco"})
+
+
+def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
+    """``mujoco_rollout`` of the scenario's setup."""
+    return mujoco_rollout(setup_for(scenario), record_trace)

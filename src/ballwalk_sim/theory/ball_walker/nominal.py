@@ -1,0 +1,80 @@
+"""The controller's nominal model of the ball walker: parameters, LQR gain, Phi(T) and the plan.
+
+What a MuJoCo run or a linear walk receives from theory and plan (Zheng & Yamane, "Ball
+walker: a case study of humanoid robot locomotion in non-stationary environments"): the
+nominal parameters (the unmodified model or the named variant), the plant's parameters (with
+any ``--param`` model error), the controller spec, K of the LQR balance law (3), the closed
+loop's transition Phi(T) of the linear model (1)-(2) and the cyclic gait (33) to walk.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ballwalk_sim.theory.ball_walker.dynamics import linear_model
+from ballwalk_sim.theory.ball_walker.gait import GaitPlan
+from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_lqr
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
+from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+
+PLAN_MODELS = ("linear", "nonlinear")
+
+
+@dataclass(frozen=True)
+class Theory:
+    """The controller's nominal model and what it derives: K, Phi(T), the plan.
+
+    ``x0``/``qc_minus`` are the plan's best exact optimum (None when the plan has none);
+    ``plan`` is None only for single-step checks that walk from a given state.
+    """
+
+    p_nom: BallWalkerParams  # nominal model (the unmodified MJCF or the variant)
+    p_plant: BallWalkerParams  # the (possibly perturbed) plant
+    cspec: BallWalkerSpec
+    K: np.ndarray  # LQR gain of eq. (3), u = -K x
+    plan: GaitPlan | None
+    x0: np.ndarray | None  # the plan's initial state (best exact optimum), rad, m, rad/s, m/s
+    qc_minus: np.ndarray | None  # its pre-impact swing velocity [xdot, ydot, alphadot, ...]
+    phi_T: np.ndarray  # Phi(T) of the nominal closed loop
+    plan_model: str = "linear"  # model the plan is cyclic on: "linear" | "nonlinear"
+    step_time: float = 0.5  # s
+    period: float = 1e-3  # s, control period of the nonlinear prediction (zero-order hold)
+
+    def end_state(self, x: np.ndarray) -> np.ndarray:
+        """The stance leg's predicted state one step time T after x, by the plan's model:
+        Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x)."""
+        if self.plan_model == "linear":
+            return self.phi_T @ x
+        return step_flow(self.p_nom, self.K, x, self.step_time, self.period, deriv=False).xf
+
+
+def build_theory(
+    p_nom: BallWalkerParams,
+    p_plant: BallWalkerParams,
+    cspec: BallWalkerSpec,
+    plan: GaitPlan | None,
+    *,
+    step_time: float,
+    control_period: float,
+    plan_model: str = "linear",
+    x0: np.ndarray | None = None,
+) -> Theory:
+    """K (LQR, nominal model), Phi(T) and the plan's best optimum bundled for a run.
+
+    ``x0`` overrides the plan's initial state (a check from a given state, no plan)."""
+    K = design_lqr(p_nom, cspec)
+    lm = linear_model(p_nom)
+    phi_T = closed_loop_transition(lm.A, lm.B, K, step_time)
+    best = None if plan is None else plan.best
+    qc = None
+    if x0 is not None:
+        x0 = np.asarray(x0, float)
+        qc = np.zeros(5)
+    elif best is not None:
+        x0, qc = np.asarray(best.x0, float), np.asarray(best.qc_minus, float)
+    return Theory(
+        p_nom, p_plant, cspec, K, plan, x0, qc, phi_T, plan_model, step_time, control_period
+    )
