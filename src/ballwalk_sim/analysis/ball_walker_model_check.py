@@ -2,8 +2,8 @@
 LQR single-support step against the rigid nonlinear and linear models, one real impact against
 the collision model.
 
-Zheng & Yamane, "Ball walker: a case study of humanoid robot locomotion in non-stationary
-environments": linear model (1)-(2), LQR law (3), collision model (17)-(29), IK (34)-(35).
+Yu Zheng and Katsu Yamane, "Optimization and Control of Cyclic Biped Locomotion on a Rolling
+Ball": linear model (1)-(2), LQR law (3), collision model (17)-(29), IK (34)-(35).
 Units: rad, m, s; frames as in ``control.ball_walker`` (MuJoCo x forward, z up).
 """
 

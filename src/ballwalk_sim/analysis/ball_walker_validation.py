@@ -1,8 +1,8 @@
 """The MuJoCo ball walker against the linear model: the validation cases (nominal, (a), (b)),
 their comparison rows and table, and the `ballwalk validate` section that runs them.
 
-Zheng & Yamane, "Ball walker: a case study of humanoid robot locomotion in non-stationary
-environments", Section VI: case (a) plant m2 = 70 kg, I2 = 15 kg m^2, ankle-torque noise
+Yu Zheng and Katsu Yamane, "Optimization and Control of Cyclic Biped Locomotion on a Rolling
+Ball", Section VI: case (a) plant m2 = 70 kg, I2 = 15 kg m^2, ankle-torque noise
 0.2 N m; case (b) 0.4 rad/s, m2 = 80, I2 = 20, noise 0.5. Every MuJoCo run is set beside the
 linear model's walk of the same plan, plant, noise and seed.
 """

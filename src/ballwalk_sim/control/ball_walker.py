@@ -1,7 +1,8 @@
 """Ball walker in MuJoCo: observer, inverse map, stance LQR law, swing-leg servo, exchange.
 
-Frames and conventions (spec ``zheng_yamane.md``): the walker is planar in MuJoCo's x-z plane;
-the spec's y (up) is MuJoCo's z. Angles are clockwise positive, which is a positive rotation
+Frames and conventions (Yu Zheng and Katsu Yamane, "Optimization and Control of Cyclic Biped
+Locomotion on a Rolling Ball", Section III-A): the walker is planar in MuJoCo's x-z plane; the
+paper's y (up) is MuJoCo's z. Angles are clockwise positive, which is a positive rotation
 about MuJoCo's +y axis. Each leg's linear state is
 
     x = [theta0, theta1, theta2, l, theta0dot, theta1dot, theta2dot, ldot]   (rad, m, /s)
@@ -17,7 +18,9 @@ Everything here reads the MuJoCo model through named bodies/joints (contract nam
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -27,25 +30,13 @@ from ballwalk_sim.errors import BallwalkError
 LEGS = ("a", "b")
 
 
-def _jid(model: mujoco.MjModel, name: str) -> int:
-    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-    if i < 0:
-        raise BallwalkError(f"ball-walker model has no joint '{name}'")
-    return int(i)
-
-
-def _bid(model: mujoco.MjModel, name: str) -> int:
-    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-    if i < 0:
-        raise BallwalkError(f"ball-walker model has no body '{name}'")
-    return int(i)
-
-
-def _gid(model: mujoco.MjModel, name: str) -> int:
-    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
-    if i < 0:
-        raise BallwalkError(f"ball-walker model has no geom '{name}'")
-    return int(i)
+def named_id(accessor: Callable[[str], Any], kind: str, name: str) -> int:
+    """Index of a named MuJoCo element through named access (``model.joint(name)`` etc.);
+    a one-line error naming the missing element instead of MuJoCo's KeyError."""
+    try:
+        return int(accessor(name).id)
+    except KeyError:
+        raise BallwalkError(f"ball-walker model has no {kind} '{name}'") from None
 
 
 @dataclass(frozen=True)
@@ -84,11 +75,9 @@ class Layout:
         data = mujoco.MjData(model)
         for s in LEGS:
             hip, leg, ankle = (
-                _jid(model, f"hip_{s}"),
-                _jid(model, f"leg_{s}"),
-                _jid(model, f"ankle_{s}"),
+                named_id(model.joint, "joint", f"{j}_{s}") for j in ("hip", "leg", "ankle")
             )
-            foot = _bid(model, f"foot_{s}")
+            foot = named_id(model.body, "body", f"foot_{s}")
             if model.jnt_type[ankle] != mujoco.mjtJoint.mjJNT_HINGE:
                 raise BallwalkError(f"ankle_{s} must be a hinge")
             if model.jnt_type[leg] != mujoco.mjtJoint.mjJNT_SLIDE:
@@ -106,13 +95,14 @@ class Layout:
                     int(model.jnt_qposadr[ankle]),
                     int(model.jnt_dofadr[ankle]),
                     foot,
-                    _gid(model, f"sole_{s}"),
+                    named_id(model.geom, "geom", f"sole_{s}"),
                     ankle_sign,
                     leg_sign,
                     hip,
                 )
             )
-        cyl, torso = _bid(model, "cylinder"), _bid(model, "torso")
+        cyl = named_id(model.body, "body", "cylinder")
+        torso = named_id(model.body, "body", "torso")
         free = []
         for body in (cyl, torso):
             start, num = model.body_dofadr[body], model.body_dofnum[body]
@@ -122,8 +112,8 @@ class Layout:
         return cls(
             cyl,
             torso,
-            _gid(model, "cylinder_geom"),
-            _gid(model, "floor"),
+            named_id(model.geom, "geom", "cylinder_geom"),
+            named_id(model.geom, "geom", "floor"),
             tuple(legs),
             tuple(free),
         )
@@ -131,7 +121,7 @@ class Layout:
 
 def _slide_sign(model: mujoco.MjModel, data: mujoco.MjData, joint: int, foot: int) -> float:
     """+1 if increasing the slide lengthens the torso-ankle distance, else -1."""
-    torso = _bid(model, "torso")
+    torso = named_id(model.body, "body", "torso")
     q = int(model.jnt_qposadr[joint])
     data.qpos[:] = model.qpos0
     mujoco.mj_kinematics(model, data)
@@ -148,7 +138,7 @@ def planar_angle(xmat: np.ndarray) -> float:
 
 
 class Observer:
-    """MuJoCo state -> each leg's linear state (spec formulas), at the foot's current angle."""
+    """MuJoCo state -> each leg's linear state (the kinematics above), at the foot's angle."""
 
     def __init__(self, model: mujoco.MjModel, layout: Layout, r0: float, L0: float) -> None:
         self.model = model
@@ -230,7 +220,7 @@ class WorldPose:
 def world_pose(
     x: np.ndarray, c: np.ndarray, phi: float, r0: float, L0: float, cdot: np.ndarray | None = None
 ) -> WorldPose:
-    """Forward kinematics of the spec's single-support model (rolling cylinder).
+    """Forward kinematics of the paper's single-support model (rolling cylinder, Section III-A).
 
     ``c``/``phi``: cylinder centre and rotation; cylinder velocity defaults to rolling,
     cdot = (r0 theta0dot, 0), and its rotation rate is theta0dot.
@@ -359,20 +349,6 @@ def _wrap(angle: float) -> float:
 # --- controller pieces -------------------------------------------------------------------------
 
 
-def _aid(model: mujoco.MjModel, name: str) -> int:
-    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-    if i < 0:
-        raise BallwalkError(f"ball-walker model has no actuator '{name}'")
-    return int(i)
-
-
-def _eid(model: mujoco.MjModel, name: str) -> int:
-    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, name)
-    if i < 0:
-        raise BallwalkError(f"ball-walker model has no equality '{name}'")
-    return int(i)
-
-
 @dataclass(frozen=True)
 class Actuation:
     """Actuator and equality indices per leg: ankle motor, leg-force motor, hip motor, locks."""
@@ -387,15 +363,19 @@ class Actuation:
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> Actuation:
-        ankle = tuple(_aid(model, f"ankle_{s}_motor") for s in LEGS)
-        leg = tuple(_aid(model, f"leg_{s}_force") for s in LEGS)
-        hip = tuple(_aid(model, f"hip_{s}_motor") for s in LEGS)
-        lock = tuple(_eid(model, f"lock_hip_{s}") for s in LEGS)
+        def ids(accessor: Callable[[str], Any], kind: str, pattern: str) -> tuple[int, int]:
+            a, b = (named_id(accessor, kind, pattern.format(s)) for s in LEGS)
+            return a, b
 
-        def gear(ids: tuple[int, ...]) -> tuple[float, float]:
-            return tuple(float(model.actuator_gear[i][0]) for i in ids)  # type: ignore[return-value]
+        ankle = ids(model.actuator, "actuator", "ankle_{}_motor")
+        leg = ids(model.actuator, "actuator", "leg_{}_force")
+        hip = ids(model.actuator, "actuator", "hip_{}_motor")
+        lock = ids(model.equality, "equality", "lock_hip_{}")
 
-        return cls(ankle, leg, hip, lock, gear(ankle), gear(leg), gear(hip))  # type: ignore[arg-type]
+        def gear(pair: tuple[int, int]) -> tuple[float, float]:
+            return float(model.actuator_gear[pair[0]][0]), float(model.actuator_gear[pair[1]][0])
+
+        return cls(ankle, leg, hip, lock, gear(ankle), gear(leg), gear(hip))
 
 
 class StanceLQR:

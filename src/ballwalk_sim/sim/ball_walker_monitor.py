@@ -74,7 +74,7 @@ class StepMonitor:
         if th1 > self.theta1_max:
             self.theta1_max = th1
         self.energy += tau2 * tau2 * period
-        # rolling contact point on the sole (spec: r0 theta1 ahead of the ankle)
+        # rolling contact point on the sole: r0 theta1 ahead of the ankle, on the sole per eq. (31)
         t = float(data.time)
         s = self.r0 * th1
         if s < -self.l_heel or s > self.l_toe:

@@ -55,7 +55,7 @@ def nominal_params(scenario: Scenario) -> BallWalkerParams:
 
 
 def controller_spec(scenario: Scenario) -> BallWalkerSpec:
-    """The scenario's controller spec (controllers/ball_walker.toml and its overrides)."""
+    """The scenario's controller spec (controllers/ball_walker_lqr.toml and its overrides)."""
     return load_controller_spec(scenario.controller, scenario.controller_overrides)
 
 

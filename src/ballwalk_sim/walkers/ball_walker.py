@@ -1,8 +1,8 @@
 """The ball walker plugged into the spine: CLI, rollout dispatch (linear model or MuJoCo)
 and the `ballwalk validate` section.
 
-Zheng & Yamane, "Ball walker: a case study of humanoid robot locomotion in non-stationary
-environments". Theory (``ballwalk_sim.theory.ball_walker``): linear model (1)-(2), LQR,
+Yu Zheng and Katsu Yamane, "Optimization and Control of Cyclic Biped Locomotion on a Rolling
+Ball". Theory (``ballwalk_sim.theory.ball_walker``): linear model (1)-(2), LQR,
 collision QP (27)-(29), cyclic-gait optimizer (33), swing-leg reset (Section V), linear-model
 walking. MuJoCo (``ballwalk_sim.sim.ball_walker``): the same gait with real contacts; its
 inputs (plant, nominal theory, plan) come from ``ballwalk_sim.sim.ball_walker_setup``.

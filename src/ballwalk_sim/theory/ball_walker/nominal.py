@@ -1,10 +1,10 @@
 """The controller's nominal model of the ball walker: parameters, LQR gain, Phi(T) and the plan.
 
-What a MuJoCo run or a linear walk receives from theory and plan (Zheng & Yamane, "Ball
-walker: a case study of humanoid robot locomotion in non-stationary environments"): the
-nominal parameters (the unmodified model or the named variant), the plant's parameters (with
-any ``--param`` model error), the controller spec, K of the LQR balance law (3), the closed
-loop's transition Phi(T) of the linear model (1)-(2) and the cyclic gait (33) to walk.
+What a MuJoCo run or a linear walk receives from theory and plan (Yu Zheng and Katsu Yamane,
+"Optimization and Control of Cyclic Biped Locomotion on a Rolling Ball"): the nominal
+parameters (the unmodified model or the named variant), the plant's parameters (with any
+``--param`` model error), the controller spec, K of the LQR balance law (3), the closed loop's
+transition Phi(T) of the linear model (1)-(2) and the cyclic gait (33) to walk.
 """
 
 from __future__ import annotations
