@@ -75,11 +75,10 @@ def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
         sys.path.insert(0, str(ROOT / "bench"))
         from bench_ball_walker import raw_start
 
-        from ballwalk_sim.sim import ball_walker as bw
+        from ballwalk_sim.sim.ball_walker_setup import setup_for
 
-        opts = bw.RunOptions.from_scenario(base)
-        plant = bw.plant_for(base)
-        run = raw_start(plant, bw.theory_for(base, plant, opts), opts)
+        setup = setup_for(base)
+        run = raw_start(setup.plant, setup.theory, setup.options)
         return run.m, run.d
     raise SystemExit(f"{base.walker}: no start state known to this benchmark")
 
