@@ -3,26 +3,35 @@ realizability rows of the gait problems (33)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
 
 from ballwalk_sim.plant import load_plant
-from ballwalk_sim.sim import ball_walker as bw
+from ballwalk_sim.sim.ball_walker import BallWalkerRun
+from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.theory.ball_walker.contact_forces import (
     RealizabilityLimits,
     contact_forces,
     force_report,
     static_forces,
 )
-from ballwalk_sim.theory.ball_walker.dynamics import jacobians, linear_model, nonlinear_rhs
+from ballwalk_sim.theory.ball_walker.dynamics import jacobians, nonlinear_rhs
 from ballwalk_sim.theory.ball_walker.gait import GaitProblem
-from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_lqr
+from ballwalk_sim.theory.ball_walker.lqr import design_lqr
+from ballwalk_sim.theory.ball_walker.nominal import build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import NonlinearGaitProblem
 from ballwalk_sim.theory.ball_walker.params import PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
 X0 = np.array([-0.03, 0.01, 0.02, 0.005, 0.3, -1.0, 0.5, -0.1])
+
+
+def realizable(spec):
+    """The spec with the realizability constraints on (as a MuJoCo run plans)."""
+    return dataclasses.replace(spec, gait=dataclasses.replace(spec.gait, realizable=True))
 
 
 @pytest.fixture(scope="module")
@@ -90,20 +99,9 @@ def mujoco_step_forces(plant, p, K, x0: np.ndarray, periods: int) -> np.ndarray:
     (``mj_contactForce`` on the contacts of that physics step, resolved in the world frame
     along the cylinder normal at the measured contact angle) beside the rigid model's forces at
     the measured state and command. Rows: [N1, T1, N0, T0] MuJoCo, then the same rigid."""
-    lm = linear_model(p)
-    th = bw.Theory(
-        p,
-        p,
-        load_controller_spec(),
-        K,
-        None,
-        x0,
-        np.zeros(5),
-        closed_loop_transition(lm.A, lm.B, K, 0.5),
-    )
-    run = bw.BallWalkerRun(plant, th, bw.RunOptions(step_time=0.5))
-    run._set_model(0)
-    run.place(0, x0, np.array([0.0, p.r0]), 0.0, swing_q=run._previous_foot_joints(x0))
+    th = build_theory(p, p, load_controller_spec(), None, step_time=0.5, control_period=1e-3, x0=x0)
+    run = BallWalkerRun(plant, th, BallWalkerOptions(step_time=0.5))
+    run.start_at(x0)
     lay, f, rows = run.lay, np.zeros(6), []
     for _ in range(periods):
         m, d = run.m, run.d
@@ -150,7 +148,7 @@ def test_forces_match_mujoco_efc_forces_over_a_step(model):
 @pytest.mark.parametrize("cls", [GaitProblem, NonlinearGaitProblem])
 def test_realizability_rows_have_exact_derivatives(model, cls):
     _, p, spec, _ = model
-    prob = cls(p, spec, 0.2, 0.5, True)
+    prob = cls(p, realizable(spec), 0.2, 0.5, True)
     x = np.array([-0.3, -0.1, 0.6, 0.03, 0.3, -1.5, 1.0, -0.15])
     g, dg = prob.force_rows(x, deriv=True)
     assert g.shape == (6 * (round(0.5 / spec.walk.control_period) + 1),)
@@ -177,10 +175,9 @@ def test_rows_are_the_cone_and_margin_faces():
 
 
 def test_realizability_off_is_problem_33_as_written(model):
-    import dataclasses
-
+    """The controller spec's default (the paper's figures, the linear walks) has no rows."""
     _, p, spec, _ = model
-    off = dataclasses.replace(spec, gait=dataclasses.replace(spec.gait, realizable=False))
-    prob = GaitProblem(p, off, 0.2, 0.5, True)
+    assert not spec.gait.realizable
+    prob = GaitProblem(p, spec, 0.2, 0.5, True)
     g, dg = prob.force_rows(X0, deriv=True)
     assert g.shape == (0,) and dg.shape == (0, 8)

@@ -241,6 +241,7 @@ class BallWalkerRun:
                 th.cspec,
                 x_step_start=x_step_start,
                 bounded=self.opts.reset_bounded,
+                predictor=th.reset_predictor,
             )
             wall = time.perf_counter() - t0
             if rr.status == "ok" and np.all(np.isfinite(rr.qc_minus)):

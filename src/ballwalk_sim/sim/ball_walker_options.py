@@ -16,6 +16,8 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
+from ballwalk_sim.theory.ball_walker.nonlinear_gait import SOLE_MARGIN
+from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
 
 STATE_NAMES = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
 DEFAULT_SPEED = 0.2  # rad/s
@@ -34,6 +36,11 @@ OPTION_NAMES = (
     "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
     "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
     "plan_model",  # the model the plan is cyclic on ("linear" | "nonlinear")
+    "reset_model",  # the reset's step model ("linear" Phi | "nonlinear" about the plan's orbit)
+    "sole_margin",  # nonlinear plan: centre-of-pressure margin inside both sole limits (rad)
+    "plan_box",  # nonlinear plan: x0 box "auto" | "paper" | "sole"
+    "plan_rate_box",  # nonlinear plan: |theta0..2 dot| bound of x0 (rad/s; None: the paper's)
+    "realizable",  # plan with the single-support realizability constraints (default: MuJoCo)
 )
 
 
@@ -73,6 +80,13 @@ class BallWalkerOptions:
     # The Section V reset (reset on) still predicts with the linear model either way.
     plan_model: str = "linear"
     model: str | None = None  # MJCF path (None: models/ball_walker.xml)
+    reset_model: str = "linear"  # the Section V reset's prediction: Phi or the nonlinear step
+    sole_margin: float = SOLE_MARGIN  # rad, nonlinear plan's CoP margin (31)
+    plan_box: str = "auto"  # nonlinear plan's x0 box
+    plan_rate_box: float | None = None  # rad/s, nonlinear plan's x0 rate bound
+    # the plan's single-support realizability constraints (gait.realizable); None: on for a
+    # MuJoCo run, the controller spec's (off: problem (33) as written) for the linear model
+    realizable: bool | None = None
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -99,6 +113,20 @@ class BallWalkerOptions:
             raise BallwalkError(
                 f"--plan-model must be one of {', '.join(PLAN_MODELS)}, got '{plan_model}'"
             )
+        reset_model = str(o.get("reset_model") or "linear")
+        if reset_model not in RESET_MODELS:
+            raise BallwalkError(
+                f"--reset-model must be one of {', '.join(RESET_MODELS)}, got '{reset_model}'"
+            )
+        plan_box = str(o.get("plan_box") or "auto")
+        if plan_box not in ("auto", "paper", "sole"):
+            raise BallwalkError(f"--plan-box must be auto, paper or sole, got '{plan_box}'")
+        sole_margin = o.get("sole_margin", SOLE_MARGIN)
+        if isinstance(sole_margin, bool) or not (
+            isinstance(sole_margin, int | float) and 0 <= sole_margin < 0.5
+        ):
+            raise BallwalkError(f"--sole-margin must be in [0, 0.5) rad, got {sole_margin}")
+        rate_box = o.get("plan_rate_box")
         speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
         step_time = check_positive(o.get("step_time", DEFAULT_STEP_TIME), "step time")
         return cls(
@@ -115,6 +143,11 @@ class BallWalkerOptions:
             control_period=None if o.get("control_period") is None else float(o["control_period"]),
             plan_model=plan_model,
             model=None if o.get("model") is None else str(o["model"]),
+            reset_model=reset_model,
+            sole_margin=float(sole_margin),
+            plan_box=plan_box,
+            plan_rate_box=None if rate_box is None else check_positive(rate_box, "plan rate box"),
+            realizable=None if o.get("realizable") is None else bool(o["realizable"]),
             steps=int(s.steps),
             noise_sigma=float(s.noise_sigma),
             seed=int(s.seed),

@@ -189,6 +189,7 @@ def summarize(
         "reset_bounded": opts.reset_bounded,
         "bounded": opts.bounded,
         "plan_model": opts.plan_model,
+        "reset_model": opts.reset_model,
         "speed_target": opts.speed,
         "step_time": opts.step_time,
         "noise_sigma": opts.noise_sigma,

@@ -9,6 +9,7 @@ scenario walk the same optimum of the same nominal model.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -55,8 +56,18 @@ def nominal_params(scenario: Scenario) -> BallWalkerParams:
 
 
 def controller_spec(scenario: Scenario) -> BallWalkerSpec:
-    """The scenario's controller spec (controllers/ball_walker_lqr.toml and its overrides)."""
-    return load_controller_spec(scenario.controller, scenario.controller_overrides)
+    """The scenario's controller spec (controllers/ball_walker_lqr.toml and its overrides),
+    with the plan's realizability constraints on for a MuJoCo run (scenario option
+    ``realizable``: default true there; the linear model keeps the spec's, problem (33))."""
+    spec = load_controller_spec(scenario.controller, scenario.controller_overrides)
+    o = scenario.options
+    realizable = o.get("realizable")
+    if realizable is None:  # an explicit controller override gait.realizable is kept
+        overridden = "gait.realizable" in (scenario.controller_overrides or {})
+        realizable = spec.gait.realizable if overridden or o.get("linear") else True
+    return dataclasses.replace(
+        spec, gait=dataclasses.replace(spec.gait, realizable=bool(realizable))
+    )
 
 
 def plan_for(
@@ -90,7 +101,9 @@ def setup_for(scenario: Scenario) -> Setup:
     cspec = controller_spec(scenario)
     plan = plan_for(p_nom, cspec, o.speed, o.step_time, o.bounded, o.starts, 0, o.workers)
     if o.plan_model == "nonlinear" and plan.best is not None:
-        plan = get_nonlinear_plan(p_nom, cspec, plan)
+        plan = get_nonlinear_plan(
+            p_nom, cspec, plan, o.plan_box, o.plan_rate_box, sole_margin=o.sole_margin
+        )
     theory = build_theory(
         p_nom,
         BallWalkerParams.from_model(plant.model),
@@ -99,6 +112,7 @@ def setup_for(scenario: Scenario) -> Setup:
         step_time=o.step_time,
         control_period=float(o.control_period or cspec.walk.control_period),
         plan_model=o.plan_model,
+        reset_model=o.reset_model,
     )
     return Setup(scenario, o, plant, theory)
 

@@ -21,6 +21,7 @@ on, default true), bounded (bounded qc- plan, default true; false = paper-litera
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -105,6 +106,8 @@ def _plan_cli(args: argparse.Namespace) -> int:
     model = args.model or MODEL
     p = BallWalkerParams.from_model(load_plant(model, PARAMETERS, overrides).model)
     cspec = load_controller_spec(args.controller)
+    if args.realizable:
+        cspec = dataclasses.replace(cspec, gait=dataclasses.replace(cspec.gait, realizable=True))
     check_positive(args.speed, "--speed")
     check_positive(args.step_time, "--step-time")
     plan = plan_gait(
@@ -134,6 +137,17 @@ def _plan_cli(args: argparse.Namespace) -> int:
         ["rank corr |theta0+theta1| ~ energy", st["spearman_abs_theta01_energy"]],
         ["wall time (s)", plan.wall_s],
     ]
+    real = st.get("realizability")
+    if real is not None:
+        rows += [
+            ["realizability constraints", real["constraints"]],
+            ["min stance normal force (N)", real["min_normal_force_sole"]],
+            ["min floor normal force (N)", real["min_normal_force_floor"]],
+            [
+                "worst friction ratio sole, floor",
+                (real["worst_friction_ratio_sole"], real["worst_friction_ratio_floor"]),
+            ],
+        ]
     print(format_table(["quantity", "value"], rows))
     if plan.best is not None:
         b = plan.best
@@ -183,6 +197,11 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         swing=None if args.linear else args.swing,
         plan_model=None if args.linear or args.plan_model == "linear" else args.plan_model,
         starts=args.starts,
+        reset_model=None if args.reset_model == "linear" else args.reset_model,
+        sole_margin=args.sole_margin,
+        plan_box=None if args.plan_box == "auto" else args.plan_box,
+        plan_rate_box=args.plan_rate_box,
+        realizable=False if args.no_realizability else None,
     )
     t0 = time.perf_counter()
     result = run_scenario(scenario, record_trace=args.video is not None or args.out is not None)
@@ -208,6 +227,12 @@ def register_cli(commands) -> None:
     pl.add_argument("--workers", type=int, default=1, help="parallel processes")
     pl.add_argument(
         "--unbounded", action="store_true", help="paper-literal fit: no bounds on qc- and impulses"
+    )
+    pl.add_argument(
+        "--realizable",
+        action="store_true",
+        help="single-support realizability constraints (stance normal force >= margin, "
+        "friction cones) at every control instant; default: problem (33) as written",
     )
     pl.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pl.add_argument("--out", type=Path, default=None, help="write plan.json, Fig. 4 and 5 here")
@@ -245,6 +270,37 @@ def register_cli(commands) -> None:
         "single-support model (measured: no exact gait on the paper's sole)",
     )
     ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
+    ro.add_argument(
+        "--reset-model",
+        choices=("linear", "nonlinear"),
+        default="linear",
+        help="Section V's prediction: Phi(T) (the paper) or the rigid nonlinear step "
+        "linearized about the planned orbit",
+    )
+    ro.add_argument(
+        "--sole-margin",
+        type=float,
+        default=None,
+        help="nonlinear plan: theta1 kept this far inside both sole limits, rad (0.03)",
+    )
+    ro.add_argument(
+        "--plan-box",
+        choices=("auto", "paper", "sole"),
+        default="auto",
+        help="nonlinear plan: x0 box (sole: theta1 over the whole sole)",
+    )
+    ro.add_argument(
+        "--plan-rate-box",
+        type=float,
+        default=None,
+        help="nonlinear plan: |theta0..2 dot| bound of x0, rad/s (default: the paper's pi/2)",
+    )
+    ro.add_argument(
+        "--no-realizability",
+        action="store_true",
+        help="MuJoCo: walk the plan of problem (33) as written (default: realizability "
+        "constraints on, the contact forces a one-sided contact can carry)",
+    )
     ro.set_defaults(handler=_rollout_cli)
 
 

@@ -10,6 +10,7 @@ transition Phi(T) of the linear model (1)-(2) and the cyclic gait (33) to walk.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_lqr
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
+from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS, StepPredictor
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
 PLAN_MODELS = ("linear", "nonlinear")
@@ -42,6 +44,16 @@ class Theory:
     plan_model: str = "linear"  # model the plan is cyclic on: "linear" | "nonlinear"
     step_time: float = 0.5  # s
     period: float = 1e-3  # s, control period of the nonlinear prediction (zero-order hold)
+    # the step model of the Section V reset's prediction: "linear" (the paper's Phi) or
+    # "nonlinear" (the rigid nonlinear step linearized about the planned orbit, reset.py)
+    reset_model: str = "linear"
+
+    @cached_property
+    def reset_predictor(self) -> StepPredictor:
+        """The reset's step model (``reset_model``) about the plan's x0."""
+        if self.reset_model == "linear" or self.x0 is None:
+            return StepPredictor.linear(self.p_nom, self.K, self.step_time)
+        return StepPredictor.nonlinear(self.p_nom, self.K, self.step_time, self.x0, self.period)
 
     def end_state(self, x: np.ndarray) -> np.ndarray:
         """The stance leg's predicted state one step time T after x, by the plan's model:
@@ -61,6 +73,7 @@ def build_theory(
     control_period: float,
     plan_model: str = "linear",
     x0: np.ndarray | None = None,
+    reset_model: str = "linear",
 ) -> Theory:
     """K (LQR, nominal model), Phi(T) and the plan's best optimum bundled for a run.
 
@@ -75,6 +88,19 @@ def build_theory(
         qc = np.zeros(5)
     elif best is not None:
         x0, qc = np.asarray(best.x0, float), np.asarray(best.qc_minus, float)
+    if reset_model not in RESET_MODELS:
+        raise ValueError(f"reset model must be one of {RESET_MODELS}, got '{reset_model}'")
     return Theory(
-        p_nom, p_plant, cspec, K, plan, x0, qc, phi_T, plan_model, step_time, control_period
+        p_nom,
+        p_plant,
+        cspec,
+        K,
+        plan,
+        x0,
+        qc,
+        phi_T,
+        plan_model,
+        step_time,
+        control_period,
+        reset_model,
     )

@@ -57,8 +57,10 @@ class GaitSpec:
     start_shrink: float = 0.2
     # single-support realizability (contact_forces): at every control instant of the step under
     # the closed loop, both contacts push with >= normal_force_min (N) and stay inside
-    # friction_use times the friction cone mu (collision.mu); False = problem (33) as written
-    realizable: bool = True
+    # friction_use times the friction cone mu (collision.mu). False = problem (33) as written
+    # (the paper's figures, the linear model's walks); a MuJoCo run turns it on unless its
+    # scenario option realizable is false
+    realizable: bool = False
     normal_force_min: float = 100.0
     friction_use: float = 0.8
 
