@@ -18,9 +18,9 @@ from ballwalk_sim.theory.ball_walker.contact_forces import (
     force_report,
     static_forces,
 )
-from ballwalk_sim.theory.ball_walker.dynamics import jacobians, nonlinear_rhs
+from ballwalk_sim.theory.ball_walker.dynamics import jacobians, linear_model, nonlinear_rhs
 from ballwalk_sim.theory.ball_walker.gait import GaitProblem
-from ballwalk_sim.theory.ball_walker.lqr import design_lqr
+from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_lqr
 from ballwalk_sim.theory.ball_walker.nominal import build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import NonlinearGaitProblem
 from ballwalk_sim.theory.ball_walker.params import PARAMETERS, BallWalkerParams
@@ -181,3 +181,32 @@ def test_realizability_off_is_problem_33_as_written(model):
     prob = GaitProblem(p, spec, 0.2, 0.5, True)
     g, dg = prob.force_rows(X0, deriv=True)
     assert g.shape == (0,) and dg.shape == (0, 8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bounded", [False, True])
+def test_plans_walked_in_mujoco_keep_the_stance_normal_force_above_its_margin(model, bounded):
+    """The plan a MuJoCo run walks (setup_for: realizability on) keeps, at every control
+    instant of its step, the stance normal force >= gait.normal_force_min and both contacts
+    inside friction_use * mu, recomputed here from the plan's x0 along Phi(k period) x0 with
+    the rigid model's forces (and reported so in the plan JSON)."""
+    from ballwalk_sim.analysis.ball_walker_validation import CASES, case_scenario
+    from ballwalk_sim.sim.ball_walker_setup import setup_for
+
+    _, p, _, K = model
+    setup = setup_for(case_scenario(CASES[0], "kinematic", True, 1, bounded=bounded))
+    th = setup.theory
+    assert th.cspec.gait.realizable
+    lim = th.cspec.gait.normal_force_min
+    mu_use = th.cspec.gait.friction_use * th.cspec.collision.mu
+    rep = th.plan.to_json()["realizability"]
+    print(rep)
+    assert th.x0 is not None
+    A, B = linear_model(p).A, linear_model(p).B
+    xs = np.array([closed_loop_transition(A, B, K, k * 1e-3) @ th.x0 for k in range(501)])
+    F = contact_forces(p, xs, -(xs @ K.T))
+    assert F[:, 0].min() >= lim - 1e-6 and F[:, 2].min() >= lim - 1e-6
+    assert np.all(np.abs(F[:, 1]) <= mu_use * F[:, 0] + 1e-6)
+    assert np.all(np.abs(F[:, 3]) <= mu_use * F[:, 2] + 1e-6)
+    assert rep["min_normal_force_sole"] == pytest.approx(F[:, 0].min())
+    assert rep["worst_friction_ratio_sole"] == pytest.approx(np.max(np.abs(F[:, 1]) / F[:, 0]))

@@ -80,7 +80,7 @@ def test_step_flow_matches_an_adaptive_integrator(model):
 def nonlinear_plan(model):
     p, spec, _ = model
     linear = plan_for(p, spec, 0.2, 0.5, True)
-    return linear, get_nonlinear_plan(p, spec, linear)
+    return linear, get_nonlinear_plan(p, spec, linear, sole_margin=spec.gait.theta1_margin)
 
 
 @pytest.mark.slow

@@ -635,8 +635,30 @@ class GaitProblem:
 
     def solve_from(self, x_start: np.ndarray, start: int = -1) -> Optimum:
         """Local solve from x_start (projected onto the linear constraints; the collision
-        unknowns start at the inner fit)."""
-        x_start = self.project_start(x_start)
+        unknowns start at the inner fit).
+
+        With realizability on, (33) as written is solved first and its optimum kept where it
+        is realizable; otherwise the realizable problem is solved from that optimum (so the
+        constraints change only the optima a real contact cannot carry)."""
+        if not self.realizable:
+            return self._solve_from(x_start, start)
+        self.realizable = False
+        try:
+            first = self._solve_from(x_start, start)
+        finally:
+            self.realizable = True
+            self._force_key = None
+        if np.min(self.force_rows(first.x0)[0], initial=0.0) >= 0.0:
+            return self.score(first.x0, first.nlp_cost, first.nlp_status, start)
+        return self._solve_from(first.x0, start, project=False)
+
+    def _solve_from(self, x_start: np.ndarray, start: int = -1, project: bool = True) -> Optimum:
+        """One local solve of the problem as configured (see ``solve_from``); ``project``
+        False: a warm start used as given (clipped to the box)."""
+        if project:
+            x_start = self.project_start(x_start)
+        else:
+            x_start = np.clip(np.asarray(x_start, float), self.lo, self.hi)
         z0 = self.initial_z(x_start)
         # per-start scaling of the collision unknowns (the unbounded fit sits at |qdot| ~ 1e2
         # to 1e3): velocities and impulses in units of their initial size
