@@ -7,7 +7,9 @@
    (34)-(35)).
 2. MuJoCo throughput with the contact-aware output-following controller (two mj_forwardSkip
    probes per step) and impact detection against raw ``mj_step`` on the same model, same
-   number of physics steps.
+   number of physics steps, and the same loop's MuJoCo calls alone (where the time goes: each
+   probe re-runs the acceleration stage and the elliptic-cone Newton solve, so a controlled
+   step costs three of them against raw mj_step's one).
 
 Each timing is the best of ``--repeat`` runs (the machine is shared).
 Usage: python bench/bench_biped.py [--grid 0.3:1.1:17] [--repeat 3]
@@ -96,10 +98,36 @@ def main() -> None:
         for _ in range(n):
             mujoco.mj_step(raw_model, raw_data)
 
+    def calls_only() -> None:
+        """The controlled loop's MuJoCo calls alone: mj_step1, the two probes, mj_step2 (the
+        torque from the probes holds the hip angle; no events, no Python controller)."""
+        sim.start(sb.xi1_impulse(p) * v0)
+        m, d = sim.m, sim.d
+        ctrl, qacc, vel = d.ctrl, d.qacc, mujoco.mjtStage.mjSTAGE_VEL
+        step1, step2, fwd = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_forwardSkip
+        for _ in range(n):
+            step1(m, d)
+            ctrl[0] = 0.0
+            fwd(m, d, vel, 0)
+            a0 = qacc[3]
+            ctrl[0] = 1.0
+            fwd(m, d, vel, 0)
+            ctrl[0] = -a0 / (qacc[3] - a0)
+            step2(m, d)
+
     t_c = best(controlled, args.repeat)
     t_r = best(raw, args.repeat)
+    t_m = best(calls_only, args.repeat)
     print(f"MuJoCo with controller     {n / t_c:9.0f} steps/s")
     print(f"MuJoCo raw mj_step         {n / t_r:9.0f} steps/s")
+    print(
+        f"MuJoCo calls alone         {n / t_m:9.0f} steps/s   (mj_step1 + two probes + "
+        f"mj_step2: ratio {t_r / t_m:.3f} is this algorithm's ceiling)"
+    )
+    print(
+        f"time per step: controlled {t_c / n * 1e6:.1f} us = MuJoCo calls {t_m / n * 1e6:.1f} us "
+        f"+ Python {(t_c - t_m) / n * 1e6:.1f} us; raw mj_step {t_r / n * 1e6:.1f} us"
+    )
     print(f"throughput ratio controlled/raw {t_r / t_c:.3f}")
 
 
