@@ -11,6 +11,7 @@ from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario, parse_push
+from ballwalk_sim.variants import PAPER, known_variants, load_variant
 
 
 def parse_range(text: str) -> list[float]:
@@ -44,6 +45,17 @@ def add_plant_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", default=None, help="MJCF path instead of the bundled model")
     parser.add_argument(
         "--controller", default=None, help="controller TOML instead of the bundled spec"
+    )
+
+
+def add_variant_option(parser: argparse.ArgumentParser, walker: str) -> None:
+    """``--variant NAME``: the walker's named model variants (models/variants/), 'paper' first."""
+    names = [n for n in known_variants() if load_variant(n).walker in (None, walker)]
+    parser.add_argument(
+        "--variant",
+        choices=names,
+        default=PAPER,
+        help="named model variant, the nominal model of plant and controller (default: paper)",
     )
 
 
@@ -84,6 +96,7 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
         noise_sigma=args.noise,
         push=parse_push(args.push),
         options=options,
+        variant=getattr(args, "variant", PAPER),
     )
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.resources import model_path
+from ballwalk_sim.variants import PAPER, load_variant
 
 Reader = Callable[[mujoco.MjModel], float]
 Writer = Callable[[mujoco.MjSpec, float], None]
@@ -43,7 +44,8 @@ class Plant:
     spec: mujoco.MjSpec
     source: Path
     parameters: Mapping[str, Parameter]
-    overrides: dict[str, float] = field(default_factory=dict)
+    overrides: dict[str, float] = field(default_factory=dict)  # plant-only (--param)
+    variant: str = PAPER  # named variant the nominal values come from (variants.py)
 
     def param(self, name: str) -> float:
         """Read a named parameter back from the compiled model."""
@@ -89,18 +91,26 @@ def load_plant(
     model: str | Path,
     parameters: Mapping[str, Parameter],
     overrides: Mapping[str, float] | None = None,
+    variant: str = PAPER,
 ) -> Plant:
-    """Load an MJCF, apply ``overrides`` (name -> value, SI units) and compile it."""
+    """Load an MJCF, apply the named ``variant``'s values, then ``overrides`` (name -> value,
+    SI units), and compile it."""
     spec, path = load_spec(model)
+    v = load_variant(variant)
+    if v.model is not None and v.model != path.name:
+        raise BallwalkError(f"variant '{variant}' modifies {v.model}, not {path.name}")
     overrides = dict(overrides or {})
-    for name, value in overrides.items():
-        if name not in parameters:
-            raise BallwalkError(unknown_parameter_message(name, parameters))
-        if not math.isfinite(float(value)):
-            raise BallwalkError(f"parameter '{name}' must be a finite number, got {value}")
-        parameters[name].write(spec, float(value))
+    for values in (v.params, overrides):
+        for name, value in values.items():
+            if name not in parameters:
+                raise BallwalkError(unknown_parameter_message(name, parameters))
+            if not math.isfinite(float(value)):
+                raise BallwalkError(f"parameter '{name}' must be a finite number, got {value}")
+            parameters[name].write(spec, float(value))
     compiled = compile_spec(spec, path)
-    return Plant(compiled, spec, path, parameters, {k: float(v) for k, v in overrides.items()})
+    return Plant(
+        compiled, spec, path, parameters, {k: float(x) for k, x in overrides.items()}, variant
+    )
 
 
 def parse_param_overrides(items: list[str] | None) -> dict[str, float]:

@@ -34,6 +34,7 @@ from typing import Any
 
 from ballwalk_sim import __version__, walkers
 from ballwalk_sim.jsonio import dumps, write_json_atomic
+from ballwalk_sim.variants import PAPER, known_variants, load_variant
 from ballwalk_sim.walkers import ValidationSection
 
 # Short default rollout rendered for a walker whose validate() returned no video:
@@ -58,6 +59,7 @@ class WalkerOutcome:
     render_s: float = 0.0
     video_note: str = ""
     posters: dict[str, str] = field(default_factory=dict)  # video path -> poster png
+    variant: str = PAPER  # the model variant this walker ran (variants.py)
 
 
 @dataclass
@@ -72,6 +74,7 @@ class ValidationReport:
     render_frames: int
     command: str = ""
     embed: bool = False  # PNGs inlined into index.html as data URIs
+    variant: str = PAPER  # --variant (its walker ran it; the others their paper model)
 
     @property
     def sections(self) -> list[ValidationSection]:
@@ -117,8 +120,12 @@ def validate_all(
     video: bool = True,
     command: str = "",
     embed: bool = False,
+    variant: str = PAPER,
 ) -> ValidationReport:
-    """Run the walkers, render their videos, write summary.json, summary.md and index.html."""
+    """Run the walkers, render their videos, write summary.json, summary.md and index.html.
+
+    ``variant``: a named model variant (models/variants/) for the walker it belongs to; the
+    other walkers run their paper model."""
     from ballwalk_sim import render
     from ballwalk_sim.cli_common import progress
     from ballwalk_sim.errors import BallwalkError
@@ -133,6 +140,9 @@ def validate_all(
                 f"unknown walker(s) {', '.join(unknown)} (known: {', '.join(registry)})"
             )
     names = [n for n in registry if not only or n in only]
+    owner = load_variant(variant).walker
+    if owner is not None and owner not in names:
+        raise BallwalkError(f"variant '{variant}' is a {owner} variant; {owner} is not validated")
     t0 = time.perf_counter()
     render_s0, frames0 = render.STATS.seconds, render.STATS.frames
     outcomes: list[WalkerOutcome] = []
@@ -142,9 +152,10 @@ def validate_all(
         print(f"[validate] {name} ...", file=sys.stderr, flush=True)
         # walkers may print; keep stdout clean for --json (their output goes to stderr)
         with contextlib.redirect_stdout(sys.stderr):
-            outcome = _validate_one(name, registry[name], out_dir, quick)
+            own = variant if name == owner else PAPER
+            outcome = _validate_one(name, registry[name], out_dir, quick, own)
             if video and outcome.section is not None:
-                _ensure_video(outcome, registry[name], out_dir, quick)
+                _ensure_video(outcome, registry[name], out_dir, quick, own)
         outcomes.append(outcome)
     report = ValidationReport(
         out_dir=out_dir,
@@ -155,6 +166,7 @@ def validate_all(
         render_frames=render.STATS.frames - frames0,
         command=command,
         embed=embed,
+        variant=variant,
     )
     _overview_figure(report)
     report.wall_s = time.perf_counter() - t0
@@ -162,15 +174,19 @@ def validate_all(
     return report
 
 
-def _validate_one(name: str, module, out_dir: Path, quick: bool) -> WalkerOutcome:
+def _validate_one(
+    name: str, module, out_dir: Path, quick: bool, variant: str = PAPER
+) -> WalkerOutcome:
     from ballwalk_sim import render
 
-    outcome = WalkerOutcome(name)
+    outcome = WalkerOutcome(name, variant=variant)
     walker_dir = out_dir / name
     walker_dir.mkdir(parents=True, exist_ok=True)
     start, r0 = time.perf_counter(), render.STATS.seconds
     try:
-        section = module.validate(walker_dir, quick=quick)
+        # only a walker with variants takes the argument (the others run their paper model)
+        kwargs = {} if variant == PAPER else {"variant": variant}
+        section = module.validate(walker_dir, quick=quick, **kwargs)
         if not isinstance(section, ValidationSection):
             raise TypeError(f"validate() returned {type(section).__name__}, not ValidationSection")
         # a walker may hand back str paths, or None for a video it could not render
@@ -194,7 +210,9 @@ def _validate_one(name: str, module, out_dir: Path, quick: bool) -> WalkerOutcom
     return outcome
 
 
-def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) -> None:
+def _ensure_video(
+    outcome: WalkerOutcome, module, out_dir: Path, quick: bool, variant: str = PAPER
+) -> None:
     """If the walker rendered no video, record a short default rollout and render it."""
     from ballwalk_sim import render
     from ballwalk_sim.errors import BallwalkError
@@ -211,6 +229,7 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
     try:
         hook = getattr(module, "video_scenario", None)  # optional: the walker picks its run
         scenario = hook(quick) if callable(hook) else Scenario(walker=outcome.name, steps=steps)
+        scenario = scenario.with_(variant=variant)
         result = module.run_scenario(scenario, record_trace=True)
         save_run(walker_dir / "video_run", scenario, result)
         if result.trace is None or len(result.trace.time) == 0:
@@ -299,6 +318,7 @@ def summary_dict(report: ValidationReport) -> dict[str, Any]:
     return {
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": report.command,
+        "variant": report.variant,
         "versions": {
             "ballwalk_sim": __version__,
             "mujoco": mujoco.__version__,
@@ -342,6 +362,7 @@ def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
     s = o.section
     return {
         "walker": o.name,
+        "variant": o.variant,
         "title": s.title if s else o.name,
         "status": "ok" if o.error is None else "error",
         "error": o.error,
@@ -673,6 +694,7 @@ def markdown_to_html(md: str) -> str:
 def _handle(args: argparse.Namespace) -> int:
     command = "ballwalk validate" + (" --quick" if args.quick else "") + f" --out {args.out}"
     command += "".join(f" --walker {w}" for w in args.walker)
+    command += "" if args.variant == PAPER else f" --variant {args.variant}"
     report = validate_all(
         args.out,
         quick=args.quick,
@@ -680,6 +702,7 @@ def _handle(args: argparse.Namespace) -> int:
         video=not args.no_video,
         command=command,
         embed=args.embed,
+        variant=args.variant,
     )
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     if args.json:
@@ -698,6 +721,12 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--walker", action="append", default=[], help="only this walker (repeatable)")
     p.add_argument("--no-video", action="store_true", help="skip the per-walker videos")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
+    p.add_argument(
+        "--variant",
+        choices=known_variants(),
+        default=PAPER,
+        help="named model variant of the walker it belongs to (models/variants/; default: paper)",
+    )
     p.add_argument(
         "--embed", action="store_true", help="inline the PNGs into index.html (one-file report)"
     )

@@ -39,6 +39,7 @@ from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.sweep_spec import SweepCase, SweepSpec, load_sweep_spec
 from ballwalk_sim.sweep_summary import read_record, write_summary
+from ballwalk_sim.variants import PAPER, known_variants
 
 RESULT_VERSION = 1
 MAX_ATTEMPTS = 3  # tries per Ray task when its worker process dies
@@ -566,6 +567,12 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         metavar="NAME=VALUE",
         help="plant parameter override (model error; the controller keeps nominal)",
     )
+    f.add_argument(
+        "--variant",
+        choices=known_variants(),
+        default=PAPER,
+        help="named model variant (models/variants/; default: paper)",
+    )
     f.add_argument("--json", action="store_true", help="one JSON object on stdout")
     f.set_defaults(handler=_cmd_floquet)
 
@@ -589,9 +596,15 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         raise BallwalkError("--speed and --no-reset apply to the ball walker only")
     if args.walker == "ball-walker" and not args.speed > 0:
         raise BallwalkError(f"--speed must be positive, got {args.speed}")
-    scenario = Scenario(args.walker, params=parse_param_overrides(args.param), options=options)
+    scenario = Scenario(
+        args.walker,
+        params=parse_param_overrides(args.param),
+        options=options,
+        variant=args.variant,
+    )
     if args.walker == "ball-walker":
         scenario = ball_walker_scenario(args.speed, not args.no_reset, scenario.params)
+        scenario = scenario.with_(variant=args.variant)
         res = ball_walker_floquet(scenario)
     elif args.walker == "biped":
         delta = (0.01, 0.02, 0.02) if args.passive else (1e-3, 5e-3, 5e-3)

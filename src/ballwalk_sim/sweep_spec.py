@@ -23,10 +23,11 @@ relative = false                # true: value is a fractional error on the nomin
 group = ""                      # axes sharing a non-empty group are zipped; groups are crossed
 ```
 
-Paths: ``steps``, ``noise_sigma``, ``controller``, ``push.impulse``, ``push.step``,
+Paths: ``steps``, ``noise_sigma``, ``controller``, ``variant``, ``push.impulse``, ``push.step``,
 ``params.NAME``, ``options.NAME``, ``init_perturbation.NAME``, ``controller_overrides.KEY``
 (KEY may itself be dotted). ``relative = true`` is only valid for ``params.NAME``: the scenario
-then gets ``nominal * (1 + value)`` with the nominal read from the walker's compiled MJCF.
+then gets ``nominal * (1 + value)`` with the nominal read from the walker's compiled MJCF (of
+the base scenario's variant).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ _SWEEP_KEYS = {"name", "seeds", "compare"}
 _AXIS_KEYS = {"path", "values", "range", "relative", "group", "label", "log"}
 _TOP_KEYS = {"sweep", "base", "axes"}
 _PREFIXES = ("params", "options", "init_perturbation", "controller_overrides", "push")
-_SCALAR_PATHS = ("steps", "noise_sigma", "controller")
+_SCALAR_PATHS = ("steps", "noise_sigma", "controller", "variant")
 
 
 @dataclass(frozen=True)
@@ -261,6 +262,7 @@ def _check_path(path: str, where: str) -> None:
     if head not in _PREFIXES or not sep or not rest:
         raise BallwalkError(
             f"sweep spec {where}: unknown path '{path}' (use steps, noise_sigma, controller, "
+            "variant, "
             "push.impulse, push.step, params.NAME, options.NAME, init_perturbation.NAME, "
             "controller_overrides.KEY)"
         )
@@ -394,5 +396,5 @@ def _nominals(spec: SweepSpec) -> dict[str, float]:
 
     module = walkers.get(spec.base.walker)
     model = spec.base.options.get("model", module.MODEL)
-    plant = load_plant(model, module.PARAMETERS)
+    plant = load_plant(model, module.PARAMETERS, variant=spec.base.variant)
     return {a.path: plant.param(a.path.partition(".")[2]) for a in spec.axes if a.relative}

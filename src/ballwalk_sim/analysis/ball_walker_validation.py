@@ -30,6 +30,7 @@ from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
+from ballwalk_sim.variants import PAPER
 
 
 @dataclass(frozen=True)
@@ -50,9 +51,15 @@ CASES = (
 
 
 def case_scenario(
-    case: Case, swing: str, reset: bool, steps: int, seed: int = 0, **options: Any
+    case: Case,
+    swing: str,
+    reset: bool,
+    steps: int,
+    seed: int = 0,
+    variant: str = PAPER,
+    **options: Any,
 ) -> Scenario:
-    """The Scenario of one validation run (bounded plan, T = 0.5 s)."""
+    """The Scenario of one validation run (bounded plan, T = 0.5 s) on the model ``variant``."""
     opts = {
         "speed": case.speed,
         "step_time": 0.5,
@@ -68,6 +75,7 @@ def case_scenario(
         params=dict(case.params),
         noise_sigma=case.noise,
         options=opts,
+        variant=variant,
     )
 
 
@@ -201,8 +209,8 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
     return out
 
 
-def validate_mujoco(out_dir, quick: bool = False):
-    """MuJoCo ball walker against the linear model: (rows, figures).
+def validate_mujoco(out_dir: Path, quick: bool = False, variant: str = PAPER):
+    """MuJoCo ball walker against the linear model on the model ``variant``: (rows, figures).
 
     quick: the model read-back (M, G), one single-support step against the rigid nonlinear
     model, and 10 kinematic-swing steps (nominal, reset on). Full: every case (nominal, a, b)
@@ -213,7 +221,7 @@ def validate_mujoco(out_dir, quick: bool = False):
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows: list = []
-    nominal = plant_for(Scenario(WALKER))
+    nominal = plant_for(Scenario(WALKER, variant=variant))
     p = BallWalkerParams.from_model(nominal.model)
     M, G = linear_model_from_mujoco(nominal)
     lm = linear_model(p)
@@ -274,7 +282,7 @@ def validate_mujoco(out_dir, quick: bool = False):
     runs = []
     plan_cases = validation_runs(quick)
     for case, swing, reset, extra in plan_cases:
-        sc = case_scenario(case, swing, reset, steps, **extra)
+        sc = case_scenario(case, swing, reset, steps, variant=variant, **extra)
         plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
         label = f"{case.name} / {swing} / {plan_kind} / reset {'on' if reset else 'off'}" + (
             " / speed-corrected" if extra.get("speed_correction") else ""
@@ -299,6 +307,7 @@ def validate_mujoco(out_dir, quick: bool = False):
         runs.append(
             {
                 "label": label,
+                "variant": variant,
                 "case": case.name,
                 "swing": swing,
                 "reset": reset,

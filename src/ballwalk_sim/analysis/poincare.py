@@ -659,6 +659,7 @@ def ball_walker_floquet(
     o = section.opts
     res.extra.update(
         {
+            "variant": o.variant,
             "swing": o.swing,
             "reset": o.reset,
             "speed": o.speed,

@@ -16,6 +16,7 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
+from ballwalk_sim.variants import PAPER
 
 STATE_NAMES = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
 DEFAULT_SPEED = 0.2  # rad/s
@@ -73,6 +74,7 @@ class BallWalkerOptions:
     # The Section V reset (reset on) still predicts with the linear model either way.
     plan_model: str = "linear"
     model: str | None = None  # MJCF path (None: models/ball_walker.xml)
+    variant: str = PAPER  # the Scenario's named model variant (nominal of plant and controller)
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -120,4 +122,5 @@ class BallWalkerOptions:
             seed=int(s.seed),
             push=None if s.push is None else (int(s.push.step), float(s.push.impulse)),
             init_perturbation={k: float(v) for k, v in s.init_perturbation.items()},
+            variant=s.variant,
         )

@@ -183,6 +183,7 @@ def summarize(
     roll, duration, wall = totals.roll, totals.duration, totals.wall_s
     return {
         "sim": "mujoco",
+        "variant": opts.variant,
         "swing": opts.swing,
         "reset": opts.reset,
         "speed_correction": opts.speed_correction,

@@ -40,13 +40,16 @@ class Setup:
 
 
 def plant_for(scenario: Scenario) -> Plant:
-    """The (possibly perturbed) plant the scenario runs on: ``--param`` overrides on the MJCF."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, scenario.params)
+    """The (possibly perturbed) plant the scenario runs on: the MJCF with the scenario's
+    variant applied, then the plant-only ``--param`` overrides."""
+    model = scenario.options.get("model") or MODEL
+    return load_plant(model, PARAMETERS, scenario.params, scenario.variant)
 
 
 def nominal_plant(scenario: Scenario) -> Plant:
-    """The controller's nominal model: the same MJCF without the plant-only overrides."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {})
+    """The controller's nominal model: the same MJCF and variant without the plant-only
+    overrides."""
+    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {}, scenario.variant)
 
 
 def nominal_params(scenario: Scenario) -> BallWalkerParams:
@@ -108,7 +111,7 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
     control period, noise, Section V on or off): the linear prediction of a MuJoCo run.
     ``x_init``: the first step's initial state instead of the plan's x0."""
     th, o = setup.theory, setup.options
-    return walk_linear(
+    result = walk_linear(
         th.p_plant,
         th.p_nom,
         th.plan,
@@ -122,6 +125,8 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
         bounded=o.bounded,
         x_init=x_init,
     )
+    result.summary["variant"] = o.variant
+    return result
 
 
 def linear_prediction(scenario: Scenario) -> RolloutResult:
@@ -135,7 +140,12 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     opts, theory = setup.options, setup.theory
     if theory.x0 is None:
         msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
-        summary = {"sim": "mujoco", "swing": opts.swing, "plan_model": opts.plan_model}
+        summary = {
+            "sim": "mujoco",
+            "variant": opts.variant,
+            "swing": opts.swing,
+            "plan_model": opts.plan_model,
+        }
         return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
     if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
         raise BallwalkError(
@@ -145,7 +155,8 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     try:
         return BallWalkerRun(setup.plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
-        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], {"sim": "mujoco"})
+        summary = {"sim": "mujoco", "variant": opts.variant}
+        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], summary)
 
 
 def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:

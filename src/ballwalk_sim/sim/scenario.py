@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.variants import PAPER, check_variant
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,8 @@ class Scenario:
     push: optional impulsive push.
     init_perturbation: walker-specific perturbation of the initial state (name -> value).
     options: walker-specific run options (e.g. tset, passive, speed, swing, reset).
+    variant: named model variant (``models/variants/<name>.toml``), the nominal model of both
+        plant and controller; ``paper`` (default) is the unmodified MJCF.
     seed: RNG seed; the same scenario and seed give bit-identical step logs.
     steps: number of impacts (steps) to simulate.
     """
@@ -45,6 +48,11 @@ class Scenario:
     push: Push | None = None
     init_perturbation: dict[str, float] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
+    variant: str = PAPER
+
+    def __post_init__(self) -> None:
+        if self.variant != PAPER:
+            check_variant(self.variant, self.walker)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -67,7 +75,12 @@ class Scenario:
         return cls(**data)
 
     def canonical_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """Sorted compact JSON of the fields; the default variant is left out, so the keys of
+        scenarios written before variants existed stay the same."""
+        data = self.to_dict()
+        if data["variant"] == PAPER:
+            del data["variant"]
+        return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
     def key(self) -> str:
         """Stable hash naming this scenario's result file (16 hex digits)."""

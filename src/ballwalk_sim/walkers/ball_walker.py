@@ -33,6 +33,7 @@ from ballwalk_sim.analysis.compare import ComparisonRow
 from ballwalk_sim.cli_common import (
     add_plant_options,
     add_rollout_options,
+    add_variant_option,
     finish_rollout,
     format_table,
     print_json,
@@ -59,6 +60,7 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
+from ballwalk_sim.variants import PAPER, check_variant
 
 NAME = "ball-walker"
 TRACK_BODY = "cylinder"
@@ -103,7 +105,9 @@ def _plan_cli(args: argparse.Namespace) -> int:
         raise BallwalkError(f"--workers must be >= 1, got {args.workers}")
     overrides = parse_param_overrides(args.param)
     model = args.model or MODEL
-    p = BallWalkerParams.from_model(load_plant(model, PARAMETERS, overrides).model)
+    check_variant(args.variant, NAME)
+    plant = load_plant(model, PARAMETERS, overrides, args.variant)
+    p = BallWalkerParams.from_model(plant.model)
     cspec = load_controller_spec(args.controller)
     check_positive(args.speed, "--speed")
     check_positive(args.step_time, "--step-time")
@@ -118,12 +122,13 @@ def _plan_cli(args: argparse.Namespace) -> int:
         cspec,
     )
     if args.out is not None:
-        write_plan_outputs(plan, Path(args.out))
+        write_plan_outputs(plan, Path(args.out), args.variant)
     if args.json:
-        print_json(plan.to_json())
+        print_json(plan_json(plan, args.variant))
         return 0
     st = plan.stats
     rows = [
+        ["variant", args.variant],
         ["mode", "bounded" if plan.bounded else "unbounded (paper-literal)"],
         ["starts", st["starts"]],
         ["fraction E < 1e-8", st["fraction_below_1e-8"]],
@@ -147,10 +152,15 @@ def _plan_cli(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_plan_outputs(plan: GaitPlan, out: Path) -> list[Path]:
+def plan_json(plan: GaitPlan, variant: str) -> dict[str, Any]:
+    """The plan's JSON object, naming the model variant it was planned on."""
+    return {"variant": variant, **plan.to_json()}
+
+
+def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[Path]:
     """plan.json and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / "plan.json", plan.to_json())
+    write_json_atomic(out / "plan.json", plan_json(plan, variant))
     return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
 
 
@@ -189,7 +199,8 @@ def _rollout_cli(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     s = result.summary
     human = (
-        f"{NAME} ({'linear model' if args.linear else 'MuJoCo ' + str(args.swing)}): "
+        f"{NAME} ({'linear model' if args.linear else 'MuJoCo ' + str(args.swing)}, "
+        f"variant {args.variant}): "
         f"{result.status} after {len(result.steps)} steps; mean speed "
         f"{_num(s.get('mean_speed'), '.6g')} rad/s (target {args.speed}); theta1 in "
         f"[{_num(s.get('theta1_min'))}, {_num(s.get('theta1_max'))}] "
@@ -209,6 +220,7 @@ def register_cli(commands) -> None:
     pl.add_argument(
         "--unbounded", action="store_true", help="paper-literal fit: no bounds on qc- and impulses"
     )
+    add_variant_option(pl, NAME)
     pl.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pl.add_argument("--out", type=Path, default=None, help="write plan.json, Fig. 4 and 5 here")
     add_plant_options(pl)
@@ -216,6 +228,7 @@ def register_cli(commands) -> None:
 
     ro = commands["rollout"].add_parser(NAME, help="walk the ball walker (MuJoCo or --linear)")
     add_rollout_options(ro, steps=100)
+    add_variant_option(ro, NAME)
     ro.add_argument("--linear", action="store_true", help="the paper's linear model")
     ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")
@@ -298,9 +311,10 @@ def linear_cases(quick: bool) -> list[dict[str, Any]]:
     return cases
 
 
-def validate(out_dir: Path, quick: bool = False):
+def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
     """Linear-model rows (plan statistics, 100-step walks, disturbance cases) plus the MuJoCo
-    rows of ``analysis.ball_walker_validation.validate_mujoco``."""
+    rows of ``analysis.ball_walker_validation.validate_mujoco``, all on the model ``variant``
+    (every row names it unless it is the paper's)."""
     from ballwalk_sim.walkers import ValidationSection  # the registry imports this module
 
     out_dir = Path(out_dir)
@@ -309,7 +323,7 @@ def validate(out_dir: Path, quick: bool = False):
     rows: list[ComparisonRow] = []
     figures: list[Path] = []
     notes: list[str] = []
-    setup = setup_for(Scenario(NAME, options={"starts": starts}))
+    setup = setup_for(Scenario(NAME, options={"starts": starts}, variant=variant))
     p, cspec = setup.theory.p_nom, setup.theory.cspec
     for bounded in (False, True):
         mode = "bounded" if bounded else "unbounded"
@@ -352,7 +366,7 @@ def validate(out_dir: Path, quick: bool = False):
                 )
             )
         try:
-            figures += write_plan_outputs(plan, out_dir / f"plan_{mode}")
+            figures += write_plan_outputs(plan, out_dir / f"plan_{mode}", variant)
         except Exception as exc:  # a figure problem must not sink the report
             notes.append(f"plan figures ({mode}) failed: {exc}")
     for case in linear_cases(quick):
@@ -369,6 +383,7 @@ def validate(out_dir: Path, quick: bool = False):
                 "bounded": case["bounded"],
                 "starts": starts,
             },
+            variant=variant,
         )
         res = run_scenario(sc)
         s = res.summary
@@ -421,12 +436,17 @@ def validate(out_dir: Path, quick: bool = False):
                 figures.append(walk_figure(res, out_dir / f"walk_{slug}.png", case["name"]))
             except Exception as exc:
                 notes.append(f"walk figure failed: {exc}")
-    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick)
+    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant)
     rows += list(mj_rows)
     figures += list(mj_figs)
+    title = "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset and MuJoCo"
+    if variant != PAPER:
+        title += f", variant {variant}"
+        for row in rows:
+            row.quantity = f"{row.quantity} [variant {variant}]"
     return ValidationSection(
         NAME,
-        "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset and MuJoCo",
+        title,
         rows,
         figures,
         [],
