@@ -78,12 +78,15 @@
            solref="4e-4 1"/>
   </equality>
   <actuator>
-    <motor name="ankle_a_motor" joint="ankle_a" gear="1"/>
-    <motor name="leg_a_force" joint="leg_a" gear="1"/>
-    <motor name="ankle_b_motor" joint="ankle_b" gear="1"/>
-    <motor name="leg_b_force" joint="leg_b" gear="1"/>
+    <!-- ctrlranges: over 2.5x the largest commands of the testbed's controllers on the shipped
+         scenarios (contact swing: ankle 1976 N m, leg force 5710 N, hip 287 N m; kinematic
+         swing: ankle 46 N m, leg force 654 N); tests/test_envs.py checks them -->
+    <motor name="ankle_a_motor" joint="ankle_a" gear="1" ctrlrange="-5000 5000"/>
+    <motor name="leg_a_force" joint="leg_a" gear="1" ctrlrange="-15000 15000"/>
+    <motor name="ankle_b_motor" joint="ankle_b" gear="1" ctrlrange="-5000 5000"/>
+    <motor name="leg_b_force" joint="leg_b" gear="1" ctrlrange="-15000 15000"/>
     <!-- swing-leg servo (contact swing mode): hip torques; the stance hip is locked -->
-    <motor name="hip_a_motor" joint="hip_a" gear="1"/>
-    <motor name="hip_b_motor" joint="hip_b" gear="1"/>
+    <motor name="hip_a_motor" joint="hip_a" gear="1" ctrlrange="-1000 1000"/>
+    <motor name="hip_b_motor" joint="hip_b" gear="1" ctrlrange="-1000 1000"/>
   </actuator>
 </mujoco>

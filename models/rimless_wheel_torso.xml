@@ -9,8 +9,8 @@
   Spoke k points along R_y(phi + k alpha) (0, 0, -1): its angle from the floor normal is
   phi + k alpha, positive when the hub is ahead of its foot (the paper's theta1). The absolute
   torso angle is theta2 = phi + q_t. The single motor on the torso joint has gear -1 so that
-  ctrl = u of eq. (1): +u on the wheel (theta1), -u on the torso (theta2). No force limit: the
-  torso-locking torque in the impact step is ~1e3 N m for one physics step.
+  ctrl = u of eq. (1): +u on the wheel (theta1), -u on the torso (theta2). The torque is limited
+  to +-3000 N m: the torso-locking torque in the impact step is ~1e3 N m for one physics step.
 
   Deviations from the paper's point-foot model, all read back from the compiled model by the
   nonlinear reference (theory.rimless_wheel, WheelParams.foot_radius / wheel_inertia):
@@ -93,6 +93,9 @@
     </body>
   </worldbody>
   <actuator>
-    <motor name="u" joint="torso" gear="-1"/>
+    <!-- ctrlrange: 3x the largest command of the output-following controller on the shipped
+         scenarios (1024 N m, the torso-locking torque of an impact step at T_set = 0.5 s;
+         tests/test_envs.py checks it), so no shipped result saturates -->
+    <motor name="u" joint="torso" gear="-1" ctrlrange="-3000 3000"/>
   </actuator>
 </mujoco>

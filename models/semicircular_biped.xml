@@ -77,7 +77,8 @@
     </body>
   </worldbody>
   <actuator>
-    <!-- no force limit: locking the hip through the impact takes ~1000 N m for ~1 ms -->
-    <motor name="hip" joint="hip" gear="1"/>
+    <!-- locking the hip through the impact takes ~1000 N m for ~1 ms (largest command on the
+         shipped scenarios 1171 N m, T_set = 0.5 s); the range is 2.5x that (tests/test_envs.py) -->
+    <motor name="hip" joint="hip" gear="1" ctrlrange="-3000 3000"/>
   </actuator>
 </mujoco>
