@@ -27,9 +27,7 @@ def _env_log(walker: str, task: str, steps: int) -> tuple[str, list[dict]]:
 
 def _native_log(walker: str, task: str, steps: int) -> tuple[str, list[dict]]:
     cfg = envs.load(walker, task, seed=3, steps=steps).task.config
-    scenario = Scenario(
-        walker, steps=steps, seed=3, push=cfg.push, noise_sigma=cfg.noise_sigma
-    )
+    scenario = Scenario(walker, steps=steps, seed=3, push=cfg.push, noise_sigma=cfg.noise_sigma)
     res = get(walker).run_scenario(scenario)
     return res.status, res.summary["details"] if walker == "rimless-wheel" else res.steps
 

@@ -216,4 +216,3 @@ def bind_data(sim: BipedSim, data: mujoco.MjData) -> None:
     sim.d = data
     sim._qvel, sim._ctrl, sim._geom_xpos = data.qvel, data.ctrl, data.geom_xpos
     sim._xfrc = data.xfrc_applied
-

@@ -32,17 +32,17 @@ if "dm_control.mujoco" not in sys.modules and not os.environ.get("MUJOCO_GL"):
     if _backend:
         os.environ["MUJOCO_GL"] = _backend
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from dm_control import mujoco as dm_mujoco  # noqa: E402
-from dm_control.mujoco import wrapper  # noqa: E402
-from dm_control.suite import base  # noqa: E402
-from dm_control.utils import rewards  # noqa: E402
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper
+from dm_control.suite import base
+from dm_control.utils import rewards
 
-from ballwalk_sim.errors import BallwalkError  # noqa: E402
-from ballwalk_sim.plant import Plant  # noqa: E402
-from ballwalk_sim.sim.result import ERROR, OK  # noqa: E402
-from ballwalk_sim.sim.scenario import Push, Scenario  # noqa: E402
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.plant import Plant
+from ballwalk_sim.sim.result import ERROR, OK
+from ballwalk_sim.sim.scenario import Push, Scenario
 
 
 class StepMonitor(Protocol):
