@@ -18,6 +18,7 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import SOLE_MARGIN
 from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
+from ballwalk_sim.variants import PAPER
 
 STATE_NAMES = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
 DEFAULT_SPEED = 0.2  # rad/s
@@ -87,6 +88,7 @@ class BallWalkerOptions:
     # the plan's single-support realizability constraints (gait.realizable); None: on for a
     # MuJoCo run, the controller spec's (off: problem (33) as written) for the linear model
     realizable: bool | None = None
+    variant: str = PAPER  # the Scenario's named model variant (nominal of plant and controller)
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -153,4 +155,5 @@ class BallWalkerOptions:
             seed=int(s.seed),
             push=None if s.push is None else (int(s.push.step), float(s.push.impulse)),
             init_perturbation={k: float(v) for k, v in s.init_perturbation.items()},
+            variant=s.variant,
         )

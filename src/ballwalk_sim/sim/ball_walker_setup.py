@@ -41,13 +41,16 @@ class Setup:
 
 
 def plant_for(scenario: Scenario) -> Plant:
-    """The (possibly perturbed) plant the scenario runs on: ``--param`` overrides on the MJCF."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, scenario.params)
+    """The (possibly perturbed) plant the scenario runs on: the MJCF with the scenario's
+    variant applied, then the plant-only ``--param`` overrides."""
+    model = scenario.options.get("model") or MODEL
+    return load_plant(model, PARAMETERS, scenario.params, scenario.variant)
 
 
 def nominal_plant(scenario: Scenario) -> Plant:
-    """The controller's nominal model: the same MJCF without the plant-only overrides."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {})
+    """The controller's nominal model: the same MJCF and variant without the plant-only
+    overrides."""
+    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {}, scenario.variant)
 
 
 def nominal_params(scenario: Scenario) -> BallWalkerParams:
@@ -100,7 +103,10 @@ def setup_for(scenario: Scenario) -> Setup:
     p_nom = nominal_params(scenario)
     cspec = controller_spec(scenario)
     plan = plan_for(p_nom, cspec, o.speed, o.step_time, o.bounded, o.starts, 0, o.workers)
-    if o.plan_model == "nonlinear" and plan.best is not None:
+    # the nonlinear plan continues from the linear optima, or (a rate box or x0 box given)
+    # from its own widened linear starts
+    widened = o.plan_rate_box is not None or o.plan_box != "auto"
+    if o.plan_model == "nonlinear" and (plan.best is not None or widened):
         plan = get_nonlinear_plan(
             p_nom, cspec, plan, o.plan_box, o.plan_rate_box, sole_margin=o.sole_margin
         )
@@ -122,7 +128,7 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
     control period, noise, Section V on or off): the linear prediction of a MuJoCo run.
     ``x_init``: the first step's initial state instead of the plan's x0."""
     th, o = setup.theory, setup.options
-    return walk_linear(
+    result = walk_linear(
         th.p_plant,
         th.p_nom,
         th.plan,
@@ -136,6 +142,8 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
         bounded=o.bounded,
         x_init=x_init,
     )
+    result.summary["variant"] = o.variant
+    return result
 
 
 def linear_prediction(scenario: Scenario) -> RolloutResult:
@@ -149,7 +157,12 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     opts, theory = setup.options, setup.theory
     if theory.x0 is None:
         msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
-        summary = {"sim": "mujoco", "swing": opts.swing, "plan_model": opts.plan_model}
+        summary = {
+            "sim": "mujoco",
+            "variant": opts.variant,
+            "swing": opts.swing,
+            "plan_model": opts.plan_model,
+        }
         return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
     if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
         raise BallwalkError(
@@ -159,7 +172,8 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     try:
         return BallWalkerRun(setup.plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
-        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], {"sim": "mujoco"})
+        summary = {"sim": "mujoco", "variant": opts.variant}
+        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], summary)
 
 
 def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
