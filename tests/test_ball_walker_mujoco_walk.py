@@ -13,7 +13,7 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker import SLIP_TOL
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.ball_walker_setup import linear_prediction, run_mujoco, setup_for
-from ballwalk_sim.sim.result import FALL, OK
+from ballwalk_sim.sim.result import FALL, NO_GAIT, OK
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
 
@@ -73,9 +73,10 @@ def _nonlinear_theta1_range(p, K, x0, T=0.5, period=1e-3):
 
 @pytest.mark.slow
 def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
-    """The bounded plan's optimum keeps theta1 on the sole in the linear model, but MuJoCo
-    and the rigid nonlinear model (independently) roll the foot off the toe in step 0."""
-    sc = case_scenario(NOMINAL, "kinematic", True, 3)
+    """The bounded plan of (33) as written (--no-realizability) keeps theta1 on the sole in
+    the linear model, but MuJoCo and the rigid nonlinear model (independently) roll the foot
+    off the toe in step 0; its step also needs the cylinder to pull on the stance foot."""
+    sc = case_scenario(NOMINAL, "kinematic", True, 3, realizable=False)
     r = run_mujoco(sc)
     lin = linear_prediction(sc)
     th = setup_for(sc).theory
@@ -85,28 +86,32 @@ def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
         f"linear theta1 max {lin.summary['theta1_max']:.3f}; rigid nonlinear {hi:.3f}; "
         f"toe {toe:.3f}; MuJoCo: {r.status} {r.message}"
     )
+    assert not th.cspec.gait.realizable
     assert lin.summary["theta1_max"] <= toe
     assert hi > toe
     assert r.status == FALL and "off the sole" in r.message
     assert len(r.steps) == 0
+    # measured: the stance normal force along its step is -218 N at t = 0
+    assert th.plan.stats["realizability"]["min_normal_force_sole"] < 0.0
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "measured: with the bounded plan (the only plan whose qc- a servoed leg can produce; "
-        "its optimum has theta2 = 0.69 rad, theta1dot = -1.5 rad/s) the contact-mode walker "
-        "rolls off the toe in step 0 (t = 0.10 s, theta1 > 0.3 rad); the rigid nonlinear "
-        "model does the same (theta1 max 0.50 rad vs 0.29 linear): every bounded exact gait "
-        "(also with 20-40 rad/s rate bounds or a 0.06-0.12 rad sole margin: none) lies outside "
-        "the linear model's validity, while the small paper-literal gait needs qc- ~ 400 rad/s"
-    ),
-)
-def test_contact_nominal_walks_100_steps():
-    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 100))
-    assert r.status == OK, r.message
-    assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
+def test_paper_walker_contact_mode_has_no_realizable_bounded_gait_and_falls_off_the_toe():
+    """The finding for the paper's walker in the contact swing mode (a real swing foot needs
+    the bounded-qc- plan): with the realizability constraints (default for MuJoCo) no bounded
+    exact gait exists at 0.2 rad/s, T = 0.5 s (measured: 0 of 100 starts), so the run is
+    NO_GAIT; the bounded plan of (33) as written, walked anyway, falls in step 0 off the toe
+    (measured: t = 0.096 s, r0 theta1 = 0.374 m, toe at 0.15 m), as the rigid nonlinear model
+    predicts."""
+    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 3))
+    print(f"realizable: {r.status} {r.message}")
+    assert r.status == NO_GAIT and "no exact cyclic gait" in r.message
+    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 3, realizable=False))
+    print(f"as written: {r.status} {r.message}; theta1 max {r.summary['theta1_max']}")
+    assert r.status == FALL and "off the sole" in r.message
+    assert len(r.steps) == 0
+    toe = 0.15 / 0.5
+    assert r.summary["theta1_max"] > toe
 
 
 @pytest.mark.slow

@@ -183,7 +183,10 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
     """(case, swing, reset, extra options) of the MuJoCo validation.
 
     The kinematic swing walks the paper-literal (unbounded) plan, whose impact it applies from
-    the collision model, and the bounded plan; the contact swing needs the bounded plan.
+    the collision model, and the bounded plan; the contact swing needs the bounded plan. Plans
+    are realizable (single-support contact forces, the MuJoCo default) except the rows labelled
+    "(33) as written": the bounded plan without those constraints, which shows where the
+    paper's walker fails (on its sole no realizable bounded gait exists).
     quick: the nominal kinematic run (paper-literal plan, speed-corrected reset) and the
     nominal contact run, both on the default 100-start plans (measured: the best optimum of a
     16-start plan is a different exact gait, which MuJoCo walks for 3 steps only).
@@ -199,13 +202,15 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
             (CASES[0], "contact", True, {}),
         ]
     out = []
+    written = {"realizable": False}  # the bounded plan of (33) as written (the finding)
     for case in CASES:
         out.append((case, "kinematic", True, {"bounded": False, "speed_correction": True}))
         for reset in (True, False):
             out.append((case, "kinematic", reset, {"bounded": False}))
-        out.append((case, "kinematic", True, {}))
+        out.append((case, "kinematic", True, written))
+        out.append((case, "contact", True, {}))
         for reset in (True, False):
-            out.append((case, "contact", reset, {}))
+            out.append((case, "contact", reset, written))
     return out
 
 
@@ -284,6 +289,8 @@ def validate_mujoco(out_dir: Path, quick: bool = False, variant: str = PAPER):
     for case, swing, reset, extra in plan_cases:
         sc = case_scenario(case, swing, reset, steps, variant=variant, **extra)
         plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
+        if extra.get("realizable") is False:
+            plan_kind += ", (33) as written"
         label = f"{case.name} / {swing} / {plan_kind} / reset {'on' if reset else 'off'}" + (
             " / speed-corrected" if extra.get("speed_correction") else ""
         )
