@@ -184,9 +184,10 @@ def test_realizability_off_is_problem_33_as_written(model):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("bounded", [False, True])
-def test_plans_walked_in_mujoco_keep_the_stance_normal_force_above_its_margin(model, bounded):
-    """The plan a MuJoCo run walks (setup_for: realizability on) keeps, at every control
+def test_plans_walked_in_mujoco_keep_the_stance_normal_force_above_its_margin(model):
+    """The paper-literal plan the kinematic MuJoCo runs walk (setup_for: realizability on;
+    the realizable bounded plan does not exist on the paper's sole, test_ball_walker_mujoco_walk)
+    keeps, at every control
     instant of its step, the stance normal force >= gait.normal_force_min and both contacts
     inside friction_use * mu, recomputed here from the plan's x0 along Phi(k period) x0 with
     the rigid model's forces (and reported so in the plan JSON)."""
@@ -194,7 +195,7 @@ def test_plans_walked_in_mujoco_keep_the_stance_normal_force_above_its_margin(mo
     from ballwalk_sim.sim.ball_walker_setup import setup_for
 
     _, p, _, K = model
-    setup = setup_for(case_scenario(CASES[0], "kinematic", True, 1, bounded=bounded))
+    setup = setup_for(case_scenario(CASES[0], "kinematic", True, 1, bounded=False))
     th = setup.theory
     assert th.cspec.gait.realizable
     lim = th.cspec.gait.normal_force_min
