@@ -172,6 +172,10 @@ def test_quintic_meets_its_end_conditions():
         ({"swing": "flying"}, 5, "--swing"),
         ({"step_time": -1.0}, 5, "step time"),
         ({"plan_model": "quadratic"}, 5, "--plan-model"),
+        ({"reset_model": "cubic"}, 5, "--reset-model"),
+        ({"sole_margin": -0.1}, 5, "--sole-margin"),
+        ({"plan_box": "huge"}, 5, "--plan-box"),
+        ({"plan_rate_box": -3.0}, 5, "plan rate box"),
         ({}, 0, "--steps"),
     ],
 )
