@@ -211,3 +211,23 @@ def test_plans_walked_in_mujoco_keep_the_stance_normal_force_above_its_margin(mo
     assert np.all(np.abs(F[:, 3]) <= mu_use * F[:, 2] + 1e-6)
     assert rep["min_normal_force_sole"] == pytest.approx(F[:, 0].min())
     assert rep["worst_friction_ratio_sole"] == pytest.approx(np.max(np.abs(F[:, 1]) / F[:, 0]))
+
+
+LONG_SOLE_EXACT_X0 = np.array([-0.215, -0.2875, 0.623, -0.0103, 0.2575, -4.043, 3.970, -0.539])
+
+
+def test_the_exact_long_sole_nonlinear_gait_needs_the_cylinder_to_pull(model):
+    """The finding behind the long-sole variant's step-0 fall (issue: the foot left the
+    cylinder at t = 0.014 s in MuJoCo): at the exact gait cyclic on the nonlinear model (heel
+    0.15 m, toe 0.20 m; x0 as measured, 4 digits) the rigid model under u = -K x needs a
+    stance normal force of -2265 N at t = 0 (ankle torque -489 N m), negative for the first 3
+    control instants (measured -2265, -817, -149 N), then pushing."""
+    _, p0, spec, _ = model
+    p = dataclasses.replace(p0, l_heel=0.15, l_toe=0.20)
+    prob = NonlinearGaitProblem(p, realizable(spec), 0.2, 0.5, True, "sole", rate_box=6.0)
+    F, _ = prob.force_path(LONG_SOLE_EXACT_X0)
+    u0 = -prob.K @ LONG_SOLE_EXACT_X0
+    assert u0[0] == pytest.approx(-489.0, abs=1.0)
+    assert F[0, 0] == pytest.approx(-2265.0, abs=5.0)
+    assert np.all(F[:3, 0] < 0.0) and np.all(F[3:, 0] > 0.0)
+    assert np.min(prob.force_rows(LONG_SOLE_EXACT_X0)[0]) < 0.0

@@ -1,0 +1,71 @@
+"""The contact swing on the long-sole variant with a realizable plan cyclic on the rigid
+nonlinear model (issue: ball walker with real MuJoCo impacts). Targets as the issue states them;
+where not reached they are xfail with the measured value and cause."""
+
+from __future__ import annotations
+
+import pytest
+
+from ballwalk_sim.sim.ball_walker_setup import run_mujoco
+from ballwalk_sim.sim.result import OK
+from ballwalk_sim.sim.scenario import Scenario
+
+VARIANT = "long-sole"
+# the nonlinear plan's options on the variant: x0 box theta1 = sole, rates +-6 rad/s (the route
+# that found the exact, unconstrained long-sole gait), CoP margin 0.03 rad, realizability on
+PLAN = {
+    "plan_model": "nonlinear",
+    "plan_box": "sole",
+    "plan_rate_box": 6.0,
+    "sole_margin": 0.03,
+    "speed": 0.2,
+    "step_time": 0.5,
+    "bounded": True,
+}
+NO_REALIZABLE_GAIT = (
+    "measured: no exact realizable gait cyclic on the nonlinear model on the long-sole variant "
+    "(heel 0.15 m, toe 0.20 m). The exact unconstrained gait (E 1.5e-23, x0 rates -4.04/+3.97 "
+    "rad/s) needs the cylinder to pull: stance normal force -2265 N at t = 0, negative for 3 "
+    "ms, sole friction rows violated for 6 ms (LQR ankle torque -489 N m at x0), and it uses "
+    "theta1 in [-0.290, 0.390] of the sole's [-0.3, 0.4] (margin 0.01 < 0.03 rad). Started "
+    "there, (33) with realizability (N >= 100 N, |T| <= 0.8 mu N) and the 0.03 rad margin "
+    "stalls at E = 1.36e-4 (Gauss-Newton, 60 iterations); so the run is NO_GAIT. Not run: "
+    "planning takes tens of minutes on the shared 2 cores"
+)
+
+
+def _scenario(swing: str, steps: int = 100, **extra) -> Scenario:
+    return Scenario(
+        "ball-walker",
+        steps=steps,
+        variant=VARIANT,
+        options={**PLAN, "swing": swing, "reset": True, **extra},
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(run=False, strict=True, reason=NO_REALIZABLE_GAIT)
+def test_variant_kinematic_nonlinear_plan_walks_100_steps_within_1_percent():
+    r = run_mujoco(_scenario("kinematic"))
+    assert r.status == OK, r.message
+    assert r.summary["steps_completed"] == 100
+    assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.01
+
+
+POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s)
+IMPULSE_TOL = 0.2  # relative: MuJoCo's impact impulse vs the collision model on x-
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(run=False, strict=True, reason=NO_REALIZABLE_GAIT)
+def test_variant_contact_mode_walks_100_steps_within_2_percent():
+    import numpy as np
+
+    r = run_mujoco(_scenario("contact", reset_model="nonlinear"))
+    assert r.summary["variant"] == VARIANT and r.summary["reset_model"] == "nonlinear"
+    assert r.status == OK, r.message
+    assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
+    assert r.summary["post_impact_error_max"] < POST_IMPACT_BOUND
+    for s in r.to_json()["steps"]:
+        mj, model = np.asarray(s["impulses"]["F1"]), np.asarray(s["impulses_model"]["F1"])
+        assert np.linalg.norm(mj - model) <= IMPULSE_TOL * np.linalg.norm(model)
