@@ -58,7 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        return int(args.handler(args) or 0)
+        handler = args.handler
+        if getattr(args, "policy", None) is not None:
+            # lazy: dm_control (and its GL setup) loads only for --policy command lines
+            from ballwalk_sim.policy_runs import main_hook
+
+            handler = main_hook(args) or handler
+        return int(handler(args) or 0)
     except BallwalkError as exc:
         if debug:
             raise

@@ -68,6 +68,17 @@ def add_rollout_options(parser: argparse.ArgumentParser, steps: int) -> None:
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("--out", type=Path, default=None, help="save the run folder here")
     parser.add_argument("--video", type=Path, default=None, help="render an mp4/gif of the run")
+    add_policy_option(parser)
+
+
+def add_policy_option(parser: argparse.ArgumentParser) -> None:
+    """`--policy MODULE:CALLABLE`: a user's controller through ballwalk_sim.envs."""
+    parser.add_argument(
+        "--policy",
+        default=None,
+        metavar="MODULE:CALLABLE",
+        help="run this policy(time_step) -> action through the dm_control environment",
+    )
 
 
 def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) -> Scenario:

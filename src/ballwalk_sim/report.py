@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ballwalk_sim import __version__, walkers
+from ballwalk_sim.cli_common import add_policy_option
 from ballwalk_sim.jsonio import dumps, write_json_atomic
 from ballwalk_sim.walkers import ValidationSection
 
@@ -698,6 +699,7 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--walker", action="append", default=[], help="only this walker (repeatable)")
     p.add_argument("--no-video", action="store_true", help="skip the per-walker videos")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
+    add_policy_option(p)
     p.add_argument(
         "--embed", action="store_true", help="inline the PNGs into index.html (one-file report)"
     )

@@ -40,6 +40,7 @@ def load(
     control_timestep: float | None = None,
     steps: int = DEFAULT_STEPS,
     options: Mapping[str, object] | None = None,
+    config: TaskConfig | None = None,
 ) -> dm_env.Environment:
     """The environment of ``walker`` under ``task``.
 
@@ -48,7 +49,8 @@ def load(
     is untouched); seed: the task's random state and torque-noise stream (same seed, same
     TimeSteps); control_timestep: seconds per action, a multiple of the physics timestep
     (default: one physics step, the native controllers' own timing); steps: finished steps
-    per episode; options: the walker's run options (e.g. tset).
+    per episode; options: the walker's run options (e.g. tset); config: the task's push,
+    noise and parameter ranges instead of its defaults (``ballwalk rollout --policy``).
     """
     if walker not in KITS:
         raise BallwalkError(f"no environment for walker '{walker}' (known: {', '.join(KITS)})")
@@ -60,7 +62,7 @@ def load(
         raise BallwalkError(f"steps must be >= 1, got {steps}")
     scenario = _scenario(walker, variant, params, options)
     physics = kit.physics(scenario)
-    env_task = WalkerTask(kit, scenario, configs[task], seed=seed)
+    env_task = WalkerTask(kit, scenario, config or configs[task], seed=seed)
     try:
         return control.Environment(physics, env_task, control_timestep=control_timestep)
     except ValueError as exc:

@@ -1,0 +1,203 @@
+"""`ballwalk validate --walker WALKER --policy MODULE:CALLABLE`: a user's controller measured
+the way the testbed measures its own, beside the papers' controller and prediction.
+
+Both controllers run through the same environment (``ballwalk_sim.envs``; the papers'
+controller is ``policies.native_policy``, whose step log equals the native rollout's). Rows:
+steps survived of a walk, forward speed (m/s), mean impact ratio v+/v- (Asano's R-bar, eq.
+(5)), the pre-impact speed v- of the last step (rad/s, eq. (22)), the step-to-step multiplier
+of the v- error after a push, lambda = e_2 / e_1 with e_k the difference of v- at the k-th
+impact after the push from the unpushed walk's at the same impact, Q-bar = lambda / R-bar
+(eqs. (31)-(33)), and the largest push (N s, at step 1) and torque-noise sigma (N m) of a
+small built-in sweep that the walker survives for ``SWEEP_STEPS`` steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballwalk_sim import envs, policies
+from ballwalk_sim.envs.common import TaskConfig
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.policy_runs import load_policy, run_episode
+from ballwalk_sim.sim.result import OK, RolloutResult
+from ballwalk_sim.sim.scenario import Push
+
+WALK_STEPS = 5
+PUSH_STEP = 1
+SWEEP_STEPS = 3
+PUSH_SWEEP = {"rimless-wheel": (0.5, 2.0), "biped": (0.3, 1.5)}  # N s
+NOISE_SWEEP = (0.5, 5.0)  # N m
+
+
+@dataclass(frozen=True)
+class Measured:
+    """One controller's figures (None: not measured because an earlier run failed)."""
+
+    steps_survived: int
+    status: str
+    speed: float | None
+    ratio_mean: float | None
+    vminus_last: float | None
+    multiplier: float | None
+    qbar: float | None
+    push_survived: float | None
+    noise_survived: float | None
+
+
+def _vminus(result: RolloutResult) -> list[float]:
+    return [float(r["vminus"]) for r in result.steps]
+
+
+def _episode(walker: str, factory, config: TaskConfig, seed: int) -> RolloutResult:
+    env = envs.load(walker, seed=seed, steps=config.steps, config=config)
+    return run_episode(env, factory())
+
+
+def measure(walker: str, factory, seed: int = 0) -> Measured:
+    """All rows for the policy ``factory()`` builds (a fresh policy per episode)."""
+    walk = _episode(walker, factory, TaskConfig(steps=WALK_STEPS), seed)
+    push_impulse = envs.KITS[walker].PUSH.impulse
+    pushed = _episode(
+        walker, factory, TaskConfig(steps=WALK_STEPS, push=Push(PUSH_STEP, push_impulse)), seed
+    )
+    multiplier = qbar = None
+    if walk.ok and pushed.ok:
+        # e: v- of the pushed walk minus the unpushed walk's, from the first impact after the
+        # push; one step-to-step ratio (later errors are at the impact-detection noise)
+        e = (np.array(_vminus(pushed)) - np.array(_vminus(walk)))[PUSH_STEP:]
+        if len(e) >= 2 and abs(e[0]) > 1e-9:
+            multiplier = float(e[1] / e[0])
+            rbar = walk.summary["ratio_mean"]
+            qbar = multiplier / rbar if rbar else None
+    push_ok = [
+        imp
+        for imp in PUSH_SWEEP[walker]
+        if _episode(
+            walker, factory, TaskConfig(steps=SWEEP_STEPS, push=Push(PUSH_STEP, imp)), seed
+        ).ok
+    ]
+    noise_ok = [
+        s
+        for s in NOISE_SWEEP
+        if _episode(walker, factory, TaskConfig(steps=SWEEP_STEPS, noise_sigma=s), seed).ok
+    ]
+    vm = _vminus(walk)
+    return Measured(
+        len(walk.steps),
+        walk.status,
+        walk.summary["speed"],
+        walk.summary["ratio_mean"],
+        vm[-1] if vm else None,
+        multiplier,
+        qbar,
+        max(push_ok) if push_ok else None,
+        max(noise_ok) if noise_ok else None,
+    )
+
+
+def prediction(walker: str) -> dict[str, float | None]:
+    """The paper's analytic R-bar, v-_eq and Q-bar for the nominal model at its T_set."""
+    if walker == "rimless-wheel":
+        from ballwalk_sim.control.rimless_wheel import load_controller_spec
+        from ballwalk_sim.theory.rimless_wheel import analytic
+        from ballwalk_sim.walkers.rimless_wheel import load, wheel_params
+
+        a = analytic(wheel_params(load()), load_controller_spec(None).tset)
+    else:
+        from ballwalk_sim.control.semicircular_biped import load_controller_spec
+        from ballwalk_sim.theory.semicircular_biped import predict
+        from ballwalk_sim.walkers.semicircular_biped import load
+        from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
+
+        a = predict(params_from_model(load().model), load_controller_spec(None).tset, "paper")
+    return {
+        "ratio_mean": a.rbar,
+        "vminus_last": a.vminus_eq,
+        "multiplier": a.multiplier,
+        "qbar": a.qbar,
+    }
+
+
+ROWS = (
+    ("steps_survived", f"steps survived of {WALK_STEPS}"),
+    ("speed", "forward speed (m/s)"),
+    ("ratio_mean", "impact ratio v+/v- (R-bar, eq. (5))"),
+    ("vminus_last", "pre-impact speed v- (rad/s, eq. (22))"),
+    ("multiplier", "v- error multiplier after a push (lambda)"),
+    ("qbar", "Q-bar = lambda / R-bar (eq. (33))"),
+    ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
+    ("noise_survived", f"largest torque noise survived (N m, {SWEEP_STEPS} steps)"),
+)
+
+
+def validate(walker: str, policy_text: str, seed: int = 0) -> dict[str, Any]:
+    """The rows for the user's policy, the papers' controller and the paper's prediction."""
+    if walker not in envs.KITS:
+        raise BallwalkError(f"--policy: no environment for walker '{walker}' yet")
+    load_policy(policy_text)  # one-line errors before any simulation
+    user = measure(walker, lambda: load_policy(policy_text), seed)
+    papers = measure(walker, lambda: policies.native_policy(walker), seed)
+    predicted = prediction(walker)
+    rows = [
+        {
+            "quantity": label,
+            "key": key,
+            "policy": getattr(user, key),
+            "papers_controller": getattr(papers, key),
+            "paper_prediction": predicted.get(key),
+        }
+        for key, label in ROWS
+    ]
+    return {
+        "walker": walker,
+        "policy": policy_text,
+        "policy_status": user.status,
+        "papers_controller_status": papers.status,
+        "rows": rows,
+    }
+
+
+def markdown(report: dict[str, Any]) -> str:
+    lines = [
+        f"`{report['policy']}` on {report['walker']} (walk status: {report['policy_status']}; "
+        f"papers' controller: {report['papers_controller_status']})",
+        "",
+        "| quantity | policy | papers' controller | paper's prediction |",
+        "|---|---|---|---|",
+    ]
+    for r in report["rows"]:
+        cells = [_cell(r[k]) for k in ("policy", "papers_controller", "paper_prediction")]
+        lines.append(f"| {r['quantity']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(value: Any) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.5g}" if isinstance(value, float) else str(value)
+
+
+def validate_cli(args: argparse.Namespace) -> int:
+    """`ballwalk validate --walker WALKER --policy MODULE:CALLABLE [--out DIR] [--json]`."""
+    if len(args.walker) != 1:
+        raise BallwalkError("--policy needs exactly one --walker")
+    report = validate(args.walker[0], args.policy)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "policy_validation.json", report)
+    text = markdown(report)
+    (out / "policy_validation.md").write_text(text)
+    if args.json:
+        sys.stdout.write(json.dumps(report) + "\n")
+    else:
+        print(text, end="")
+    return 0 if report["policy_status"] == OK else 1

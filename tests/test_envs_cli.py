@@ -1,0 +1,92 @@
+"""`ballwalk rollout WALKER --policy` and `ballwalk validate --policy`: a user's controller end
+to end, and every kind of wrong --policy as a one-line error or a recorded status."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ballwalk_sim.cli import main
+
+TOYS = str(Path(__file__).resolve().parent / "policy_toys.py")
+EXAMPLE = str(Path(__file__).resolve().parents[1] / "scripts" / "my_controller_example.py")
+
+
+def _rollout(capsys, policy: str, *extra: str) -> tuple[int, str, str]:
+    rc = main(["rollout", "rimless-wheel", "--policy", policy, "--steps", "1", *extra])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+@pytest.mark.parametrize(
+    ("policy", "message"),
+    [
+        ("no_such_module_xyz:policy", "cannot import 'no_such_module_xyz'"),
+        (f"{TOYS}:missing", "has no attribute 'missing'"),
+        (f"{TOYS}:NOT_CALLABLE", "is not callable"),
+        (f"{TOYS}:wrong_shape", "returned an action of shape (3,), need (1,)"),
+        ("no-colon", "expects MODULE:CALLABLE"),
+        ("missing/file.py:policy", "no file missing/file.py"),
+    ],
+)
+def test_wrong_policy_is_a_one_line_error(capsys, policy, message):
+    rc, out, err = _rollout(capsys, policy)
+    assert rc == 2 and out == ""
+    assert (err.count("\n") == 1 and err.startswith("ballwalk: error: --policy")) or (
+        "policy returned" in err
+    )
+    assert message in err
+
+
+@pytest.mark.parametrize(
+    ("policy", "message"),
+    [("nan_action", "non-finite action"), ("raises", "policy raised RuntimeError: controller bug")],
+)
+def test_nan_action_or_raising_policy_is_a_recorded_status(capsys, policy, message):
+    rc, out, _ = _rollout(capsys, f"{TOYS}:{policy}", "--json")
+    result = json.loads(out)
+    assert rc == 0 and result["status"] == "error" and message in result["message"]
+    assert result["steps_survived"] == 0
+
+
+def test_zero_torque_policy_falls_with_the_fall_status(capsys):
+    _, out, _ = _rollout(capsys, f"{TOYS}:zero", "--json")
+    result = json.loads(out)
+    assert result["status"] == "fall" and "rear spoke" in result["message"]
+
+
+def test_example_controller_walks_through_rollout(capsys):
+    """scripts/my_controller_example.py (a PD law on the torso) walks one step; the JSON has
+    the step log with the native record's keys."""
+    rc, out, _ = _rollout(capsys, f"{EXAMPLE}:policy", "--json")
+    result = json.loads(out)
+    assert rc == 0 and result["status"] == "ok" and result["steps_survived"] == 1
+    step = result["steps"][0]
+    assert {"t_impact", "vminus", "vplus", "ratio"} <= set(step)
+    assert 0.6 < step["ratio"] < 0.8  # the impact ratio of this 8-spoke wheel (R-bar ~0.7)
+
+
+@pytest.mark.slow
+def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, monkeypatch):
+    """`ballwalk validate --walker rimless-wheel --policy ...` (sweep cut to one push and one
+    noise level of one step): the rows exist for the policy, the papers' controller and the
+    paper; the papers' controller's impact ratio matches the paper's R-bar (eq. (5)) within
+    0.5 %, as the native validation does; files are written."""
+    from ballwalk_sim import policy_validate as pv
+
+    monkeypatch.setattr(pv, "WALK_STEPS", 3)
+    monkeypatch.setattr(pv, "SWEEP_STEPS", 1)
+    monkeypatch.setattr(pv, "PUSH_SWEEP", {"rimless-wheel": (0.5,)})
+    monkeypatch.setattr(pv, "NOISE_SWEEP", (0.5,))
+    argv = ["validate", "--walker", "rimless-wheel", "--policy", f"{EXAMPLE}:policy"]
+    rc = main([*argv, "--out", str(tmp_path), "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert rc == 0 and report["policy_status"] == report["papers_controller_status"] == "ok"
+    rows = {r["key"]: r for r in report["rows"]}
+    assert rows["steps_survived"]["policy"] == rows["steps_survived"]["papers_controller"] == 3
+    ratio = rows["ratio_mean"]
+    assert ratio["papers_controller"] == pytest.approx(ratio["paper_prediction"], rel=5e-3)
+    assert (tmp_path / "policy_validation.json").is_file()
+    assert "| quantity |" in (tmp_path / "policy_validation.md").read_text()
