@@ -1,7 +1,7 @@
 """The semicircular-foot biped (Asano, section V) as a dm_control environment.
 
 The step monitor is ``sim.semicircular_biped.BipedSim`` itself, bound to this physics' data:
-its event methods (swing-foot collision enabled after T_set, touch-down from contacts with
+its ``events`` (swing-foot collision enabled after T_set, touch-down from contacts with
 the crossing-instant correction, the old stance foot's contact dropped, the post-impact
 quadratic fit, slip and penetration samples, the push 0.1 s after a finished step, the
 checks every 50 physics steps) run in the same order on the same physics steps as
@@ -22,10 +22,14 @@ import mujoco
 import numpy as np
 
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing, load_controller_spec
-from ballwalk_sim.envs.common import TaskConfig, WalkerPhysics, physics_from_plant, scalar
-from ballwalk_sim.sim.events import active_contacts, contact_motion
+from ballwalk_sim.envs.common import (
+    TaskConfig,
+    WalkerPhysics,
+    phase_observation,
+    physics_from_plant,
+)
 from ballwalk_sim.sim.scenario import Push, Scenario
-from ballwalk_sim.sim.semicircular_biped import FIT_WINDOW, SLIP_CHECK_EVERY, BipedSim
+from ballwalk_sim.sim.semicircular_biped import BipedSim
 from ballwalk_sim.theory.semicircular_biped import xi1_impulse
 from ballwalk_sim.walkers import semicircular_biped as walker
 from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
@@ -93,33 +97,8 @@ class BipedMonitor:
         self.sim.message = value
 
     def observe(self) -> None:
-        """``step_physics`` up to the controller call (after ``mj_step1``)."""
-        sim = self.sim
-        m, d, ctrl = sim.m, sim.d, sim.ctrl
-        t = d.time
-        done = None
-        pend = sim.pending
-        if pend is not None:
-            if t >= pend.t_det + FIT_WINDOW[0]:
-                w_st, w_sw = sim.stance_rates()
-                pend.samples.append((t - pend.t_det, w_st, w_sw))
-            if t >= pend.t_det + FIT_WINDOW[1]:
-                done = sim._finish(pend)
-                sim.pending = pend = None
-        if not sim.swing_enabled:
-            if pend is None and sim._enable_rule(t - ctrl.t0):
-                sim._set_contype(ctrl.stance, True)
-        else:
-            swing = sim.foot[1 - ctrl.stance]
-            row = sim._swing_touches(swing)
-            if row is not None:
-                sim._touchdown(row, swing)
-        if sim.k % SLIP_CHECK_EVERY == 0 and sim.pending is None:
-            foot = sim.foot[ctrl.stance]
-            for row in active_contacts(m, d, np.array([foot]), sim.floor).get(foot, ()):
-                _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
-                sim.slip = max(sim.slip, slip)
-                sim.pen = max(sim.pen, -dist)
+        """``BipedSim.events`` (after ``mj_step1``, before the controller would act)."""
+        done = self.sim.events()
         self._finished_this_step = done is not None
         if done is not None:
             self.records.append(
@@ -179,7 +158,7 @@ class Kit:
         """Paper coordinates [stance, swing] and rates, the output y = theta_st - theta_sw,
         the rolling contact point, step index and phase, which foot may touch the floor,
         qpos/qvel and the constraint solver's warm start."""
-        d, mon = physics.mj_data, physics.monitor
+        mon = physics.monitor
         th, w = physics.leg_angles(), physics.leg_rates()
         t_impact = 0.0 if mon is None else mon.sim.ctrl.t0
         swing_on = False if mon is None else mon.sim.swing_enabled
@@ -188,15 +167,8 @@ class Kit:
             "theta_dot": w,
             "y": np.array([th[0] - th[1], w[0] - w[1]]),
             "contact_point": physics.contact_point(),
-            "stance": np.array([physics.stance()], dtype=np.int64),
             "swing_contact": np.array([int(swing_on)], dtype=np.int64),
-            "step_index": np.array([0 if mon is None else len(mon.records)], dtype=np.int64),
-            "time": scalar(d.time),
-            "t_impact": scalar(t_impact),
-            "time_since_impact": scalar(d.time - t_impact),
-            "qpos": d.qpos.copy(),
-            "qvel": d.qvel.copy(),
-            "qacc_warmstart": d.qacc_warmstart.copy(),
+            **phase_observation(physics, physics.stance(), t_impact),
         }
 
     def speed(self, physics: BipedPhysics) -> float:

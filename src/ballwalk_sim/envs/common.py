@@ -245,6 +245,26 @@ def task_configs(kit: WalkerKit, steps: int) -> dict[str, TaskConfig]:
     }
 
 
+def phase_observation(
+    physics: WalkerPhysics, stance: int, t_impact: float
+) -> dict[str, np.ndarray]:
+    """The observations every walker has: stance index, finished steps, time, time of the
+    last impact (crossing instant) and time since it (s), qpos, qvel and the constraint
+    solver's warm start (the last step's accelerations; model-based controllers need it to
+    reproduce MuJoCo's contact forces)."""
+    d, mon = physics.mj_data, physics.monitor
+    return {
+        "stance": np.array([stance], dtype=np.int64),
+        "step_index": np.array([0 if mon is None else len(mon.records)], dtype=np.int64),
+        "time": scalar(d.time),
+        "t_impact": scalar(t_impact),
+        "time_since_impact": scalar(d.time - t_impact),
+        "qpos": d.qpos.copy(),
+        "qvel": d.qvel.copy(),
+        "qacc_warmstart": d.qacc_warmstart.copy(),
+    }
+
+
 def scalar(value: float) -> np.ndarray:
     """A float observation of shape (1,)."""
     return np.array([value], dtype=float)

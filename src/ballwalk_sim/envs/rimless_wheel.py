@@ -23,7 +23,12 @@ import mujoco
 import numpy as np
 
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
-from ballwalk_sim.envs.common import TaskConfig, WalkerPhysics, physics_from_plant, scalar
+from ballwalk_sim.envs.common import (
+    TaskConfig,
+    WalkerPhysics,
+    phase_observation,
+    physics_from_plant,
+)
 from ballwalk_sim.sim.events import active_contacts, contact_info, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP
 from ballwalk_sim.sim.rimless_wheel import SimConfig, WheelSim
@@ -243,7 +248,7 @@ class Kit:
     def observation(self, physics: RimlessPhysics) -> dict[str, np.ndarray]:
         """Paper coordinates and rates, output y, stance foot, step index and phase, qpos/qvel
         and the constraint solver's warm start (what MuJoCo-model-based controllers need)."""
-        d, mon = physics.mj_data, physics.monitor
+        mon = physics.monitor
         th1, th2 = physics.theta1(), physics.theta2()
         t_impact = 0.0 if mon is None else mon.t_impact
         return {
@@ -251,14 +256,7 @@ class Kit:
             "theta_dot": np.array([physics.theta1_dot(), physics.theta2_dot()]),
             "y": np.array([th1 - th2, physics.theta1_dot() - physics.theta2_dot()]),
             "stance_foot": physics.stance_foot(),
-            "stance": np.array([physics.stance()], dtype=np.int64),
-            "step_index": np.array([0 if mon is None else len(mon.records)], dtype=np.int64),
-            "time": scalar(d.time),
-            "t_impact": scalar(t_impact),
-            "time_since_impact": scalar(d.time - t_impact),
-            "qpos": d.qpos.copy(),
-            "qvel": d.qvel.copy(),
-            "qacc_warmstart": d.qacc_warmstart.copy(),
+            **phase_observation(physics, physics.stance(), t_impact),
         }
 
     def speed(self, physics: RimlessPhysics) -> float:

@@ -330,6 +330,31 @@ class BipedSim:
         """One physics step; returns a finished impact record when one completes."""
         m, d, ctrl = self.m, self.d, self.ctrl
         mujoco.mj_step1(m, d)
+        done = self.events()
+        ctrl.act(m, d)
+        err = abs(ctrl.last_error)
+        if err > self.track:
+            self.track = err
+        if self.noise_sigma > 0:
+            self._ctrl[0] += self.noise_sigma * self._noise.next()
+        countdown = self.push_countdown
+        if countdown == 0:
+            self._xfrc[self.hip_body, 0] = self.push.impulse / self.dt
+        mujoco.mj_step2(m, d)
+        if countdown >= 0:
+            if countdown == 0:
+                self._xfrc[self.hip_body, :] = 0.0
+            self.push_countdown = countdown - 1
+        if self.recorder is not None:
+            self.recorder.maybe_record(float(d.time), d.qpos, self.n_impacts)
+        self.k += 1
+        return done
+
+    def events(self) -> ImpactRecord | None:
+        """The event logic on the current (``mj_step1``) state, before the controller acts:
+        post-impact samples and the finished record (returned), the swing foot's collision
+        rule and touch-down, stance-foot slip and penetration samples."""
+        m, d, ctrl = self.m, self.d, self.ctrl
         t = d.time
         done: ImpactRecord | None = None
         pend = self.pending
@@ -354,23 +379,6 @@ class BipedSim:
                 _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
                 self.slip = max(self.slip, slip)
                 self.pen = max(self.pen, -dist)
-        ctrl.act(m, d)
-        err = abs(ctrl.last_error)
-        if err > self.track:
-            self.track = err
-        if self.noise_sigma > 0:
-            self._ctrl[0] += self.noise_sigma * self._noise.next()
-        countdown = self.push_countdown
-        if countdown == 0:
-            self._xfrc[self.hip_body, 0] = self.push.impulse / self.dt
-        mujoco.mj_step2(m, d)
-        if countdown >= 0:
-            if countdown == 0:
-                self._xfrc[self.hip_body, :] = 0.0
-            self.push_countdown = countdown - 1
-        if self.recorder is not None:
-            self.recorder.maybe_record(float(d.time), d.qpos, self.n_impacts)
-        self.k += 1
         return done
 
     def _touchdown(self, row: int, swing: int) -> None:
