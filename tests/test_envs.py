@@ -106,6 +106,8 @@ def test_bad_arguments_are_one_line_errors():
         envs.load("biped", "run")
     with pytest.raises(BallwalkError, match="unknown parameter"):
         envs.load("biped", params={"nope": 1.0})
+    with pytest.raises(BallwalkError, match="long-sole"):
+        envs.load("biped", variant="long-sole")  # a ball-walker variant
     with pytest.raises(BallwalkError, match="control_timestep"):
         envs.load("biped", control_timestep=0.00033)
 

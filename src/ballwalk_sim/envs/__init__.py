@@ -81,9 +81,7 @@ def _scenario(
         "options": dict(options or {}),
     }
     if variant is not None:
-        if "variant" not in Scenario.__dataclass_fields__:
-            raise BallwalkError("model variants are not available in this version")
-        fields["variant"] = variant
+        fields["variant"] = variant  # checked against the walker by Scenario
     return Scenario(**fields)  # type: ignore[arg-type]
 
 
