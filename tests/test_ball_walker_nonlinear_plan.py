@@ -7,7 +7,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from ballwalk_sim.plant import load_plant
-from ballwalk_sim.sim.ball_walker_setup import plan_for
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
 from ballwalk_sim.theory.ball_walker.lqr import design_lqr
@@ -17,6 +16,7 @@ from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
     get_nonlinear_plan,
 )
 from ballwalk_sim.theory.ball_walker.params import PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
 X0 = np.array([-0.03, 0.01, 0.02, 0.005, 0.08, -0.02, 0.05, -0.01])
@@ -79,7 +79,7 @@ def test_step_flow_matches_an_adaptive_integrator(model):
 @pytest.fixture(scope="module")
 def nonlinear_plan(model):
     p, spec, _ = model
-    linear = plan_for(p, spec, 0.2, 0.5, True)
+    linear = get_plan(p, spec, 0.2, 0.5, True)
     return linear, get_nonlinear_plan(p, spec, linear)
 
 

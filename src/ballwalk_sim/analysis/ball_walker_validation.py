@@ -80,8 +80,10 @@ def case_scenario(
 
 
 def _rows_for(
-    label: str, case: Case, swing: str, mj: RolloutResult, lin: RolloutResult, steps: int
-):
+    label: str, case: Case, swing: str, mj: RolloutResult, lin: RolloutResult
+) -> list[ComparisonRow]:
+    """Speed, steps survived, post-impact error and theta1 range of one MuJoCo run beside the
+    linear model's walk of the same scenario."""
     ms, ls = mj.summary, lin.summary
     nominal = case.name == "nominal"
     # asserted targets (issue): kinematic nominal 1 %, contact nominal 2 %; the rest reported
@@ -126,29 +128,21 @@ def _rows_for(
             source="plan x0",
             note="max over steps and components",
         ),
-        ComparisonRow(
-            walker=w,
-            quantity=f"{label}: theta1 min",
-            predicted=ls.get("theta1_min"),
-            measured=ms.get("theta1_min"),
-            tolerance=None,
-            tolerance_kind="abs",
-            unit="rad",
-            source=src,
-            note="sole heel at -l_h/r0",
-        ),
-        ComparisonRow(
-            walker=w,
-            quantity=f"{label}: theta1 max",
-            predicted=ls.get("theta1_max"),
-            measured=ms.get("theta1_max"),
-            tolerance=None,
-            tolerance_kind="abs",
-            unit="rad",
-            source=src,
-            note="sole toe at l_t/r0",
-        ),
     ]
+    for end, note in (("min", "sole heel at -l_h/r0"), ("max", "sole toe at l_t/r0")):
+        rows.append(
+            ComparisonRow(
+                walker=w,
+                quantity=f"{label}: theta1 {end}",
+                predicted=ls.get(f"theta1_{end}"),
+                measured=ms.get(f"theta1_{end}"),
+                tolerance=None,
+                tolerance_kind="abs",
+                unit="rad",
+                source=src,
+                note=note,
+            )
+        )
     return rows
 
 
@@ -209,7 +203,9 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
     return out
 
 
-def validate_mujoco(out_dir: Path, quick: bool = False, variant: str = PAPER):
+def validate_mujoco(
+    out_dir: Path, quick: bool = False, variant: str = PAPER
+) -> tuple[list[ComparisonRow], list[Path]]:
     """MuJoCo ball walker against the linear model on the model ``variant``: (rows, figures).
 
     quick: the model read-back (M, G), one single-support step against the rigid nonlinear
@@ -220,7 +216,7 @@ def validate_mujoco(out_dir: Path, quick: bool = False, variant: str = PAPER):
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rows: list = []
+    rows: list[ComparisonRow] = []
     nominal = plant_for(Scenario(WALKER, variant=variant))
     p = BallWalkerParams.from_model(nominal.model)
     M, G = linear_model_from_mujoco(nominal)
@@ -303,7 +299,7 @@ def validate_mujoco(out_dir: Path, quick: bool = False, variant: str = PAPER):
                 )
             )
             continue
-        rows += _rows_for(label, case, swing, mj, lin, steps)
+        rows += _rows_for(label, case, swing, mj, lin)
         runs.append(
             {
                 "label": label,

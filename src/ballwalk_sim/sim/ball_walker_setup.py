@@ -17,10 +17,9 @@ import numpy as np
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import Plant, load_plant
 from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun
-from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions, check_positive
+from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
 from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import get_nonlinear_plan
@@ -62,36 +61,14 @@ def controller_spec(scenario: Scenario) -> BallWalkerSpec:
     return load_controller_spec(scenario.controller, scenario.controller_overrides)
 
 
-def plan_for(
-    p_nom: BallWalkerParams,
-    cspec: BallWalkerSpec | None = None,
-    speed: float = 0.2,
-    step_time: float = 0.5,
-    bounded: bool = True,
-    starts: int | None = None,
-    seed: int = 0,
-    workers: int | None = None,
-) -> GaitPlan:
-    """The gait plan (33) of the nominal model, from the shared cache (memory and disk)."""
-    return get_plan(
-        p_nom,
-        cspec or BallWalkerSpec(),
-        check_positive(speed, "speed"),
-        check_positive(step_time, "step time"),
-        bool(bounded),
-        int(starts or DEFAULT_STARTS),
-        int(seed),
-        workers,
-    )
-
-
 def setup_for(scenario: Scenario) -> Setup:
     """Parse the options, build the plant, the nominal model, K, Phi(T) and the plan."""
     o = BallWalkerOptions.from_scenario(scenario)
     plant = plant_for(scenario)
     p_nom = nominal_params(scenario)
     cspec = controller_spec(scenario)
-    plan = plan_for(p_nom, cspec, o.speed, o.step_time, o.bounded, o.starts, 0, o.workers)
+    starts = o.starts or DEFAULT_STARTS
+    plan = get_plan(p_nom, cspec, o.speed, o.step_time, o.bounded, starts, 0, o.workers)
     if o.plan_model == "nonlinear" and plan.best is not None:
         plan = get_nonlinear_plan(p_nom, cspec, plan)
     theory = build_theory(

@@ -50,7 +50,6 @@ from ballwalk_sim.sim.ball_walker_options import (
 )
 from ballwalk_sim.sim.ball_walker_setup import (
     mujoco_rollout,
-    plan_for,
     plant_for,
     run_linear,
     setup_for,
@@ -59,6 +58,7 @@ from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 from ballwalk_sim.variants import PAPER, check_variant
 
@@ -327,7 +327,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
     p, cspec = setup.theory.p_nom, setup.theory.cspec
     for bounded in (False, True):
         mode = "bounded" if bounded else "unbounded"
-        plan = plan_for(p, cspec, DEFAULT_SPEED, DEFAULT_STEP_TIME, bounded, starts)
+        plan = get_plan(p, cspec, DEFAULT_SPEED, DEFAULT_STEP_TIME, bounded, starts)
         st = plan.stats
         for key, label in (
             ("fraction_below_1e-8", "fraction of starts E < 1e-8"),

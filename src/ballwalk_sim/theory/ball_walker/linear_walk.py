@@ -16,17 +16,43 @@ plant's collision map is applied to that swing velocity.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+from typing import Any
+
 import numpy as np
 from scipy.linalg import expm
 
+from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.result import DIVERGED, ERROR, FALL, NO_GAIT, OK, SLIP, RolloutResult
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.dynamics import com_position, linear_model
+from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import inverse_kinematics, swing_reset
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
 WALKER = "ball-walker"
+
+
+@dataclass
+class LinearStepRecord:
+    """One step of the linear walk: single support from ``x0`` (state, rad, m, rad/s, m/s),
+    the cylinder roll (rad) and theta1 range, then the touchdown and impact. A field left None
+    was not reached (the step ended before it) and is not written to the step log."""
+
+    roll: float
+    x0: np.ndarray
+    theta1_min: float
+    theta1_max: float
+    contact_on_sole: bool | None = None
+    qc_minus: np.ndarray | None = None  # swing velocity at touchdown
+    cone_ok: bool | None = None  # impact impulses inside the friction cones
+    slip: bool | None = None
+    x_plus: np.ndarray | None = None  # post-impact state of the new stance leg
+
+    def to_json(self) -> dict[str, Any]:
+        """The step dict of the rollout JSON (the fields reached, in this order)."""
+        return {f.name: v for f in fields(self) if (v := getattr(self, f.name)) is not None}
 
 
 def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -42,7 +68,7 @@ def zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]
 def walk_linear(
     p_plant: BallWalkerParams,
     p_nominal: BallWalkerParams,
-    plan,
+    plan: GaitPlan | None,
     K: np.ndarray,
     steps: int = 100,
     noise_sigma: float = 0.0,
@@ -64,15 +90,13 @@ def walk_linear(
     T = plan.step_time
     n_per = round(T / h)
     if n_per < 1 or abs(n_per * h - T) > 1e-9:
-        from ballwalk_sim.errors import BallwalkError
-
         raise BallwalkError(f"control period {h} s must divide the step time {T} s")
     lm = linear_model(p_plant)
     Ad, Bd = zoh(lm.A, lm.B, h)
     rng = np.random.default_rng(seed)
     lo1, hi1 = p_plant.theta1_limits
     x = plan.best.x0.copy() if x_init is None else np.array(x_init, dtype=float)
-    records: list[dict] = []
+    records: list[LinearStepRecord] = []
     total_roll = 0.0
     status, message = OK, ""
     for k in range(int(steps)):
@@ -85,19 +109,14 @@ def walk_linear(
             x = Ad @ x + Bd @ u
             th1_min, th1_max = min(th1_min, x[1]), max(th1_max, x[1])
         roll = float(x[0] - x_start[0])
-        rec = {
-            "roll": roll,
-            "x0": x_start,
-            "theta1_min": float(th1_min),
-            "theta1_max": float(th1_max),
-        }
+        rec = LinearStepRecord(roll, x_start, float(th1_min), float(th1_max))
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > 1e3:
             status, message = DIVERGED, f"state diverged in step {k}"
             records.append(rec)
             break
         total_roll += roll
         on_sole = bool(th1_min >= lo1 - 1e-12 and th1_max <= hi1 + 1e-12)
-        rec["contact_on_sole"] = on_sole
+        rec.contact_on_sole = on_sole
         if not on_sole:
             records.append(rec)
             status = FALL
@@ -114,9 +133,9 @@ def walk_linear(
             records.append(rec)
             status, message = ERROR, f"{err} in step {k}"
             break
-        rec["qc_minus"] = imp.qc_minus
-        rec["cone_ok"] = imp.cone_ok
-        rec["slip"] = not imp.cone_ok
+        rec.qc_minus = imp.qc_minus
+        rec.cone_ok = imp.cone_ok
+        rec.slip = not imp.cone_ok
         records.append(rec)
         if err is not None:
             status, message = ERROR, f"{err} in step {k}"
@@ -126,12 +145,12 @@ def walk_linear(
             message = f"impact impulse outside the friction cone in step {k} (foot would slip)"
             break
         x = imp.x_plus
-        rec["x_plus"] = x
+        rec.x_plus = x
     n_done = len(records)
     duration = n_done * T
-    rolls = [r["roll"] for r in records]
-    t1min = min((r["theta1_min"] for r in records), default=np.nan)
-    t1max = max((r["theta1_max"] for r in records), default=np.nan)
+    rolls = [r.roll for r in records]
+    t1min = min((r.theta1_min for r in records), default=np.nan)
+    t1max = max((r.theta1_max for r in records), default=np.nan)
     summary = {
         "sim": "linear",
         "steps_completed": n_done if status == OK else max(n_done - 1, 0),
@@ -149,13 +168,13 @@ def walk_linear(
         "sole_use": float(max(t1max / hi1, t1min / lo1)) if n_done else np.nan,
         "plan_x0": plan.best.x0,
     }
-    return RolloutResult(WALKER, status, message, records, summary)
+    return RolloutResult(WALKER, status, message, [r.to_json() for r in records], summary)
 
 
 def touchdown_impact(
     p_plant: BallWalkerParams,
     p_nominal: BallWalkerParams,
-    plan,
+    plan: GaitPlan,
     K: np.ndarray,
     spec: BallWalkerSpec,
     x_minus: np.ndarray,
