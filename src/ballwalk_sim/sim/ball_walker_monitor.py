@@ -77,14 +77,11 @@ class StepMonitor:
         # rolling contact point on the sole: r0 theta1 ahead of the ankle, on the sole per eq. (31)
         t = float(data.time)
         s = self.r0 * th1
-        if s < -self.l_heel or s > self.l_toe:
-            self.on_sole = False
-            if self.off_sole_since is None:
-                self.off_sole_since = t
-            elif t - self.off_sole_since > OFF_SOLE_TIME:
-                return f"contact point off the sole (r0 theta1 = {s:.3f} m) at t = {t:.3f} s"
-        else:
-            self.off_sole_since = None
+        off = s < -self.l_heel or s > self.l_toe
+        self.on_sole = self.on_sole and not off
+        self.off_sole_since = _since(self.off_sole_since, off, t)
+        if off and t - self.off_sole_since > OFF_SOLE_TIME:
+            return f"contact point off the sole (r0 theta1 = {s:.3f} m) at t = {t:.3f} s"
         return None
 
     def sample_contacts(
@@ -133,14 +130,19 @@ class StepMonitor:
             self.use_floor = max(self.use_floor, math.hypot(fl[1], fl[2]) / (mu_fl * fl[0]))
         if so[0] > MIN_NORMAL_FORCE:
             self.use_sole = max(self.use_sole, math.hypot(so[1], so[2]) / (mu_so * so[0]))
-        if n_sole == 0:
-            if self.no_contact_since is None:
-                self.no_contact_since = t
-            elif t - self.no_contact_since > NO_CONTACT_TIME:
-                return f"stance foot left the cylinder at t = {t:.3f} s"
-        else:
-            self.no_contact_since = None
+        lost = n_sole == 0
+        self.no_contact_since = _since(self.no_contact_since, lost, t)
+        if lost and t - self.no_contact_since > NO_CONTACT_TIME:
+            return f"stance foot left the cylinder at t = {t:.3f} s"
         return None
+
+
+def _since(since: float | None, active: bool, t: float) -> float | None:
+    """When a condition that is ``active`` at time t (s) began: ``since`` if it already was,
+    t if it starts now, None when it does not hold."""
+    if not active:
+        return None
+    return t if since is None else since
 
 
 def check_state(
