@@ -216,64 +216,60 @@ def validate_mujoco(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rows: list[ComparisonRow] = []
     nominal = plant_for(Scenario(WALKER, variant=variant))
     p = BallWalkerParams.from_model(nominal.model)
     M, G = linear_model_from_mujoco(nominal)
     lm = linear_model(p)
-    rows.append(
-        ComparisonRow(
-            walker=WALKER,
-            quantity="M from MuJoCo's mass matrix (max rel. deviation)",
-            predicted=0.0,
-            measured=float(np.max(np.abs(M - lm.M)) / np.max(np.abs(lm.M))),
-            tolerance=1e-6,
-            tolerance_kind="abs",
-            unit="-",
-            source="linear model (1)",
-            note="J^T M_mj J at the upright state",
-        )
-    )
-    rows.append(
-        ComparisonRow(
-            walker=WALKER,
-            quantity="G from MuJoCo's gravity Hessian (max rel. deviation)",
-            predicted=0.0,
-            measured=float(np.max(np.abs(G - lm.G)) / np.max(np.abs(lm.G))),
-            tolerance=1e-6,
-            tolerance_kind="abs",
-            unit="-",
-            source="corrected G (1)",
-            note="G22 = -(k - G1)",
-        )
-    )
     one = single_step_comparison(nominal, SINGLE_STEP_X0)
-    rows.append(
+    # (quantity, measured deviation from a zero prediction, abs tolerance, unit, source, note)
+    model_checks = (
+        (
+            "M from MuJoCo's mass matrix (max rel. deviation)",
+            float(np.max(np.abs(M - lm.M)) / np.max(np.abs(lm.M))),
+            1e-6,
+            "-",
+            "linear model (1)",
+            "J^T M_mj J at the upright state",
+        ),
+        (
+            "G from MuJoCo's gravity Hessian (max rel. deviation)",
+            float(np.max(np.abs(G - lm.G)) / np.max(np.abs(lm.G))),
+            1e-6,
+            "-",
+            "corrected G (1)",
+            "G22 = -(k - G1)",
+        ),
+        (
+            "one LQR step: MuJoCo vs rigid nonlinear model",
+            one["err_nonlinear"],
+            1e-3,
+            "rad",
+            "nonlinear single-support model",
+            "soft contacts vs rigid rolling",
+        ),
+        (
+            "one LQR step: MuJoCo vs linear prediction",
+            one["err_linear"],
+            5e-3,
+            "rad",
+            "Phi(T) x0",
+            "mostly the model's own nonlinearity",
+        ),
+    )
+    rows = [
         ComparisonRow(
             walker=WALKER,
-            quantity="one LQR step: MuJoCo vs rigid nonlinear model",
+            quantity=quantity,
             predicted=0.0,
-            measured=one["err_nonlinear"],
-            tolerance=1e-3,
+            measured=measured,
+            tolerance=tol,
             tolerance_kind="abs",
-            unit="rad",
-            source="nonlinear single-support model",
-            note="soft contacts vs rigid rolling",
+            unit=unit,
+            source=source,
+            note=note,
         )
-    )
-    rows.append(
-        ComparisonRow(
-            walker=WALKER,
-            quantity="one LQR step: MuJoCo vs linear prediction",
-            predicted=0.0,
-            measured=one["err_linear"],
-            tolerance=5e-3,
-            tolerance_kind="abs",
-            unit="rad",
-            source="Phi(T) x0",
-            note="mostly the model's own nonlinearity",
-        )
-    )
+        for quantity, measured, tol, unit, source, note in model_checks
+    ]
     steps = 10 if quick else 100
     runs = []
     plan_cases = validation_runs(quick)
