@@ -26,10 +26,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import time
 
 import mujoco
 import numpy as np
+from bench_biped import best  # best-of-repeat wall time (bench/ is on sys.path as a script)
 
 QUADRATIC = mujoco.mjtConstraintState.mjCNSTRSTATE_QUADRATIC
 CONE = mujoco.mjtConstraintState.mjCNSTRSTATE_CONE
@@ -114,15 +114,6 @@ def sampled_states(walker: str, n: int) -> tuple[mujoco.MjModel, mujoco.MjData, 
             mujoco.mj_getState(m, d, s, spec)
             states.append(s)
     return m, d, states, dof
-
-
-def best(fn, repeat: int) -> float:
-    out = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - t0)
-    return out
 
 
 def report(walker: str, n_states: int, repeat: int) -> None:
