@@ -74,7 +74,7 @@ def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, mon
     noise level of one step): the rows exist for the policy, the papers' controller and the
     paper; the papers' controller's impact ratio matches the paper's R-bar (eq. (5)) within
     0.5 %, as the native validation does; files are written."""
-    from ballwalk_sim import policy_validate as pv
+    from ballwalk_sim.envs import validate as pv
 
     monkeypatch.setattr(pv, "WALK_STEPS", 3)
     monkeypatch.setattr(pv, "SWEEP_STEPS", 1)

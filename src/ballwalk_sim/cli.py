@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         handler = args.handler
         if getattr(args, "policy", None) is not None:
             # lazy: dm_control (and its GL setup) loads only for --policy command lines
-            from ballwalk_sim.policy_runs import main_hook
+            from ballwalk_sim.envs.validate import main_hook
 
             handler = main_hook(args) or handler
         return int(handler(args) or 0)

@@ -173,16 +173,3 @@ def rollout_cli(args: argparse.Namespace) -> int:
 
 def _fmt(value: float | None) -> str:
     return "-" if value is None else f"{value:.6g}"
-
-
-def main_hook(args: argparse.Namespace) -> Callable[[argparse.Namespace], int] | None:
-    """The handler for a command line that names ``--policy`` (None: the usual one)."""
-    if getattr(args, "policy", None) is None:
-        return None
-    if args.command == "rollout":
-        return rollout_cli
-    if args.command == "validate":
-        from ballwalk_sim.policy_validate import validate_cli
-
-        return validate_cli
-    return None

@@ -17,6 +17,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,9 +26,9 @@ import numpy as np
 
 from ballwalk_sim import envs, policies
 from ballwalk_sim.envs.common import TaskConfig
+from ballwalk_sim.envs.runs import load_policy, rollout_cli, run_episode
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
-from ballwalk_sim.policy_runs import load_policy, run_episode
 from ballwalk_sim.sim.result import OK, RolloutResult
 from ballwalk_sim.sim.scenario import Push
 
@@ -201,3 +202,14 @@ def validate_cli(args: argparse.Namespace) -> int:
     else:
         print(text, end="")
     return 0 if report["policy_status"] == OK else 1
+
+
+def main_hook(args: argparse.Namespace) -> Callable[[argparse.Namespace], int] | None:
+    """The handler for a command line that names ``--policy`` (None: the usual one)."""
+    if getattr(args, "policy", None) is None:
+        return None
+    if args.command == "rollout":
+        return rollout_cli
+    if args.command == "validate":
+        return validate_cli
+    return None
