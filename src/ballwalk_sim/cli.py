@@ -12,6 +12,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
 from ballwalk_sim import __version__
+from ballwalk_sim.cli_common import check_args
 from ballwalk_sim.errors import BallwalkError
 
 # Modules that add top-level commands (each has register_cli(subparsers)), if present.
@@ -55,9 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: one-line errors, no tracebacks unless BALLWALK_DEBUG=1."""
     debug = os.environ.get("BALLWALK_DEBUG") == "1"
+    _quiet_mujoco_warnings(debug)
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        check_args(args)
         return int(args.handler(args) or 0)
     except BallwalkError as exc:
         if debug:
@@ -76,6 +79,24 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+
+
+def _quiet_mujoco_warnings(debug: bool) -> None:
+    """MuJoCo prints its warnings (NaN state, unstable acceleration) to stdout, mixing them into
+    --json output, and writes MUJOCO_LOG.TXT into the working folder; every run loop records
+    them as status ``diverged`` instead. BALLWALK_DEBUG=1 shows them on stderr."""
+    import warnings
+
+    import mujoco
+
+    if not debug:  # numpy's overflow warnings of a diverging run: its status says it
+        warnings.simplefilter("ignore", RuntimeWarning)
+
+    def warn(message: str) -> None:
+        if debug:
+            print(f"ballwalk: mujoco warning: {message}", file=sys.stderr)
+
+    mujoco.set_mju_user_warning(warn)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,17 +21,88 @@ def parse_range(text: str) -> list[float]:
     parts = text.split(":")
     try:
         if len(parts) == 1:
-            return [float(parts[0])]
+            value = float(parts[0])
+            if not math.isfinite(value):
+                raise ValueError
+            return [value]
         if len(parts) == 3:
             start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
-            if n < 1:
+            if n < 1 or n > MAX_RANGE or not (math.isfinite(start) and math.isfinite(stop)):
                 raise ValueError
+            if stop < start:
+                raise BallwalkError(
+                    f"range '{text}' descends: give START <= STOP (values are listed ascending)"
+                )
             if n == 1:
                 return [start]
             return [start + (stop - start) * i / (n - 1) for i in range(n)]
     except ValueError:
         pass
-    raise BallwalkError(f"expected START:STOP:N or a number, got '{text}'")
+    raise BallwalkError(
+        f"expected START:STOP:N (finite numbers, 1 <= N <= {MAX_RANGE}) or a number, got '{text}'"
+    )
+
+
+MAX_RANGE = 10_000  # values of one command-line range
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Checks every command's common flags before its handler runs (so nothing is simulated or
+    written on bad input): counts >= 1, seed >= 0, finite noise >= 0, a push within the run,
+    a --model with the walker's bodies, joints and actuators, a readable --controller, and
+    --out / --video / --still places that can be written."""
+    from ballwalk_sim import walkers
+    from ballwalk_sim.errors import BallwalkError
+    from ballwalk_sim.scenario_check import check_model
+    from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable
+
+    for flag in ("steps", "workers", "batch_size", "threads", "starts", "max_cases"):
+        value = getattr(args, flag, None)
+        if value is not None and value < 1:
+            raise BallwalkError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        raise BallwalkError(f"--seed must be >= 0, got {args.seed}")
+    noise = getattr(args, "noise", None)
+    if noise is not None and not (math.isfinite(noise) and noise >= 0):
+        raise BallwalkError(f"--noise must be a finite number >= 0 (N m), got {noise}")
+    push = parse_push(getattr(args, "push", None))
+    steps = getattr(args, "steps", None)
+    if push is not None and steps is not None and not 0 <= push.step < steps:
+        raise BallwalkError(
+            f"--push step must be in [0, {steps - 1}] (the run has --steps {steps}), "
+            f"got {push.step}"
+        )
+    walker = getattr(args, "walker", None)
+    if isinstance(walker, list):  # validate --walker W ...
+        known = walkers.available()
+        unknown = [w for w in walker if w not in known]
+        if unknown:
+            raise BallwalkError(
+                f"unknown walker(s) {', '.join(unknown)} (known: {', '.join(known)})"
+            )
+    model = getattr(args, "model", None)
+    if model is not None and isinstance(walker, str):
+        check_model(walkers.get(walker), str(model))
+    if getattr(args, "controller", None) is not None:
+        from ballwalk_sim.control.spec import read_toml
+
+        read_toml(args.controller)
+    out = getattr(args, "out", None)
+    if out is not None:
+        if args.command == "rollout":
+            check_run_dir_target(Path(out))
+        elif args.command == "render":
+            check_writable(Path(out).parent, "--out", Path(out))
+        else:
+            if Path(out).exists() and not Path(out).is_dir():
+                raise BallwalkError(f"--out {out} is a file, not a folder")
+            check_writable(Path(out), "--out")
+    for flag in ("video", "still"):
+        path = getattr(args, flag, None)
+        if path is not None:
+            if Path(path).is_dir():
+                raise BallwalkError(f"--{flag} {path} is a folder, not a file")
+            check_writable(Path(path).parent, f"--{flag}", Path(path))
 
 
 def add_plant_options(parser: argparse.ArgumentParser) -> None:
@@ -75,7 +147,7 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
     options = {k: v for k, v in options.items() if v is not None}
     if getattr(args, "model", None):
         options["model"] = str(args.model)
-    return Scenario(
+    scenario = Scenario(
         walker=walker,
         steps=args.steps,
         seed=args.seed,
@@ -85,6 +157,10 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
         push=parse_push(args.push),
         options=options,
     )
+    from ballwalk_sim.scenario_check import check_scenario
+
+    check_scenario(scenario)
+    return scenario
 
 
 def print_json(obj: Any) -> None:
@@ -94,7 +170,15 @@ def print_json(obj: Any) -> None:
 def finish_rollout(
     args: argparse.Namespace, scenario: Scenario, result: RolloutResult, human: str
 ) -> int:
-    """Save/render if asked, print JSON or the human summary; exit code 0 (status in output)."""
+    """Save/render if asked, print JSON or the human summary; exit code 0 (status in output).
+
+    A run without a gait (status no_gait: nothing was simulated) is a one-line error instead
+    (exit 2), and nothing is written."""
+    from ballwalk_sim.errors import NoGaitError
+    from ballwalk_sim.sim.result import NO_GAIT
+
+    if result.status == NO_GAIT:
+        raise NoGaitError(result.message or f"no gait for this {scenario.walker} scenario")
     if args.out is not None:
         from ballwalk_sim.sim.rundir import save_run
 

@@ -77,12 +77,18 @@ def load_spec(model: str | Path) -> tuple[mujoco.MjSpec, Path]:
 
 
 def compile_spec(spec: mujoco.MjSpec, source: Path | str = "<spec>") -> mujoco.MjModel:
-    """Compile a spec, turning MuJoCo's compile errors into one-line user errors."""
+    """Compile a spec, turning MuJoCo's compile errors into one-line user errors.
+
+    MuJoCo's automatic reset on a NaN/inf state is disabled, so a diverging run keeps its
+    clock and state and the run loops record status ``diverged`` at the time it happened
+    (with the reset, the state and time silently restart from the initial pose)."""
     try:
-        return spec.compile()
+        model = spec.compile()
     except Exception as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise BallwalkError(f"cannot compile model {source}: {first}") from None
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    return model
 
 
 def load_plant(
@@ -156,12 +162,17 @@ def body_inertia_y(body: str) -> tuple[Reader, Writer]:
     return read, write
 
 
+TIMESTEP_RANGE = (1e-6, 0.05)  # s: finer never ends a run, coarser is not a contact simulation
+
+
 def timestep() -> tuple[Reader, Writer]:
     def read(m: mujoco.MjModel) -> float:
         return float(m.opt.timestep)
 
     def write(s: mujoco.MjSpec, v: float) -> None:
-        _positive(v, "timestep")
+        if not TIMESTEP_RANGE[0] <= v <= TIMESTEP_RANGE[1]:
+            lo, hi = TIMESTEP_RANGE
+            raise BallwalkError(f"timestep must be in [{lo:g}, {hi:g}] s, got {v}")
         s.option.timestep = v
 
     return read, write

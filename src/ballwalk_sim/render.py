@@ -39,6 +39,9 @@ class RenderUnavailable(BallwalkError):
     """No OpenGL context can be created (the message says how to get one, in one line)."""
 
 
+MAX_FRAME_SIDE = 8192  # px: 4x 4K; larger offscreen framebuffers fail on common GL backends
+
+
 @dataclass(frozen=True)
 class RenderOptions:
     """How a trace becomes frames.
@@ -72,6 +75,11 @@ class RenderOptions:
         if self.width < 16 or self.height < 16:
             raise BallwalkError(
                 f"frame size must be at least 16x16, got {self.width}x{self.height}"
+            )
+        if max(self.width, self.height) > MAX_FRAME_SIDE:
+            raise BallwalkError(
+                f"frame size {self.width}x{self.height} is too large: at most {MAX_FRAME_SIDE} "
+                "pixels a side"
             )
         if not (self.fps > 0 and self.speed > 0):
             raise BallwalkError("fps and speed must be positive")
@@ -180,6 +188,12 @@ class FrameRenderer:
             raise
         except Exception as exc:
             first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            if "framebuffer is not complete" in first.lower():  # a GL context, but not this size
+                raise BallwalkError(
+                    f"the GL backend cannot render a {self.options.width}x"
+                    f"{self.options.height} frame offscreen ({first}); use a smaller "
+                    "--width/--height"
+                ) from None
             raise RenderUnavailable(f"{glselect.HOW_TO_GET_ONE} ({first})") from None
         self.gl_renderer = _gl_renderer_name()
         software = is_software_renderer(self.gl_renderer)

@@ -124,7 +124,6 @@ def validate_all(
     from ballwalk_sim.errors import BallwalkError
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     registry = walkers.available()
     if only:
         unknown = [w for w in only if w not in registry]
@@ -132,6 +131,7 @@ def validate_all(
             raise BallwalkError(
                 f"unknown walker(s) {', '.join(unknown)} (known: {', '.join(registry)})"
             )
+    out_dir.mkdir(parents=True, exist_ok=True)  # after the checks: no empty folder left
     names = [n for n in registry if not only or n in only]
     t0 = time.perf_counter()
     render_s0, frames0 = render.STATS.seconds, render.STATS.frames

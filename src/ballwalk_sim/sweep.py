@@ -29,6 +29,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,7 @@ from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.jsonio import to_jsonable, write_json_atomic
 from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.sweep_spec import SweepCase, SweepSpec, load_sweep_spec
+from ballwalk_sim.sweep_spec import MAX_CASES, SweepCase, SweepSpec, load_sweep_spec
 from ballwalk_sim.sweep_summary import read_record, write_summary
 
 RESULT_VERSION = 1
@@ -55,18 +56,24 @@ Record = dict[str, Any]
 def record_from_result(
     scenario: Scenario, result: RolloutResult, wall_s: float, engine: str
 ) -> Record:
-    """The JSON-ready result record of one finished case."""
+    """The JSON-ready result record of one finished case. Its wall-clock measurements are
+    under ``timing``, which the driver writes to ``timings.jsonl`` instead of the result file
+    (so a result file depends on the scenario and seed alone)."""
+    rollout = result.to_json()
     return {
         "version": RESULT_VERSION,
         "key": scenario.key(),
         "scenario": scenario.to_dict(),
         "status": result.status,
         "message": result.message,
-        "summary": to_jsonable(result.summary),
-        "steps": to_jsonable(result.steps),
+        "summary": to_jsonable({k: v for k, v in rollout.items() if k not in _NOT_SUMMARY}),
+        "steps": to_jsonable(rollout["steps"]),
         "engine": engine,
-        "wall_s": wall_s,
+        "timing": to_jsonable({"wall_s": wall_s, **result.timing_json()}),
     }
+
+
+_NOT_SUMMARY = ("status", "message", "steps")
 
 
 def error_record(
@@ -234,10 +241,7 @@ def execute_ray(
 ) -> None:
     """Run batches as Ray tasks: ``ray.init(address)`` from the option or RAY_ADDRESS, else a
     local instance with ``workers`` CPUs. Reuses a Ray session the caller already started."""
-    try:
-        import ray
-    except ImportError:
-        raise BallwalkError("--executor ray needs Ray (pip install 'ballwalk-sim[ray]')") from None
+    ray = _import_ray()
     started = False
     if not ray.is_initialized():
         address = address or os.environ.get("RAY_ADDRESS") or None
@@ -280,6 +284,14 @@ def execute_ray(
             ray.shutdown()
 
 
+def _import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise BallwalkError("--executor ray needs Ray (pip install 'ballwalk-sim[ray]')") from None
+    return ray
+
+
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
     """Fail fast with one line if a Ray HOST:PORT (or ray://HOST:PORT) does not answer
     (ray.init itself keeps retrying for minutes)."""
@@ -298,6 +310,53 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
 
 
 # --- the output folder ----------------------------------------------------------------------
+
+
+TIMINGS = "timings.jsonl"  # one line per finished case: key, engine, wall-clock measurements
+LOCK = ".sweep.lock"
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """One-line error, before anything is created, for an --out that is a file or cannot be
+    written."""
+    from ballwalk_sim.sim.rundir import check_writable
+
+    if out_dir.exists() and not out_dir.is_dir():
+        raise BallwalkError(f"--out {out_dir} is a file, not a folder")
+    check_writable(out_dir, "--out")
+
+
+@contextmanager
+def sweep_lock(out_dir: Path):
+    """Hold an exclusive lock on the sweep folder (``.sweep.lock``, flock) while a sweep
+    writes it; a second sweep on the same folder fails at once, naming the holder."""
+    import fcntl
+    import socket
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out_dir / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 256, 0).decode(errors="replace").strip() or "another process"
+            raise BallwalkError(
+                f"{out_dir} is in use by another sweep ({holder}); wait for it or choose "
+                "another --out"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode(), 0)
+        yield
+        os.ftruncate(fd, 0)
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def append_timing(out_dir: Path, key: str, engine: str | None, timing: Any) -> None:
+    """One line of ``timings.jsonl`` (the driver alone writes it, under the folder lock)."""
+    line = json.dumps(to_jsonable({"key": key, "engine": engine, **(timing or {})}))
+    with open(Path(out_dir) / TIMINGS, "a") as fh:
+        fh.write(line + "\n")
 
 
 def results_dir(out_dir: Path) -> Path:
@@ -433,9 +492,14 @@ def run_sweep(
         raise BallwalkError(f"unknown executor '{executor}' (local or ray)")
     if engine not in ("auto", "batch", "single"):
         raise BallwalkError(f"unknown engine '{engine}' (auto, batch or single)")
+    for flag, value in (
+        ("--workers", workers),
+        ("--batch-size", batch_size),
+        ("--threads", threads),
+    ):
+        if value is not None and value < 1:
+            raise BallwalkError(f"{flag} must be >= 1, got {value}")
     workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise BallwalkError("--workers must be >= 1")
     from ballwalk_sim import walkers
 
     walkers.get(spec.base.walker)  # unknown walker: one-line error before any work
@@ -447,49 +511,52 @@ def run_sweep(
                 f"walker '{spec.base.walker}' has no lockstep batched path "
                 "(use --engine auto or single)"
             )
-    if executor == "ray":  # an unreachable cluster: one-line error before the folder exists
+    if executor == "ray":  # no Ray, or an unreachable cluster: one line before the folder exists
+        _import_ray()
         address = ray_address or os.environ.get("RAY_ADDRESS")
         if address:
             _check_reachable(address)
-    done = prepare_out_dir(out_dir, spec, cases, resume)
-    todo = [c for c in cases if c.key not in done]
-    size = batch_size or default_batch_size(len(todo), workers)
-    if size < 1:
-        raise BallwalkError("--batch-size must be >= 1")
-    batches = [
-        Batch(i, [c.scenario.to_dict() for c in todo[j : j + size]])
-        for i, j in enumerate(range(0, len(todo), size))
-    ]
-    from ballwalk_sim.cli_common import progress
+    check_out_dir(out_dir)
+    with sweep_lock(out_dir):  # held while this process writes the folder
+        done = prepare_out_dir(out_dir, spec, cases, resume)
+        todo = [c for c in cases if c.key not in done]
+        size = batch_size or default_batch_size(len(todo), workers)
+        batches = [
+            Batch(i, [c.scenario.to_dict() for c in todo[j : j + size]])
+            for i, j in enumerate(range(0, len(todo), size))
+        ]
+        from ballwalk_sim.cli_common import progress
 
-    bar = progress(
-        None,
-        total=len(cases),
-        initial=len(cases) - len(todo),
-        desc=spec.name,
-        unit="case",
-        disable=not show_progress or None,
-    )
-    counts: dict[str, int] = {}
-    written: set[str] = set()
+        bar = progress(
+            None,
+            total=len(cases),
+            initial=len(cases) - len(todo),
+            desc=spec.name,
+            unit="case",
+            disable=not show_progress or None,
+        )
+        counts: dict[str, int] = {}
+        written: set[str] = set()
 
-    def on_records(records: list[Record]) -> None:
-        for rec in records:
-            write_json_atomic(result_path(out_dir, rec["key"]), rec)
-            written.add(rec["key"])
-            counts[rec["status"]] = counts.get(rec["status"], 0) + 1
-        bar.update(len(records))
+        def on_records(records: list[Record]) -> None:
+            for rec in records:
+                timing = rec.pop("timing", None)
+                write_json_atomic(result_path(out_dir, rec["key"]), rec)
+                append_timing(out_dir, rec["key"], rec.get("engine"), timing)
+                written.add(rec["key"])
+                counts[rec["status"]] = counts.get(rec["status"], 0) + 1
+            bar.update(len(records))
 
-    try:
-        if batches:
-            if executor == "ray":
-                execute_ray(batches, workers, engine, on_records, ray_address, threads)
-            else:
-                execute_local(batches, workers, engine, on_records, threads)
-    finally:
-        bar.close()
-    clean_temp_files(out_dir)
-    files = write_summary(out_dir, plots=plots)
+        try:
+            if batches:
+                if executor == "ray":
+                    execute_ray(batches, workers, engine, on_records, ray_address, threads)
+                else:
+                    execute_local(batches, workers, engine, on_records, threads)
+        finally:
+            bar.close()
+        clean_temp_files(out_dir)
+        files = write_summary(out_dir, plots=plots)
     return SweepOutcome(
         out_dir,
         len(cases),
@@ -518,6 +585,12 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="output folder (default: sweeps/NAME)")
     p.add_argument("--resume", action="store_true", help="skip cases already finished in --out")
     p.add_argument("--batch-size", type=int, default=None, help="cases per worker batch")
+    p.add_argument(
+        "--max-cases",
+        type=int,
+        default=MAX_CASES,
+        help=f"refuse a spec that expands to more cases (default {MAX_CASES})",
+    )
     p.add_argument(
         "--engine",
         choices=("auto", "batch", "single"),
@@ -680,7 +753,7 @@ def _replay(spec: SweepSpec, key: str, as_json: bool) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ballwalk_sim.cli_common import format_table, print_json
 
-    spec = load_sweep_spec(args.spec)
+    spec = load_sweep_spec(args.spec, args.max_cases)
     if args.replay:
         return _replay(spec, args.replay, args.json)
     out = args.out or Path("sweeps") / spec.name

@@ -102,7 +102,10 @@ def _fail(where: str, message: str) -> BallwalkError:
     return BallwalkError(f"sweep spec {where}: {message}")
 
 
-def load_sweep_spec(path: str | Path) -> SweepSpec:
+MAX_CASES = 100_000  # cases a spec may expand to unless the caller raises it (--max-cases)
+
+
+def load_sweep_spec(path: str | Path, max_cases: int = MAX_CASES) -> SweepSpec:
     """Read and validate a sweep spec TOML file (one-line BallwalkError on any problem)."""
     path = Path(path)
     try:
@@ -114,11 +117,21 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         raise BallwalkError(f"sweep spec is a folder, not a file: {path}") from None
     except tomllib.TOMLDecodeError as exc:
         raise BallwalkError(f"malformed TOML in {path}: {exc}") from None
-    return parse_sweep_spec(data, where=path.name)
+    except UnicodeDecodeError:
+        raise BallwalkError(f"sweep spec {path} is not a TOML text file (not UTF-8)") from None
+    except OSError as exc:
+        raise BallwalkError(f"cannot read sweep spec {path}: {exc.strerror}") from None
+    return parse_sweep_spec(data, where=path.name, max_cases=max_cases)
 
 
-def parse_sweep_spec(data: dict[str, Any], where: str = "<spec>") -> SweepSpec:
-    """Validate a parsed TOML document into a SweepSpec."""
+def parse_sweep_spec(
+    data: dict[str, Any], where: str = "<spec>", max_cases: int = MAX_CASES
+) -> SweepSpec:
+    """Validate a parsed TOML document into a SweepSpec.
+
+    Every case is checked against its walker (``scenario_check``: parameter, option,
+    init_perturbation and controller keys, types, model) before anything runs; a spec of more
+    than ``max_cases`` cases is refused before it is expanded."""
     unknown = set(data) - _TOP_KEYS
     if unknown:
         raise _fail(
@@ -143,7 +156,7 @@ def parse_sweep_spec(data: dict[str, Any], where: str = "<spec>") -> SweepSpec:
     axes_data = data.get("axes", [])
     if not isinstance(axes_data, list):
         raise _fail(where, "'axes' must be an array of tables ([[axes]])")
-    axes = [_axis(a, f"{where} axes[{i}]") for i, a in enumerate(axes_data)]
+    axes = [_axis(a, f"{where} axes[{i}]", max_cases) for i, a in enumerate(axes_data)]
     names = [a.name for a in axes]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
@@ -153,7 +166,14 @@ def parse_sweep_spec(data: dict[str, Any], where: str = "<spec>") -> SweepSpec:
     if dup:
         raise _fail(where, f"axis path(s) used twice: {', '.join(sorted(dup))}")
     _check_groups(axes, where)
-    seeds = _seeds(sweep.get("seeds"), base.seed, where)
+    seeds = _seeds(sweep.get("seeds"), base.seed, where, max_cases)
+    n_cases = math.prod(len(b[0].values) for b in _blocks(axes)) * len(seeds)
+    if n_cases > max_cases:
+        raise _fail(
+            where,
+            f"expands to {n_cases} cases, more than the limit of {max_cases} "
+            "(raise it with --max-cases N)",
+        )
     compare = sweep.get("compare", {})
     if not isinstance(compare, dict) or not all(isinstance(v, str) for v in compare.values()):
         raise _fail(where, "[sweep.compare] must map 'measured'/'predicted' to summary keys")
@@ -174,7 +194,33 @@ def parse_sweep_spec(data: dict[str, Any], where: str = "<spec>") -> SweepSpec:
     keys = [c.key for c in cases]
     if len(set(keys)) != len(keys):
         raise _fail(where, "two cases describe the same scenario (repeated axis values?)")
+    check_cases(cases, where)
     return spec
+
+
+def check_cases(cases: list[SweepCase], where: str) -> None:
+    """Every case's scenario checked against its walker (the first bad one named)."""
+    from ballwalk_sim.scenario_check import check_scenario
+
+    seen: set[str] = set()
+    for case in cases:
+        data = case.scenario.to_dict()
+        data.pop("seed")
+        text = json.dumps(data, sort_keys=True, default=repr)
+        if text in seen:  # the same case under another seed
+            check_seed(case, where)
+            continue
+        seen.add(text)
+        label = ", ".join(f"{k}={v!r}" for k, v in case.coords.items())
+        check_scenario(
+            case.scenario,
+            f"sweep spec {where} case {case.index}" + (f" ({label})" if label else ""),
+        )
+
+
+def check_seed(case: SweepCase, where: str) -> None:
+    if case.scenario.seed < 0:
+        raise _fail(where, f"seeds must be >= 0, got {case.scenario.seed}")
 
 
 def _scenario(data: dict[str, Any], where: str) -> Scenario:
@@ -212,7 +258,7 @@ def _check_scenario_types(s: Scenario, where: str) -> None:
         raise BallwalkError(f"sweep spec {where}: controller must be a string")
 
 
-def _axis(data: Any, where: str) -> Axis:
+def _axis(data: Any, where: str, max_cases: int = MAX_CASES) -> Axis:
     if not isinstance(data, dict):
         raise BallwalkError(f"sweep spec {where}: each [[axes]] entry must be a table")
     unknown = set(data) - _AXIS_KEYS
@@ -232,7 +278,7 @@ def _axis(data: Any, where: str) -> Axis:
         if not isinstance(values, list) or not values:
             raise BallwalkError(f"sweep spec {where}: values must be a non-empty array")
     else:
-        values = _range(data["range"], bool(data.get("log", False)), where)
+        values = _range(data["range"], bool(data.get("log", False)), where, max_cases)
     relative = data.get("relative", False)
     if not isinstance(relative, bool):
         raise BallwalkError(f"sweep spec {where}: relative must be true or false")
@@ -268,7 +314,7 @@ def _check_path(path: str, where: str) -> None:
         raise BallwalkError(f"sweep spec {where}: push has only 'impulse' and 'step'")
 
 
-def _range(value: Any, log: bool, where: str) -> list[float]:
+def _range(value: Any, log: bool, where: str, max_cases: int = MAX_CASES) -> list[float]:
     if isinstance(value, str):
         parts = value.split(":")
     elif isinstance(value, list):
@@ -285,6 +331,11 @@ def _range(value: Any, log: bool, where: str) -> list[float]:
         raise BallwalkError(
             f'sweep spec {where}: range must be [start, stop, n] or "START:STOP:N" with n >= 1'
         ) from None
+    if n > max_cases:
+        raise BallwalkError(
+            f"sweep spec {where}: range of {n} values, more than the limit of {max_cases} "
+            "cases (raise it with --max-cases N)"
+        )
     if log:
         if start <= 0 or stop <= 0:
             raise BallwalkError(f"sweep spec {where}: a log range needs positive ends")
@@ -308,12 +359,16 @@ def _check_groups(axes: list[Axis], where: str) -> None:
             )
 
 
-def _seeds(value: Any, default: int, where: str) -> list[int]:
+def _seeds(value: Any, default: int, where: str, max_cases: int = MAX_CASES) -> list[int]:
     if value is None:
         return [default]
     if isinstance(value, int) and not isinstance(value, bool):
         if value < 1:
             raise _fail(where, "seeds = N needs N >= 1")
+        if value > max_cases:
+            raise _fail(
+                where, f"seeds = {value}, more than the limit of {max_cases} cases (--max-cases)"
+            )
         return list(range(value))
     if (
         isinstance(value, list)

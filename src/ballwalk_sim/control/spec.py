@@ -21,6 +21,10 @@ def read_toml(name_or_path: str | Path) -> tuple[dict[str, Any], Path]:
             return tomllib.load(fh), path
     except tomllib.TOMLDecodeError as exc:
         raise BallwalkError(f"malformed TOML in {path}: {exc}") from None
+    except UnicodeDecodeError:
+        raise BallwalkError(f"{path} is not a TOML text file (not UTF-8)") from None
+    except OSError as exc:
+        raise BallwalkError(f"cannot read controller file {path}: {exc.strerror}") from None
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:

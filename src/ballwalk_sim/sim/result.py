@@ -26,12 +26,32 @@ class Trace:
     step_index: np.ndarray  # number of impacts so far at each sample
 
     def save(self, path) -> None:
-        np.savez_compressed(path, time=self.time, qpos=self.qpos, step_index=self.step_index)
+        """Write ``path`` (npz) atomically: temp file in the same folder, then a rename."""
+        from ballwalk_sim.jsonio import write_atomic
+
+        write_atomic(
+            path,
+            lambda fh: np.savez_compressed(
+                fh, time=self.time, qpos=self.qpos, step_index=self.step_index
+            ),
+        )
 
     @classmethod
     def load(cls, path) -> Trace:
-        with np.load(path) as data:
-            return cls(data["time"], data["qpos"], data["step_index"])
+        """Read a saved trace; a file that is not one is a one-line BallwalkError."""
+        import zipfile
+
+        from ballwalk_sim.errors import BallwalkError
+
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                trace = cls(data["time"], data["qpos"], data["step_index"])
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, AttributeError) as exc:
+            raise BallwalkError(f"{path}: not a readable trace ({type(exc).__name__})") from None
+        n = len(trace.time)
+        if trace.qpos.ndim != 2 or trace.qpos.shape[0] != n or trace.step_index.shape != (n,):
+            raise BallwalkError(f"{path}: trace arrays of inconsistent shapes")
+        return trace
 
 
 class TraceRecorder:
@@ -72,10 +92,32 @@ class RolloutResult:
         return self.status == OK
 
     def to_json(self) -> dict[str, Any]:
-        """The CLI's ``--json`` object: status, message, summary keys, steps."""
+        """The CLI's ``--json`` object: status, message, summary keys, steps; no timings (see
+        ``timing_json``), so the same scenario and seed give byte-identical JSON."""
         out: dict[str, Any] = {"status": self.status}
         if self.message:
             out["message"] = self.message
-        out.update(self.summary)
-        out["steps"] = self.steps
+        out.update(without_timings(self.summary))
+        out["steps"] = [without_timings(s) for s in self.steps]
         return out
+
+    def timing_json(self) -> dict[str, Any]:
+        """The wall-clock measurements of the run (summary and per-step), kept out of
+        ``to_json``: ``{summary: {...}, steps: [{...}, ...]}``."""
+        return {
+            "summary": timings_of(self.summary),
+            "steps": [timings_of(s) for s in self.steps],
+        }
+
+
+def is_timing_key(key: str) -> bool:
+    """Wall-clock measurements by name: ``wall_s``, ``*_wall_s``, ``*_per_s``."""
+    return key == "wall_s" or key.endswith("_wall_s") or key.endswith("_per_s")
+
+
+def without_timings(record: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in record.items() if not is_timing_key(k)}
+
+
+def timings_of(record: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in record.items() if is_timing_key(k)}

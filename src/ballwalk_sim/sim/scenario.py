@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -88,6 +89,11 @@ def parse_push(text: str | None) -> Push | None:
     try:
         if not sep:
             raise ValueError
-        return Push(int(step), float(impulse))
+        push = Push(int(step), float(impulse))
     except ValueError:
         raise BallwalkError(f"--push expects STEP:IMPULSE (e.g. 5:2.0), got '{text}'") from None
+    if not math.isfinite(push.impulse):
+        raise BallwalkError(f"--push impulse must be a finite number (N s), got '{impulse}'")
+    if push.step < 0:
+        raise BallwalkError(f"--push step must be >= 0, got {push.step}")
+    return push

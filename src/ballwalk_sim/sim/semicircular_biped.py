@@ -382,10 +382,10 @@ class BipedSim:
     def _check(self) -> bool:
         d, p = self.d, self.p
         if not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
-            self._fail(DIVERGED, "non-finite state")
+            self._fail(DIVERGED, f"non-finite state at t = {d.time:.3f} s")
             return False
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            self._fail(DIVERGED, "MuJoCo reported a bad acceleration")
+            self._fail(DIVERGED, f"MuJoCo reported a bad acceleration at t = {d.time:.3f} s")
             return False
         if float(d.qpos[1]) < p.r + 0.5 * (p.l - p.r) * math.cos(math.pi / 3):
             self._fail(FALL, f"hip too low at t = {d.time:.3f} s")

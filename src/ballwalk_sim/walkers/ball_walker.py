@@ -37,7 +37,35 @@ TRACK_BODY = "cylinder"
 DEFAULT_SPEED = 0.2
 DEFAULT_STEP_TIME = 0.5
 
-__all__ = ["MODEL", "NAME", "PARAMETERS", "TRACK_BODY"]
+__all__ = ["MODEL", "NAME", "OPTIONS", "PARAMETERS", "TRACK_BODY"]
+
+# Scenario options and their types (checked by ballwalk_sim.scenario_check before a run)
+OPTIONS: dict[str, type | tuple] = {
+    "speed": float,
+    "step_time": float,
+    "linear": bool,
+    "reset": bool,
+    "bounded": bool,
+    "swing": ("kinematic", "contact"),
+    "starts": int,
+    "model": str,
+    "workers": int,
+    "control_period": float,
+    "speed_correction": bool,  # MuJoCo: the reset's speed corrected by the measured roll bias
+    "reset_bounded": bool,  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
+    "plan_model": ("linear", "nonlinear"),  # MuJoCo: the model the plan is cyclic on
+}
+# init_perturbation: added to the plan's initial state (MuJoCo runs; see sim/ball_walker.py)
+INIT_PERTURBATION = (
+    "theta0",
+    "theta1",
+    "theta2",
+    "l",
+    "theta0dot",
+    "theta1dot",
+    "theta2dot",
+    "ldot",
+)
 
 
 # --- plant, nominal model, plan ---------------------------------------------------------------
@@ -93,21 +121,7 @@ def _check_positive(v: float, what: str) -> None:
 
 def _options(scenario: Scenario) -> dict[str, Any]:
     o = dict(scenario.options)
-    known = {
-        "speed",
-        "step_time",
-        "linear",
-        "reset",
-        "bounded",
-        "swing",
-        "starts",
-        "model",
-        "workers",
-        "control_period",
-        "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
-        "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
-        "plan_model",  # MuJoCo: the model the plan is cyclic on ("linear" | "nonlinear")
-    }
+    known = set(OPTIONS)
     unknown = set(o) - known
     if unknown:
         raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
@@ -119,6 +133,8 @@ def _options(scenario: Scenario) -> dict[str, Any]:
     _check_positive(float(o["step_time"]), "step time")
     if scenario.steps < 1:
         raise BallwalkError(f"steps must be >= 1, got {scenario.steps}")
+    if o.get("linear") and scenario.init_perturbation:
+        raise BallwalkError("init_perturbation applies to MuJoCo runs only (not linear)")
     if not (scenario.noise_sigma >= 0 and math.isfinite(scenario.noise_sigma)):
         raise BallwalkError(f"noise must be >= 0, got {scenario.noise_sigma}")
     return o
@@ -213,6 +229,10 @@ def _plan_cli(args: argparse.Namespace) -> int:
         not args.unbounded,
         cspec,
     )
+    if plan.best is None:  # infeasible: a one-line error (exit 2), nothing written
+        from ballwalk_sim.errors import NoGaitError
+
+        raise NoGaitError(plan.message or f"no exact cyclic gait among {args.starts} starts")
     if args.out is not None:
         write_plan_outputs(plan, Path(args.out))
     if args.json:

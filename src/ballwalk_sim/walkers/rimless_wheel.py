@@ -34,6 +34,9 @@ TRACK_BODY = "hub"
 N_SPOKES = 8
 FEET = tuple(f"foot{k}" for k in range(N_SPOKES))
 CONTACT_GEOMS = (*FEET, "floor")
+# Scenario options, init_perturbation names (checked by ballwalk_sim.scenario_check)
+OPTIONS: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+INIT_PERTURBATION = ("dv_plus",)
 
 
 def _n_spokes(m: mujoco.MjModel) -> int:
@@ -245,16 +248,22 @@ def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
     return float(ref.vplus_eq)
 
 
+def controller_spec(scenario: Scenario):
+    """The controller spec of a scenario (file, dotted overrides, options.tset)."""
+    from ballwalk_sim.control.rimless_wheel import load_controller_spec
+
+    return load_controller_spec(
+        scenario.controller, scenario.controller_overrides, scenario.options.get("tset")
+    )
+
+
 def run_scenario(scenario: Scenario, record_trace: bool = False):
     """Run a rollout scenario; options: tset (s), passive (bool), model (path)."""
-    from ballwalk_sim.control.rimless_wheel import load_controller_spec
     from ballwalk_sim.sim.result import TraceRecorder
 
     opts = scenario.options
     passive = bool(opts.get("passive", False))
-    spec = load_controller_spec(
-        scenario.controller, scenario.controller_overrides, opts.get("tset")
-    )
+    spec = controller_spec(scenario)
     nominal = load(None, opts.get("model"), passive)
     plant = make_plant(scenario) if scenario.params else nominal
     # the ground (slope) is the experiment's, not the controller's belief: take it from the plant

@@ -27,6 +27,9 @@ from ballwalk_sim.walkers.semicircular_biped_params import PARAMETERS, params_fr
 NAME = "biped"
 MODEL = "semicircular_biped.xml"
 TRACK_BODY = "leg1"  # its frame is the hip
+# Scenario options, init_perturbation names (checked by ballwalk_sim.scenario_check)
+OPTIONS: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+INIT_PERTURBATION = ("dv_plus",)
 
 CHECK_TSETS = (0.5, 0.7, 0.9)
 DEADBEAT_TSETS = (1.0, 1.05, 1.1)  # MuJoCo Q-bar here in the full validation (deadbeat)
@@ -119,19 +122,25 @@ def passive_start(p) -> np.ndarray:
         raise NoGaitError(f"no passive gait on slope {p.slope:g} rad: {exc}") from None
 
 
+def controller_spec(scenario: Scenario):
+    """The controller spec of a scenario (file, dotted overrides, options tset and passive)."""
+    from ballwalk_sim.control.semicircular_biped import load_controller_spec
+
+    overrides = dict(scenario.controller_overrides)
+    if scenario.options.get("tset") is not None:
+        overrides["tset"] = float(scenario.options["tset"])
+    if scenario.options.get("passive"):
+        overrides["passive"] = True
+    return load_controller_spec(scenario.controller, overrides)
+
+
 def run_scenario(scenario: Scenario, record_trace: bool = False):
     """Run a rollout; options: tset (s), passive (bool), model (path)."""
-    from ballwalk_sim.control.semicircular_biped import load_controller_spec
     from ballwalk_sim.sim.result import NO_GAIT, RolloutResult, TraceRecorder
 
     opts = scenario.options
     passive = bool(opts.get("passive", False))
-    overrides = dict(scenario.controller_overrides)
-    if opts.get("tset") is not None:
-        overrides["tset"] = float(opts["tset"])
-    if passive:
-        overrides["passive"] = True
-    spec = load_controller_spec(scenario.controller, overrides)
+    spec = controller_spec(scenario)
     nominal = load(None, opts.get("model"))
     plant = load(scenario.params, opts.get("model")) if scenario.params else nominal
     p_nom = params_from_model(nominal.model)
