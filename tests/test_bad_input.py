@@ -181,6 +181,15 @@ def test_rollout_without_a_gait_exits_2_and_writes_nothing(tmp_path, capsys):
 
 
 @pytest.mark.slow
+def test_ball_walker_rollout_without_a_gait_exits_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("BALLWALK_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "D"
+    argv = ("rollout", "ball-walker", "--speed", "0.4", "--bounded", "--starts", "2")
+    assert_user_error(capsys, *argv, "--steps", "1", "--out", out, says="no exact cyclic gait")
+    assert not out.exists()
+
+
+@pytest.mark.slow
 def test_infeasible_plan_exits_2(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("BALLWALK_CACHE", "off")
     out = tmp_path / "plan"

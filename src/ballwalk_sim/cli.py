@@ -20,10 +20,17 @@ _COMMAND_MODULES = ("ballwalk_sim.report", "ballwalk_sim.render", "ballwalk_sim.
 _WALKER_COMMANDS = ("stability", "rollout", "plan")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its usage errors on one line (exit 2), as every other user error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ballwalk_sim import walkers
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ballwalk",
         description="Validate reduced-model gait predictions against full MuJoCo simulation.",
     )

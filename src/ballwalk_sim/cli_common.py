@@ -8,15 +8,18 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ballwalk_sim.control.spec import read_toml
+from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
-from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.scenario_check import check_model, check_scenario
+from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
+from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable, save_run
 from ballwalk_sim.sim.scenario import Scenario, parse_push
 
 
 def parse_range(text: str) -> list[float]:
     """``START:STOP:N`` -> N evenly spaced values (inclusive); a single number -> [number]."""
-    from ballwalk_sim.errors import BallwalkError
 
     parts = text.split(":")
     try:
@@ -51,10 +54,7 @@ def check_args(args: argparse.Namespace) -> None:
     written on bad input): counts >= 1, seed >= 0, finite noise >= 0, a push within the run,
     a --model with the walker's bodies, joints and actuators, a readable --controller, and
     --out / --video / --still places that can be written."""
-    from ballwalk_sim import walkers
-    from ballwalk_sim.errors import BallwalkError
-    from ballwalk_sim.scenario_check import check_model
-    from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable
+    from ballwalk_sim import walkers  # at call time: the walker modules import this module
 
     for flag in ("steps", "workers", "batch_size", "threads", "starts", "max_cases"):
         value = getattr(args, flag, None)
@@ -84,8 +84,6 @@ def check_args(args: argparse.Namespace) -> None:
     if model is not None and isinstance(walker, str):
         check_model(walkers.get(walker), str(model))
     if getattr(args, "controller", None) is not None:
-        from ballwalk_sim.control.spec import read_toml
-
         read_toml(args.controller)
     out = getattr(args, "out", None)
     if out is not None:
@@ -157,8 +155,6 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
         push=parse_push(args.push),
         options=options,
     )
-    from ballwalk_sim.scenario_check import check_scenario
-
     check_scenario(scenario)
     return scenario
 
@@ -174,14 +170,10 @@ def finish_rollout(
 
     A run without a gait (status no_gait: nothing was simulated) is a one-line error instead
     (exit 2), and nothing is written."""
-    from ballwalk_sim.errors import NoGaitError
-    from ballwalk_sim.sim.result import NO_GAIT
 
     if result.status == NO_GAIT:
         raise NoGaitError(result.message or f"no gait for this {scenario.walker} scenario")
     if args.out is not None:
-        from ballwalk_sim.sim.rundir import save_run
-
         save_run(args.out, scenario, result)
     if args.video is not None:
         from ballwalk_sim.render import render_result_video
@@ -259,7 +251,6 @@ def add_tset_rollout_parser(
 
 def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
     """The Scenario of `rollout rimless-wheel|biped`, with --tset and --steps checked."""
-    from ballwalk_sim.errors import BallwalkError
 
     if args.tset is not None and not args.tset > 0:
         raise BallwalkError(f"--tset must be positive, got {args.tset}")
@@ -270,7 +261,6 @@ def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
 
 def stability_rows(args: argparse.Namespace, stability_table, what: str) -> tuple[list, list]:
     """Parse --tset and --param, run ``stability_table`` and refuse a range without any gait."""
-    from ballwalk_sim.errors import BallwalkError, NoGaitError
 
     tsets = parse_range(args.tset)
     if any(not t > 0 for t in tsets):

@@ -28,6 +28,8 @@ from types import ModuleType
 from typing import Any, get_type_hints
 
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.plant import compile_spec, load_spec
+from ballwalk_sim.resources import model_path
 from ballwalk_sim.sim.scenario import Scenario
 
 OptionType = type | tuple[Any, ...]
@@ -45,7 +47,9 @@ def is_integer(v: Any) -> bool:
 def check_scenario(scenario: Scenario, where: str = "") -> None:
     """Raise a one-line BallwalkError (prefixed ``where: ``) for anything the walker of
     ``scenario`` would not accept, or would silently ignore."""
-    from ballwalk_sim import walkers
+    from ballwalk_sim import (
+        walkers,  # at call time: walker modules import the CLI, which imports this
+    )
 
     try:
         module = walkers.get(scenario.walker) if isinstance(scenario.walker, str) else None
@@ -191,7 +195,8 @@ def check_model(module: ModuleType, model: str) -> None:
     bundled = getattr(module, "MODEL", None)
     if bundled is None:
         return
-    missing = _missing_names(str(bundled), str(model))
+    path = model_path(model)  # a bundled name or a path; a missing file is a one-line error
+    missing = _missing_names(str(bundled), str(path), path.stat().st_mtime_ns)
     if missing:
         raise BallwalkError(
             f"model {model} is not a {module.NAME} model: it lacks "
@@ -202,7 +207,8 @@ def check_model(module: ModuleType, model: str) -> None:
 
 
 @lru_cache(maxsize=32)
-def _missing_names(bundled: str, model: str) -> list[str]:
+def _missing_names(bundled: str, model: str, mtime_ns: int) -> list[str]:
+    """(mtime_ns keys the cache: an edited file is read again.)"""
     reference, candidate = _names(bundled), _names(model)
     return [
         f"{kind} '{n}'"
@@ -213,8 +219,6 @@ def _missing_names(bundled: str, model: str) -> list[str]:
 
 
 def _names(model: str) -> dict[str, set[str]]:
-    from ballwalk_sim.plant import compile_spec, load_spec
-
     spec, path = load_spec(model)
     m = compile_spec(spec, path)
     out: dict[str, set[str]] = {}

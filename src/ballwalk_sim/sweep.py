@@ -5,7 +5,10 @@
 Output folder (summary and plots: sweep_summary.py)::
 
     sweep.json            the expanded case list (index, key, seed, axis coordinates)
-    results/<key>.json    one file per finished scenario (atomic: temp file + rename)
+    results/<key>.json    one file per finished scenario (atomic: temp file + rename); the
+                          same scenario and seed give a byte-identical file
+    timings.jsonl         one line per finished case: key, engine, wall_s (kept out of results)
+    .sweep.lock           flock held while a sweep writes the folder ("pid N on host H")
     summary.csv / summary.parquet / summary.json   one row per case
     plots/*.png (+ .json)  success rate and steps survived vs each axis, 2-D success map
                            (basin of attraction), measured vs predicted Q-bar
