@@ -16,6 +16,7 @@ from ballwalk_sim.scenario_check import check_model, check_scenario
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable, save_run
 from ballwalk_sim.sim.scenario import Scenario, parse_push
+from ballwalk_sim.variants import PAPER, known_variants, load_variant
 
 
 def parse_range(text: str) -> list[float]:
@@ -117,6 +118,17 @@ def add_plant_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_variant_option(parser: argparse.ArgumentParser, walker: str) -> None:
+    """``--variant NAME``: the walker's named model variants (models/variants/), 'paper' first."""
+    names = [n for n in known_variants() if load_variant(n).walker in (None, walker)]
+    parser.add_argument(
+        "--variant",
+        choices=names,
+        default=PAPER,
+        help="named model variant, the nominal model of plant and controller (default: paper)",
+    )
+
+
 def add_rollout_options(parser: argparse.ArgumentParser, steps: int) -> None:
     """Options every `ballwalk rollout WALKER` takes."""
     add_plant_options(parser)
@@ -154,6 +166,7 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
         noise_sigma=args.noise,
         push=parse_push(args.push),
         options=options,
+        variant=getattr(args, "variant", PAPER),
     )
     check_scenario(scenario)
     return scenario
