@@ -90,3 +90,13 @@ def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, mon
     assert ratio["papers_controller"] == pytest.approx(ratio["paper_prediction"], rel=5e-3)
     assert (tmp_path / "policy_validation.json").is_file()
     assert "| quantity |" in (tmp_path / "policy_validation.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "extra", [["--noise", "nan"], ["--steps", "0"], ["--push", "1:inf"], ["--passive"]]
+)
+def test_bad_rollout_numbers_with_a_policy_are_one_line_errors(capsys, extra):
+    """--policy runs are checked like the walker's own rollout, before anything runs."""
+    rc = main(["rollout", "rimless-wheel", "--policy", f"{TOYS}:zero", *extra])
+    out, err = capsys.readouterr()
+    assert rc == 2 and out == "" and err.count("\n") == 1 and err.startswith("ballwalk: error:")

@@ -24,6 +24,7 @@ from ballwalk_sim import envs
 from ballwalk_sim.envs.common import TaskConfig
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult, TraceRecorder
+from ballwalk_sim.sim.scenario import Scenario
 
 Policy = Callable[[dm_env.TimeStep], Any]
 
@@ -129,34 +130,34 @@ def _json_ready(record: dict[str, Any]) -> dict[str, Any]:
 # --- ballwalk rollout WALKER --policy -------------------------------------------------------
 
 
-def env_from_args(walker: str, args: argparse.Namespace) -> dm_env.Environment:
-    """The environment a `rollout` command line describes (steps, seed, noise, push, params,
-    T_set)."""
-    from ballwalk_sim.plant import parse_param_overrides
-    from ballwalk_sim.sim.scenario import parse_push
-
-    config = TaskConfig(steps=args.steps, push=parse_push(args.push), noise_sigma=args.noise)
-    options = {"tset": args.tset} if getattr(args, "tset", None) is not None else {}
+def env_for(scenario: Scenario, control_timestep: float | None = None) -> dm_env.Environment:
+    """The environment a rollout scenario describes (steps, seed, noise, push, params,
+    options such as tset and model)."""
+    config = TaskConfig(steps=scenario.steps, push=scenario.push, noise_sigma=scenario.noise_sigma)
     return envs.load(
-        walker,
-        params=parse_param_overrides(args.param),
-        seed=args.seed,
-        steps=args.steps,
-        options=options,
+        scenario.walker,
+        params=scenario.params,
+        seed=scenario.seed,
+        steps=scenario.steps,
+        options=scenario.options,
         config=config,
-        control_timestep=getattr(args, "control_timestep", None),
+        control_timestep=control_timestep,
     )
 
 
 def rollout_cli(args: argparse.Namespace) -> int:
-    """`ballwalk rollout WALKER --policy MODULE:CALLABLE ...` through the environment."""
-    from ballwalk_sim.cli_common import finish_rollout, scenario_from_args
+    """`ballwalk rollout WALKER --policy MODULE:CALLABLE ...` through the environment; the
+    command line is checked as the walker's own rollout checks it, before anything runs."""
+    from ballwalk_sim.cli_common import finish_rollout, tset_rollout_scenario
 
     walker = args.walker
     if walker not in envs.KITS:
         raise BallwalkError(f"--policy: no environment for walker '{walker}' yet")
+    if getattr(args, "passive", False):
+        raise BallwalkError("--policy drives the actuated walker: drop --passive")
+    scenario = tset_rollout_scenario(walker, args)
     policy = load_policy(args.policy)
-    env = env_from_args(walker, args)
+    env = env_for(scenario)
     result = run_episode(env, policy, record_trace=args.out is not None or args.video is not None)
     result.summary["policy"] = args.policy
     s = result.summary
@@ -167,8 +168,7 @@ def rollout_cli(args: argparse.Namespace) -> int:
             f"speed {_fmt(s['speed'])} m/s, mean impact ratio {_fmt(s['ratio_mean'])}",
         ]
     )
-    tset = {"tset": args.tset} if getattr(args, "tset", None) is not None else {}
-    return finish_rollout(args, scenario_from_args(walker, args, **tset), result, human)
+    return finish_rollout(args, scenario, result, human)
 
 
 def _fmt(value: float | None) -> str:
