@@ -365,6 +365,11 @@ def test_plan_zero_workers_and_descending_tset_are_refused(capsys):
     assert_user_error(capsys, "stability", "biped", "--tset", "1.1:0.3:5", says="descends")
 
 
+@pytest.mark.parametrize("cmd", [("stability", "rimless-wheel"), RIMLESS])
+def test_huge_tset_is_a_user_error_not_an_overflow(capsys, cmd):  # found by the fuzz test
+    assert_user_error(capsys, *cmd, "--tset", "1e300", says="--tset")
+
+
 # --- 9. leftovers --------------------------------------------------------------------------------
 
 

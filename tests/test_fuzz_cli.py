@@ -84,7 +84,7 @@ def flag(name: str, values) -> st.SearchStrategy[list[str]]:
 
 def params(walker: str) -> st.SearchStrategy[list[str]]:
     one = st.tuples(st.sampled_from([*PARAMS[walker], "bogus"]), st.sampled_from(NUMBERS))
-    return st.lists(one, max_size=2).map(
+    return st.one_of(st.just([]), st.lists(one, max_size=2)).map(
         lambda items: [a for n, v in items for a in ("--param", f"{n}={v}")]
     )
 
@@ -98,7 +98,7 @@ def models_and_controllers() -> st.SearchStrategy[list[str]]:
         ["@binary.toml", "@garbage.toml", "@missing.toml", "semicircular_biped_output_following"],
     )
     # mostly neither: a bad one ends the command before anything runs
-    return st.one_of(st.just([]), st.just([]), st.just([]), model, controller)
+    return st.one_of(*[st.just([])] * 6, model, controller)
 
 
 def out_flag(places=PLACES) -> st.SearchStrategy[list[str]]:
@@ -188,7 +188,7 @@ def toml_value(v) -> str:
 
 
 VALUES = st.sampled_from(
-    [0.0, 0.1, 0.7, -1.0, 1e300, float("nan"), float("inf"), 1, 2, -1, True, "x"]
+    [0.0, 0.1, 0.7, 0.6, 0.7, -1.0, 1e300, float("nan"), float("inf"), 1, 2, -1, True, "x"]
 )
 AXIS_PATHS = [
     "options.tset",
@@ -220,14 +220,16 @@ def sweep_spec(draw) -> str:
         ("push", st.sampled_from([{"step": 0, "impulse": 0.1}, {"step": 9, "impulse": 0.1}])),
         ("noise_sigma", VALUES),
     ):
-        if draw(st.booleans()):
+        if draw(st.sampled_from([False, False, True])):
             base[key] = draw(values)
     lines = ["[sweep]", 'name = "fuzz"']
     if draw(st.booleans()):
         seeds = draw(st.sampled_from([1, 2, 0, -1, [0, 1], [-1], 10**9]))
         lines.append(f"seeds = {toml_value(seeds)}")
     lines += ["[base]"] + [f"{k} = {toml_value(v)}" for k, v in base.items()]
-    for path in draw(st.lists(st.sampled_from(AXIS_PATHS), max_size=2, unique=True)):
+    good = ["options.tset", "init_perturbation.dv_plus", "noise_sigma", "params.hub_mass"]
+    paths = st.one_of(st.sampled_from(good), st.sampled_from(AXIS_PATHS))
+    for path in draw(st.lists(paths, max_size=2, unique=True)):
         lines += ["[[axes]]", f'path = "{path}"']
         if draw(st.booleans()):
             lines.append(f"values = {toml_value(draw(st.lists(VALUES, min_size=1, max_size=2)))}")
@@ -297,7 +299,7 @@ def run_and_check(argv: list[str], capsys, spec: str | None = None) -> None:
 
 
 FUZZ = settings(
-    max_examples=int(os.environ.get("BALLWALK_FUZZ_EXAMPLES", "40")),
+    max_examples=int(os.environ.get("BALLWALK_FUZZ_EXAMPLES", "60")),
     deadline=None,
     derandomize=True,
     database=None,

@@ -273,11 +273,16 @@ def add_tset_rollout_parser(
     ro.set_defaults(handler=handler)
 
 
+# s: a stance phase of the walkers lasts about a second; beyond this no gait exists, and the
+# theory's exponentials of T_set overflow (e.g. 1e300)
+TSET_MAX = 10.0
+
+
 def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
     """The Scenario of `rollout rimless-wheel|biped`, with --tset and --steps checked."""
 
-    if args.tset is not None and not args.tset > 0:
-        raise BallwalkError(f"--tset must be positive, got {args.tset}")
+    if args.tset is not None and not 0 < args.tset <= TSET_MAX:
+        raise BallwalkError(f"--tset must be in (0, {TSET_MAX:g}] s, got {args.tset}")
     if args.steps < 1:
         raise BallwalkError("--steps must be >= 1")
     return scenario_from_args(walker, args, tset=args.tset, passive=True if args.passive else None)
@@ -287,8 +292,8 @@ def stability_rows(args: argparse.Namespace, stability_table, what: str) -> tupl
     """Parse --tset and --param, run ``stability_table`` and refuse a range without any gait."""
 
     tsets = parse_range(args.tset)
-    if any(not t > 0 for t in tsets):
-        raise BallwalkError("--tset values must be positive")
+    if any(not 0 < t <= TSET_MAX for t in tsets):
+        raise BallwalkError(f"--tset values must be in (0, {TSET_MAX:g}] s, got {args.tset}")
     overrides = parse_param_overrides(args.param)
     rows, extras = stability_table(
         tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
