@@ -12,6 +12,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
 from ballwalk_sim import __version__
+from ballwalk_sim.cli_common import check_args
 from ballwalk_sim.errors import BallwalkError
 
 # Modules that add top-level commands (each has register_cli(subparsers)), if present.
@@ -19,10 +20,17 @@ _COMMAND_MODULES = ("ballwalk_sim.report", "ballwalk_sim.render", "ballwalk_sim.
 _WALKER_COMMANDS = ("stability", "rollout", "plan")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its usage errors on one line (exit 2), as every other user error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ballwalk_sim import walkers
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ballwalk",
         description="Validate reduced-model gait predictions against full MuJoCo simulation.",
     )
@@ -55,10 +63,18 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: one-line errors, no tracebacks unless BALLWALK_DEBUG=1."""
     debug = os.environ.get("BALLWALK_DEBUG") == "1"
+    _quiet_mujoco_warnings(debug)
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        return int(args.handler(args) or 0)
+        check_args(args)
+        handler = args.handler
+        if getattr(args, "policy", None) is not None:
+            # lazy: dm_control (and its GL setup) loads only for --policy command lines
+            from ballwalk_sim.envs.validate import main_hook
+
+            handler = main_hook(args) or handler
+        return int(handler(args) or 0)
     except BallwalkError as exc:
         if debug:
             raise
@@ -76,6 +92,24 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+
+
+def _quiet_mujoco_warnings(debug: bool) -> None:
+    """MuJoCo prints its warnings (NaN state, unstable acceleration) to stdout, mixing them into
+    --json output, and writes MUJOCO_LOG.TXT into the working folder; every run loop records
+    them as status ``diverged`` instead. BALLWALK_DEBUG=1 shows them on stderr."""
+    import warnings
+
+    import mujoco
+
+    if not debug:  # numpy's overflow warnings of a diverging run: its status says it
+        warnings.simplefilter("ignore", RuntimeWarning)
+
+    def warn(message: str) -> None:
+        if debug:
+            print(f"ballwalk: mujoco warning: {message}", file=sys.stderr)
+
+    mujoco.set_mju_user_warning(warn)
 
 
 if __name__ == "__main__":

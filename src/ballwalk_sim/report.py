@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ballwalk_sim import __version__, walkers
+from ballwalk_sim.cli_common import add_policy_option
 from ballwalk_sim.jsonio import dumps, write_json_atomic
 from ballwalk_sim.variants import PAPER, known_variants, load_variant
 from ballwalk_sim.walkers import ValidationSection
@@ -131,7 +132,6 @@ def validate_all(
     from ballwalk_sim.errors import BallwalkError
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     registry = walkers.available()
     if only:
         unknown = [w for w in only if w not in registry]
@@ -139,6 +139,7 @@ def validate_all(
             raise BallwalkError(
                 f"unknown walker(s) {', '.join(unknown)} (known: {', '.join(registry)})"
             )
+    out_dir.mkdir(parents=True, exist_ok=True)  # after the checks: no empty folder left
     names = [n for n in registry if not only or n in only]
     owner = load_variant(variant).walker
     if owner is not None and owner not in names:
@@ -721,6 +722,7 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument("--walker", action="append", default=[], help="only this walker (repeatable)")
     p.add_argument("--no-video", action="store_true", help="skip the per-walker videos")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
+    add_policy_option(p)
     p.add_argument(
         "--variant",
         choices=known_variants(),

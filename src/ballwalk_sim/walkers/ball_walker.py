@@ -25,7 +25,7 @@ import dataclasses
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 
@@ -44,14 +44,18 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plant import Plant, load_plant, parse_param_overrides
 from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy, walk_figure
+from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.ball_walker_options import (
     DEFAULT_SPEED,
     DEFAULT_STEP_TIME,
+    OPTION_NAMES,
+    STATE_NAMES,
+    BallWalkerOptions,
     check_positive,
 )
 from ballwalk_sim.sim.ball_walker_setup import (
+    controller_spec,
     mujoco_rollout,
-    plan_for,
     plant_for,
     run_linear,
     setup_for,
@@ -59,14 +63,26 @@ from ballwalk_sim.sim.ball_walker_setup import (
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
+from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 from ballwalk_sim.variants import PAPER, check_variant
 
 NAME = "ball-walker"
 TRACK_BODY = "cylinder"
 
-__all__ = ["MODEL", "NAME", "PARAMETERS", "TRACK_BODY"]
+__all__ = ["MODEL", "NAME", "OPTIONS", "PARAMETERS", "TRACK_BODY", "controller_spec"]
+
+# Scenario options and their types, checked by ballwalk_sim.scenario_check before a run: the
+# BallWalkerOptions fields of those names, the swing and plan models as their allowed values
+_HINTS = get_type_hints(BallWalkerOptions)
+OPTIONS: dict[str, Any] = {
+    **{name: _HINTS[name] for name in OPTION_NAMES},
+    "swing": tuple(SWING_MODES),
+    "plan_model": tuple(PLAN_MODELS),
+}
+INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 
 
 # --- runs -------------------------------------------------------------------------------------
@@ -124,6 +140,10 @@ def _plan_cli(args: argparse.Namespace) -> int:
         not args.unbounded,
         cspec,
     )
+    if plan.best is None:  # infeasible: a one-line error (exit 2), nothing written
+        from ballwalk_sim.errors import NoGaitError
+
+        raise NoGaitError(plan.message or f"no exact cyclic gait among {args.starts} starts")
     if args.out is not None:
         write_plan_outputs(plan, Path(args.out), args.variant)
     if args.json:
@@ -383,7 +403,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
     p, cspec = setup.theory.p_nom, setup.theory.cspec
     for bounded in (False, True):
         mode = "bounded" if bounded else "unbounded"
-        plan = plan_for(p, cspec, DEFAULT_SPEED, DEFAULT_STEP_TIME, bounded, starts)
+        plan = get_plan(p, cspec, DEFAULT_SPEED, DEFAULT_STEP_TIME, bounded, starts)
         st = plan.stats
         for key, label in (
             ("fraction_below_1e-8", "fraction of starts E < 1e-8"),
