@@ -118,7 +118,9 @@ def test_paper_walker_contact_mode_has_no_realizable_bounded_gait_and_falls_off_
 @pytest.mark.xfail(
     strict=False,
     reason=(
-        "measured: plan_model = nonlinear finds no exact gait, so the run is NO_GAIT: "
+        "measured: NO_GAIT. With the realizability constraints (the MuJoCo default) the "
+        "bounded linear plan has no exact gait (0 of 100 starts), so there is nothing to "
+        "continue. Without them (--no-realizability) plan_model = nonlinear finds none either: "
         "continuing the bounded linear optima onto the rigid nonlinear model (blend linear -> "
         "nonlinear), the exact family ends at 6-12% of the blend (paper box), at 69-75% with "
         "the x0 box widened (theta1 to the sole, rates +-6 rad/s) where both sole limits are "
