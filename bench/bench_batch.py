@@ -77,14 +77,16 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
     name = scenarios[0].walker
     if name == "rimless-wheel":
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
-        from ballwalk_sim.walkers import rimless_wheel as rw
+        from ballwalk_sim.params import rimless_wheel as rw
+        from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
+        from ballwalk_sim.theory.rimless_wheel import start_speed
 
         nominal = rw.load()
         spec = load_controller_spec(None, None, scenarios[0].options.get("tset"))
-        v = rw.start_speed(rw.wheel_params(nominal), spec.tset)
+        v = start_speed(rw.wheel_params(nominal), spec.tset)
         steps, wall = 0.0, 0.0
         for s in scenarios:
-            sim = rw.build_sim(nominal, spec, False, s.noise_sigma, s.seed)
+            sim = build_sim(nominal, spec, noise_sigma=s.noise_sigma, seed=s.seed)
             sim.set_post_impact(v)
             t0 = time.perf_counter()
             sim.run(s.steps)

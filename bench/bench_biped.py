@@ -28,10 +28,12 @@ import mujoco
 
 from ballwalk_sim.cli_common import parse_range
 from ballwalk_sim.control.semicircular_biped import load_controller_spec
+from ballwalk_sim.params import semicircular_biped as BP
+from ballwalk_sim.params.semicircular_biped import params_from_model
+from ballwalk_sim.sim import semicircular_biped_rollout as BS
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_reference as BT
 from ballwalk_sim.theory import semicircular_biped_reference as ref
-from ballwalk_sim.walkers import semicircular_biped as W
-from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
 
 
 def analytic_qbar(p: sb.BipedParams, tset: float) -> float:
@@ -57,7 +59,7 @@ def main() -> None:
     ap.add_argument("--physics-steps", type=int, default=20000)
     args = ap.parse_args()
     grid = parse_range(args.grid)
-    p = params_from_model(W.load().model)
+    p = params_from_model(BP.load().model)
 
     t_q = best(lambda: [analytic_qbar(p, t) for t in grid], args.repeat)
     t_b = best(lambda: sb.analytic_sweep(p, grid), args.repeat)
@@ -76,17 +78,17 @@ def main() -> None:
     print(f"nonlinear numeric sweep    {t_n * 1e3:9.2f} ms")
 
     n = args.physics_steps
-    plant = W.load()
+    plant = BP.load()
     spec = load_controller_spec(None, {"tset": 0.7})
-    sim = W.build_sim(plant, spec, p.alpha)
-    v0 = W.start_vminus(p, 0.7)
+    sim = BS.build_sim(plant, spec)
+    v0 = BT.start_vminus(p, 0.7)
 
     def controlled() -> None:
         sim.start(sb.xi1_impulse(p) * v0)
         for _ in range(n):
             sim.step_physics()
 
-    raw_model = W.load().model
+    raw_model = BP.load().model
     raw_data = mujoco.MjData(raw_model)
 
     def raw() -> None:

@@ -25,13 +25,14 @@ import mujoco
 
 from ballwalk_sim.cli_common import parse_range
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
+from ballwalk_sim.params import rimless_wheel as RP
+from ballwalk_sim.sim import rimless_wheel_rollout as RS
 from ballwalk_sim.theory import rimless_wheel as rw
-from ballwalk_sim.walkers import rimless_wheel as W
 
 
 def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
-    plant = W.load()
-    p = W.wheel_params(plant)
+    plant = RP.load()
+    p = RP.wheel_params(plant)
     pp = p.point_foot()
     best_a, best_n, best_loop = float("inf"), float("inf"), float("inf")
     for _ in range(repeat):
@@ -52,10 +53,10 @@ def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
 
 
 def throughput_ratio(tset: float, impacts: int, repeat: int) -> tuple[float, float, float]:
-    plant = W.load()
-    p = W.wheel_params(plant)
+    plant = RP.load()
+    p = RP.wheel_params(plant)
     vplus = rw.numeric(p, tset, linear=False).vplus_eq
-    sim = W.build_sim(plant, load_controller_spec(None, tset=tset))
+    sim = RS.build_sim(plant, load_controller_spec(None, tset=tset))
     m = plant.model
     best_c, best_r = float("inf"), float("inf")
     n_steps = 0
@@ -97,9 +98,9 @@ def main() -> None:
         f"{r:,.0f} steps/s -> ratio {tr:.2f} (target >= 0.5)"
     )
     spec1 = load_controller_spec(None, {"period_steps": 1}, 0.7)
-    plant = W.load()
-    p = W.wheel_params(plant)
-    sim = W.build_sim(plant, spec1)
+    plant = RP.load()
+    p = RP.wheel_params(plant)
+    sim = RS.build_sim(plant, spec1)
     sim.set_post_impact(rw.numeric(p, 0.7, linear=False).vplus_eq)
     t0 = time.perf_counter()
     sim.run(2)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from ballwalk_sim import plant as P
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
+from ballwalk_sim.params import rimless_wheel as RP
+from ballwalk_sim.sim import rimless_wheel_rollout as RS
 from ballwalk_sim.sim.rimless_wheel import measure_stability
 from ballwalk_sim.theory import rimless_wheel as rw
-from ballwalk_sim.walkers import rimless_wheel as W
 
 CASES = [
     ("bundled (h 2e-4, solref 4e-4 10, stiff solimp)", {}, None),
@@ -30,14 +31,14 @@ CASES = [
 
 
 def study(label: str, overrides: dict, solimp: list[float] | None, tset: float = 0.7) -> None:
-    plant = W.load(overrides)
+    plant = RP.load(overrides)
     if solimp is not None:
-        for g in W.CONTACT_GEOMS:
+        for g in RP.CONTACT_GEOMS:
             plant.spec.geom(g).solimp = solimp
         plant.model = P.compile_spec(plant.spec)
-    p = W.wheel_params(plant)
+    p = RP.wheel_params(plant)
     ref = rw.numeric(p, tset, linear=False)
-    sim = W.build_sim(plant, load_controller_spec(None, tset=tset))
+    sim = RS.build_sim(plant, load_controller_spec(None, tset=tset))
     ms = measure_stability(sim, ref.vplus_eq, settle_steps=6)
     if ms.status != "ok":
         print(f"{label:48s} {ms.status}: {ms.message}")

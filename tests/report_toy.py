@@ -20,10 +20,9 @@ import numpy as np
 from scipy.special import ellipk
 
 from ballwalk_sim import plant as plant_mod
-from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.analysis.compare import ComparisonRow, ValidationSection
 from ballwalk_sim.sim.result import OK, RolloutResult, TraceRecorder
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.walkers import ValidationSection
 
 NAME = "toy-pendulum"
 XML = """
@@ -78,6 +77,10 @@ OWN_VIDEO = False  # validate() renders its own short video (else the report ren
 
 def make_plant(scenario: Scenario) -> plant_mod.Plant:
     return plant_mod.load_plant(MODEL, PARAMETERS, scenario.params)
+
+
+def video_scenario(quick: bool) -> Scenario | None:
+    return None  # the report films a default rollout
 
 
 def register_cli(commands) -> None:  # the toy has no CLI

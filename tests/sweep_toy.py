@@ -122,6 +122,10 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
     return batch_mod.run_lockstep([scenario], vector_walker)[0]
 
 
+def video_scenario(quick: bool) -> Scenario | None:
+    return None  # the report films a default rollout
+
+
 def register_cli(commands) -> None:
     return None
 
@@ -136,14 +140,14 @@ def register() -> None:
 
     from ballwalk_sim import walkers
 
-    sys.modules.setdefault("sweep_toy", sys.modules[__name__])
-    walkers.WALKER_MODULES[NAME] = "sweep_toy"
-    batch_mod.BATCH_WALKERS.pop(NAME, None)
+    module = sys.modules.setdefault("sweep_toy", sys.modules[__name__])
+    walkers.register(module)
+    batch_mod.register(NAME, vector_walker)
 
 
 def unregister() -> None:
     """Take the toy out of the registry again (other test modules must not see it)."""
     from ballwalk_sim import walkers
 
-    walkers.WALKER_MODULES.pop(NAME, None)
+    walkers.unregister(NAME)
     batch_mod.BATCH_WALKERS.pop(NAME, None)

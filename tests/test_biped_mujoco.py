@@ -9,17 +9,21 @@ import numpy as np
 import pytest
 
 from ballwalk_sim import cli
+from ballwalk_sim.analysis import biped_stability as BA
+from ballwalk_sim.params import semicircular_biped as BP
+from ballwalk_sim.params.semicircular_biped import PARAMETERS, params_from_model
 from ballwalk_sim.sim.scenario import Push, Scenario
+from ballwalk_sim.theory import compass_gait as BC
 from ballwalk_sim.theory import compass_gait as cg
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_gait_summary as BG
 from ballwalk_sim.walkers import semicircular_biped as W
-from ballwalk_sim.walkers.semicircular_biped_params import PARAMETERS, params_from_model
 
 CHECK = (0.5, 0.7, 0.9)
 
 
 def test_parameters_read_back_from_the_mjcf_and_overrides_round_trip() -> None:
-    plant = W.load()
+    plant = BP.load()
     p = params_from_model(plant.model)
     assert (p.m, p.mH, p.a, p.b, p.r, p.alpha, p.slope) == pytest.approx(
         (5.0, 10.0, 0.5, 0.5, 0.2, 0.2, 0.0)
@@ -33,7 +37,7 @@ def test_parameters_read_back_from_the_mjcf_and_overrides_round_trip() -> None:
         "hip_mass": 12.0,
         "slope": 0.03,
     }
-    q = params_from_model(W.load(over).model)
+    q = params_from_model(BP.load(over).model)
     assert (q.a, q.b, q.r, q.alpha, q.m, q.mH, q.slope) == pytest.approx(
         (0.6, 0.45, 0.1, 0.25, 4.0, 12.0, 0.03)
     )
@@ -42,8 +46,8 @@ def test_parameters_read_back_from_the_mjcf_and_overrides_round_trip() -> None:
 
 @pytest.fixture(scope="module")
 def table() -> dict[float, tuple[dict, dict]]:
-    nominal = W.load()
-    return {t: W.stability_row(nominal, t, with_mujoco=True) for t in CHECK}
+    nominal = BP.load()
+    return {t: BA.stability_row(nominal, t, with_mujoco=True) for t in CHECK}
 
 
 @pytest.mark.slow
@@ -64,7 +68,7 @@ def test_mujoco_matches_the_nonlinear_reference(table, tset: float) -> None:
 def test_passive_mujoco_settles_on_the_hybrid_model_cycle() -> None:
     """u = 0, feet r = 5 mm, slope 3 degrees: MuJoCo's fixed point and period within 1 % of the
     hybrid-ODE compass gait with the same feet; its step map is a contraction there."""
-    pas = W.passive_check(settle=6)
+    pas = BA.passive_check(settle=6)
     assert pas["status"] == "ok", pas["message"]
     assert np.allclose(pas["mujoco_z"], pas["model_z"], rtol=0.01)
     assert pas["mujoco_period"] == pytest.approx(pas["model_period"], rel=0.01)
@@ -79,7 +83,7 @@ def test_passive_mujoco_settles_on_the_hybrid_model_cycle() -> None:
 
 def test_passive_hybrid_model_is_stable_for_small_feet() -> None:
     p = sb.BipedParams(r=0.005, slope=0.0524, J=1e-4)
-    g = cg.fixed_point(p, np.array(W.PASSIVE_GUESS))
+    g = cg.fixed_point(p, np.array(BC.PASSIVE_GUESS))
     assert g.stable and g.period == pytest.approx(0.734, abs=0.01)
 
 
@@ -124,7 +128,7 @@ def test_stability_json_rows(capsys) -> None:
     rows = json.loads(out)["rows"]
     assert [r["tset"] for r in rows] == pytest.approx([0.5, 0.9, 1.3])
     for r in rows:
-        assert set(r) == set(W.ROW_KEYS)
+        assert set(r) == set(BA.ROW_KEYS)
         assert "qbar_analytic_linear_inertia" in r
     assert rows[0]["valid"] and not rows[2]["valid"]
     assert rows[2]["qbar_analytic"] is None and rows[0]["qbar_mujoco"] is None
@@ -156,8 +160,8 @@ def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, needle) -> Non
 def test_friction_demand_predicts_where_mujoco_slips() -> None:
     """Outside the paper's model: short T_set needs more friction than the MJCF's 1; the
     nonlinear model's ground reaction predicts the slip MuJoCo shows."""
-    p = params_from_model(W.load().model)
-    assert W.friction_demand(p, 0.2) > 1.0 > W.friction_demand(p, 0.25)
+    p = params_from_model(BP.load().model)
+    assert BG.friction_demand(p, 0.2) > 1.0 > BG.friction_demand(p, 0.25)
     assert W.run_scenario(Scenario(walker="biped", steps=2, options={"tset": 0.2})).status == (
         "slip"
     )

@@ -7,7 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from ballwalk_sim.analysis import rimless_wheel_stability as RA
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
+from ballwalk_sim.params import rimless_wheel as RP
+from ballwalk_sim.sim import rimless_wheel_rollout as RS
 from ballwalk_sim.sim.rimless_wheel import measure_stability
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory import rimless_wheel as rw
@@ -18,29 +21,29 @@ TSETS = (0.5, 0.7, 1.0)
 
 @pytest.fixture(scope="module")
 def plant():
-    return W.load()
+    return RP.load()
 
 
 @pytest.fixture(scope="module")
 def measured(plant):
     """MuJoCo limit cycle and Q-bar, and the nonlinear reference, at each checked T_set."""
-    p = W.wheel_params(plant)
+    p = RP.wheel_params(plant)
     out = {}
     for t in TSETS:
         ref = rw.numeric(p, t, linear=False)
-        sim = W.build_sim(plant, load_controller_spec(None, tset=t))
+        sim = RS.build_sim(plant, load_controller_spec(None, tset=t))
         out[t] = (ref, measure_stability(sim, ref.vplus_eq, settle_steps=8))
     return out
 
 
 def test_parameters_read_back_from_mjcf(plant):
-    p = W.wheel_params(plant)
+    p = RP.wheel_params(plant)
     assert p.M == pytest.approx(2.0, rel=1e-5)  # hub 2 kg + torso 1e-6 kg
     assert p.l == pytest.approx(1.0, rel=1e-12)
     assert p.I == pytest.approx(1.0)
     assert p.n_spokes == 8 and p.alpha == pytest.approx(math.pi / 4)
     assert p.slope == 0.0
-    q = W.wheel_params(W.load({"leg_length": 1.2, "torso_inertia": 0.5, "slope": 0.02}))
+    q = RP.wheel_params(RP.load({"leg_length": 1.2, "torso_inertia": 0.5, "slope": 0.02}))
     assert (q.l, q.I) == pytest.approx((1.2, 0.5))
     assert q.slope == pytest.approx(0.02, rel=1e-12)
     assert q.foot_radius == pytest.approx(p.foot_radius)
@@ -87,7 +90,7 @@ def test_impacts_at_the_impact_posture_and_torso_locked(measured):
 
 
 def test_passive_walking_matches_closed_form():
-    pas = W.passive_check(steps=16)  # starts 2 % above the fixed point
+    pas = RA.passive_check(steps=16)  # starts 2 % above the fixed point
     assert pas["status"] == "ok", pas["message"]
     assert pas["mujoco"] == pytest.approx(pas["closed_form"], rel=1e-2)
     assert pas["rbar_mujoco"] == pytest.approx(pas["rbar_closed"], rel=2e-3)
@@ -96,8 +99,8 @@ def test_passive_walking_matches_closed_form():
 def test_stance_spoke_relabelled_from_contacts(plant):
     from ballwalk_sim.sim.events import active_contacts
 
-    p = W.wheel_params(plant)
-    sim = W.build_sim(plant, load_controller_spec(None, tset=0.7))
+    p = RP.wheel_params(plant)
+    sim = RS.build_sim(plant, load_controller_spec(None, tset=0.7))
     sim.set_post_impact(rw.numeric(p, 0.7, linear=False).vplus_eq, stance=2)
     res = sim.run(3)
     assert res.ok
@@ -138,11 +141,11 @@ def test_model_error_plant_keeps_nominal_controller():
 
 def test_friction_demand_beyond_the_cone_ends_in_slip():
     """T_set = 0.3 s needs |F_t/F_n| ~ 2.3 (> friction 1.5): MuJoCo reports 'slip'."""
-    plant = W.load()
-    p = W.wheel_params(plant)
+    plant = RP.load()
+    p = RP.wheel_params(plant)
     ref = rw.numeric(p, 0.3, linear=False)
     fn, ratio = rw.contact_demand(p, 0.3, ref.vplus_eq)
-    assert fn > 0 and ratio > W.PARAMETERS["friction"].read(plant.model)
+    assert fn > 0 and ratio > RP.PARAMETERS["friction"].read(plant.model)
     res = W.run_scenario(Scenario(walker=W.NAME, steps=2, options={"tset": 0.3}))
     assert res.status == "slip"
     # within the cone (T_set = 0.7 s) the demand is modest
@@ -154,11 +157,11 @@ def test_friction_demand_beyond_the_cone_ends_in_slip():
 def test_limit_cycle_error_is_first_order_in_the_timestep(measured):
     """The small v- bias is MuJoCo's O(h) integration error: doubling h doubles it."""
     ref2, ms2 = measured[0.7]  # bundled h = 2e-4 s
-    plant = W.load({"timestep": 4e-4, "contact_timeconst": 8e-4})
-    p = W.wheel_params(plant)
+    plant = RP.load({"timestep": 4e-4, "contact_timeconst": 8e-4})
+    p = RP.wheel_params(plant)
     ref4 = rw.numeric(p, 0.7, linear=False)
     spec = load_controller_spec(None, {"period_steps": 3}, 0.7)
-    ms4 = measure_stability(W.build_sim(plant, spec), ref4.vplus_eq, settle_steps=6)
+    ms4 = measure_stability(RS.build_sim(plant, spec), ref4.vplus_eq, settle_steps=6)
     assert ms4.status == "ok"
     e2 = ms2.vminus_eq / ref2.vminus_eq - 1
     e4 = ms4.vminus_eq / ref4.vminus_eq - 1

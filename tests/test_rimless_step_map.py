@@ -1,4 +1,4 @@
-"""Generic step-map analysis (analysis/step_map.py) on maps with known answers."""
+"""Shared step-map numerics (ballwalk_sim/numerics.py) on maps with known answers."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ballwalk_sim.analysis import step_map as sm
+from ballwalk_sim import numerics as sm
 
 
 def test_fixed_point_and_derivative_of_a_smooth_map():

@@ -93,7 +93,7 @@ def test_analytic_qbar_matches_linear_finite_difference(linear_grid):
 
 
 def test_deadbeat_tset_found():
-    from ballwalk_sim.walkers.rimless_wheel import deadbeat_tset
+    from ballwalk_sim.theory.rimless_wheel import deadbeat_tset
 
     t0 = deadbeat_tset(P)
     assert 0.7 < t0 < 0.8

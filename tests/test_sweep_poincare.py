@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ballwalk_sim.analysis.poincare import fixed_point, floquet, linear_map_multipliers
+from ballwalk_sim.analysis.floquet import fixed_point, floquet, linear_map_multipliers
 from ballwalk_sim.errors import NoGaitError
 
 A = np.array([[0.6, 0.2, 0.0], [-0.1, 0.3, 0.05], [0.0, 0.4, -0.2]])
@@ -64,7 +64,7 @@ def test_rimless_wheel_floquet_from_mujoco():
     multiplier lambda = Q-bar R-bar of the nonlinear reference of the same geometry, the other
     two (output y and its rate) are near zero, as exact output following predicts."""
     from ballwalk_sim import walkers
-    from ballwalk_sim.analysis.poincare import rimless_wheel_floquet
+    from ballwalk_sim.analysis.floquet_rimless_wheel import rimless_wheel_floquet
     from ballwalk_sim.sim.scenario import Scenario
 
     if "rimless-wheel" not in walkers.available():
@@ -93,7 +93,7 @@ def test_biped_floquet_output_following_and_passive():
     hybrid-ODE compass-gait eigenvalues (a complex pair and a real one)."""
     if not _biped_available():
         pytest.skip("biped not installed")
-    from ballwalk_sim.analysis.poincare import biped_floquet
+    from ballwalk_sim.analysis.floquet_biped import biped_floquet
     from ballwalk_sim.sim.scenario import Scenario
 
     res = biped_floquet(Scenario("biped", options={"tset": 0.7}))
@@ -122,7 +122,7 @@ def test_ball_walker_floquet_mujoco_matches_linear_model():
     0.0166, 0.0066, < 1e-6 against 0.800000, 0.7985, 0.2527, 0.0081 (pair), < 1e-6; the largest
     gap 0.017 is the second multiplier). The FD error is small against the Jacobian's entries
     (up to ~7): max |J(d) - J(d/2)| 2.3e-4, multipliers change by 1e-4."""
-    from ballwalk_sim.analysis.poincare import ball_walker_floquet, ball_walker_scenario
+    from ballwalk_sim.analysis.floquet_ball_walker import ball_walker_floquet, ball_walker_scenario
 
     res = ball_walker_floquet(ball_walker_scenario(0.2, reset=True))
     pred = res.extra["prediction"]
@@ -152,7 +152,7 @@ def test_ball_walker_floquet_mujoco_matches_linear_model():
     "spectral radius 1.604 (unstable; the rollout falls after 7 steps) against 0.768 (linear)",
 )
 def test_ball_walker_floquet_reset_off_matches_linear_model():
-    from ballwalk_sim.analysis.poincare import ball_walker_floquet, ball_walker_scenario
+    from ballwalk_sim.analysis.floquet_ball_walker import ball_walker_floquet, ball_walker_scenario
 
     res = ball_walker_floquet(ball_walker_scenario(0.2, reset=False))
     assert res.spectral_radius == pytest.approx(

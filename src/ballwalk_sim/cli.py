@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 
@@ -11,17 +10,15 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
-from ballwalk_sim import __version__
+from ballwalk_sim import __version__, floquet_cli, render, report, sweep, walkers
 from ballwalk_sim.errors import BallwalkError
 
-# Modules that add top-level commands (each has register_cli(subparsers)), if present.
-_COMMAND_MODULES = ("ballwalk_sim.report", "ballwalk_sim.render", "ballwalk_sim.sweep")
+# Modules that add top-level commands (each has register_cli(subparsers)).
+_COMMAND_MODULES = (report, render, sweep, floquet_cli)
 _WALKER_COMMANDS = ("stability", "rollout", "plan")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ballwalk_sim import walkers
-
     parser = argparse.ArgumentParser(
         prog="ballwalk",
         description="Validate reduced-model gait predictions against full MuJoCo simulation.",
@@ -41,13 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
         groups[command].required = True
     for module in walkers.available().values():
         module.register_cli(groups)
-    for name in _COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
+    for module in _COMMAND_MODULES:
         module.register_cli(top)
     return parser
 

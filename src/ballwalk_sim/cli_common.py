@@ -110,16 +110,6 @@ def finish_rollout(
     return 0
 
 
-def progress(iterable, **kwargs):
-    """tqdm progress on stderr (disabled when stderr is not a terminal unless forced)."""
-    from tqdm import tqdm
-
-    kwargs.setdefault("file", sys.stderr)
-    kwargs.setdefault("disable", None)
-    kwargs.setdefault("leave", False)
-    return tqdm(iterable, **kwargs)
-
-
 def format_table(headers: list[str], rows: list[list[Any]]) -> str:
     """Fixed-width text table; floats with 6 significant digits, None as '-'."""
 

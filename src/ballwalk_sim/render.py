@@ -519,7 +519,7 @@ def iter_scenario_frames(
         plant,
         trace,
         options,
-        track_body=getattr(module, "TRACK_BODY", None),
+        track_body=module.TRACK_BODY,
         walker=scenario.walker,
         status=status,
         total_steps=scenario.steps,

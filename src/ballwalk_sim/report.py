@@ -3,7 +3,7 @@
 For each registered walker this calls ``validate(out_dir/<walker>, quick)`` (a walker that
 raises is recorded as failed, the others still run), renders one short video per walker (the
 videos its validate() returned, else a short rollout recorded and rendered here: the walker's
-optional ``video_scenario(quick) -> Scenario`` or its defaults for a few steps), and writes
+``video_scenario(quick)`` or, where that is None, its defaults for a few steps), and writes
 
 * ``summary.json``: every prediction-vs-measurement row of this invocation (quantity, predicted,
   measured, absolute and relative error, tolerance, pass/fail), per-walker status and timings,
@@ -32,9 +32,17 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from ballwalk_sim import __version__, walkers
+import mujoco
+
+from ballwalk_sim import __version__, glselect, render, walkers
+from ballwalk_sim.analysis.compare import ValidationSection
+from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import dumps, write_json_atomic
-from ballwalk_sim.walkers import ValidationSection
+from ballwalk_sim.plots import error_overview
+from ballwalk_sim.progress import progress
+from ballwalk_sim.render import save_frame
+from ballwalk_sim.sim.rundir import save_run
+from ballwalk_sim.sim.scenario import Scenario
 
 # Short default rollout rendered for a walker whose validate() returned no video:
 # (steps, width, height, fps, max simulated seconds), quick and full.
@@ -119,9 +127,6 @@ def validate_all(
     embed: bool = False,
 ) -> ValidationReport:
     """Run the walkers, render their videos, write summary.json, summary.md and index.html."""
-    from ballwalk_sim import render
-    from ballwalk_sim.cli_common import progress
-    from ballwalk_sim.errors import BallwalkError
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -163,7 +168,6 @@ def validate_all(
 
 
 def _validate_one(name: str, module, out_dir: Path, quick: bool) -> WalkerOutcome:
-    from ballwalk_sim import render
 
     outcome = WalkerOutcome(name)
     walker_dir = out_dir / name
@@ -196,10 +200,6 @@ def _validate_one(name: str, module, out_dir: Path, quick: bool) -> WalkerOutcom
 
 def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) -> None:
     """If the walker rendered no video, record a short default rollout and render it."""
-    from ballwalk_sim import render
-    from ballwalk_sim.errors import BallwalkError
-    from ballwalk_sim.sim.rundir import save_run
-    from ballwalk_sim.sim.scenario import Scenario
 
     section = outcome.section
     if section.videos:
@@ -209,8 +209,7 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
     walker_dir = out_dir / outcome.name
     start, r0 = time.perf_counter(), render.STATS.seconds
     try:
-        hook = getattr(module, "video_scenario", None)  # optional: the walker picks its run
-        scenario = hook(quick) if callable(hook) else Scenario(walker=outcome.name, steps=steps)
+        scenario = module.video_scenario(quick) or Scenario(walker=outcome.name, steps=steps)
         result = module.run_scenario(scenario, record_trace=True)
         save_run(walker_dir / "video_run", scenario, result)
         if result.trace is None or len(result.trace.time) == 0:
@@ -248,8 +247,6 @@ def _posters_from_videos(outcome: WalkerOutcome) -> None:
     """A still (middle frame) beside each mp4 the walker rendered itself, for the report."""
     import mediapy
 
-    from ballwalk_sim.render import save_frame
-
     for video in outcome.section.videos:
         video = Path(video)
         if video.suffix.lower() != ".mp4" or not video.is_file():
@@ -265,7 +262,6 @@ def _posters_from_videos(outcome: WalkerOutcome) -> None:
 
 def _overview_figure(report: ValidationReport) -> None:
     """Error / tolerance of every checked row (log scale), the report's first figure."""
-    from ballwalk_sim.plots import error_overview
 
     rows = [r for r in report.rows if r["error_over_tolerance"] is not None]
     if not rows:
@@ -289,9 +285,6 @@ def write_report(report: ValidationReport) -> None:
 
 def summary_dict(report: ValidationReport) -> dict[str, Any]:
     """The content of summary.json."""
-    import mujoco
-
-    from ballwalk_sim import glselect
 
     rows = report.rows
     checked = [r for r in rows if r["passed"] is not None]

@@ -24,106 +24,32 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import os
 import signal
+import socket
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ballwalk_sim.errors import BallwalkError, NoGaitError
-from ballwalk_sim.jsonio import to_jsonable, write_json_atomic
-from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
+from ballwalk_sim import walkers
+from ballwalk_sim.cli_common import format_table, print_json
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.progress import progress
+from ballwalk_sim.sim import batch as batch_mod
+from ballwalk_sim.sim.result import ERROR
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.sweep_records import Record, error_record, run_batch, run_case
 from ballwalk_sim.sweep_spec import SweepCase, SweepSpec, load_sweep_spec
 from ballwalk_sim.sweep_summary import read_record, write_summary
 
-RESULT_VERSION = 1
 MAX_ATTEMPTS = 3  # tries per Ray task when its worker process dies
-# engine "auto" steps a walker's cases in lockstep from this many per batch: on one thread the
-# lockstep path only reaches the single path's speed from ~32 rows (bench/bench_batch.py)
-BATCH_MIN = 32
-
-Record = dict[str, Any]
-
-
-# --- running cases (inside a worker) ------------------------------------------------------
-
-
-def record_from_result(
-    scenario: Scenario, result: RolloutResult, wall_s: float, engine: str
-) -> Record:
-    """The JSON-ready result record of one finished case."""
-    return {
-        "version": RESULT_VERSION,
-        "key": scenario.key(),
-        "scenario": scenario.to_dict(),
-        "status": result.status,
-        "message": result.message,
-        "summary": to_jsonable(result.summary),
-        "steps": to_jsonable(result.steps),
-        "engine": engine,
-        "wall_s": wall_s,
-    }
-
-
-def error_record(
-    scenario: Scenario, status: str, message: str, wall_s: float = 0.0, engine: str = "single"
-) -> Record:
-    """Record of a case that could not run (bad input, no gait, a bug, a dead worker)."""
-    return record_from_result(
-        scenario, RolloutResult(scenario.walker, status, message), wall_s, engine
-    )
-
-
-def run_case(scenario: Scenario) -> Record:
-    """Run one scenario alone; any exception becomes a recorded status, never a raise."""
-    from ballwalk_sim import walkers
-
-    t0 = time.perf_counter()
-    try:
-        result = walkers.get(scenario.walker).run_scenario(scenario)
-    except NoGaitError as exc:
-        return error_record(scenario, NO_GAIT, str(exc), time.perf_counter() - t0)
-    except BallwalkError as exc:
-        return error_record(scenario, ERROR, str(exc), time.perf_counter() - t0)
-    except Exception as exc:  # a bug or a MuJoCo error: recorded, the sweep goes on
-        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        return error_record(scenario, ERROR, msg, time.perf_counter() - t0)
-    return record_from_result(scenario, result, time.perf_counter() - t0, "single")
-
-
-def run_batch(
-    scenario_dicts: Sequence[dict[str, Any]], engine: str = "auto", threads: int = 1
-) -> list[Record]:
-    """Run a batch of scenarios (worker entry point; plain dicts in, records out).
-
-    engine: 'auto' (lockstep batched MuJoCo for >= BATCH_MIN cases of a walker that has a
-    lockstep path, else one by one), 'batch' (lockstep for any number; a walker without one
-    is an error record) or 'single'. threads: MuJoCo batch threads of the lockstep path.
-    """
-    from ballwalk_sim.sim import batch as batch_mod
-
-    scenarios = [Scenario.from_dict(d) for d in scenario_dicts]
-    if engine == "single" or not scenarios:
-        return [run_case(s) for s in scenarios]
-    out: dict[str, Record] = {}
-    by_walker: dict[str, list[Scenario]] = {}
-    for s in scenarios:
-        by_walker.setdefault(s.walker, []).append(s)
-    for walker, group in by_walker.items():
-        if batch_mod.supports(walker) and (engine == "batch" or len(group) >= BATCH_MIN):
-            for rec in batch_mod.run_records(group, nthread=threads):
-                out[rec["key"]] = rec
-        elif engine == "batch":
-            for s in group:
-                out[s.key()] = error_record(s, ERROR, f"no batched path for walker '{walker}'")
-        else:
-            for s in group:
-                out[s.key()] = run_case(s)
-    return [out[s.key()] for s in scenarios]
 
 
 def _worker_init() -> None:
@@ -192,9 +118,6 @@ def _run_pool(
     batches: list[Batch], workers: int, engine: str, on_records: OnRecords, threads: int = 1
 ) -> list[Batch]:
     """One process pool over ``batches``; returns the batches lost to a broken pool."""
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
 
     ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     pool = ProcessPoolExecutor(
@@ -235,7 +158,7 @@ def execute_ray(
     """Run batches as Ray tasks: ``ray.init(address)`` from the option or RAY_ADDRESS, else a
     local instance with ``workers`` CPUs. Reuses a Ray session the caller already started."""
     try:
-        import ray
+        import ray  # optional dependency (the 'ray' extra): imported only for --executor ray
     except ImportError:
         raise BallwalkError("--executor ray needs Ray (pip install 'ballwalk-sim[ray]')") from None
     started = False
@@ -283,7 +206,6 @@ def execute_ray(
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
     """Fail fast with one line if a Ray HOST:PORT (or ray://HOST:PORT) does not answer
     (ray.init itself keeps retrying for minutes)."""
-    import socket
 
     if address == "auto" or address.startswith("local"):
         return
@@ -436,12 +358,8 @@ def run_sweep(
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise BallwalkError("--workers must be >= 1")
-    from ballwalk_sim import walkers
-
     walkers.get(spec.base.walker)  # unknown walker: one-line error before any work
     if engine == "batch":
-        from ballwalk_sim.sim import batch as batch_mod
-
         if not batch_mod.supports(spec.base.walker):
             raise BallwalkError(
                 f"walker '{spec.base.walker}' has no lockstep batched path "
@@ -460,7 +378,6 @@ def run_sweep(
         Batch(i, [c.scenario.to_dict() for c in todo[j : j + size]])
         for i, j in enumerate(range(0, len(todo), size))
     ]
-    from ballwalk_sim.cli_common import progress
 
     bar = progress(
         None,
@@ -546,113 +463,10 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON object")
     p.set_defaults(handler=_cmd_sweep)
-    f = top.add_parser("floquet", help="Floquet multipliers of a MuJoCo limit cycle (Poincare)")
-    f.add_argument("walker", choices=("rimless-wheel", "biped", "ball-walker"), help="walker")
-    f.add_argument("--tset", type=float, default=0.7, help="T_set of the quintic (s)")
-    f.add_argument("--passive", action="store_true", help="biped: passive walking (u = 0)")
-    f.add_argument(
-        "--speed",
-        type=float,
-        default=0.2,
-        help="ball walker: the plan's mean roll rate (rad/s; kinematic swing, paper-literal plan)",
-    )
-    f.add_argument(
-        "--no-reset", action="store_true", help="ball walker: Section V reset off (plan's qc-)"
-    )
-    f.add_argument(
-        "--param",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="plant parameter override (model error; the controller keeps nominal)",
-    )
-    f.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    f.set_defaults(handler=_cmd_floquet)
-
-
-def _cmd_floquet(args: argparse.Namespace) -> int:
-    from ballwalk_sim.analysis.poincare import (
-        ball_walker_floquet,
-        ball_walker_scenario,
-        biped_floquet,
-        rimless_wheel_floquet,
-    )
-    from ballwalk_sim.cli_common import format_table, print_json
-    from ballwalk_sim.plant import parse_param_overrides
-
-    options: dict[str, Any] = {"tset": args.tset}
-    if args.passive:
-        if args.walker != "biped":
-            raise BallwalkError("--passive applies to the biped only")
-        options = {"passive": True}
-    if args.walker != "ball-walker" and (args.no_reset or args.speed != 0.2):
-        raise BallwalkError("--speed and --no-reset apply to the ball walker only")
-    if args.walker == "ball-walker" and not args.speed > 0:
-        raise BallwalkError(f"--speed must be positive, got {args.speed}")
-    scenario = Scenario(args.walker, params=parse_param_overrides(args.param), options=options)
-    if args.walker == "ball-walker":
-        scenario = ball_walker_scenario(args.speed, not args.no_reset, scenario.params)
-        res = ball_walker_floquet(scenario)
-    elif args.walker == "biped":
-        delta = (0.01, 0.02, 0.02) if args.passive else (1e-3, 5e-3, 5e-3)
-        res = biped_floquet(scenario, delta=delta)
-    else:
-        res = rimless_wheel_floquet(scenario)
-    if args.json:
-        print_json(res.to_dict())
-        return 0
-    pred = res.extra["prediction"]
-    theory = pred.get("multipliers")
-    rows = []
-    for i, m in enumerate(res.multipliers):
-        th = None if theory is None or i >= len(theory) else complex(theory[i])
-        rows.append(
-            [
-                i,
-                float(m.real),
-                float(m.imag),
-                float(abs(m)),
-                None if th is None else f"{th.real:.6g}{th.imag:+.3g}j",
-            ]
-        )
-    print(
-        f"{args.walker}: MuJoCo return map ({', '.join(res.labels)}); fixed-point residual "
-        f"{res.residual:.2g}; multipliers change by {res.extra['multipliers_fd_change']:.2g} "
-        "with half the finite-difference step"
-    )
-    print(format_table(["#", "real", "imag", "abs", "theory"], rows))
-    extra = {k: v for k, v in pred.items() if k.startswith("lambda")}
-    if extra:
-        print("theory: " + ", ".join(f"{k} = {v:.6g}" for k, v in extra.items() if v is not None))
-    if args.walker == "ball-walker":
-        _print_ball_walker_floquet(res)
-    return 0
-
-
-def _print_ball_walker_floquet(res: Any) -> None:
-    """The ball walker's extra lines: spectral radii, FD error, chain-rule multipliers."""
-    pred, x = res.extra["prediction"], res.extra
-    print(
-        f"swing {x['swing']}, reset {'on' if x['reset'] else 'off'}, speed {x['speed']} rad/s; "
-        f"{x['mujoco_evaluations']} MuJoCo steps; FD error max|J(d) - J(d/2)| {res.fd_error:.2g}"
-    )
-    print(
-        f"spectral radius: MuJoCo {res.spectral_radius:.6g}, linear model (FD) "
-        f"{pred['spectral_radius']:.6g}, linear model (chain rule) "
-        f"{pred['spectral_radius_chain_rule']:.6g}"
-    )
-    if pred.get("reset_gain_multipliers"):
-        k = ", ".join(f"{v:.3g}" for v in pred["reset_gain_multipliers"])
-        print(f"reset (39)-(40): 1 - k_p, 1 - k_s = {k}")
-    chain = ", ".join(f"{abs(m):.3g}" for m in pred["multipliers_chain_rule"])
-    print(f"linear model |multipliers|, chain rule (exact Phi_d x FD impact): {chain}")
-    stance = ", ".join(f"{abs(m):.3g}" for m in pred["stance_multipliers"])
-    print(f"single support alone |eig Phi_d|: {stance}")
 
 
 def _replay(spec: SweepSpec, key: str, as_json: bool) -> int:
     """Re-run one case of a sweep alone, as ``ballwalk rollout`` would."""
-    from ballwalk_sim.cli_common import print_json
 
     cases = [c for c in spec.expand() if c.key.startswith(key)]
     if len(cases) != 1:
@@ -678,7 +492,6 @@ def _replay(spec: SweepSpec, key: str, as_json: bool) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from ballwalk_sim.cli_common import format_table, print_json
 
     spec = load_sweep_spec(args.spec)
     if args.replay:

@@ -121,8 +121,8 @@ _QBAR_CACHE: dict[tuple[Any, float], float | None] = {}
 def _rimless_qbar(model: str | None, tset: float) -> float | None:
     key = (model, float(tset))
     if key not in _QBAR_CACHE:
+        from ballwalk_sim.params import rimless_wheel as rw
         from ballwalk_sim.theory.rimless_wheel import analytic
-        from ballwalk_sim.walkers import rimless_wheel as rw
 
         p = rw.wheel_params(rw.load(None, model)).point_foot()
         a = analytic(p, float(tset))

@@ -1,10 +1,19 @@
-"""Comparison rows: one predicted-vs-measured quantity with its tolerance and verdict."""
+"""Comparison rows (one predicted-vs-measured quantity, its tolerance and verdict) and a
+walker's validation section (its rows, figures, videos and notes)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
+
+# what a row compares (issue 14's kinds): MuJoCo against a prediction, two theories (or two
+# numeric methods) against each other, or a figure only reported (no tolerance)
+MUJOCO_VS_PREDICTION = "mujoco-vs-prediction"
+THEORY_VS_THEORY = "theory-vs-theory"
+REPORTED = "reported"
+KINDS = (MUJOCO_VS_PREDICTION, THEORY_VS_THEORY, REPORTED)
 
 
 @dataclass
@@ -13,6 +22,7 @@ class ComparisonRow:
 
     tolerance is absolute when ``tolerance_kind == 'abs'`` and relative otherwise.
     ``passed`` is None when no tolerance applies (a reported, not asserted, figure).
+    ``kind`` (KINDS) defaults to 'reported' without a tolerance, else 'mujoco-vs-prediction'.
     """
 
     walker: str
@@ -24,11 +34,16 @@ class ComparisonRow:
     unit: str = ""
     source: str = ""  # what produced the prediction (analytic, linear, nonlinear reference...)
     note: str = ""
+    kind: str | None = None
     passed: bool | None = None
     abs_error: float | None = None
     rel_error: float | None = None
 
     def __post_init__(self) -> None:
+        if self.kind is None:
+            self.kind = REPORTED if self.tolerance is None else MUJOCO_VS_PREDICTION
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown comparison kind {self.kind!r} (one of {KINDS})")
         p, m = self.predicted, self.measured
         if p is None or m is None or not (math.isfinite(p) and math.isfinite(m)):
             self.passed = False if self.tolerance is not None else None
@@ -44,3 +59,16 @@ class ComparisonRow:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+@dataclass
+class ValidationSection:
+    """One walker's part of the `validate` report."""
+
+    walker: str
+    title: str
+    rows: list[ComparisonRow] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    videos: list[Path] = field(default_factory=list)
+    notes: str = ""  # markdown
+    wall_s: float = 0.0

@@ -12,10 +12,9 @@ independent of the other rows, and each scenario draws its noise from its own
 on the batch it runs in: ``run_single(s)`` (a batch of one) and ``run_batch([.., s, ..])``
 give bit-identical logs, in any process, under any executor.
 
-The walker hook (``VectorWalker``) a walker provides for this path: a module-level
-``vector_walker(scenarios)`` in the walker module (picked up automatically), or a module of
-this package written against the walker's public functions (``_OWN_HOOKS``; the rimless
-wheel's is sim/batch_rimless_wheel.py). The same numbers as the walker's own single path
+The walker hook (``VectorWalker``) a walker provides for this path: a factory in the static
+table ``BATCH_WALKERS`` (the rimless wheel's is sim/batch_rimless_wheel.py), or one added with
+``register`` (plug-ins, tests). The same numbers as the walker's own single path
 need the same operations: the most robust form is a walker whose ``run_scenario`` is
 ``run_single`` (one loop for both paths); a hand-written mirror must be kept in step with the
 walker's loop (its bit-identity test says when it is not).
@@ -45,16 +44,17 @@ first physics step after impact number ``push.step``.
 
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from typing import Protocol
 
 import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ballwalk_sim.sim.result import ERROR, RolloutResult
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.sim import batch_rimless_wheel
+from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
 NOISE_BLOCK = (
@@ -83,9 +83,9 @@ class VectorWalker(Protocol):
 
 
 Factory = Callable[[Sequence[Scenario]], VectorWalker]
-BATCH_WALKERS: dict[str, Factory] = {}
-# hooks written in this package against a walker's public functions: walker -> module
-_OWN_HOOKS: dict[str, str] = {"rimless-wheel": "ballwalk_sim.sim.batch_rimless_wheel"}
+# the walkers with a lockstep path: walker name -> factory (a static table; tests and plug-ins
+# add theirs with ``register``)
+BATCH_WALKERS: dict[str, Factory] = {"rimless-wheel": batch_rimless_wheel.vector_walker}
 
 
 def register(walker: str, factory: Factory) -> None:
@@ -93,25 +93,8 @@ def register(walker: str, factory: Factory) -> None:
     BATCH_WALKERS[walker] = factory
 
 
-def _load_builtin_hooks() -> None:
-    """Hooks that live outside the walker modules (written against their public functions)."""
-    from ballwalk_sim import walkers
-
-    for name in walkers.available():
-        if name in BATCH_WALKERS:
-            continue
-        module = walkers.get(name)
-        factory = getattr(module, "vector_walker", None)
-        if factory is not None:
-            BATCH_WALKERS[name] = factory
-    for name, module in _OWN_HOOKS.items():
-        if name in walkers.available() and name not in BATCH_WALKERS:
-            BATCH_WALKERS[name] = importlib.import_module(module).vector_walker
-
-
 def supports(walker: str) -> bool:
     """Whether ``walker`` has a lockstep batched path."""
-    _load_builtin_hooks()
     return walker in BATCH_WALKERS
 
 
@@ -230,38 +213,5 @@ def run_lockstep(
 def run_single(scenario: Scenario, nthread: int = 1) -> RolloutResult:
     """One scenario through the lockstep path (a batch of one): the reference 'alone' run."""
     if not supports(scenario.walker):
-        from ballwalk_sim.errors import BallwalkError
-
         raise BallwalkError(f"walker '{scenario.walker}' has no lockstep batched path")
     return run_lockstep([scenario], BATCH_WALKERS[scenario.walker], nthread)[0]
-
-
-def run_records(scenarios: Sequence[Scenario], nthread: int = 1) -> list[dict[str, Any]]:
-    """Sweep records of scenarios of one walker run in lockstep (errors become records)."""
-    from ballwalk_sim.errors import BallwalkError, NoGaitError
-    from ballwalk_sim.sim.result import NO_GAIT
-    from ballwalk_sim.sweep import error_record, record_from_result
-
-    _load_builtin_hooks()
-    factory = BATCH_WALKERS[scenarios[0].walker]
-    t0 = time.perf_counter()
-    try:
-        results = run_lockstep(scenarios, factory, nthread)
-    except Exception as exc:
-        # a scenario that cannot start (no gait, bad input, a model of another size): run the
-        # batch one by one so that the others still run and the bad one keeps its own message
-        if len(scenarios) > 1:
-            return [rec for s in scenarios for rec in run_records([s], nthread)]
-        status = NO_GAIT if isinstance(exc, NoGaitError) else ERROR
-        msg = str(exc) if isinstance(exc, BallwalkError) else f"{type(exc).__name__}: {exc}"
-        return [
-            error_record(
-                scenarios[0],
-                status,
-                msg.splitlines()[0] if msg else status,
-                time.perf_counter() - t0,
-                "batch",
-            )
-        ]
-    wall = (time.perf_counter() - t0) / max(1, len(scenarios))
-    return [record_from_result(s, r, wall, "batch") for s, r in zip(scenarios, results)]

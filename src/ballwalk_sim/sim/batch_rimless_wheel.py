@@ -2,9 +2,10 @@
 
 A line-by-line vectorized mirror of ``sim/rimless_wheel.WheelSim.run`` and of
 ``control/rimless_wheel.OutputFollowingController.act``, built from the same pieces as
-``walkers.rimless_wheel.run_scenario`` (``load``, ``make_plant``, ``start_speed``,
-``build_sim``), so that a scenario's step log and summary are bit-identical to
-``run_scenario``'s (tests/test_sweep_rimless.py checks this; keep the two in step).
+``walkers.rimless_wheel.run_scenario`` (``params.rimless_wheel.load`` and ``make_plant``,
+``theory.rimless_wheel.start_speed``, ``sim.rimless_wheel_rollout.build_sim``), so that a
+scenario's step log and summary are bit-identical to ``run_scenario``'s
+(tests/test_sweep_rimless.py checks this; keep the two in step).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.sim.result import ERROR, RolloutResult
+from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.sim.scenario import Scenario
 
 # --- rimless wheel with torso: the lockstep version of sim/rimless_wheel.WheelSim.run ----------
@@ -41,8 +43,8 @@ class RimlessWheelVector:
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
+        from ballwalk_sim.params import rimless_wheel as rw
         from ballwalk_sim.sim.rimless_wheel import SimConfig
-        from ballwalk_sim.walkers import rimless_wheel as rw
 
         self.rw = rw
         self.scenarios = list(scenarios)
@@ -197,9 +199,13 @@ class RimlessWheelVector:
         if self.nominal_batch is not None:
             self._nb = {name: self.nominal_batch.bind(name) for name in names}
         for i, s in enumerate(self.scenarios):
-            nominal = self.nominal_plants[i].model if self.use_nominal[i] else None
-            sim = self.rw.build_sim(
-                self.plants[i], self.specs[i], self.passive, s.noise_sigma, s.seed, nominal
+            sim = build_sim(
+                self.plants[i],
+                self.specs[i],
+                nominal=self.nominal_plants[i] if self.use_nominal[i] else None,
+                passive=self.passive,
+                noise_sigma=s.noise_sigma,
+                seed=s.seed,
             )
             assert isinstance(sim, WheelSim)
             sim.set_post_impact(self.v0[i], stance=0)
@@ -479,9 +485,9 @@ OK_STATUS = "ok"
 @functools.lru_cache(maxsize=64)
 def _start_speed_cached(p: Any, tset: float, passive: bool) -> float:
     """The walker's start speed (a nonlinear-reference fixed point: worth caching)."""
-    from ballwalk_sim.walkers import rimless_wheel as rw
+    from ballwalk_sim.theory.rimless_wheel import start_speed
 
-    return float(rw.start_speed(p, tset, passive))
+    return float(start_speed(p, tset, passive))
 
 
 def vector_walker(scenarios: Sequence[Scenario]) -> RimlessWheelVector:

@@ -359,7 +359,7 @@ def measure_stability(
     ``fd_states`` saved post-impact states and averaged (the per-state spread, ~5e-4, comes
     from the discrete impact detection and is kept in ``qbar_fd_spread``).
     """
-    from ballwalk_sim.analysis.step_map import qbar_mean_first
+    from ballwalk_sim.numerics import qbar_mean_first
 
     tset = sim.controller.spec.tset
     sim.set_post_impact(vplus_start)

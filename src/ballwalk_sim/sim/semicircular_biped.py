@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from ballwalk_sim.analysis.step_map import qbar_mean_first
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
+from ballwalk_sim.numerics import qbar_mean_first
 from ballwalk_sim.sim.events import active_contacts, contacts_of, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP, TraceRecorder
 from ballwalk_sim.sim.scenario import Push

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import fsolve
+from scipy.optimize import root
 
-from ballwalk_sim.analysis.step_map import StepMapError, jacobian_fd
+from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.numerics import StepMapError, jacobian_fd
 from ballwalk_sim.theory import semicircular_biped as sb
 
 RTOL = 1e-11
@@ -130,8 +131,9 @@ class PassiveGait:
 def fixed_point(
     p: sb.BipedParams, z_guess: np.ndarray, settle: int = 0, delta: float = 1e-6
 ) -> PassiveGait:
-    """Solve P(z) = z (fsolve from z_guess, optionally after ``settle`` plain iterations),
-    then the eigenvalues of the finite-difference Jacobian of P at z*."""
+    """Solve P(z) = z (scipy.optimize.root, MINPACK hybrid Powell, from z_guess, optionally
+    after ``settle`` plain iterations), then the eigenvalues of the finite-difference Jacobian
+    of P at z*."""
     z = np.asarray(z_guess, dtype=float)
     for _ in range(settle):
         z = step(p, z).z_next
@@ -139,11 +141,28 @@ def fixed_point(
     def res(zz: np.ndarray) -> np.ndarray:
         return step(p, zz).z_next - zz
 
-    zs, _info, ier, msg = fsolve(res, z, full_output=True, xtol=1e-12)
-    if ier != 1:
-        raise StepMapError(f"no passive fixed point found: {msg}")
+    sol = root(res, z, method="hybr", options={"xtol": 1e-12})
+    if not sol.success:
+        raise StepMapError(f"no passive fixed point found: {sol.message}")
+    zs = sol.x
     st = step(p, zs)
     J = jacobian_fd(lambda zz: step(p, zz).z_next, zs, delta)
     eig = np.linalg.eigvals(J)
     eig = eig[np.argsort(-np.abs(eig))]
     return PassiveGait(zs, st.step_time, eig, float(np.max(np.abs(st.z_next - zs))))
+
+
+PASSIVE_GUESS = (0.27, 1.09, 0.38)  # (phi, stance rate, swing rate) near the 3-degree gait
+
+
+def passive_start(p: sb.BipedParams) -> np.ndarray:
+    """Post-impact section state (phi, rates) of the hybrid compass-gait model's fixed point
+    near PASSIVE_GUESS. Raises NoGaitError without a downhill slope or a fixed point."""
+    if not p.slope > 0:
+        raise NoGaitError(
+            f"passive walking needs a downhill slope (--param slope=...), got {p.slope:g}"
+        )
+    try:
+        return fixed_point(p, np.array(PASSIVE_GUESS), settle=4).z
+    except StepMapError as exc:
+        raise NoGaitError(f"no passive gait on slope {p.slope:g} rad: {exc}") from None

@@ -24,8 +24,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
-from ballwalk_sim.analysis.step_map import (
+from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.numerics import (
     StepMapError,
     fixed_point_scalar,
     iterate_stance_map,
@@ -719,3 +721,39 @@ def contact_demand(p: WheelParams, tset: float, vplus: float, n: int = 400) -> t
     gx, gz = p.g * math.sin(p.slope), -p.g * math.cos(p.slope)
     fx, fz = p.M * (xdd - gx), p.M * (zdd - gz)
     return float(fz.min()), float(np.max(np.abs(fx / fz)))
+
+
+# --- the gait a rollout starts on ------------------------------------------------------------
+
+
+def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
+    """Post-impact speed to start from (rad/s): the nonlinear reference's own fixed point of
+    the given (nominal) geometry; passive: the closed-form passive fixed point times R-bar.
+
+    Raises NoGaitError (one line, with the reason) when there is no gait.
+    """
+    if passive:
+        if not p.slope > 0:
+            raise NoGaitError(
+                f"passive walking needs a downhill slope (--param slope=...), got {p.slope}"
+            )
+        return nonlinear_rbar(p) * passive_fixed_point(p)
+    # the existence of the simulated gait is decided by the model of what MuJoCo simulates
+    # (nonlinear, MJCF geometry); the paper's analytic verdict is quoted when it agrees
+    a = analytic(p, tset)
+    ref = numeric(p, tset, linear=False, v_guess=a.vminus_eq or 1.0)
+    if not ref.valid or ref.vplus_eq is None:
+        why = ref.reason if a.valid else f"{a.reason}; nonlinear reference: {ref.reason}"
+        raise NoGaitError(f"no gait at T_set = {tset:g} s: {why}")
+    return float(ref.vplus_eq)
+
+
+def deadbeat_tset(p: WheelParams, lo: float = 0.5, hi: float = 1.0) -> float:
+    """T_set where the analytic Q-bar (33) of the point-foot model crosses zero (deadbeat),
+    by Brent's method."""
+
+    def q(t: float) -> float:
+        a = analytic(p.point_foot(), t)
+        return float(a.qbar) if a.qbar is not None else math.nan
+
+    return float(brentq(q, lo, hi, xtol=1e-12))

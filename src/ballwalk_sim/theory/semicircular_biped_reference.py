@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ballwalk_sim.analysis.step_map import (
+from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.numerics import (
     StepMapError,
     fixed_point_scalar,
     iterate_stance_map,
@@ -288,3 +289,16 @@ def contact_demand(
         else:
             ratio = math.inf
     return ContactDemand(fmin, ratio)
+
+
+def start_vminus(p: sb.BipedParams, tset: float) -> float:
+    """Pre-impact speed to start a rollout from (rad/s): the nonlinear reference's own fixed
+    point. Raises NoGaitError (one line, with the reason) when the analytic model or the
+    nonlinear reference has no gait at this T_set."""
+    a = sb.predict(p, tset, "paper")
+    if not a.valid:
+        raise NoGaitError(f"no biped gait at T_set = {tset:g} s: {a.reason}")
+    nl = reference(p, tset, "nonlinear", v_guess=a.vminus_eq)
+    if not nl.valid:
+        raise NoGaitError(f"no biped gait at T_set = {tset:g} s (nonlinear model): {nl.reason}")
+    return float(nl.vminus_eq)

@@ -1,61 +1,45 @@
-"""Walker registry: each walker module plugs its model, parameters, runs and CLI into the spine.
+"""The walker registry: a static dict from CLI name to walker plug-in (walkers.protocol).
 
-A walker module provides:
-    NAME: str                          registry / CLI name
-    MODEL: str                         bundled MJCF file name
-    PARAMETERS: dict[str, Parameter]   named parameters (plant.Parameter)
-    register_cli(commands)             add its sub-commands under 'stability', 'rollout', 'plan'
-    TRACK_BODY: str                    body the render camera tracks
-    make_plant(scenario) -> Plant      the (possibly perturbed) plant a scenario runs on
-    run_scenario(scenario, record_trace=False) -> RolloutResult
-    validate(out_dir, quick) -> ValidationSection
+Adding a walker: write its module (see ARCHITECTURE.md), import it here and add it to
+REGISTRY; or, for a plug-in outside the package (tests, experiments), call ``register``.
+No module is loaded by name, so a renamed or broken walker module fails at import.
 """
 
 from __future__ import annotations
 
-import importlib
-from dataclasses import dataclass, field
-from pathlib import Path
-from types import ModuleType
-
-from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.analysis.compare import ValidationSection
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.walkers import ball_walker, rimless_wheel, semicircular_biped
+from ballwalk_sim.walkers.protocol import MEMBERS, ComposedWalker, Walker
 
-WALKER_MODULES: dict[str, str] = {
-    "rimless-wheel": "ballwalk_sim.walkers.rimless_wheel",
-    "biped": "ballwalk_sim.walkers.semicircular_biped",
-    "ball-walker": "ballwalk_sim.walkers.ball_walker",
-}
+__all__ = ["REGISTRY", "ComposedWalker", "ValidationSection", "Walker", "available", "get"]
 
-
-@dataclass
-class ValidationSection:
-    """One walker's part of the `validate` report."""
-
-    walker: str
-    title: str
-    rows: list[ComparisonRow] = field(default_factory=list)
-    figures: list[Path] = field(default_factory=list)
-    videos: list[Path] = field(default_factory=list)
-    notes: str = ""  # markdown
-    wall_s: float = 0.0
+REGISTRY: dict[str, Walker] = {w.NAME: w for w in (rimless_wheel, semicircular_biped, ball_walker)}  # type: ignore[misc]  # modules implement the protocol structurally
 
 
-def available() -> dict[str, ModuleType]:
-    """Import every walker module that exists in this install (name -> module)."""
-    out: dict[str, ModuleType] = {}
-    for name, module in WALKER_MODULES.items():
-        try:
-            out[name] = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-    return out
+def available() -> dict[str, Walker]:
+    """Every registered walker (name -> walker), in registration order."""
+    return dict(REGISTRY)
 
 
-def get(name: str) -> ModuleType:
-    """The walker module registered under ``name``."""
-    walkers = available()
-    if name not in walkers:
-        raise BallwalkError(f"unknown walker '{name}' (known: {', '.join(walkers)})")
-    return walkers[name]
+def get(name: str) -> Walker:
+    """The walker registered under ``name`` (one-line error for an unknown name)."""
+    known = available()
+    if name not in known:
+        raise BallwalkError(f"unknown walker '{name}' (known: {', '.join(known)})")
+    return known[name]
+
+
+def register(walker: Walker) -> None:
+    """Add a walker plug-in from outside the package (its NAME must be new)."""
+    if not isinstance(walker, Walker):
+        missing = [m for m in MEMBERS if not hasattr(walker, m)]
+        raise BallwalkError(f"not a walker (missing {', '.join(sorted(missing))})")
+    if walker.NAME in REGISTRY and REGISTRY[walker.NAME] is not walker:
+        raise BallwalkError(f"walker '{walker.NAME}' is already registered")
+    REGISTRY[walker.NAME] = walker
+
+
+def unregister(name: str) -> None:
+    """Remove a plug-in added with ``register``."""
+    REGISTRY.pop(name, None)

@@ -1,4 +1,5 @@
-"""Named parameters of models/semicircular_biped.xml and the theory's view of a compiled model.
+"""Named parameters of models/semicircular_biped.xml, loading the plant, and the theory's
+parameters read from a compiled model (the MJCF is the only source of physical parameters).
 
 Geometry lives in the MJCF only: b is the legs' centre-of-mass depth below the hip (inertial
 pos), the foot sphere of radius r sits at l - r below the hip, so l = r - foot z and a = l - b.
@@ -13,13 +14,18 @@ import numpy as np
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import (
     Parameter,
+    Plant,
     geom_friction,
     geom_solref_timeconst,
+    load_plant,
     parameter,
     slope,
     timestep,
 )
+from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.semicircular_biped import BipedParams
+
+MODEL = "semicircular_biped.xml"
 
 LEGS = ("leg1", "leg2")
 FEET = ("foot1", "foot2")
@@ -165,3 +171,15 @@ def params_from_model(m: mujoco.MjModel) -> BipedParams:
         slope=PARAMETERS["slope"].read(m),
         J=float(m.body(LEGS[0]).inertia[1]),
     )
+
+
+def load(overrides: dict[str, float] | None = None, model: str | None = None) -> Plant:
+    """Load the (possibly perturbed) plant and check the impact posture is reachable."""
+    plant = load_plant(model or MODEL, PARAMETERS, overrides)
+    params_from_model(plant.model).check()
+    return plant
+
+
+def make_plant(scenario: Scenario) -> Plant:
+    """The plant a scenario runs on (plant-only overrides applied)."""
+    return load(scenario.params, scenario.options.get("model"))

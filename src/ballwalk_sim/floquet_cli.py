@@ -1,0 +1,111 @@
+"""`ballwalk floquet WALKER`: Floquet multipliers of a MuJoCo limit cycle beside the theory's."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ballwalk_sim.analysis.floquet_ball_walker import ball_walker_floquet, ball_walker_scenario
+from ballwalk_sim.analysis.floquet_biped import biped_floquet
+from ballwalk_sim.analysis.floquet_rimless_wheel import rimless_wheel_floquet
+from ballwalk_sim.cli_common import format_table, print_json
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.plant import parse_param_overrides
+from ballwalk_sim.sim.scenario import Scenario
+
+
+def register_cli(top: argparse._SubParsersAction) -> None:
+    """Add ``ballwalk floquet``."""
+    f = top.add_parser("floquet", help="Floquet multipliers of a MuJoCo limit cycle (Poincare)")
+    f.add_argument("walker", choices=("rimless-wheel", "biped", "ball-walker"), help="walker")
+    f.add_argument("--tset", type=float, default=0.7, help="T_set of the quintic (s)")
+    f.add_argument("--passive", action="store_true", help="biped: passive walking (u = 0)")
+    f.add_argument(
+        "--speed",
+        type=float,
+        default=0.2,
+        help="ball walker: the plan's mean roll rate (rad/s; kinematic swing, paper-literal plan)",
+    )
+    f.add_argument(
+        "--no-reset", action="store_true", help="ball walker: Section V reset off (plan's qc-)"
+    )
+    f.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="plant parameter override (model error; the controller keeps nominal)",
+    )
+    f.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    f.set_defaults(handler=_cmd_floquet)
+
+
+def _cmd_floquet(args: argparse.Namespace) -> int:
+    options: dict[str, Any] = {"tset": args.tset}
+    if args.passive:
+        if args.walker != "biped":
+            raise BallwalkError("--passive applies to the biped only")
+        options = {"passive": True}
+    if args.walker != "ball-walker" and (args.no_reset or args.speed != 0.2):
+        raise BallwalkError("--speed and --no-reset apply to the ball walker only")
+    if args.walker == "ball-walker" and not args.speed > 0:
+        raise BallwalkError(f"--speed must be positive, got {args.speed}")
+    scenario = Scenario(args.walker, params=parse_param_overrides(args.param), options=options)
+    if args.walker == "ball-walker":
+        scenario = ball_walker_scenario(args.speed, not args.no_reset, scenario.params)
+        res = ball_walker_floquet(scenario)
+    elif args.walker == "biped":
+        delta = (0.01, 0.02, 0.02) if args.passive else (1e-3, 5e-3, 5e-3)
+        res = biped_floquet(scenario, delta=delta)
+    else:
+        res = rimless_wheel_floquet(scenario)
+    if args.json:
+        print_json(res.to_dict())
+        return 0
+    pred = res.extra["prediction"]
+    theory = pred.get("multipliers")
+    rows = []
+    for i, m in enumerate(res.multipliers):
+        th = None if theory is None or i >= len(theory) else complex(theory[i])
+        rows.append(
+            [
+                i,
+                float(m.real),
+                float(m.imag),
+                float(abs(m)),
+                None if th is None else f"{th.real:.6g}{th.imag:+.3g}j",
+            ]
+        )
+    print(
+        f"{args.walker}: MuJoCo return map ({', '.join(res.labels)}); fixed-point residual "
+        f"{res.residual:.2g}; multipliers change by {res.extra['multipliers_fd_change']:.2g} "
+        "with half the finite-difference step"
+    )
+    print(format_table(["#", "real", "imag", "abs", "theory"], rows))
+    extra = {k: v for k, v in pred.items() if k.startswith("lambda")}
+    if extra:
+        print("theory: " + ", ".join(f"{k} = {v:.6g}" for k, v in extra.items() if v is not None))
+    if args.walker == "ball-walker":
+        _print_ball_walker_floquet(res)
+    return 0
+
+
+def _print_ball_walker_floquet(res: Any) -> None:
+    """The ball walker's extra lines: spectral radii, FD error, chain-rule multipliers."""
+    pred, x = res.extra["prediction"], res.extra
+    print(
+        f"swing {x['swing']}, reset {'on' if x['reset'] else 'off'}, speed {x['speed']} rad/s; "
+        f"{x['mujoco_evaluations']} MuJoCo steps; FD error max|J(d) - J(d/2)| {res.fd_error:.2g}"
+    )
+    print(
+        f"spectral radius: MuJoCo {res.spectral_radius:.6g}, linear model (FD) "
+        f"{pred['spectral_radius']:.6g}, linear model (chain rule) "
+        f"{pred['spectral_radius_chain_rule']:.6g}"
+    )
+    if pred.get("reset_gain_multipliers"):
+        k = ", ".join(f"{v:.3g}" for v in pred["reset_gain_multipliers"])
+        print(f"reset (39)-(40): 1 - k_p, 1 - k_s = {k}")
+    chain = ", ".join(f"{abs(m):.3g}" for m in pred["multipliers_chain_rule"])
+    print(f"linear model |multipliers|, chain rule (exact Phi_d x FD impact): {chain}")
+    stance = ", ".join(f"{abs(m):.3g}" for m in pred["stance_multipliers"])
+    print(f"single support alone |eig Phi_d|: {stance}")

@@ -1,0 +1,1 @@
+"""Each walker's named MJCF parameters and its plant loading (the lowest walker layer)."""

@@ -1,0 +1,122 @@
+"""Sweep result records: run one case, or a walker's cases in lockstep, into JSON records.
+
+A record is the JSON-ready outcome of one scenario (its key, the scenario, status, message,
+summary, step log, the engine that ran it and its wall time). Anything a case raises becomes a
+recorded status here, never an exception: a sweep goes on past a bad case.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from ballwalk_sim import walkers
+from ballwalk_sim.errors import BallwalkError, NoGaitError
+from ballwalk_sim.jsonio import to_jsonable
+from ballwalk_sim.sim import batch as batch_mod
+from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
+from ballwalk_sim.sim.scenario import Scenario
+
+RESULT_VERSION = 1
+# engine "auto" steps a walker's cases in lockstep from this many per batch: on one thread the
+# lockstep path only reaches the single path's speed from ~32 rows (bench/bench_batch.py)
+BATCH_MIN = 32
+
+Record = dict[str, Any]
+
+
+def record_from_result(
+    scenario: Scenario, result: RolloutResult, wall_s: float, engine: str
+) -> Record:
+    """The JSON-ready result record of one finished case."""
+    return {
+        "version": RESULT_VERSION,
+        "key": scenario.key(),
+        "scenario": scenario.to_dict(),
+        "status": result.status,
+        "message": result.message,
+        "summary": to_jsonable(result.summary),
+        "steps": to_jsonable(result.steps),
+        "engine": engine,
+        "wall_s": wall_s,
+    }
+
+
+def error_record(
+    scenario: Scenario, status: str, message: str, wall_s: float = 0.0, engine: str = "single"
+) -> Record:
+    """Record of a case that could not run (bad input, no gait, a bug, a dead worker)."""
+    return record_from_result(
+        scenario, RolloutResult(scenario.walker, status, message), wall_s, engine
+    )
+
+
+def run_case(scenario: Scenario) -> Record:
+    """Run one scenario alone; any exception becomes a recorded status, never a raise."""
+    t0 = time.perf_counter()
+    try:
+        result = walkers.get(scenario.walker).run_scenario(scenario)
+    except NoGaitError as exc:
+        return error_record(scenario, NO_GAIT, str(exc), time.perf_counter() - t0)
+    except BallwalkError as exc:
+        return error_record(scenario, ERROR, str(exc), time.perf_counter() - t0)
+    except Exception as exc:  # a bug or a MuJoCo error: recorded, the sweep goes on
+        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        return error_record(scenario, ERROR, msg, time.perf_counter() - t0)
+    return record_from_result(scenario, result, time.perf_counter() - t0, "single")
+
+
+def run_batch(
+    scenario_dicts: Sequence[dict[str, Any]], engine: str = "auto", threads: int = 1
+) -> list[Record]:
+    """Run a batch of scenarios (worker entry point; plain dicts in, records out).
+
+    engine: 'auto' (lockstep batched MuJoCo for >= BATCH_MIN cases of a walker that has a
+    lockstep path, else one by one), 'batch' (lockstep for any number; a walker without one
+    is an error record) or 'single'. threads: MuJoCo batch threads of the lockstep path.
+    """
+    scenarios = [Scenario.from_dict(d) for d in scenario_dicts]
+    if engine == "single" or not scenarios:
+        return [run_case(s) for s in scenarios]
+    out: dict[str, Record] = {}
+    by_walker: dict[str, list[Scenario]] = {}
+    for s in scenarios:
+        by_walker.setdefault(s.walker, []).append(s)
+    for walker, group in by_walker.items():
+        if batch_mod.supports(walker) and (engine == "batch" or len(group) >= BATCH_MIN):
+            for rec in run_records(group, nthread=threads):
+                out[rec["key"]] = rec
+        elif engine == "batch":
+            for s in group:
+                out[s.key()] = error_record(s, ERROR, f"no batched path for walker '{walker}'")
+        else:
+            for s in group:
+                out[s.key()] = run_case(s)
+    return [out[s.key()] for s in scenarios]
+
+
+def run_records(scenarios: Sequence[Scenario], nthread: int = 1) -> list[Record]:
+    """Records of scenarios of one walker run in lockstep (errors become records)."""
+    factory = batch_mod.BATCH_WALKERS[scenarios[0].walker]
+    t0 = time.perf_counter()
+    try:
+        results = batch_mod.run_lockstep(scenarios, factory, nthread)
+    except Exception as exc:
+        # a scenario that cannot start (no gait, bad input, a model of another size): run the
+        # batch one by one so that the others still run and the bad one keeps its own message
+        if len(scenarios) > 1:
+            return [rec for s in scenarios for rec in run_records([s], nthread)]
+        status = NO_GAIT if isinstance(exc, NoGaitError) else ERROR
+        msg = str(exc) if isinstance(exc, BallwalkError) else f"{type(exc).__name__}: {exc}"
+        return [
+            error_record(
+                scenarios[0],
+                status,
+                msg.splitlines()[0] if msg else status,
+                time.perf_counter() - t0,
+                "batch",
+            )
+        ]
+    wall = (time.perf_counter() - t0) / max(1, len(scenarios))
+    return [record_from_result(s, r, wall, "batch") for s, r in zip(scenarios, results)]
