@@ -39,8 +39,9 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("params", ("ballwalk_sim.params",)),
     ("control", ("ballwalk_sim.control",)),
     ("sim", ("ballwalk_sim.sim",)),
-    ("analysis", ("ballwalk_sim.analysis",)),
-    ("output", ("ballwalk_sim.plots", "ballwalk_sim.cli_common", "ballwalk_sim.render")),
+    # comparisons, stability tables, Floquet multipliers and the figures drawn from them
+    ("analysis", ("ballwalk_sim.analysis", "ballwalk_sim.plots")),
+    ("output", ("ballwalk_sim.cli_common", "ballwalk_sim.render")),
     ("walkers", ("ballwalk_sim.walkers",)),
     (
         "app",
@@ -60,9 +61,6 @@ LAYER_NAMES = [name for name, _ in LAYERS]
 # Upward imports that exist today in files other sessions are restructuring (issue 11's
 # ball-walker part); each must still occur (a stale entry fails), and no new one may appear.
 KNOWN_UPWARD: set[tuple[str, str]] = {
-    # the MuJoCo ball walker still holds its validation cases (analysis, figures)
-    ("ballwalk_sim.sim.ball_walker", "ballwalk_sim.analysis.compare"),
-    ("ballwalk_sim.sim.ball_walker", "ballwalk_sim.plots.ball_walker_mujoco"),
     # rendering a scenario needs its walker's plant and camera body (render <-> registry)
     ("ballwalk_sim.render", "ballwalk_sim.walkers"),
 }

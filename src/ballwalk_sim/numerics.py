@@ -13,6 +13,7 @@ map's own fixed point, and the full step-to-step multiplier of the pre-impact sp
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -60,9 +61,11 @@ def fixed_point_scalar(
 
     x1 = x0 * (1 + 1e-3) if x0 != 0 else 1e-3
     try:
-        sol = root_scalar(
-            g, x0=x0, x1=x1, method="secant", xtol=tol * max(1.0, abs(x0)), maxiter=max_iter
-        )
+        with warnings.catch_warnings():  # a stalled secant step warns; the fallback decides
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sol = root_scalar(
+                g, x0=x0, x1=x1, method="secant", xtol=tol * max(1.0, abs(x0)), maxiter=max_iter
+            )
         v = float(sol.root)
         if sol.converged and math.isfinite(v) and v > 0:
             gv = g(v)

@@ -102,6 +102,7 @@ def rollout(
         "tset": None if passive else controller.spec.tset,
         "passive": passive,
         "impacts": len(recs),
+        "physics_steps": sim.k,
     }
     if half:
         summary["vminus_limit"] = float(np.mean([r.vminus for r in half[-4:]]))
