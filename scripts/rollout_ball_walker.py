@@ -14,7 +14,7 @@ glselect.select_gl()  # MUJOCO_GL must be chosen before anything imports mujoco
 import argparse  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from ballwalk_sim import render  # noqa: E402
+from ballwalk_sim import render_cli  # noqa: E402
 from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
 from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
 
@@ -45,7 +45,7 @@ def main() -> None:
         params=parse_param_overrides(args.param),
         options=options,
     )
-    print(render.simulate_save_render(scenario, args.out))
+    print(render_cli.simulate_save_render(scenario, args.out))
 
 
 if __name__ == "__main__":

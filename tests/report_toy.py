@@ -162,10 +162,14 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
     )
     videos = []
     if OWN_VIDEO:
+        import report_toy  # this module as the walker the video is filmed with
+
         from ballwalk_sim.render import RenderOptions, render_result_video
 
         opts = RenderOptions(width=160, height=120, fps=10, max_seconds=1.0)
-        videos.append(render_result_video(scenario, result, Path(out_dir) / "own.mp4", opts))
+        videos.append(
+            render_result_video(report_toy, scenario, result, Path(out_dir) / "own.mp4", opts)
+        )
     return ValidationSection(
         NAME,
         "Toy pendulum (test only)",

@@ -52,18 +52,16 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.sweep_records",
             "ballwalk_sim.sweep_summary",
             "ballwalk_sim.floquet_cli",
+            "ballwalk_sim.render_cli",
             "ballwalk_sim.cli",
         ),
     ),
 ]
 LAYER_NAMES = [name for name, _ in LAYERS]
 
-# Upward imports that exist today in files other sessions are restructuring (issue 11's
-# ball-walker part); each must still occur (a stale entry fails), and no new one may appear.
-KNOWN_UPWARD: set[tuple[str, str]] = {
-    # rendering a scenario needs its walker's plant and camera body (render <-> registry)
-    ("ballwalk_sim.render", "ballwalk_sim.walkers"),
-}
+# Upward imports tolerated for now, each with its reason (none today); each must still occur
+# (a stale entry fails), and no new one may appear.
+KNOWN_UPWARD: set[tuple[str, str]] = set()
 
 
 def layer_of(module: str) -> int:

@@ -71,7 +71,9 @@ def test_video_ends_on_the_final_state_with_its_status(toy_run):
 
 def test_toy_frames_not_blank_and_moving(toy_registry, toy_run):
     scenario, result = toy_run
-    frames = render.render_scenario_trace(scenario, result.trace, result.status, SMALL)
+    frames = render.render_scenario_trace(
+        toy_registry, scenario, result.trace, result.status, SMALL
+    )
     assert frames.shape[1:] == (120, 160, 3)
     for f in (frames[0], frames[len(frames) // 2], frames[-1]):
         _not_blank(f)
@@ -82,9 +84,13 @@ def test_toy_frames_not_blank_and_moving(toy_registry, toy_run):
 def test_caption_drawn_and_optional(toy_registry, toy_run):
     scenario, result = toy_run
     short = Trace(result.trace.time[:2], result.trace.qpos[:2], result.trace.step_index[:2])
-    with_cap = render.render_scenario_trace(scenario, short, "ok", SMALL)
+    with_cap = render.render_scenario_trace(toy_registry, scenario, short, "ok", SMALL)
     bare = render.render_scenario_trace(
-        scenario, short, "ok", render.RenderOptions(160, 120, 10.0, caption=False, hold_s=0)
+        toy_registry,
+        scenario,
+        short,
+        "ok",
+        render.RenderOptions(160, 120, 10.0, caption=False, hold_s=0),
     )
     band = (slice(0, 12), slice(0, 80))  # the caption's top-left band
     assert _moved(with_cap[0][band], bare[0][band]) > 5.0
@@ -112,7 +118,9 @@ def test_walker_renders_headless_and_moves(name):
 
 def test_mp4_and_gif_written_and_read_back(tmp_path, toy_registry, toy_run):
     scenario, result = toy_run
-    frames = render.render_scenario_trace(scenario, result.trace, result.status, SMALL)
+    frames = render.render_scenario_trace(
+        toy_registry, scenario, result.trace, result.status, SMALL
+    )
     mp4 = render.write_video(frames, tmp_path / "v.mp4", fps=10)
     back = mediapy.read_video(mp4)
     assert back.shape == frames.shape
@@ -173,7 +181,7 @@ def test_result_video_without_gl_writes_nothing_and_says_how(
         raise render.RenderUnavailable(glselect.HOW_TO_GET_ONE)
 
     monkeypatch.setattr(render, "headless_context_class", unavailable)
-    assert render.render_result_video(scenario, result, tmp_path / "v.mp4") is None
+    assert render.render_result_video(toy_registry, scenario, result, tmp_path / "v.mp4") is None
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "apt-get install" in err[0]
     assert not (tmp_path / "v.mp4").exists()

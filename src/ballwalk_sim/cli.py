@@ -10,11 +10,11 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
-from ballwalk_sim import __version__, floquet_cli, render, report, sweep, walkers
+from ballwalk_sim import __version__, floquet_cli, render_cli, report, sweep, walkers
 from ballwalk_sim.errors import BallwalkError
 
 # Modules that add top-level commands (each has register_cli(subparsers)).
-_COMMAND_MODULES = (report, render, sweep, floquet_cli)
+_COMMAND_MODULES = (report, render_cli, sweep, floquet_cli)
 _WALKER_COMMANDS = ("stability", "rollout", "plan")
 
 

@@ -9,7 +9,9 @@ from typing import Any
 
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
+from ballwalk_sim.render import Filmable, render_result_video
 from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.sim.rundir import save_run
 from ballwalk_sim.sim.scenario import Scenario, parse_push
 
 
@@ -92,17 +94,18 @@ def print_json(obj: Any) -> None:
 
 
 def finish_rollout(
-    args: argparse.Namespace, scenario: Scenario, result: RolloutResult, human: str
+    args: argparse.Namespace,
+    scenario: Scenario,
+    result: RolloutResult,
+    human: str,
+    walker: Filmable,
 ) -> int:
-    """Save/render if asked, print JSON or the human summary; exit code 0 (status in output)."""
+    """Save/render if asked, print JSON or the human summary; exit code 0 (status in output).
+    ``walker`` (its plant and camera body) films the run for ``--video``."""
     if args.out is not None:
-        from ballwalk_sim.sim.rundir import save_run
-
         save_run(args.out, scenario, result)
     if args.video is not None:
-        from ballwalk_sim.render import render_result_video
-
-        render_result_video(scenario, result, args.video)
+        render_result_video(walker, scenario, result, args.video)
     if args.json:
         print_json(result.to_json())
     else:

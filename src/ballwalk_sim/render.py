@@ -23,13 +23,17 @@ import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from ballwalk_sim import glselect
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.sim.result import Trace
+from ballwalk_sim.sim.result import RolloutResult, Trace
+from ballwalk_sim.sim.scenario import Scenario
+
+if TYPE_CHECKING:  # plant imports mujoco, which must wait for glselect (see above)
+    from ballwalk_sim.plant import Plant
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 _SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software", "lavapipe")
@@ -507,19 +511,27 @@ def save_frame(frame: np.ndarray, path: Path) -> Path:
     return path
 
 
+class Filmable(Protocol):
+    """What rendering needs of a walker (walkers.protocol.Walker has both)."""
+
+    TRACK_BODY: str | None
+
+    def make_plant(self, scenario: Scenario) -> Plant: ...
+
+
 def iter_scenario_frames(
-    scenario, trace: Trace, status: str = "", options: RenderOptions | None = None
+    walker: Filmable,
+    scenario: Scenario,
+    trace: Trace,
+    status: str = "",
+    options: RenderOptions | None = None,
 ) -> Iterator[np.ndarray]:
     """Frames of a trace recorded for ``scenario``, on that scenario's (perturbed) plant."""
-    from ballwalk_sim import walkers
-
-    module = walkers.get(scenario.walker)
-    plant = module.make_plant(scenario)
     return iter_trace_frames(
-        plant,
+        walker.make_plant(scenario),
         trace,
         options,
-        track_body=module.TRACK_BODY,
+        track_body=walker.TRACK_BODY,
         walker=scenario.walker,
         status=status,
         total_steps=scenario.steps,
@@ -527,14 +539,19 @@ def iter_scenario_frames(
 
 
 def render_scenario_trace(
-    scenario, trace: Trace, status: str = "", options: RenderOptions | None = None
+    walker: Filmable,
+    scenario: Scenario,
+    trace: Trace,
+    status: str = "",
+    options: RenderOptions | None = None,
 ) -> np.ndarray:
     """All frames (F, H, W, 3) of ``iter_scenario_frames`` as one array."""
-    return np.stack(list(iter_scenario_frames(scenario, trace, status, options)))
+    return np.stack(list(iter_scenario_frames(walker, scenario, trace, status, options)))
 
 
 def write_scenario_video(
-    scenario,
+    walker: Filmable,
+    scenario: Scenario,
     trace: Trace,
     status: str,
     path: Path,
@@ -553,7 +570,7 @@ def write_scenario_video(
 
     def frames() -> Iterator[np.ndarray]:
         nonlocal count
-        for frame in iter_scenario_frames(scenario, trace, status, options):
+        for frame in iter_scenario_frames(walker, scenario, trace, status, options):
             if poster is not None and count == middle:
                 save_frame(frame, poster)
             count += 1
@@ -564,7 +581,11 @@ def write_scenario_video(
 
 
 def render_result_video(
-    scenario, result, path: Path, options: RenderOptions | None = None
+    walker: Filmable,
+    scenario: Scenario,
+    result: RolloutResult,
+    path: Path,
+    options: RenderOptions | None = None,
 ) -> Path | None:
     """Render a rollout's recorded trace to ``path`` (mp4/gif); None (with one line on stderr)
     when there is no trace or no GL backend, so the caller still writes everything else."""
@@ -578,44 +599,10 @@ def render_result_video(
         )
         return None
     try:
-        return write_scenario_video(scenario, result.trace, result.status, path, options)[0]
+        return write_scenario_video(walker, scenario, result.trace, result.status, path, options)[0]
     except RenderUnavailable as exc:
         print(f"ballwalk: warning: {exc}; {path} not written", file=sys.stderr)
         return None
-
-
-def simulate_save_render(scenario, out_dir: Path) -> str:
-    """Simulate ``scenario`` once (trace recorded), save it as a run folder ``out_dir`` and
-    render ``out_dir/video.mp4`` from the trace; returns a one-line account of what it did.
-    The body of the scripts/rollout_*.py scripts."""
-    from ballwalk_sim import walkers
-    from ballwalk_sim.sim.rundir import save_run
-
-    result = walkers.get(scenario.walker).run_scenario(scenario, record_trace=True)
-    save_run(out_dir, scenario, result)
-    video = render_result_video(scenario, result, Path(out_dir) / "video.mp4")
-    return (
-        f"status {result.status}, {len(result.steps)} steps; run folder {out_dir}; "
-        f"video {video or 'not written'}" + (f"\n{result.message}" if result.message else "")
-    )
-
-
-def render_run(
-    run_dir: Path,
-    out: Path | None = None,
-    options: RenderOptions | None = None,
-    poster: Path | None = None,
-) -> Path:
-    """Render a saved run folder (scenario.json, result.json, trace.npz) without simulating;
-    ``poster``: also save the middle frame there as PNG."""
-    from ballwalk_sim.sim.rundir import load_run
-
-    scenario, result_json, trace = load_run(Path(run_dir))
-    out = Path(out) if out is not None else Path(run_dir) / "video.mp4"
-    if out.suffix.lower() not in VIDEO_SUFFIXES:
-        raise BallwalkError(f"--out must end in .mp4 or .gif, got '{out.name}'")
-    status = str(result_json.get("status", ""))
-    return write_scenario_video(scenario, trace, status, out, options, poster)[0]
 
 
 # --- CLI ------------------------------------------------------------------------------------
@@ -665,28 +652,3 @@ def options_from_args(args: argparse.Namespace) -> RenderOptions:
         caption=not args.no_caption,
         max_seconds=args.max_seconds,
     ).validated()
-
-
-def _handle_render(args: argparse.Namespace) -> int:
-    path = render_run(args.run_dir, args.out, options_from_args(args), args.still)
-    print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
-    return 0
-
-
-def register_cli(top: argparse._SubParsersAction) -> None:
-    p = top.add_parser("render", help="render a saved run folder to mp4/gif (no re-simulation)")
-    p.add_argument(
-        "run_dir",
-        type=Path,
-        metavar="RUN_DIR",
-        help="folder written by `ballwalk rollout ... --out RUN_DIR`",
-    )
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="video file (.mp4 or .gif; default RUN_DIR/video.mp4)",
-    )
-    p.add_argument("--still", type=Path, default=None, help="also save the middle frame (PNG)")
-    add_render_options(p)
-    p.set_defaults(handler=_handle_render)

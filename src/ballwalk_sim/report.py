@@ -218,6 +218,7 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
         options = render.RenderOptions(width=width, height=height, fps=fps, max_seconds=max_s)
         poster = walker_dir / f"{outcome.name}.png"
         path, n_frames = render.write_scenario_video(
+            module,
             scenario,
             result.trace,
             result.status,

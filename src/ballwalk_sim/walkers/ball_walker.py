@@ -195,7 +195,7 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         f"[{_num(s.get('theta1_min'))}, {_num(s.get('theta1_max'))}] "
         f"rad; {wall:.1f} s" + (f"\n{result.message}" if result.message else "")
     )
-    return finish_rollout(args, scenario, result, human)
+    return finish_rollout(args, scenario, result, human, sys.modules[__name__])
 
 
 def register_cli(commands) -> None:

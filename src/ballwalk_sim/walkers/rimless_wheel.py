@@ -14,6 +14,7 @@ ratio, tracking error, slip, penetration, energy) are under ``details``.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ballwalk_sim.analysis.compare import ValidationSection
@@ -167,7 +168,7 @@ def _rollout_cli(args) -> int:
         lines.append(
             f"limit cycle v- = {s['vminus_limit']:.6g} rad/s, mean v+/v- = {s['ratio_mean']:.6g}"
         )
-    return finish_rollout(args, scenario, result, "\n".join(lines))
+    return finish_rollout(args, scenario, result, "\n".join(lines), sys.modules[__name__])
 
 
 def register_cli(commands) -> None:

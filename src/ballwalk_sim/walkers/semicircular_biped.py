@@ -15,6 +15,7 @@ derivative of each model's own stance map v+ -> v-_next at its own fixed point.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ballwalk_sim.analysis.biped_checks import validation
@@ -187,7 +188,7 @@ def _rollout_cli(args) -> int:
             f"mean step period (last half) {s['period']:.6g} s, limit-cycle v- "
             f"{s['vminus_limit']:.6g} rad/s, mean v+/v- {s['ratio_mean']:.6g}"
         )
-    return finish_rollout(args, scenario, result, "\n".join(lines))
+    return finish_rollout(args, scenario, result, "\n".join(lines), sys.modules[__name__])
 
 
 def register_cli(commands) -> None:

@@ -1,0 +1,76 @@
+"""`ballwalk render RUN_DIR` and the rollout scripts: film saved or fresh runs of registered
+walkers (the walker's plant and camera body come from the registry)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ballwalk_sim import walkers
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.render import (
+    VIDEO_SUFFIXES,
+    RenderOptions,
+    add_render_options,
+    options_from_args,
+    render_result_video,
+    write_scenario_video,
+)
+from ballwalk_sim.sim.rundir import load_run, save_run
+from ballwalk_sim.sim.scenario import Scenario
+
+
+def simulate_save_render(scenario: Scenario, out_dir: Path) -> str:
+    """Simulate ``scenario`` once (trace recorded), save it as a run folder ``out_dir`` and
+    render ``out_dir/video.mp4`` from the trace; returns a one-line account of what it did.
+    The body of the scripts/rollout_*.py scripts."""
+    walker = walkers.get(scenario.walker)
+    result = walker.run_scenario(scenario, record_trace=True)
+    save_run(out_dir, scenario, result)
+    video = render_result_video(walker, scenario, result, Path(out_dir) / "video.mp4")
+    return (
+        f"status {result.status}, {len(result.steps)} steps; run folder {out_dir}; "
+        f"video {video or 'not written'}" + (f"\n{result.message}" if result.message else "")
+    )
+
+
+def render_run(
+    run_dir: Path,
+    out: Path | None = None,
+    options: RenderOptions | None = None,
+    poster: Path | None = None,
+) -> Path:
+    """Render a saved run folder (scenario.json, result.json, trace.npz) without simulating;
+    ``poster``: also save the middle frame there as PNG."""
+    scenario, result_json, trace = load_run(Path(run_dir))
+    out = Path(out) if out is not None else Path(run_dir) / "video.mp4"
+    if out.suffix.lower() not in VIDEO_SUFFIXES:
+        raise BallwalkError(f"--out must end in .mp4 or .gif, got '{out.name}'")
+    status = str(result_json.get("status", ""))
+    walker = walkers.get(scenario.walker)
+    return write_scenario_video(walker, scenario, trace, status, out, options, poster)[0]
+
+
+def _handle_render(args: argparse.Namespace) -> int:
+    path = render_run(args.run_dir, args.out, options_from_args(args), args.still)
+    print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
+    return 0
+
+
+def register_cli(top: argparse._SubParsersAction) -> None:
+    p = top.add_parser("render", help="render a saved run folder to mp4/gif (no re-simulation)")
+    p.add_argument(
+        "run_dir",
+        type=Path,
+        metavar="RUN_DIR",
+        help="folder written by `ballwalk rollout ... --out RUN_DIR`",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="video file (.mp4 or .gif; default RUN_DIR/video.mp4)",
+    )
+    p.add_argument("--still", type=Path, default=None, help="also save the middle frame (PNG)")
+    add_render_options(p)
+    p.set_defaults(handler=_handle_render)
