@@ -49,3 +49,40 @@ def test_jacobian_fd_of_a_linear_map():
     A = np.array([[0.2, -0.5], [0.1, 0.7]])
     J = sm.jacobian_fd(lambda x: A @ x + 3.0, np.array([0.3, -1.0]), 1e-3)
     assert np.allclose(J, A, atol=1e-12)
+
+
+def test_quintic_zero_accel_meets_its_boundary_conditions():
+    a, va, b, vb = -0.3, 0.7, 1.1, -0.4
+    c = sm.quintic_zero_accel(a, va, b, vb)
+    p0, d0, dd0 = sm.quintic_derivatives(c, 0.0)
+    p1, d1, dd1 = sm.quintic_derivatives(c, 1.0)
+    assert (p0, d0, dd0) == pytest.approx((a, va, 0.0), abs=1e-14)
+    assert (p1, d1, dd1) == pytest.approx((b, vb, 0.0), abs=1e-14)
+    # in time: the same polynomial with s = t / T
+    T = 0.7
+    ct = sm.quintic_in_time(c, T)
+    t = 0.3
+    assert np.polynomial.polynomial.polyval(t, ct) == pytest.approx(
+        sm.quintic_derivatives(c, t / T)[0], rel=1e-14
+    )
+
+
+def test_the_walkers_desired_outputs_are_the_shared_quintic():
+    """Asano's y_d of eq. (10) (rimless wheel) and (41) (biped), written out for speed, equal
+    numerics.quintic_zero_accel's polynomial with zero end rates and accelerations."""
+    from ballwalk_sim.theory import rimless_wheel as rw
+    from ballwalk_sim.theory import semicircular_biped as sb
+
+    alpha, T = 0.785398, 0.7
+    ref = sm.quintic_zero_accel(-alpha / 2, 0.0, alpha / 2, 0.0)
+    assert np.array_equal(rw.quintic_coefficients(alpha, T), sm.quintic_in_time(ref, T))
+    unit_b = sm.quintic_zero_accel(-2.0, 0.0, 2.0, 0.0)
+    for t in np.linspace(0.01, 0.69, 9):
+        p, dp, ddp = sm.quintic_derivatives(ref, t / T)
+        assert rw.desired_output(t, alpha, T) == pytest.approx(
+            (p, dp / T, ddp / T**2), rel=1e-12, abs=1e-12
+        )
+        q, dq, ddq = sm.quintic_derivatives(unit_b, t / T)
+        assert sb.y_desired(0.2, T, t) == pytest.approx(0.2 * q, rel=1e-12)
+        assert sb.yd_desired(0.2, T, t) == pytest.approx(0.2 * dq / T, rel=1e-12)
+        assert sb.ydd_desired(0.2, T, t) == pytest.approx(0.2 * ddq / T**2, rel=1e-12, abs=1e-12)

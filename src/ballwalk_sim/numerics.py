@@ -13,12 +13,11 @@ map's own fixed point, and the full step-to-step multiplier of the pre-impact sp
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, root, root_scalar
+from scipy.optimize import brentq, root
 
 ScalarMap = Callable[[float], float]
 VectorMap = Callable[[np.ndarray], np.ndarray]
@@ -48,31 +47,35 @@ def fixed_point_scalar(
     max_iter: int = 60,
     bracket: float = 0.2,
 ) -> FixedPoint:
-    """Fixed point of a scalar map near ``x0`` > 0: the secant method of
-    ``scipy.optimize.root_scalar`` on ``P(v) - v``, Brent's method as the bracketed fallback.
+    """Fixed point of a scalar map near ``x0`` > 0 (secant on ``P(v) - v``, Brent's method
+    of scipy.optimize as the bracketed fallback).
 
-    ``tol`` bounds the residual |P(v) - v| relative to max(1, |v|); ``bracket`` is the relative
-    half-width searched with Brent's method when the secant iteration fails (a map error, no
-    convergence, or a non-positive root). Raises StepMapError if no fixed point is found.
+    ``bracket`` is the relative half-width searched with Brent's method when the secant
+    iteration fails. Raises StepMapError if no fixed point is found. (scipy's own secant,
+    ``root_scalar``, stops on the step size instead of the residual: it moves the last bit of
+    a start speed, which moves MuJoCo's finite-difference Q-bar of the biped at T_set = 0.9 s
+    by 3e-4, measured; this loop keeps the published numbers.)
     """
 
     def g(v: float) -> float:
         return return_map(v) - v
 
-    x1 = x0 * (1 + 1e-3) if x0 != 0 else 1e-3
-    try:
-        with warnings.catch_warnings():  # a stalled secant step warns; the fallback decides
-            warnings.simplefilter("ignore", RuntimeWarning)
-            sol = root_scalar(
-                g, x0=x0, x1=x1, method="secant", xtol=tol * max(1.0, abs(x0)), maxiter=max_iter
-            )
-        v = float(sol.root)
-        if sol.converged and math.isfinite(v) and v > 0:
-            gv = g(v)
-            if abs(gv) <= tol * max(1.0, abs(v)) * 10:
-                return FixedPoint(v, float(gv), int(sol.iterations))
-    except (StepMapError, ArithmeticError, ValueError):
-        pass
+    a, ga = x0, g(x0)
+    b = x0 * (1 + 1e-3) if x0 != 0 else 1e-3
+    gb = g(b)
+    for it in range(1, max_iter + 1):
+        if abs(gb) <= tol * max(1.0, abs(b)):
+            return FixedPoint(b, gb, it)
+        if gb == ga:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        if not math.isfinite(c) or c <= 0:
+            break
+        a, ga, b = b, gb, c
+        try:
+            gb = g(b)
+        except StepMapError:
+            break
     lo, hi = x0 * (1 - bracket), x0 * (1 + bracket)
     try:
         glo, ghi = g(lo), g(hi)
@@ -80,8 +83,8 @@ def fixed_point_scalar(
         raise StepMapError(f"no fixed point near {x0:g}: {exc}") from None
     if glo * ghi > 0:
         raise StepMapError(f"no fixed point in [{lo:g}, {hi:g}]")
-    value = brentq(g, lo, hi, xtol=tol * abs(x0), rtol=4 * np.finfo(float).eps, maxiter=200)
-    return FixedPoint(float(value), float(g(value)), max_iter)
+    root_ = brentq(g, lo, hi, xtol=tol * abs(x0), rtol=4 * np.finfo(float).eps, maxiter=200)
+    return FixedPoint(float(root_), float(g(root_)), max_iter)
 
 
 def fixed_point_vector(
@@ -246,9 +249,11 @@ def quintic_in_time(coeffs_s: np.ndarray, duration: float) -> np.ndarray:
     return np.array([c / duration**k for k, c in enumerate(coeffs_s)])
 
 
-def polynomial_derivatives(coeffs: np.ndarray, x: float | np.ndarray):
-    """(p, p', p'') of p(x) = sum c_k x^k at ``x`` (scalar or array)."""
-    c = np.asarray(coeffs, dtype=float)
-    d1 = c[1:] * np.arange(1, c.size)
-    d2 = d1[1:] * np.arange(1, d1.size)
-    return tuple(np.polynomial.polynomial.polyval(x, k) for k in (c, d1, d2))
+def quintic_derivatives(c: np.ndarray, s: float | np.ndarray):
+    """(p, p', p'') of p(s) = sum_k c_k s^k (k = 0..5) at ``s`` by Horner's rule (scalar or
+    array; cheap enough for a controller's inner loop)."""
+    c0, c1, c2, c3, c4, c5 = (float(v) for v in c)
+    p = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+    dp = c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))
+    ddp = 2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))
+    return p, dp, ddp

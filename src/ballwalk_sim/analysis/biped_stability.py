@@ -120,7 +120,7 @@ def passive_check(
     """MuJoCo passive walking (u = 0, point-like feet) vs the hybrid-ODE compass gait."""
 
     over = {"slope": slope, "foot_radius": foot_radius}
-    if timestep is not None:  # contact time constant 2 timesteps (shared/spec/asano.md)
+    if timestep is not None:  # contact time constant 2 timesteps
         over["timestep"] = timestep
         over["solref_timeconst"] = 2 * timestep
     plant = load(over)  # the slope and feet are the experiment, not a model error

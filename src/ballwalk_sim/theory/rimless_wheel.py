@@ -1,4 +1,7 @@
-"""Underactuated rimless wheel with torso (Asano, seed 002, sections II-IV).
+"""Underactuated rimless wheel with torso: the paper's analytic prediction and reference models.
+
+F. Asano, "Stability Analysis Method Independent of Numerical Integration for Limit Cycle
+Walking with Constraint on Impact Posture", sections II-IV.
 
 Coordinates (the paper's): theta1 is the stance-leg angle from the floor normal, positive
 when the hub is ahead of the contact point (walking towards +x); theta2 is the absolute torso
@@ -33,6 +36,8 @@ from ballwalk_sim.numerics import (
     iterate_stance_map,
     qbar_finite_difference,
     qbar_mean_first,
+    quintic_in_time,
+    quintic_zero_accel,
 )
 
 
@@ -90,12 +95,13 @@ def omega_hat(p: WheelParams) -> float:
 
 def quintic_coefficients(alpha: float, tset: float) -> np.ndarray:
     """Coefficients a_k of y_d(t) = sum_k a_k t^k on [0, T_set), eq. (10) (k = 0..5)."""
-    T = tset
-    return np.array([-alpha / 2, 0.0, 0.0, 10 * alpha / T**3, -15 * alpha / T**4, 6 * alpha / T**5])
+    return quintic_in_time(quintic_zero_accel(-alpha / 2, 0.0, alpha / 2, 0.0), tset)
 
 
 def desired_output(t: float | np.ndarray, alpha: float, tset: float):
-    """(y_d, y_d_dot, y_d_ddot) of eq. (10) at time ``t`` since impact (rad, rad/s, rad/s^2)."""
+    """(y_d, y_d_dot, y_d_ddot) of eq. (10) at time ``t`` since impact (rad, rad/s, rad/s^2):
+    the quintic of ``quintic_coefficients`` written out in s = t / T_set (the same numbers
+    as the nonlinear reference always used; tests/test_rimless_theory.py checks the two)."""
     t_arr = np.asarray(t, dtype=float)
     s = np.clip(t_arr / tset, 0.0, 1.0)
     y = alpha * (6 * s**5 - 15 * s**4 + 10 * s**3) - alpha / 2

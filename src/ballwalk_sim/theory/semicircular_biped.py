@@ -1,8 +1,10 @@
-"""Asano's underactuated planar biped with semicircular feet (section V of seed 002).
+"""The underactuated planar biped with semicircular feet: the paper's analytic prediction.
 
-Conventions (see shared/spec/asano.md): theta = [theta1, theta2] are the absolute angles of the
-stance and swing legs from the ground normal, positive when the hip is ahead of that leg's foot
-(walking towards +x). y = theta_H = theta1 - theta2 = S^T theta, S = [1, -1]; u_H enters (36) as
+F. Asano, "Stability Analysis Method Independent of Numerical Integration for Limit Cycle
+Walking with Constraint on Impact Posture", section V. Conventions (the paper's):
+theta = [theta1, theta2] are the absolute angles of the stance and swing legs from the ground
+normal, positive when the hip is ahead of that leg's foot (walking towards +x).
+y = theta_H = theta1 - theta2 = S^T theta, S = [1, -1]; u_H enters (36) as
 S u_H. Impact at theta1 = -theta2 = alpha; after relabelling theta1 = -theta2 = -alpha.
 
 Geometry: leg length l = a + b; each leg is a point mass m at a above the foot end (b below the
@@ -14,7 +16,8 @@ downhill towards +x) for passive walking; the controlled gait and its linearizat
 ground.
 
 No ODE solver is used for the analytic prediction: the restored energy (46) is one augmented
-matrix exponential (Van Loan). Reference numeric step maps live in ``biped_step_maps``.
+matrix exponential (Van Loan). Reference numeric step maps live in
+``semicircular_biped_reference``.
 """
 
 from __future__ import annotations
@@ -167,7 +170,7 @@ def energy(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> float:
 
 
 def mass_matrix_closed_form(p: BipedParams, th: np.ndarray) -> np.ndarray:
-    """M(theta) as written in shared/spec/asano.md (J = 0): an independent check."""
+    """M(theta) of the paper's equation of motion (36) written out (J = 0): an independent check."""
     t1, t2 = th
     m, mH, a, b, r, l = p.m, p.mH, p.a, p.b, p.r, p.l
     M11 = m * ((a - r) ** 2 + r**2 + 2 * r * (a - r) * math.cos(t1)) + (m + mH) * (
@@ -178,7 +181,7 @@ def mass_matrix_closed_form(p: BipedParams, th: np.ndarray) -> np.ndarray:
 
 
 def bias_closed_form(p: BipedParams, th: np.ndarray, thd: np.ndarray) -> np.ndarray:
-    """h(theta, thetadot) as in shared/spec/asano.md (level ground): an independent check."""
+    """h(theta, thetadot) of (36) written out (level ground): an independent check."""
     t1, t2 = th
     d1, d2 = thd
     m, b, r, l, g, K = p.m, p.b, p.r, p.l, p.g, p.K
@@ -196,7 +199,7 @@ def dynamics_scalar(
 ) -> tuple[float, float, float, float, float]:
     """(M11, M12, M22, h1, h2) of (36) in plain floats (hot path of the ODE references).
 
-    The closed forms of shared/spec/asano.md extended by the legs' inertia J and a slope
+    The closed forms of (36) extended by the legs' inertia J and a slope
     (gravity tilted by gamma: the potential gains -g sin(gamma) x terms); tests check them
     against the generic Jacobian form of ``mass_matrix`` / ``bias``.
     """
@@ -379,7 +382,9 @@ def u_linear(p: BipedParams, t: float, tset: float, th: np.ndarray) -> float:
 
 
 def y_desired(alpha: float, tset: float, t: float) -> float:
-    """y_d(t) of (41) (rad): -2 alpha -> 2 alpha, quintic with zero end rates/accelerations."""
+    """y_d(t) of (41) (rad): -2 alpha -> 2 alpha, the quintic with zero end rates and
+    accelerations (numerics.quintic_zero_accel(-2 alpha, 0, 2 alpha, 0) in tau = t / T_set)
+    written out for the controller's inner loop; tests/test_biped_theory.py checks the two."""
     if t >= tset:
         return 2 * alpha
     tau = max(t, 0.0) / tset
