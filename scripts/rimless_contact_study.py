@@ -9,10 +9,10 @@ models/rimless_wheel_torso.xml). Usage: python scripts/rimless_contact_study.py
 from __future__ import annotations
 
 from ballwalk_sim import plant as P
+from ballwalk_sim.analysis.rimless_wheel_stability import measure_stability
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.params import rimless_wheel as RP
 from ballwalk_sim.sim import rimless_wheel_rollout as RS
-from ballwalk_sim.sim.rimless_wheel import measure_stability
 from ballwalk_sim.theory import rimless_wheel as rw
 
 CASES = [

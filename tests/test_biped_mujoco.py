@@ -68,7 +68,7 @@ def test_mujoco_matches_the_nonlinear_reference(table, tset: float) -> None:
 def test_passive_mujoco_settles_on_the_hybrid_model_cycle() -> None:
     """u = 0, feet r = 5 mm, slope 3 degrees: MuJoCo's fixed point and period within 1 % of the
     hybrid-ODE compass gait with the same feet; its step map is a contraction there."""
-    pas = BA.passive_check(settle=6)
+    pas = BA.passive_check(settle_steps=6)
     assert pas["status"] == "ok", pas["message"]
     assert np.allclose(pas["mujoco_z"], pas["model_z"], rtol=0.01)
     assert pas["mujoco_period"] == pytest.approx(pas["model_period"], rel=0.01)

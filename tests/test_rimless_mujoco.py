@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from ballwalk_sim.analysis import rimless_wheel_stability as RA
+from ballwalk_sim.analysis.rimless_wheel_stability import measure_stability
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.params import rimless_wheel as RP
 from ballwalk_sim.sim import rimless_wheel_rollout as RS
-from ballwalk_sim.sim.rimless_wheel import measure_stability
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory import rimless_wheel as rw
 from ballwalk_sim.walkers import rimless_wheel as W

@@ -192,7 +192,9 @@ def validation(quick: bool, run_scenario) -> Validation:
         rows.add(QBAR_NONLINEAR, r["qbar_nonlinear"], r["qbar_mujoco"], tset=t)
         rows.add(VMINUS_ANALYTIC, r["vminus_eq_analytic"], r["vminus_eq_mujoco"], tset=t)
         rows.add(QBAR_ANALYTIC, r["qbar_analytic"], r["qbar_mujoco"], tset=t)
-    out.passive = pas = passive_check(settle=6 if quick else 10, timestep=None if quick else 5e-5)
+    out.passive = pas = passive_check(
+        settle_steps=6 if quick else 10, timestep=None if quick else 5e-5
+    )
     mz = pas["mujoco_z"] or [None, None, None]
     for i, name in enumerate(("phi+", "stance rate+", "swing rate+")):
         unit = "rad" if i == 0 else "rad/s"

@@ -6,13 +6,17 @@ Impact Posture", eqs. (5), (22), (33)-(35)), and the passive-walking check."""
 from __future__ import annotations
 
 import itertools
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from ballwalk_sim.analysis.stability_table import tset_grid
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
+from ballwalk_sim.numerics import qbar_mean_first
 from ballwalk_sim.params.rimless_wheel import load, wheel_params
 from ballwalk_sim.plant import Plant
-from ballwalk_sim.sim.rimless_wheel import measure_stability
+from ballwalk_sim.sim.result import OK
+from ballwalk_sim.sim.rimless_wheel import WheelSim
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.theory import rimless_wheel as rw
 
@@ -140,3 +144,86 @@ def mujoco_deadbeat(table: list[dict], max_gap: float = 0.051) -> float | None:
         if q0 > 0 >= q1 and t1 - t0 <= max_gap:
             return t0 + (t1 - t0) * q0 / (q0 - q1)
     return None
+
+
+# --- MuJoCo's own limit cycle and Q-bar ---------------------------------------------------
+
+
+@dataclass
+class WheelStability:
+    """MuJoCo's own limit cycle and Q-bar at one T_set (speeds rad/s).
+
+    vminus_eq: mean pre-impact speed of the last ``tail`` impacts of a settled rollout;
+    rbar: mean measured v+/v- over the impacts after the first; ratio_max_dev: the largest
+    per-impact deviation from it; qbar_fd: central difference of the one-stance map
+    v+ -> v-_next re-run from the last saved post-impact state with v+ changed by +-delta;
+    qbar_34: eqs. (34)-(35) from that state with v+ raised by ``perturbation``.
+    """
+
+    tset: float
+    status: str
+    message: str
+    vminus_eq: float | None = None
+    vplus_eq: float | None = None
+    rbar: float | None = None
+    ratio_max_dev: float | None = None
+    qbar_fd: float | None = None
+    qbar_34: float | None = None
+    qbar_fd_spread: float | None = None
+    ratios: list[float] = field(default_factory=list)
+    steps: list[dict] = field(default_factory=list)
+
+
+def measure_stability(
+    sim: WheelSim,
+    vplus_start: float,
+    settle_steps: int = 8,
+    delta: float = 5e-3,
+    perturbation: float = 0.01,
+    tail: int = 3,
+    fd_states: int = 3,
+) -> WheelStability:
+    """Settle on MuJoCo's limit cycle, then Q-bar by finite differences and by (34)-(35).
+
+    The finite difference (v+ changed by +-``delta``) is taken from each of the last
+    ``fd_states`` saved post-impact states and averaged (the per-state spread, ~5e-4, comes
+    from the discrete impact detection and is kept in ``qbar_fd_spread``).
+    """
+    tset = sim.controller.spec.tset
+    sim.set_post_impact(vplus_start)
+    res = sim.run(settle_steps, save_states=True)
+    if not res.ok or len(res.steps) < settle_steps:
+        return WheelStability(tset, res.status, res.message or "too few impacts", steps=res.steps)
+    saved = sim.saved[-1]
+    vm_eq = float(np.mean([r["vminus"] for r in res.steps[-tail:]]))
+    vp_eq = float(np.mean([r["vplus"] for r in res.steps[-tail:]]))
+    ratios = [float(r["ratio"]) for r in res.steps[1:]]
+    rbar = float(np.mean(ratios))
+    out = WheelStability(
+        tset,
+        OK,
+        "",
+        vm_eq,
+        vp_eq,
+        rbar,
+        float(np.max(np.abs(np.array(ratios) - rbar))),
+        ratios=ratios,
+        steps=res.steps,
+    )
+    try:
+        qs = []
+        for state in sim.saved[-fd_states:]:
+            vp1, vm1 = sim.stance_vminus(state, delta)
+            vp0, vm0 = sim.stance_vminus(state, -delta)
+            qs.append((vm1 - vm0) / (vp1 - vp0))
+        out.qbar_fd = float(np.mean(qs))
+        out.qbar_fd_spread = float(np.ptp(qs))
+        sim.restore(saved, perturbation)
+        pert = sim.run(4)
+        if pert.ok and len(pert.steps) >= 3:
+            vps = [saved.vplus + perturbation] + [r["vplus"] for r in pert.steps[:2]]
+            vms = [r["vminus"] for r in pert.steps[:3]]
+            out.qbar_34 = qbar_mean_first(vps, vms, vp_eq, vm_eq, 3)
+    except RuntimeError as exc:
+        out.message = str(exc)
+    return out

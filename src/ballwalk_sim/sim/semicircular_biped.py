@@ -21,7 +21,6 @@ import mujoco
 import numpy as np
 
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
-from ballwalk_sim.numerics import qbar_mean_first
 from ballwalk_sim.sim.events import (
     active_contacts,
     contact_motion,
@@ -500,21 +499,6 @@ def limit_value(values: list[float], settled: float = 1e-3) -> float:
     return aitken_limit(values)
 
 
-@dataclass
-class MujocoStability:
-    """MuJoCo limit cycle and finite-difference Q-bar at one T_set."""
-
-    tset: float
-    status: str
-    message: str
-    vminus_eq: float | None = None
-    qbar_fd: float | None = None
-    rbar: float | None = None  # mean measured impact ratio over the settled steps
-    period: float | None = None
-    records: list[ImpactRecord] = field(default_factory=list)
-    qbar_paper: float | None = None  # (34)-(35)
-
-
 SNAPSHOT_AFTER = 1.5e-3  # s after the impact step: the soft impact is over (~0.7 ms)
 
 
@@ -546,49 +530,6 @@ def perturb_post_impact_speed(sim: BipedSim, dv: float) -> None:
     d.qpos[2] += dth
     d.qvel[:] *= 1.0 + dv / w
     mujoco.mj_forward(sim.m, sim.d)
-
-
-def mujoco_stability(
-    sim: BipedSim,
-    v_start: float,
-    xi1: float,
-    settle: int = 8,
-    delta: float = 2e-3,
-    paper_dv: float = 0.01,
-) -> MujocoStability:
-    """Settle on the limit cycle from v- = v_start, then one-step re-runs with the post-impact
-    speed perturbed by +-delta (qvel scaled) from a saved state: Q-bar = dv-_next / dv+;
-    also the paper's (34)-(35) from v+_eq + paper_dv."""
-    tset = sim.ctrl.spec.tset
-    sim.start(xi1 * v_start)
-    recs = sim.run(settle)
-    if sim.status != OK or len(recs) < settle:
-        return MujocoStability(tset, sim.status, sim.message, records=recs)
-    v_eq = limit_value([r.vminus for r in recs])
-    rbar = float(np.mean([r.ratio for r in recs[1:]]))
-    period = float(np.mean([r.step_time for r in recs[len(recs) // 2 :]]))
-    snap = snapshot_after_next_impact(sim)
-    if snap is None:
-        return MujocoStability(tset, sim.status, sim.message, v_eq, None, rbar, period, recs)
-    outs = []
-    for sgn in (1.0, -1.0):
-        sim.restore(snap)
-        perturb_post_impact_speed(sim, sgn * delta)
-        rec = sim.run_to_impact()
-        if rec is None:
-            return MujocoStability(tset, sim.status, sim.message, v_eq, None, rbar, period, recs)
-        outs.append(rec.vminus)
-    q = (outs[0] - outs[1]) / (2 * delta)
-    # the paper's estimator (34)-(35): mean Q-bar_(i) of the first three steps from v+_eq + dv
-    sim.restore(snap)
-    perturb_post_impact_speed(sim, paper_dv)
-    after = sim.run(3)
-    q34 = None
-    if len(after) == 3:
-        vplus_eq = limit_value([r.vplus for r in recs])
-        vp = [vplus_eq + paper_dv] + [r.vplus for r in after[:2]]
-        q34 = qbar_mean_first(vp, [r.vminus for r in after], vplus_eq, v_eq)
-    return MujocoStability(tset, OK, "", v_eq, q, rbar, period, recs, q34)
 
 
 def perturb_section(sim: BipedSim, dz: np.ndarray) -> None:

@@ -154,7 +154,7 @@ class ReferenceResult:
     reason: str
     vminus_eq: float | None = None
     qbar_fd: float | None = None
-    qbar_paper: float | None = None  # (34)-(35), first 3 steps from v+_eq + 0.01
+    qbar_34: float | None = None  # (34)-(35), first 3 steps from v+_eq + 0.01
     period: float | None = None  # step time at the fixed point (s)
     xi1: float | None = None
 
