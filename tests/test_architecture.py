@@ -28,6 +28,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.deterministic_qp",
             "ballwalk_sim.numerics",
             "ballwalk_sim.progress",
+            "ballwalk_sim.formatting",
             "ballwalk_sim.plant",
             # data passed between all layers (scenario, result types) and TOML loading
             "ballwalk_sim.sim.scenario",

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
 from ballwalk_sim.render import Filmable, render_result_video
@@ -115,13 +116,6 @@ def finish_rollout(
 
 def format_table(headers: list[str], rows: list[list[Any]]) -> str:
     """Fixed-width text table; floats with 6 significant digits, None as '-'."""
-
-    def cell(v: Any) -> str:
-        if v is None:
-            return "-"
-        if isinstance(v, float):
-            return f"{v:.6g}"
-        return str(v)
 
     cells = [[cell(v) for v in row] for row in rows]
     widths = [

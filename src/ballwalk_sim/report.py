@@ -37,6 +37,7 @@ import mujoco
 from ballwalk_sim import __version__, glselect, render, walkers
 from ballwalk_sim.analysis.compare import ValidationSection
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.formatting import MISSING, cell
 from ballwalk_sim.jsonio import dumps, write_json_atomic
 from ballwalk_sim.plots import error_overview
 from ballwalk_sim.progress import progress
@@ -353,19 +354,9 @@ def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
     }
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return str(v)
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)
-
-
 def _tol(r: dict) -> str:
     if r["tolerance"] is None:
-        return "-"
+        return MISSING
     return f"{r['tolerance']:g} ({r['tolerance_kind']})"
 
 
@@ -378,9 +369,9 @@ def _how_far(r: dict) -> str:
     if r["measured"] is None or r["predicted"] is None:
         return "no measurement" if r["measured"] is None else "no prediction"
     if r["tolerance_kind"] == "abs":
-        text = f"abs. error {_fmt(r['abs_error'])} {r['unit']}".rstrip()
+        text = f"abs. error {cell(r['abs_error'])} {r['unit']}".rstrip()
     else:
-        text = f"rel. error {_fmt(r['rel_error'])}"
+        text = f"rel. error {cell(r['rel_error'])}"
     if r["error_over_tolerance"] is not None:
         text += f" = {r['error_over_tolerance']:.3g}x tolerance"
     return text
@@ -410,8 +401,8 @@ def _markdown(report: ValidationReport, summary: dict) -> str:
     if bad:
         lines += ["**Not confirmed:**", ""]
         lines += [
-            f"- {r['walker']}: {r['quantity']}: predicted {_fmt(r['predicted'])}, measured "
-            f"{_fmt(r['measured'])} {r['unit']}: {_how_far(r)}"
+            f"- {r['walker']}: {r['quantity']}: predicted {cell(r['predicted'])}, measured "
+            f"{cell(r['measured'])} {r['unit']}: {_how_far(r)}"
             for r in bad
         ]
         lines.append("")
@@ -424,8 +415,8 @@ def _markdown(report: ValidationReport, summary: dict) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['walker']} | {r['quantity']} | {r['source']} | {_fmt(r['predicted'])} | "
-            f"{_fmt(r['measured'])} | {r['unit']} | {_fmt(r['rel_error'])} | {_tol(r)} | "
+            f"| {r['walker']} | {r['quantity']} | {r['source']} | {cell(r['predicted'])} | "
+            f"{cell(r['measured'])} | {r['unit']} | {cell(r['rel_error'])} | {_tol(r)} | "
             f"{_verdict(r['passed'])} |"
         )
     lines.append("")
@@ -505,7 +496,7 @@ def _html(report: ValidationReport, summary: dict) -> str:
         parts.append("<p><b>Not confirmed by MuJoCo:</b></p><ul id='not-confirmed'>")
         parts += [
             f"<li>{esc(r['walker'])}: <b>{esc(r['quantity'])}</b>: predicted "
-            f"{_fmt(r['predicted'])}, measured {_fmt(r['measured'])} {esc(r['unit'])}; "
+            f"{cell(r['predicted'])}, measured {cell(r['measured'])} {esc(r['unit'])}; "
             f"{esc(_how_far(r))}</li>"
             for r in bad
         ]
@@ -540,9 +531,9 @@ def _html(report: ValidationReport, summary: dict) -> str:
         title = f" title='{esc(r['note'])}'" if r.get("note") else ""
         parts.append(
             f"<tr class='{cls}'{title}><td>{esc(r['quantity'])}</td>"
-            f"<td>{esc(r['source'])}</td><td class='n'>{_fmt(r['predicted'])}</td>"
-            f"<td class='n'>{_fmt(r['measured'])}</td><td>{esc(r['unit'])}</td>"
-            f"<td class='n'>{_fmt(r['abs_error'])}</td><td class='n'>{_fmt(r['rel_error'])}</td>"
+            f"<td>{esc(r['source'])}</td><td class='n'>{cell(r['predicted'])}</td>"
+            f"<td class='n'>{cell(r['measured'])}</td><td>{esc(r['unit'])}</td>"
+            f"<td class='n'>{cell(r['abs_error'])}</td><td class='n'>{cell(r['rel_error'])}</td>"
             f"<td>{esc(_tol(r))}</td><td>{_verdict(r['passed'])}</td></tr>"
         )
     parts.append("</table>")

@@ -32,6 +32,7 @@ from ballwalk_sim.cli_common import (
 )
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing, load_controller_spec
 from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.formatting import MISSING
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.params.semicircular_biped import (
     MODEL,
@@ -257,5 +258,5 @@ def validate(out_dir: Path, quick: bool = False) -> ValidationSection:
 
 def _fmt_eigs(e) -> str:
     if e is None:
-        return "-"
+        return MISSING
     return "[" + ", ".join(f"{re:.4f}{im:+.4f}j" for re, im in e) + "]"
