@@ -79,7 +79,7 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
         from ballwalk_sim.params import rimless_wheel as rw
         from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
-        from ballwalk_sim.theory.rimless_wheel import start_speed
+        from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
         nominal = rw.load()
         spec = load_controller_spec(None, None, scenarios[0].options.get("tset"))

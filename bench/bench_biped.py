@@ -32,13 +32,14 @@ from ballwalk_sim.params import semicircular_biped as BP
 from ballwalk_sim.params.semicircular_biped import params_from_model
 from ballwalk_sim.sim import semicircular_biped_rollout as BS
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
 from ballwalk_sim.theory import semicircular_biped_reference as BT
 from ballwalk_sim.theory import semicircular_biped_reference as ref
 
 
 def analytic_qbar(p: sb.BipedParams, tset: float) -> float:
     """(22) and (33) only: C2, C1, C0 from one matrix exponential, no existence check."""
-    c = sb.energy_coefficients(p, tset)
+    c = sb_energy.energy_coefficients(p, tset)
     v = (-c.C1 + math.sqrt(c.C1**2 - 4 * c.C2_paper * c.C0)) / (2 * c.C2_paper)
     return c.xi1 - c.C1 / (c.inertia_paper * c.xi1 * v)
 
@@ -62,8 +63,8 @@ def main() -> None:
     p = params_from_model(BP.load().model)
 
     t_q = best(lambda: [analytic_qbar(p, t) for t in grid], args.repeat)
-    t_b = best(lambda: sb.analytic_sweep(p, grid), args.repeat)
-    t_a = best(lambda: [sb.predict(p, t) for t in grid], args.repeat)
+    t_b = best(lambda: sb_energy.analytic_sweep(p, grid), args.repeat)
+    t_a = best(lambda: [sb_energy.predict(p, t) for t in grid], args.repeat)
     t_n = best(lambda: [ref.reference(p, t, "nonlinear") for t in grid], 1)
     print(f"grid: {len(grid)} T_set values")
     print(

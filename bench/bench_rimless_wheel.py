@@ -28,6 +28,7 @@ from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.params import rimless_wheel as RP
 from ballwalk_sim.sim import rimless_wheel_rollout as RS
 from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
 
 
 def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
@@ -47,7 +48,7 @@ def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
         best_loop = min(best_loop, (time.perf_counter() - t0) / 20)
         t0 = time.perf_counter()
         for t in grid:
-            rw.numeric(p, t, linear=False)
+            rw_ref.numeric(p, t, linear=False)
         best_n = min(best_n, time.perf_counter() - t0)
     return best_a, best_n, best_loop
 
@@ -55,7 +56,7 @@ def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
 def throughput_ratio(tset: float, impacts: int, repeat: int) -> tuple[float, float, float]:
     plant = RP.load()
     p = RP.wheel_params(plant)
-    vplus = rw.numeric(p, tset, linear=False).vplus_eq
+    vplus = rw_ref.numeric(p, tset, linear=False).vplus_eq
     sim = RS.build_sim(plant, load_controller_spec(None, tset=tset))
     m = plant.model
     best_c, best_r = float("inf"), float("inf")
@@ -101,7 +102,7 @@ def main() -> None:
     plant = RP.load()
     p = RP.wheel_params(plant)
     sim = RS.build_sim(plant, spec1)
-    sim.set_post_impact(rw.numeric(p, 0.7, linear=False).vplus_eq)
+    sim.set_post_impact(rw_ref.numeric(p, 0.7, linear=False).vplus_eq)
     t0 = time.perf_counter()
     sim.run(2)
     per = (time.perf_counter() - t0) / (sim.data.time / plant.model.opt.timestep)

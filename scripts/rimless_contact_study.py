@@ -13,7 +13,7 @@ from ballwalk_sim.analysis.rimless_wheel_stability import measure_stability
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.params import rimless_wheel as RP
 from ballwalk_sim.sim import rimless_wheel_rollout as RS
-from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
 
 CASES = [
     ("bundled (h 2e-4, solref 4e-4 10, stiff solimp)", {}, None),
@@ -37,7 +37,7 @@ def study(label: str, overrides: dict, solimp: list[float] | None, tset: float =
             plant.spec.geom(g).solimp = solimp
         plant.model = P.compile_spec(plant.spec)
     p = RP.wheel_params(plant)
-    ref = rw.numeric(p, tset, linear=False)
+    ref = rw_ref.numeric(p, tset, linear=False)
     sim = RS.build_sim(plant, load_controller_spec(None, tset=tset))
     ms = measure_stability(sim, ref.vplus_eq, settle_steps=6)
     if ms.status != "ok":

@@ -48,6 +48,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         "app",
         (
             "ballwalk_sim.report",
+            "ballwalk_sim.report_pages",
             "ballwalk_sim.sweep",
             "ballwalk_sim.sweep_spec",
             "ballwalk_sim.sweep_records",

@@ -12,6 +12,7 @@ from scipy.integrate import quad, solve_ivp
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.theory import compass_gait as cg
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
 from ballwalk_sim.theory import semicircular_biped_reference as ref
 
 P = sb.BipedParams(J=1e-4)  # the MJCF defaults (shared/spec/asano.md + MuJoCo's leg inertia)
@@ -97,9 +98,9 @@ def test_free_hip_impact_conserves_both_angular_momenta() -> None:
 
 def test_output_following_state_space_tracks_the_quintic() -> None:
     """x' = A x + B yddot_d keeps y = S^T theta on y_d (41) and ydot on its derivative."""
-    x0 = sb.post_impact_state(P, sb.xi1_impulse(P), 0.9)
+    x0 = sb_energy.post_impact_state(P, sb.xi1_impulse(P), 0.9)
     for t in (0.1, 0.35, 0.6, 0.7):
-        x = sb.state_during_stance(P, 0.7, x0, t)
+        x = sb_energy.state_during_stance(P, 0.7, x0, t)
         assert x[0] - x[1] == pytest.approx(sb.y_desired(P.alpha, 0.7, t), abs=1e-12)
         assert x[2] - x[3] == pytest.approx(sb.yd_desired(P.alpha, 0.7, t), abs=1e-12)
     assert sb.y_desired(P.alpha, 0.7, 0.0) == -2 * P.alpha
@@ -110,15 +111,15 @@ def test_output_following_state_space_tracks_the_quintic() -> None:
 def test_restored_energy_matches_independent_quadrature(tset: float) -> None:
     """Delta E = int ydot_d u_H dt (42) by adaptive quadrature of (40) along the closed-form
     stance trajectory equals -C1 v- - C0 from the augmented exponential, to 1e-9 relative."""
-    c = sb.energy_coefficients(P, tset)
+    c = sb_energy.energy_coefficients(P, tset)
     M0, G0 = sb.linearization(P)
     Mi = np.linalg.inv(M0)
     s = sb.S @ Mi @ sb.S
     for v in (0.7, 1.1):
-        x0 = sb.post_impact_state(P, c.xi1, v)
+        x0 = sb_energy.post_impact_state(P, c.xi1, v)
 
         def power(t: float, x0=x0) -> float:
-            th = sb.state_during_stance(P, tset, x0, t)[:2]
+            th = sb_energy.state_during_stance(P, tset, x0, t)[:2]
             u = (sb.ydd_desired(P.alpha, tset, t) + sb.S @ Mi @ G0 @ th) / s  # (40)
             return sb.yd_desired(P.alpha, tset, t) * u
 
@@ -128,7 +129,7 @@ def test_restored_energy_matches_independent_quadrature(tset: float) -> None:
 
 @pytest.mark.parametrize("tset", [0.3, 0.5, 0.7, 0.9, 1.05])
 def test_analytic_qbar_with_linear_inertia_is_the_lti_switching_map(tset: float) -> None:
-    a = sb.predict(P, tset, "linear")
+    a = sb_energy.predict(P, tset, "linear")
     r = ref.reference(P, tset, "linear", v_guess=a.vminus_eq)
     assert a.valid and r.valid
     assert abs(a.qbar - r.qbar_fd) < 1e-6
@@ -138,7 +139,7 @@ def test_analytic_qbar_with_linear_inertia_is_the_lti_switching_map(tset: float)
 def test_paper_inertia_variant_and_nonlinear_model_are_close_not_equal() -> None:
     """I' = 1^T M(alpha) 1 differs from 1^T M0 1: the two analytic Q-bars differ by ~0.007 at
     0.7 s, both within 0.01 of the nonlinear model's own finite-difference Q-bar."""
-    a, al = sb.predict(P, 0.7, "paper"), sb.predict(P, 0.7, "linear")
+    a, al = sb_energy.predict(P, 0.7, "paper"), sb_energy.predict(P, 0.7, "linear")
     nl = ref.reference(P, 0.7, "nonlinear", v_guess=a.vminus_eq)
     assert sb.inertia_impact(P) != pytest.approx(sb.inertia_linear(P), rel=1e-3)
     assert 1e-3 < abs(a.qbar - al.qbar) < 0.02
@@ -149,11 +150,15 @@ def test_gait_range_deadbeat_and_mode_change() -> None:
     """Speed mode (Q-bar > 0) -> deadbeat -> totter mode (Q-bar < 0) inside the gait range;
     beyond it the analytic formula still returns a number but the existence check says no."""
     for variant in ("paper", "linear"):
-        lo, hi = sb.gait_range(P, variant, lo=0.1, hi=2.0, n=40)
-        tdb = sb.deadbeat_tset(P, variant, lo=0.1, hi=2.0, n=40)
+        lo, hi = sb_energy.gait_range(P, variant, lo=0.1, hi=2.0, n=40)
+        tdb = sb_energy.deadbeat_tset(P, variant, lo=0.1, hi=2.0, n=40)
         assert lo < tdb < hi
-        assert sb.predict(P, tdb - 0.05, variant).qbar > 0 > sb.predict(P, tdb + 0.05, variant).qbar
-        beyond = sb.predict(P, hi + 0.05, variant)
+        assert (
+            sb_energy.predict(P, tdb - 0.05, variant).qbar
+            > 0
+            > sb_energy.predict(P, tdb + 0.05, variant).qbar
+        )
+        beyond = sb_energy.predict(P, hi + 0.05, variant)
         assert not beyond.valid and beyond.qbar is not None and "falls back" in beyond.reason
     nl = ref.reference(P, hi + 0.05, "nonlinear")
     assert not nl.valid and nl.reason
@@ -189,7 +194,7 @@ def test_passive_compass_gait_fixed_point_and_energy_balance() -> None:
 def test_integration_free_existence_check_agrees_with_the_lti_integration(tset: float) -> None:
     """Near the upper gait edge (the walker may roll backwards over the top of the locked
     potential) the energy argument and solve_ivp agree on whether the posture is reached."""
-    a = sb.predict(P, tset, "linear")
+    a = sb_energy.predict(P, tset, "linear")
     assert a.vminus_eq is not None
     try:
         ref.stance(P, tset, a.rbar * a.vminus_eq, "linear")
@@ -202,9 +207,9 @@ def test_integration_free_existence_check_agrees_with_the_lti_integration(tset: 
 def test_batched_sweep_equals_the_pointwise_prediction() -> None:
     ts = [0.3, 0.6, 0.9, 1.1]
     for variant in ("paper", "linear"):
-        v, q = sb.analytic_sweep(P, ts, variant)
+        v, q = sb_energy.analytic_sweep(P, ts, variant)
         for t, vv, qq in zip(ts, v, q):
-            a = sb.predict(P, t, variant)
+            a = sb_energy.predict(P, t, variant)
             assert vv == pytest.approx(a.vminus_eq, rel=1e-12)
             assert qq == pytest.approx(a.qbar, rel=1e-10, abs=1e-12)
 
@@ -214,6 +219,6 @@ def test_the_feet_are_essential() -> None:
     for these masses; with r = 0.2 it spans T_set up to ~1.13 s."""
     for r, t_max in ((0.0, 0.35), (0.1, 0.7)):
         p = P.with_(r=r)
-        assert sb.gait_range(p, "paper", lo=0.1, hi=2.0, n=39)[1] < t_max
-        assert not sb.predict(p, 0.7).valid and not ref.reference(p, 0.7, "nonlinear").valid
-    assert sb.gait_range(P, "paper", lo=0.1, hi=2.0, n=39)[1] > 1.1
+        assert sb_energy.gait_range(p, "paper", lo=0.1, hi=2.0, n=39)[1] < t_max
+        assert not sb_energy.predict(p, 0.7).valid and not ref.reference(p, 0.7, "nonlinear").valid
+    assert sb_energy.gait_range(P, "paper", lo=0.1, hi=2.0, n=39)[1] > 1.1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -168,6 +169,22 @@ def test_controller_spec_strict_keys(tmp_path):
         load_spec(_Spec, broken)
     with pytest.raises(BallwalkError, match="not found"):
         load_spec(_Spec, tmp_path / "none.toml")
+
+
+def test_controller_defaults_live_only_in_the_toml(tmp_path):
+    """The Asano controllers' dataclasses carry no defaults: a key left out of the TOML is a
+    one-line error naming it, and the bundled files give every value."""
+    from ballwalk_sim.control import rimless_wheel as crw
+    from ballwalk_sim.control import semicircular_biped as cb
+
+    for cls in (crw.OutputFollowingSpec, cb.OutputFollowingSpec):
+        fields = dataclasses.fields(cls)
+        assert all(f.default is dataclasses.MISSING for f in fields), cls
+    assert crw.load_controller_spec(None).tset == 0.7 and cb.load_controller_spec().kp == 2500.0
+    partial = tmp_path / "p.toml"
+    partial.write_text("tset = 0.7\nkp = 2500.0\nkd = 100.0\nprobe = 1.0\n")
+    with pytest.raises(BallwalkError, match=r"missing key.*passive"):
+        cb.load_controller_spec(str(partial))
 
 
 def test_json_is_strict_and_atomic(tmp_path):

@@ -16,7 +16,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import report_toy
 
-from ballwalk_sim import report, walkers
+from ballwalk_sim import report, report_pages, walkers
 from ballwalk_sim.cli import main
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
@@ -162,7 +162,7 @@ def test_cli_exit_1_when_a_walker_crashes(registry, tmp_path, capsys):
 
 
 def test_markdown_notes():
-    out = report.markdown_to_html(
+    out = report_pages.markdown_to_html(
         "# Head\n\nsome **bold** `x<1`\n\n- a\n- b\n\n|q|v|\n|-|-|\n|1|2|"
     )
     assert "<h3>Head</h3>" in out and "<b>bold</b>" in out and "<code>x&lt;1</code>" in out

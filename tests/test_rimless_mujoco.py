@@ -13,7 +13,7 @@ from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.params import rimless_wheel as RP
 from ballwalk_sim.sim import rimless_wheel_rollout as RS
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
 from ballwalk_sim.walkers import rimless_wheel as W
 
 TSETS = (0.5, 0.7, 1.0)
@@ -30,7 +30,7 @@ def measured(plant):
     p = RP.wheel_params(plant)
     out = {}
     for t in TSETS:
-        ref = rw.numeric(p, t, linear=False)
+        ref = rw_ref.numeric(p, t, linear=False)
         sim = RS.build_sim(plant, load_controller_spec(None, tset=t))
         out[t] = (ref, measure_stability(sim, ref.vplus_eq, settle_steps=8))
     return out
@@ -101,7 +101,7 @@ def test_stance_spoke_relabelled_from_contacts(plant):
 
     p = RP.wheel_params(plant)
     sim = RS.build_sim(plant, load_controller_spec(None, tset=0.7))
-    sim.set_post_impact(rw.numeric(p, 0.7, linear=False).vplus_eq, stance=2)
+    sim.set_post_impact(rw_ref.numeric(p, 0.7, linear=False).vplus_eq, stance=2)
     res = sim.run(3)
     assert res.ok
     k = sim.controller.state.stance
@@ -143,14 +143,14 @@ def test_friction_demand_beyond_the_cone_ends_in_slip():
     """T_set = 0.3 s needs |F_t/F_n| ~ 2.3 (> friction 1.5): MuJoCo reports 'slip'."""
     plant = RP.load()
     p = RP.wheel_params(plant)
-    ref = rw.numeric(p, 0.3, linear=False)
-    fn, ratio = rw.contact_demand(p, 0.3, ref.vplus_eq)
+    ref = rw_ref.numeric(p, 0.3, linear=False)
+    fn, ratio = rw_ref.contact_demand(p, 0.3, ref.vplus_eq)
     assert fn > 0 and ratio > RP.PARAMETERS["friction"].read(plant.model)
     res = W.run_scenario(Scenario(walker=W.NAME, steps=2, options={"tset": 0.3}))
     assert res.status == "slip"
     # within the cone (T_set = 0.7 s) the demand is modest
-    ref7 = rw.numeric(p, 0.7, linear=False)
-    assert rw.contact_demand(p, 0.7, ref7.vplus_eq)[1] < 0.5
+    ref7 = rw_ref.numeric(p, 0.7, linear=False)
+    assert rw_ref.contact_demand(p, 0.7, ref7.vplus_eq)[1] < 0.5
 
 
 @pytest.mark.slow
@@ -159,7 +159,7 @@ def test_limit_cycle_error_is_first_order_in_the_timestep(measured):
     ref2, ms2 = measured[0.7]  # bundled h = 2e-4 s
     plant = RP.load({"timestep": 4e-4, "contact_timeconst": 8e-4})
     p = RP.wheel_params(plant)
-    ref4 = rw.numeric(p, 0.7, linear=False)
+    ref4 = rw_ref.numeric(p, 0.7, linear=False)
     spec = load_controller_spec(None, {"period_steps": 3}, 0.7)
     ms4 = measure_stability(RS.build_sim(plant, spec), ref4.vplus_eq, settle_steps=6)
     assert ms4.status == "ok"

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
 
 P = rw.WheelParams()  # the paper's M = 2 kg, l = 1 m, I = 1 kg m^2, 8 spokes
 VALID_GRID = [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
@@ -22,7 +23,7 @@ def test_rbar_and_epsilon_closed_form():
     assert rw.rbar(P) == pytest.approx(expected, rel=1e-15)
     assert rw.epsilon(P) == pytest.approx(expected**2, rel=1e-15)
     # the round-foot / wheel-inertia generalisation reduces to (5) for point feet
-    assert rw.nonlinear_rbar(P) == pytest.approx(expected, rel=1e-14)
+    assert rw_ref.nonlinear_rbar(P) == pytest.approx(expected, rel=1e-14)
 
 
 def test_nonlinear_rbar_conserves_angular_momentum_about_new_contact():
@@ -36,7 +37,7 @@ def test_nonlinear_rbar_conserves_angular_momentum_about_new_contact():
     def momentum(v: np.ndarray, w: float) -> float:
         return p.M * (rel[1] * v[0] - rel[0] * v[1]) + (p.wheel_inertia + p.I) * w
 
-    R = rw.nonlinear_rbar(p)
+    R = rw_ref.nonlinear_rbar(p)
     assert momentum(R * v_post, R) == pytest.approx(momentum(v_pre, 1.0), rel=1e-13)
 
 
@@ -64,7 +65,7 @@ def test_expm_small_matches_scipy():
 @pytest.mark.parametrize("tset", [0.3, 0.5, 0.7, 1.0, 1.2])
 def test_C1_C0_match_independent_quadrature(tset):
     c = rw.stance_coefficients(P, tset)
-    q1, q0 = rw.coefficients_by_quadrature(P, tset)
+    q1, q0 = rw_ref.coefficients_by_quadrature(P, tset)
     assert c.C1 == pytest.approx(q1, rel=1e-9)
     assert c.C0 == pytest.approx(q0, rel=1e-9)
     assert c.C2 == pytest.approx(0.5 * 3.0 * (1 - rw.rbar(P) ** 2), rel=1e-15)
@@ -81,7 +82,7 @@ def test_equilibrium_solves_the_quadratic_and_energy_balance():
 
 @pytest.fixture(scope="module")
 def linear_grid():
-    return {t: rw.numeric(P, t, linear=True, rtol=1e-12) for t in VALID_GRID}
+    return {t: rw_ref.numeric(P, t, linear=True, rtol=1e-12) for t in VALID_GRID}
 
 
 def test_analytic_qbar_matches_linear_finite_difference(linear_grid):
@@ -107,12 +108,12 @@ def test_validity_verdicts():
     bad = rw.analytic(P, 2.0)
     assert not bad.valid and bad.reason
     assert bad.qbar is not None  # the formula still returns a number: the check matters
-    assert not rw.numeric(P, 2.0, linear=True).valid
+    assert not rw_ref.numeric(P, 2.0, linear=True).valid
 
 
 def test_nonlinear_reference_close_to_linear_for_small_angles():
-    nl = rw.numeric(P, 0.7, linear=False)
-    lin = rw.numeric(P, 0.7, linear=True)
+    nl = rw_ref.numeric(P, 0.7, linear=False)
+    lin = rw_ref.numeric(P, 0.7, linear=True)
     assert nl.valid
     assert nl.vminus_eq == pytest.approx(lin.vminus_eq, rel=0.02)
     assert nl.qbar_fd == pytest.approx(lin.qbar_fd, abs=0.02)
@@ -122,15 +123,15 @@ def test_nonlinear_reference_close_to_linear_for_small_angles():
 
 def test_passive_closed_form_matches_numeric_reference():
     p = rw.WheelParams(foot_radius=0.005, wheel_inertia=1e-3, slope=0.05)
-    num = rw.numeric(p, 1.0, linear=False, passive=True)
+    num = rw_ref.numeric(p, 1.0, linear=False, passive=True)
     assert num.valid
-    assert num.vminus_eq == pytest.approx(rw.passive_fixed_point(p), rel=1e-8)
+    assert num.vminus_eq == pytest.approx(rw_ref.passive_fixed_point(p), rel=1e-8)
     # point feet: the textbook formula
     q = rw.WheelParams(slope=0.05, wheel_inertia=1e-3)
     Ip = q.M + q.I + q.wheel_inertia
-    R = rw.nonlinear_rbar(q)
+    R = rw_ref.nonlinear_rbar(q)
     v = math.sqrt(4 * q.M * q.g * math.sin(q.alpha / 2) * math.sin(0.05) / (Ip * (1 - R * R)))
-    assert rw.passive_fixed_point(q) == pytest.approx(v, rel=1e-14)
+    assert rw_ref.passive_fixed_point(q) == pytest.approx(v, rel=1e-14)
 
 
 @settings(max_examples=25, deadline=None)

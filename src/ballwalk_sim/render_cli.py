@@ -11,8 +11,6 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.render import (
     VIDEO_SUFFIXES,
     RenderOptions,
-    add_render_options,
-    options_from_args,
     render_result_video,
     write_scenario_video,
 )
@@ -49,6 +47,52 @@ def render_run(
     status = str(result_json.get("status", ""))
     walker = walkers.get(scenario.walker)
     return write_scenario_video(walker, scenario, trace, status, out, options, poster)[0]
+
+
+def add_render_options(parser: argparse.ArgumentParser) -> None:
+    """Frame size, fps, playback speed, shadows/reflections and caption flags."""
+    d = RenderOptions()
+    parser.add_argument("--width", type=int, default=d.width, help="pixels")
+    parser.add_argument("--height", type=int, default=d.height, help="pixels")
+    parser.add_argument("--fps", type=float, default=d.fps, help="video frames per second")
+    parser.add_argument(
+        "--speed",
+        type=float,
+        default=d.speed,
+        help="simulated seconds per video second (0.5: slow motion)",
+    )
+    parser.add_argument(
+        "--shadows",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="shadows (default: only on a hardware GPU)",
+    )
+    parser.add_argument(
+        "--reflections",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="floor reflections (default: only on a hardware GPU)",
+    )
+    parser.add_argument("--no-caption", action="store_true", help="no time/step/status caption")
+    parser.add_argument(
+        "--max-seconds",
+        type=float,
+        default=None,
+        help="render only the first this-many simulated seconds",
+    )
+
+
+def options_from_args(args: argparse.Namespace) -> RenderOptions:
+    return RenderOptions(
+        width=args.width,
+        height=args.height,
+        fps=args.fps,
+        speed=args.speed,
+        shadows=args.shadows,
+        reflections=args.reflections,
+        caption=not args.no_caption,
+        max_seconds=args.max_seconds,
+    ).validated()
 
 
 def _handle_render(args: argparse.Namespace) -> int:

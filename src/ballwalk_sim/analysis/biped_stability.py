@@ -27,6 +27,7 @@ from ballwalk_sim.sim.semicircular_biped import (
 from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
 from ballwalk_sim.theory import compass_gait as cg
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
 from ballwalk_sim.theory import semicircular_biped_reference as ref
 from ballwalk_sim.theory.compass_gait import PASSIVE_GUESS
 
@@ -63,8 +64,8 @@ def stability_row(
     """One row (keys ROW_KEYS) and the extras behind it (reasons, (34)-(35), periods)."""
 
     p = params_from_model(nominal.model)
-    a = sb.predict(p, tset, "paper")
-    al = sb.predict(p, tset, "linear")
+    a = sb_energy.predict(p, tset, "paper")
+    al = sb_energy.predict(p, tset, "linear")
     lin = ref.reference(p, tset, "linear", v_guess=al.vminus_eq)
     nl = ref.reference(p, tset, "nonlinear", v_guess=a.vminus_eq)
     row = dict.fromkeys(ROW_KEYS)

@@ -16,7 +16,8 @@ from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
 from ballwalk_sim.theory import compass_gait as cg
 from ballwalk_sim.theory import semicircular_biped_reference as ref
 from ballwalk_sim.theory.compass_gait import PASSIVE_GUESS, passive_start
-from ballwalk_sim.theory.semicircular_biped import predict, xi1_impulse
+from ballwalk_sim.theory.semicircular_biped import xi1_impulse
+from ballwalk_sim.theory.semicircular_biped_energy import predict
 from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 
 BIPED_LABELS = ["phi", "theta_stance_dot", "theta_swing_dot"]

@@ -17,7 +17,8 @@ from ballwalk_sim.control.rimless_wheel import ControllerState, load_controller_
 from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.params.rimless_wheel import load, make_plant, wheel_params
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
-from ballwalk_sim.theory.rimless_wheel import analytic, numeric, start_speed
+from ballwalk_sim.theory.rimless_wheel import analytic
+from ballwalk_sim.theory.rimless_wheel_reference import numeric, start_speed
 
 RIMLESS_LABELS = ["y", "theta1_dot", "y_dot"]
 

@@ -19,6 +19,7 @@ from ballwalk_sim.analysis.rimless_wheel_stability import (
 )
 from ballwalk_sim.params.rimless_wheel import PARAMETERS, load, wheel_params
 from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
 from ballwalk_sim.theory.rimless_wheel import WheelParams, deadbeat_tset
 
 WALKER = "rimless-wheel"
@@ -141,7 +142,7 @@ def validation(quick: bool = False) -> Validation:
     out = Validation(rows, p)
     for t in (0.4, 0.7, 1.0):
         c = rw.stance_coefficients(pp, t)
-        q1, q0 = rw.coefficients_by_quadrature(pp, t)
+        q1, q0 = rw_ref.coefficients_by_quadrature(pp, t)
         rows.add(C1, c.C1, q1, tset=t)
         rows.add(C0, c.C0, q0, tset=t)
     grid = [0.5, 0.7, 1.0] if quick else [round(0.35 + 0.05 * i, 10) for i in range(15)]
@@ -159,7 +160,7 @@ def validation(quick: bool = False) -> Validation:
         tdb = deadbeat_tset(p)
 
         def qnl(t: float) -> float:
-            return float(rw.numeric(p, t, linear=False).qbar_fd)
+            return float(rw_ref.numeric(p, t, linear=False).qbar_fd)
 
         rows.add(DEADBEAT_NONLINEAR, tdb, brentq(qnl, tdb - 0.05, tdb + 0.05, xtol=1e-6))
     except (ValueError, TypeError):
@@ -181,7 +182,7 @@ def validation(quick: bool = False) -> Validation:
         rows.add(QBAR_NONLINEAR, r["qbar_nonlinear"], r["qbar_mujoco"], tset=t)
         rows.add(VMINUS_ANALYTIC, r["vminus_eq_analytic"], r["vminus_eq_mujoco"], tset=t)
         rows.add(QBAR_ANALYTIC, r["qbar_analytic"], r["qbar_mujoco"], tset=t)
-        pf = rw.numeric(pp, t, linear=False)
+        pf = rw_ref.numeric(pp, t, linear=False)
         rows.add(VMINUS_POINT_FOOT, pf.vminus_eq, r["vminus_eq_mujoco"], tset=t)
         rows.add(QBAR_POINT_FOOT, pf.qbar_fd, r["qbar_mujoco"], tset=t)
     out.passive = pas = passive_check(16)
@@ -192,7 +193,7 @@ def validation(quick: bool = False) -> Validation:
     # limits outside the paper's model: friction demand and lift-off (nonlinear reference)
     out.friction = PARAMETERS["friction"].read(nominal.model)
     for t in (0.3, 0.35, 0.4, 0.5, 0.7, 1.0):
-        ref = rw.numeric(p, t, linear=False)
+        ref = rw_ref.numeric(p, t, linear=False)
         if ref.valid:
-            out.contact_demand[t] = rw.contact_demand(p, t, ref.vplus_eq)
+            out.contact_demand[t] = rw_ref.contact_demand(p, t, ref.vplus_eq)
     return out

@@ -19,6 +19,7 @@ from ballwalk_sim.sim.result import OK
 from ballwalk_sim.sim.rimless_wheel import WheelSim
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.theory import rimless_wheel as rw
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
 
 ROW_KEYS = (
     "tset",
@@ -56,8 +57,8 @@ def stability_row(
     p = wheel_params(nominal)
     pp = p.point_foot()
     a = rw.analytic(pp, tset)
-    lin = rw.numeric(pp, tset, linear=True, v_guess=a.vminus_eq)
-    nl = rw.numeric(p, tset, linear=False, v_guess=a.vminus_eq)
+    lin = rw_ref.numeric(pp, tset, linear=True, v_guess=a.vminus_eq)
+    nl = rw_ref.numeric(p, tset, linear=False, v_guess=a.vminus_eq)
     row = dict.fromkeys(ROW_KEYS)
     row.update(tset=tset, valid=a.valid, rbar=a.rbar)
     if a.valid:
@@ -118,12 +119,12 @@ def passive_check(steps: int = 12, slope: float = PASSIVE_SLOPE) -> dict:
     # the slope is part of the experiment (not a model error): the nominal model has it too
     plant = load({"slope": slope}, passive=True)
     p = wheel_params(plant)
-    closed = rw.passive_fixed_point(p)
+    closed = rw_ref.passive_fixed_point(p)
     # point feet, keeping the wheel inertia and slope (the paper's geometry, hub inertia in
     # the impact factor)
-    closed_point = rw.passive_fixed_point(replace(p, foot_radius=0.0))
+    closed_point = rw_ref.passive_fixed_point(replace(p, foot_radius=0.0))
     sim = build_sim(plant, load_controller_spec(None), passive=True)
-    sim.set_post_impact(rw.nonlinear_rbar(p) * closed * 1.02)
+    sim.set_post_impact(rw_ref.nonlinear_rbar(p) * closed * 1.02)
     res = sim.run(steps)
     return {
         "status": res.status,
@@ -133,7 +134,7 @@ def passive_check(steps: int = 12, slope: float = PASSIVE_SLOPE) -> dict:
         "mujoco": res.summary.get("vminus_limit"),
         "steps": res.steps,
         "rbar_mujoco": res.summary.get("ratio_mean"),
-        "rbar_closed": rw.nonlinear_rbar(p),
+        "rbar_closed": rw_ref.nonlinear_rbar(p),
     }
 
 

@@ -31,14 +31,15 @@ DEFAULT_SPEC = "rimless_wheel_output_following"
 
 @dataclass
 class OutputFollowingSpec:
-    """controllers/rimless_wheel_output_following.toml (see the comments there)."""
+    """controllers/rimless_wheel_output_following.toml (see the comments there; the values,
+    defaults included, live only there)."""
 
-    law: str = "output_following"
-    tset: float = 0.7
-    kp: float = 2500.0
-    kd: float = 100.0
-    period_steps: int = 5
-    transient: float = 0.002
+    law: str
+    tset: float
+    kp: float
+    kd: float
+    period_steps: int
+    transient: float
 
     def check(self) -> None:
         if self.law != "output_following":

@@ -29,17 +29,17 @@ DEFAULT_SPEC = "semicircular_biped_output_following"
 
 @dataclass(frozen=True)
 class OutputFollowingSpec:
-    """controllers/semicircular_biped_output_following.toml.
+    """controllers/semicircular_biped_output_following.toml (the values live only there).
 
     tset: s, duration of the quintic (41); kp: 1/s^2, kd: 1/s (tracking-error correction on
     the hip angle's acceleration); probe: N m, second probe torque; passive: u = 0 instead.
     """
 
-    tset: float = 0.7
-    kp: float = 2500.0
-    kd: float = 100.0
-    probe: float = 1.0
-    passive: bool = False
+    tset: float
+    kp: float
+    kd: float
+    probe: float
+    passive: bool
 
     def __post_init__(self) -> None:
         if not self.tset > 0:

@@ -34,7 +34,8 @@ def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
 
 
 def build(cls: type[T], data: dict[str, Any], where: str) -> T:
-    """Construct dataclass ``cls`` from ``data``; unknown keys and wrong types are errors.
+    """Construct dataclass ``cls`` from ``data``; unknown keys, missing keys (fields without a
+    default: their value lives only in the TOML) and wrong types are errors.
 
     Nested dataclass fields are built from TOML tables; tuples from arrays.
     """
@@ -47,6 +48,14 @@ def build(cls: type[T], data: dict[str, Any], where: str) -> T:
             f"{where}: unknown key(s) {', '.join(sorted(unknown))} "
             f"(known: {', '.join(sorted(fields))})"
         )
+    required = [
+        name
+        for name, f in fields.items()
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    missing = [name for name in required if name not in data]
+    if missing:
+        raise BallwalkError(f"{where}: missing key(s) {', '.join(missing)}")
     hints = get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     for name, value in data.items():

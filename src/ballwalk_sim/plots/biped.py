@@ -68,7 +68,7 @@ def plot_fig8(rows: list[dict], extras: list[dict], path: Path) -> Path:
 def plot_fig7(p, tset: float, path: Path, steps: int = 4) -> Path:
     """Total mechanical energy of the nonlinear model and E(x) (8) of the linearized model over
     a few steps from each model's own fixed point (level ground, T_set = tset)."""
-    from ballwalk_sim.theory import semicircular_biped as sb
+    from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
     from ballwalk_sim.theory import semicircular_biped_reference as ref
 
     fig, ax = new_figure()
@@ -77,7 +77,7 @@ def plot_fig7(p, tset: float, path: Path, steps: int = 4) -> Path:
         ("nonlinear", "nonlinear model (36)", dict(color="C1")),
         ("linear", "linearized model, E(x) (8)", dict(color="C0", ls="--")),
     ):
-        guess = sb.predict(p, tset, "paper" if model == "nonlinear" else "linear").vminus_eq
+        guess = sb_energy.predict(p, tset, "paper" if model == "nonlinear" else "linear").vminus_eq
         r = ref.reference(p, tset, model, v_guess=guess)
         if not r.valid:
             continue

@@ -486,7 +486,7 @@ OK_STATUS = "ok"
 @functools.lru_cache(maxsize=64)
 def _start_speed_cached(p: Any, tset: float, passive: bool) -> float:
     """The walker's start speed (a nonlinear-reference fixed point: worth caching)."""
-    from ballwalk_sim.theory.rimless_wheel import start_speed
+    from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
     return float(start_speed(p, tset, passive))
 

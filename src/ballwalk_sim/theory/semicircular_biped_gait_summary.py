@@ -10,6 +10,7 @@ import math
 from scipy.optimize import brentq
 
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
 from ballwalk_sim.theory import semicircular_biped_reference as ref
 
 
@@ -27,8 +28,8 @@ def gait_summary(p: sb.BipedParams, mu: float, numeric: bool = True, tol: float 
     for variant in ("paper", "linear"):
         key = "analytic" if variant == "paper" else "analytic_linear_inertia"
         out[key] = {
-            "gait_range": sb.gait_range(p, variant, lo=0.1, hi=2.0, n=39, xtol=tol * 1e-2),
-            "deadbeat_tset": sb.deadbeat_tset(p, variant, lo=0.1, hi=2.0, n=39),
+            "gait_range": sb_energy.gait_range(p, variant, lo=0.1, hi=2.0, n=39, xtol=tol * 1e-2),
+            "deadbeat_tset": sb_energy.deadbeat_tset(p, variant, lo=0.1, hi=2.0, n=39),
         }
     if not numeric:
         return out

@@ -27,6 +27,7 @@ from ballwalk_sim.numerics import (
     qbar_mean_first,
 )
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
 
 RTOL = 1e-11
 ATOL = 1e-12
@@ -175,7 +176,7 @@ def reference(
         return smap(xi1 * vminus)
 
     if v_guess is None:
-        guess = sb.predict(p, tset, "linear" if model == "linear" else "paper").vminus_eq
+        guess = sb_energy.predict(p, tset, "linear" if model == "linear" else "paper").vminus_eq
         v_guess = guess if guess else 1.0
     try:
         try:
@@ -295,7 +296,7 @@ def start_vminus(p: sb.BipedParams, tset: float) -> float:
     """Pre-impact speed to start a rollout from (rad/s): the nonlinear reference's own fixed
     point. Raises NoGaitError (one line, with the reason) when the analytic model or the
     nonlinear reference has no gait at this T_set."""
-    a = sb.predict(p, tset, "paper")
+    a = sb_energy.predict(p, tset, "paper")
     if not a.valid:
         raise NoGaitError(f"no biped gait at T_set = {tset:g} s: {a.reason}")
     nl = reference(p, tset, "nonlinear", v_guess=a.vminus_eq)

@@ -45,7 +45,8 @@ from ballwalk_sim.sim import rimless_wheel_rollout as sim_rollout
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory import rimless_wheel as rw
-from ballwalk_sim.theory.rimless_wheel import start_speed
+from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
+from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
 NAME = "rimless-wheel"
 TRACK_BODY = "hub"
@@ -227,7 +228,7 @@ def validate(out_dir: Path, quick: bool = False) -> ValidationSection:
         f"Paper's model: M = {pp.M:g} kg, l = {pp.l:g} m, I = {pp.I:g} kg m^2, 8 spokes; "
         f"R-bar (5) = {rw.rbar(pp):.6g}. MuJoCo model: sphere feet r = {p.foot_radius:g} m, "
         f"wheel inertia J = {p.wheel_inertia:g} kg m^2 (nonlinear reference includes both; "
-        f"its R-bar = {rw.nonlinear_rbar(p):.6g}). "
+        f"its R-bar = {rw_ref.nonlinear_rbar(p):.6g}). "
         + (f"Deadbeat T_set (analytic Q-bar = 0): {tdb:.6f} s" if tdb else "")
         + (f"; MuJoCo: {tdb_mj:.4f} s. " if tdb_mj else ". ")
         + "Q-bar of the numeric models and MuJoCo by finite differences of the stance map at "
