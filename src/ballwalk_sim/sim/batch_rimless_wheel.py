@@ -10,7 +10,6 @@ scenario's step log and summary are bit-identical to ``run_scenario``'s
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import time
@@ -21,9 +20,10 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ballwalk_sim.sim.result import ERROR, RolloutResult
+from ballwalk_sim.sim.result import ERROR, OK, RolloutResult
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
 # --- rimless wheel with torso: the lockstep version of sim/rimless_wheel.WheelSim.run ----------
 
@@ -161,7 +161,7 @@ class RimlessWheelVector:
         self.rear_clear = np.zeros(n, dtype=bool)
         self.count = np.zeros(n, dtype=int)
         self.records: list[list[dict]] = [[] for _ in range(n)]
-        self.status = [OK_STATUS] * n
+        self.status = [OK] * n
         self.message = [""] * n
         self._data = mujoco.MjData(m)
 
@@ -174,7 +174,7 @@ class RimlessWheelVector:
             self.rw.wheel_params(self.nominal_plants[i]),
             slope=self.rw.wheel_params(self.plants[i]).slope,
         )
-        v = _start_speed_cached(p_start, sp.tset, self.passive)
+        v = float(start_speed(p_start, sp.tset, self.passive))
         return v + float(s.init_perturbation.get("dv_plus", 0.0))
 
     # --- the VectorWalker protocol ---------------------------------------------------------
@@ -478,17 +478,6 @@ class RimlessWheelVector:
                 RolloutResult("rimless-wheel", self.status[i], self.message[i], steps, summary)
             )
         return out
-
-
-OK_STATUS = "ok"
-
-
-@functools.lru_cache(maxsize=64)
-def _start_speed_cached(p: Any, tset: float, passive: bool) -> float:
-    """The walker's start speed (a nonlinear-reference fixed point: worth caching)."""
-    from ballwalk_sim.theory.rimless_wheel_reference import start_speed
-
-    return float(start_speed(p, tset, passive))
 
 
 def vector_walker(scenarios: Sequence[Scenario]) -> RimlessWheelVector:

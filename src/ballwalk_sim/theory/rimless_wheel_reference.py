@@ -10,6 +10,7 @@ Walking with Constraint on Impact Posture", sections II-IV.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -304,9 +305,11 @@ def contact_demand(p: WheelParams, tset: float, vplus: float, n: int = 400) -> t
 # --- the gait a rollout starts on ------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=64)
 def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
     """Post-impact speed to start from (rad/s): the nonlinear reference's own fixed point of
     the given (nominal) geometry; passive: the closed-form passive fixed point times R-bar.
+    Cached per process (a sweep's cases share a few T_set values; ~0.3 s each).
 
     Raises NoGaitError (one line, with the reason) when there is no gait.
     """

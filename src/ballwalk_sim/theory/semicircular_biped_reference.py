@@ -12,6 +12,7 @@ paper's estimator (34)-(35) and as the finite-difference derivative at the model
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -292,10 +293,12 @@ def contact_demand(
     return ContactDemand(fmin, ratio)
 
 
+@functools.lru_cache(maxsize=64)
 def start_vminus(p: sb.BipedParams, tset: float) -> float:
     """Pre-impact speed to start a rollout from (rad/s): the nonlinear reference's own fixed
-    point. Raises NoGaitError (one line, with the reason) when the analytic model or the
-    nonlinear reference has no gait at this T_set."""
+    point (cached per process: a sweep's cases share a few T_set values; ~0.3 s each).
+    Raises NoGaitError (one line, with the reason) when the analytic model or the nonlinear
+    reference has no gait at this T_set."""
     a = sb_energy.predict(p, tset, "paper")
     if not a.valid:
         raise NoGaitError(f"no biped gait at T_set = {tset:g} s: {a.reason}")
