@@ -47,28 +47,30 @@ def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
     """The base scenario's plant and MjData at the walker's start state (None: no MuJoCo)."""
     if base.walker == "rimless-wheel":
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
-        from ballwalk_sim.walkers import rimless_wheel as rw
+        from ballwalk_sim.params import rimless_wheel as rw
+        from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
+        from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
         passive = bool(base.options.get("passive", False))
         spec = load_controller_spec(
             base.controller, base.controller_overrides, base.options.get("tset")
         )
         plant = rw.make_plant(base)
-        sim = rw.build_sim(plant, spec, passive)
-        sim.set_post_impact(rw.start_speed(rw.wheel_params(plant), spec.tset, passive))
+        sim = build_sim(plant, spec, passive=passive)
+        sim.set_post_impact(start_speed(rw.wheel_params(plant), spec.tset, passive))
         return sim.model, sim.data
     if base.walker == "biped":
-        from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
-
         from ballwalk_sim.control.semicircular_biped import load_controller_spec
+        from ballwalk_sim.params.semicircular_biped import make_plant, params_from_model
+        from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
         from ballwalk_sim.theory.semicircular_biped import xi1_impulse
-        from ballwalk_sim.walkers import semicircular_biped as W
+        from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 
         spec = load_controller_spec(base.controller, {"tset": base.options.get("tset", 0.7)})
-        plant = W.make_plant(base)
+        plant = make_plant(base)
         p = params_from_model(plant.model)
-        sim = W.build_sim(plant, spec, p.alpha)
-        sim.start(xi1_impulse(p) * W.start_vminus(p, spec.tset))
+        sim = build_sim(plant, spec)
+        sim.start(xi1_impulse(p) * start_vminus(p, spec.tset))
         return sim.m, sim.d
     if base.walker == "ball-walker":
         if base.options.get("linear"):

@@ -54,6 +54,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.sweep_records",
             "ballwalk_sim.sweep_summary",
             "ballwalk_sim.floquet_cli",
+            "ballwalk_sim.envs",  # dm_control environments of the registered walkers
+            "ballwalk_sim.policies",  # the testbed controllers as dm_env policies
             "ballwalk_sim.render_cli",
             "ballwalk_sim.cli",
         ),

@@ -20,10 +20,10 @@ import numpy as np
 
 from ballwalk_sim.control import rimless_wheel as rimless_control
 from ballwalk_sim.control import semicircular_biped as biped_control
+from ballwalk_sim.params import rimless_wheel as rimless_params
+from ballwalk_sim.params import semicircular_biped as biped_params
+from ballwalk_sim.params.semicircular_biped import params_from_model
 from ballwalk_sim.sim.semicircular_biped import FEET, FOOT_CONTYPE
-from ballwalk_sim.walkers import rimless_wheel as rimless_walker
-from ballwalk_sim.walkers import semicircular_biped as biped_walker
-from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
 
 
 class _MirrorPolicy:
@@ -50,9 +50,9 @@ class RimlessOutputFollowing(_MirrorPolicy):
     with torso: ``control.rimless_wheel.OutputFollowingController`` on the mirror."""
 
     def __init__(self, tset: float | None = None, controller: str | None = None) -> None:
-        super().__init__(rimless_walker.load().model)
+        super().__init__(rimless_params.load().model)
         spec = rimless_control.load_controller_spec(controller, None, tset)
-        n = rimless_walker.wheel_params(self.model).n_spokes
+        n = rimless_params.wheel_params(self.model).n_spokes
         self.controller = rimless_control.OutputFollowingController(spec, self.model, n)
 
     def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
@@ -73,7 +73,7 @@ class BipedOutputFollowing(_MirrorPolicy):
     follow the observed stance and ``swing_contact`` (the plant's swing-foot rule)."""
 
     def __init__(self, tset: float | None = None, controller: str | None = None) -> None:
-        super().__init__(biped_walker.load().model)
+        super().__init__(biped_params.load().model)
         overrides = {} if tset is None else {"tset": float(tset)}
         spec = biped_control.load_controller_spec(controller, overrides)
         alpha = params_from_model(self.model).alpha

@@ -23,12 +23,13 @@ import numpy as np
 
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing, load_controller_spec
 from ballwalk_sim.envs.common import TaskConfig, WalkerPhysics, physics_from_plant, scalar
+from ballwalk_sim.params.semicircular_biped import load, params_from_model
 from ballwalk_sim.sim.events import active_contacts, contact_motion
 from ballwalk_sim.sim.scenario import Push, Scenario
 from ballwalk_sim.sim.semicircular_biped import FIT_WINDOW, SLIP_CHECK_EVERY, BipedSim
 from ballwalk_sim.theory.semicircular_biped import xi1_impulse
+from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 from ballwalk_sim.walkers import semicircular_biped as walker
-from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
 
 NAME = walker.NAME
 PUSH = Push(2, 0.3)  # the golden rollout's push (N s on the hip)
@@ -163,9 +164,9 @@ class Kit:
         if scenario.options.get("tset") is not None:
             overrides["tset"] = float(scenario.options["tset"])
         spec = load_controller_spec(scenario.controller, overrides)
-        p_nom = params_from_model(walker.load(None, scenario.options.get("model")).model)
+        p_nom = params_from_model(load(None, scenario.options.get("model")).model)
         p_true = params_from_model(physics.mj_model)
-        v0 = walker.start_vminus(p_nom, spec.tset)
+        v0 = start_vminus(p_nom, spec.tset)
         clock = BipedOutputFollowing(spec, p_nom.alpha)
         sim = BipedSim(physics.mj_model, p_true, clock, push=config.push)
         bind_data(sim, physics.mj_data)

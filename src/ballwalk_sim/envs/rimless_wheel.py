@@ -24,10 +24,12 @@ import numpy as np
 
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.envs.common import TaskConfig, WalkerPhysics, physics_from_plant, scalar
+from ballwalk_sim.params import rimless_wheel as rwp
 from ballwalk_sim.sim.events import active_contacts, contact_info, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP
 from ballwalk_sim.sim.rimless_wheel import SimConfig, WheelSim
 from ballwalk_sim.sim.scenario import Push, Scenario
+from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 from ballwalk_sim.walkers import rimless_wheel as walker
 
 NAME = walker.NAME
@@ -49,7 +51,7 @@ class RimlessPhysics(WalkerPhysics):
 
     def theta1(self) -> float:
         """Stance spoke angle from the floor normal (positive: hub ahead of its foot)."""
-        alpha = 2 * math.pi / walker.N_SPOKES
+        alpha = 2 * math.pi / rwp.N_SPOKES
         th = self.phi() + self.stance() * alpha
         return th - 2 * math.pi * round(th / (2 * math.pi))
 
@@ -81,7 +83,7 @@ class RimlessMonitor:
         m, d = physics.mj_model, physics.mj_data
         self.m, self.d = m, d
         self.cfg = SimConfig()
-        params = walker.wheel_params(m)
+        params = rwp.wheel_params(m)
         self.n = params.n_spokes
         self.alpha = 2 * math.pi / self.n
         self.r = params.foot_radius
@@ -229,16 +231,17 @@ class Kit:
         spec = load_controller_spec(
             scenario.controller, scenario.controller_overrides, scenario.options.get("tset")
         )
-        nominal = walker.load(None, scenario.options.get("model"))
+        nominal = rwp.load(None, scenario.options.get("model"))
         p_start = replace(
-            walker.wheel_params(nominal), slope=walker.wheel_params(physics.mj_model).slope
+            rwp.wheel_params(nominal),
+            slope=rwp.wheel_params(physics.mj_model).slope,
         )
-        vplus = walker.start_speed(p_start, spec.tset)
+        vplus = start_speed(p_start, spec.tset)
         self.vplus_start = vplus
         self.tset = spec.tset
         set_post_impact(physics, vplus)
         physics.monitor = RimlessMonitor(physics, config.steps, config.push)
-        self._target = vplus * walker.wheel_params(physics.mj_model).l
+        self._target = vplus * rwp.wheel_params(physics.mj_model).l
 
     def observation(self, physics: RimlessPhysics) -> dict[str, np.ndarray]:
         """Paper coordinates and rates, output y, stance foot, step index and phase, qpos/qvel
@@ -269,14 +272,14 @@ class Kit:
         return getattr(self, "_target", 1.0)
 
     def height_ratio(self, physics: RimlessPhysics) -> float:
-        return physics.hub_height() / walker.wheel_params(physics.mj_model).l
+        return physics.hub_height() / rwp.wheel_params(physics.mj_model).l
 
 
 def set_post_impact(physics: RimlessPhysics, vplus: float) -> None:
     """Just after an impact: theta1 = -alpha/2, theta2 = 0, rolling at ``vplus`` (rad/s) on
     spoke 0 (``WheelSim.set_post_impact`` run on this physics' data)."""
     m = physics.mj_model
-    p = walker.wheel_params(m)
+    p = rwp.wheel_params(m)
     sim = WheelSim(m, _NoController(), p.n_spokes, p.l, p.foot_radius)
     sim.data = physics.mj_data
     sim.set_post_impact(vplus)
