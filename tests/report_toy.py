@@ -145,12 +145,22 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
     exact, small = predicted_period(plant.model, THETA0)
     result = run_scenario(scenario, record_trace=True)
     measured = result.summary["period"]
+
+    def row(quantity, predicted, measured, tolerance, unit, source) -> ComparisonRow:
+        return ComparisonRow(
+            walker=NAME,
+            quantity=quantity,
+            predicted=predicted,
+            measured=measured,
+            tolerance=tolerance,
+            unit=unit,
+            source=source,
+        )
+
     rows = [
-        ComparisonRow(NAME, "period", exact, measured, 1e-4, unit="s", source="elliptic K"),
-        ComparisonRow(
-            NAME, "period (small angle)", small, measured, 1e-3, unit="s", source="linearized"
-        ),
-        ComparisonRow(NAME, "length", None, plant.param("length"), None, unit="m", source="model"),
+        row("period", exact, measured, 1e-4, "s", "elliptic K"),
+        row("period (small angle)", small, measured, 1e-3, "s", "linearized"),
+        row("length", None, plant.param("length"), None, "m", "model"),
     ]
     fig, ax = new_figure()
     trace = result.trace

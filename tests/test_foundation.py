@@ -197,11 +197,28 @@ def test_json_is_strict_and_atomic(tmp_path):
 
 
 def test_comparison_row_verdicts():
-    assert ComparisonRow("w", "q", 1.0, 1.001, 0.002).passed is True
-    assert ComparisonRow("w", "q", 1.0, 1.01, 0.002).passed is False
-    assert ComparisonRow("w", "q", 0.1, 0.1025, 0.003, "abs").passed is True
-    assert ComparisonRow("w", "q", 1.0, None, 0.1).passed is False
-    assert ComparisonRow("w", "q", 1.0, 2.0, None).passed is None
+    def row(predicted, measured, tolerance, tolerance_kind="rel"):
+        return ComparisonRow(
+            walker="w",
+            quantity="q",
+            predicted=predicted,
+            measured=measured,
+            tolerance=tolerance,
+            tolerance_kind=tolerance_kind,
+        )
+
+    assert row(1.0, 1.001, 0.002).passed is True
+    assert row(1.0, 1.01, 0.002).passed is False
+    assert row(0.1, 0.1025, 0.003, "abs").passed is True
+    assert row(1.0, None, 0.1).passed is False
+    assert row(1.0, 2.0, None).passed is None
+    assert row(1.0, 2.0, None).kind == "reported" and row(1.0, 1.0, 0.1).kind == (
+        "mujoco-vs-prediction"
+    )
+    with pytest.raises(TypeError):
+        ComparisonRow("w", "q", 1.0, 1.0, 0.1)  # keyword-only
+    with pytest.raises(ValueError, match="unknown comparison kind"):
+        ComparisonRow(walker="w", quantity="q", predicted=1, measured=1, tolerance=1, kind="x")
 
 
 def test_cli_errors_are_one_line():

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ballwalk_sim.analysis.stability_table import tset_grid
+from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
@@ -18,7 +21,6 @@ from ballwalk_sim.sim.scenario import Scenario, parse_push
 
 def parse_range(text: str) -> list[float]:
     """``START:STOP:N`` -> N evenly spaced values (inclusive); a single number -> [number]."""
-    from ballwalk_sim.errors import BallwalkError
 
     parts = text.split(":")
     try:
@@ -162,7 +164,6 @@ def add_tset_rollout_parser(
 
 def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
     """The Scenario of `rollout rimless-wheel|biped`, with --tset and --steps checked."""
-    from ballwalk_sim.errors import BallwalkError
 
     if args.tset is not None and not args.tset > 0:
         raise BallwalkError(f"--tset must be positive, got {args.tset}")
@@ -171,16 +172,26 @@ def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
     return scenario_from_args(walker, args, tset=args.tset, passive=True if args.passive else None)
 
 
-def stability_rows(args: argparse.Namespace, stability_table, what: str) -> tuple[list, list]:
-    """Parse --tset and --param, run ``stability_table`` and refuse a range without any gait."""
-    from ballwalk_sim.errors import BallwalkError, NoGaitError
+def stability_rows(
+    args: argparse.Namespace, load: Callable, stability_row: Callable, what: str
+) -> tuple[list, list]:
+    """Parse --tset and --param, run the walker's ``stability_row`` over the grid
+    (analysis.stability_table.tset_grid; ``load(overrides, model)`` compiles its plant) and
+    refuse a range without any gait."""
 
     tsets = parse_range(args.tset)
     if any(not t > 0 for t in tsets):
         raise BallwalkError("--tset values must be positive")
     overrides = parse_param_overrides(args.param)
-    rows, extras = stability_table(
-        tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
+    rows, extras = tset_grid(
+        load,
+        stability_row,
+        tsets,
+        args.mujoco,
+        overrides,
+        args.model,
+        args.controller,
+        show_progress=not args.json,
     )
     if not any(r["valid"] for r in rows):
         reasons = "; ".join(f"T_set={r['tset']:g}: {e['reason']}" for r, e in zip(rows, extras))

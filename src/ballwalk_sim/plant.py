@@ -212,21 +212,31 @@ def geom_friction(geoms: tuple[str, ...]) -> tuple[Reader, Writer]:
     return read, write
 
 
-def geom_solref_timeconst(geoms: tuple[str, ...]) -> tuple[Reader, Writer]:
-    """Contact time constant (s) of the named geoms' solref (dampratio kept)."""
+def _geom_solref_entry(geoms: tuple[str, ...], index: int, what: str) -> tuple[Reader, Writer]:
+    """solref[index] of the named geoms (the other entry kept)."""
 
     def read(m: mujoco.MjModel) -> float:
-        return float(m.geom(geoms[0]).solref[0])
+        return float(m.geom(geoms[0]).solref[index])
 
     def write(s: mujoco.MjSpec, v: float) -> None:
-        _positive(v, "solref time constant")
+        _positive(v, what)
         for name in geoms:
             g = s.geom(name)
             ref = np.array(g.solref, dtype=float)
-            ref[0] = v
+            ref[index] = v
             g.solref = ref
 
     return read, write
+
+
+def geom_solref_timeconst(geoms: tuple[str, ...]) -> tuple[Reader, Writer]:
+    """Contact time constant (s) of the named geoms' solref (dampratio kept)."""
+    return _geom_solref_entry(geoms, 0, "solref time constant")
+
+
+def geom_solref_dampratio(geoms: tuple[str, ...]) -> tuple[Reader, Writer]:
+    """Contact damping ratio (-) of the named geoms' solref (time constant kept)."""
+    return _geom_solref_entry(geoms, 1, "contact_dampratio")
 
 
 def parameter(name: str, unit: str, doc: str, rw: tuple[Reader, Writer]) -> Parameter:

@@ -243,7 +243,7 @@ def _ensure_video(outcome: WalkerOutcome, module, out_dir: Path, quick: bool) ->
 
 def _posters_from_videos(outcome: WalkerOutcome) -> None:
     """A still (middle frame) beside each mp4 the walker rendered itself, for the report."""
-    import mediapy
+    import mediapy  # heavy (ffmpeg bindings): loaded only when a video needs a poster
 
     for video in outcome.section.videos:
         video = Path(video)

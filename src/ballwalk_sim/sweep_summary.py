@@ -18,9 +18,13 @@ from typing import Any
 
 import numpy as np
 
+from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.params import rimless_wheel as rw
+from ballwalk_sim.plots import new_figure, plt, save_figure
 from ballwalk_sim.sim.result import OK
+from ballwalk_sim.theory.rimless_wheel import analytic
 
 Record = dict[str, Any]
 
@@ -103,7 +107,6 @@ def predicted_qbar(scenario: dict[str, Any]) -> float | None:
     analytic (33) for the nominal model at the scenario's T_set), else None."""
     if scenario.get("walker") != "rimless-wheel" or scenario.get("options", {}).get("passive"):
         return None
-    from ballwalk_sim.control.rimless_wheel import load_controller_spec
 
     options = scenario.get("options", {})
     try:
@@ -121,9 +124,6 @@ _QBAR_CACHE: dict[tuple[Any, float], float | None] = {}
 def _rimless_qbar(model: str | None, tset: float) -> float | None:
     key = (model, float(tset))
     if key not in _QBAR_CACHE:
-        from ballwalk_sim.params import rimless_wheel as rw
-        from ballwalk_sim.theory.rimless_wheel import analytic
-
         p = rw.wheel_params(rw.load(None, model)).point_foot()
         a = analytic(p, float(tset))
         _QBAR_CACHE[key] = a.qbar if a.valid else None
@@ -210,7 +210,7 @@ def write_summary(out_dir: Path, plots: bool = True) -> list[Path]:
 
 def _write_parquet(path: Path, rows: list[dict[str, Any]], columns: list[str]) -> Path | None:
     try:
-        import pyarrow as pa
+        import pyarrow as pa  # heavy; without it the parquet summary is skipped (None)
         import pyarrow.parquet as pq
     except ImportError:
         return None
@@ -237,7 +237,6 @@ def _numeric_axis(values: list[Any]) -> bool:
 def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, Any]]) -> list[Path]:
     """Success rate and steps survived vs each axis; 2-D success map; Q-bar measured vs
     predicted. Each PNG has its data as JSON beside it."""
-    from ballwalk_sim.plots import new_figure, save_figure
 
     plots_dir = Path(out_dir) / "plots"
     files = []
@@ -322,8 +321,6 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
 
 
 def _two_panels():
-    import matplotlib.pyplot as plt
-
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=110, sharex=True)
     for a in (ax1, ax2):
         a.grid(True, alpha=0.3)

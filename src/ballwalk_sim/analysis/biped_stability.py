@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ballwalk_sim.analysis.stability_table import tset_grid
 from ballwalk_sim.control.semicircular_biped import load_controller_spec
 from ballwalk_sim.numerics import qbar_mean_first
 from ballwalk_sim.params.semicircular_biped import load, params_from_model
@@ -105,21 +104,6 @@ def stability_row(
         if ms.status == "ok":
             row.update(vminus_eq_mujoco=ms.vminus_eq, qbar_mujoco=ms.qbar_fd, rbar_mujoco=ms.rbar)
     return row, extra
-
-
-def stability_table(
-    tsets: list[float],
-    with_mujoco: bool = False,
-    overrides: dict[str, float] | None = None,
-    model: str | None = None,
-    controller: str | None = None,
-    show_progress: bool = True,
-):
-    """Rows and extras over a T_set grid (plant overrides only reach the MuJoCo plant)."""
-
-    return tset_grid(
-        load, stability_row, tsets, with_mujoco, overrides, model, controller, show_progress
-    )
 
 
 def passive_check(

@@ -16,7 +16,7 @@ REPORTED = "reported"
 KINDS = (MUJOCO_VS_PREDICTION, THEORY_VS_THEORY, REPORTED)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ComparisonRow:
     """A prediction set against a measurement.
 

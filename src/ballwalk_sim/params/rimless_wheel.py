@@ -84,21 +84,6 @@ def _place_feet(s: mujoco.MjSpec, l: float, r: float) -> None:
         k += 1
 
 
-def _solref_dampratio(geoms: tuple[str, ...]) -> tuple[P.Reader, P.Writer]:
-    def read(m: mujoco.MjModel) -> float:
-        return float(m.geom(geoms[0]).solref[1])
-
-    def write(s: mujoco.MjSpec, v: float) -> None:
-        P._positive(v, "contact_dampratio")
-        for name in geoms:
-            g = s.geom(name)
-            ref = np.array(g.solref, dtype=float)
-            ref[1] = v
-            g.solref = ref
-
-    return read, write
-
-
 PARAMETERS: dict[str, Parameter] = {
     p.name: p
     for p in (
@@ -128,7 +113,7 @@ PARAMETERS: dict[str, Parameter] = {
             "contact_dampratio",
             "-",
             "contact solref damping ratio",
-            _solref_dampratio(CONTACT_GEOMS),
+            P.geom_solref_dampratio(CONTACT_GEOMS),
         ),
     )
 }

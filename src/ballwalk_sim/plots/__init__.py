@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -11,6 +13,8 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from ballwalk_sim.jsonio import write_json_atomic
 
@@ -37,8 +41,6 @@ def save_figure(fig, path: Path, data: dict[str, Any]) -> Path:
 
 def save_csv(path: Path, columns: dict[str, Any]) -> Path:
     """Write equal-length columns (name -> sequence) as CSV; None/NaN become empty cells."""
-    import csv
-    import math
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -73,7 +75,6 @@ def plot_sources(ax, x, series: dict[str, Any], **kwargs: Any) -> None:
     ``series`` maps a label to y values; the label's first word picks the style in
     ``SOURCE_STYLE`` (e.g. 'analytic (33)', 'MuJoCo FD').
     """
-    import numpy as np
 
     xs = np.asarray(x, dtype=float)
     for label, ys in series.items():
@@ -126,7 +127,6 @@ def trace_phase_portrait(
     with ``rezero`` the position is measured from the step's start (Zheng & Yamane re-zero
     theta0 at every step). Returns None when no step has three samples.
     """
-    import numpy as np
 
     adr = int(model.jnt_qposadr[model.joint(joint).id])
     q_all, t_all = np.asarray(trace.qpos)[:, adr], np.asarray(trace.time)
@@ -157,7 +157,6 @@ def trace_phase_portrait(
 
 def error_overview(rows: list[dict[str, Any]], path: Path) -> Path:
     """Horizontal bars of error / tolerance per checked prediction (log x; <= 1 is confirmed)."""
-    import numpy as np
 
     rows = [r for r in rows if r.get("error_over_tolerance") is not None]
     labels = [f"{r['walker']}: {r['quantity']}"[:60] for r in rows]
@@ -188,7 +187,6 @@ def plot_per_step(
 ) -> None:
     """One value per step for each labelled series (e.g. rolling speed per step, linear model
     beside MuJoCo), with an optional horizontal target line (e.g. the planned speed)."""
-    import numpy as np
 
     for label, ys in series.items():
         y = np.array([np.nan if v is None else v for v in ys], dtype=float)
@@ -198,8 +196,6 @@ def plot_per_step(
         ax.plot(np.arange(1, len(y) + 1), y, label=label, lw=1.0, **style)
     if target is not None:
         ax.axhline(target, color="0.3", lw=1.0, ls=":", label=f"{target_label} {target:g}")
-    from matplotlib.ticker import MaxNLocator
-
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("step k")
     if ylabel:

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ballwalk_sim.plots import new_figure, save_figure
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
+from ballwalk_sim.theory import semicircular_biped_reference as ref
 
 
 def _series(rows: list[dict], extras: list[dict], key: str, source: str = "rows"):
@@ -68,8 +70,6 @@ def plot_fig8(rows: list[dict], extras: list[dict], path: Path) -> Path:
 def plot_fig7(p, tset: float, path: Path, steps: int = 4) -> Path:
     """Total mechanical energy of the nonlinear model and E(x) (8) of the linearized model over
     a few steps from each model's own fixed point (level ground, T_set = tset)."""
-    from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
-    from ballwalk_sim.theory import semicircular_biped_reference as ref
 
     fig, ax = new_figure()
     data = {"tset": tset}

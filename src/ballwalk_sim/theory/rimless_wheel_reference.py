@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import quad, solve_ivp
 
 from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.numerics import (
@@ -234,7 +234,6 @@ def coefficients_by_quadrature(p: WheelParams, tset: float) -> tuple[float, floa
     theta1 = -h cosh(w s) + (v+/w) sinh(w s) + (b/w) int_0^s sinh(w (s - tau)) y_d''(tau) dtau,
     and J = int_0^T y_d'(s) theta1(s) ds by ``scipy.integrate.quad``; Delta E = -I w^2 J.
     """
-    from scipy.integrate import quad
 
     w = omega_hat(p)
     h = p.alpha / 2

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import expm
+from scipy.optimize import brentq
 
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.theory.semicircular_biped import (
@@ -357,7 +358,6 @@ def deadbeat_tset(
     p: BipedParams, variant: str = "paper", lo: float = 0.05, hi: float = 3.0, n: int = 300
 ) -> float | None:
     """T_set where the analytic Q-bar crosses zero inside the gait range (brentq)."""
-    from scipy.optimize import brentq
 
     ts, preds = _scan(p, variant, lo, hi, n)
     for k in range(n - 1):

@@ -20,7 +20,7 @@ from pathlib import Path
 from ballwalk_sim.analysis.compare import ValidationSection
 from ballwalk_sim.analysis.rimless_wheel_checks import validation
 from ballwalk_sim.analysis.rimless_wheel_stability import (
-    stability_table,
+    stability_row,
 )
 from ballwalk_sim.cli_common import (
     add_stability_parser,
@@ -134,10 +134,8 @@ def video_scenario(quick: bool) -> Scenario | None:
 
 def _stability_cli(args) -> int:
 
-    rows, extras = stability_rows(args, stability_table, "gait")
+    rows, extras = stability_rows(args, load, stability_row, "gait")
     if args.out is not None:
-        from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
-
         args.out.mkdir(parents=True, exist_ok=True)
         write_json_atomic(args.out / "stability.json", {"rows": rows, "extras": extras})
         plot_fig4(rows, extras, args.out / "fig4_qbar_vs_tset.png")

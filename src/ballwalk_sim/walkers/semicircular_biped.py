@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from ballwalk_sim.analysis.biped_checks import validation
-from ballwalk_sim.analysis.biped_stability import ROW_KEYS, stability_table
+from ballwalk_sim.analysis.biped_stability import ROW_KEYS, stability_row
 from ballwalk_sim.analysis.compare import ValidationSection
 from ballwalk_sim.cli_common import (
     add_stability_parser,
@@ -155,10 +155,8 @@ def video_scenario(quick: bool) -> Scenario | None:
 
 def _stability_cli(args) -> int:
 
-    rows, extras = stability_rows(args, stability_table, "biped gait")
+    rows, extras = stability_rows(args, load, stability_row, "biped gait")
     if args.out is not None:
-        from ballwalk_sim.plots.biped import plot_fig7, plot_fig8
-
         p = params_from_model(load(None, args.model).model)
         args.out.mkdir(parents=True, exist_ok=True)
         write_json_atomic(args.out / "stability.json", {"rows": rows, "extras": extras})
