@@ -30,6 +30,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.progress",
             "ballwalk_sim.formatting",
             "ballwalk_sim.plant",
+            "ballwalk_sim.variants",  # named model variants, applied by plant.load_plant
             # data passed between all layers (scenario, result types) and TOML loading
             "ballwalk_sim.sim.scenario",
             "ballwalk_sim.sim.result",

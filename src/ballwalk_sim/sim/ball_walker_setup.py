@@ -17,10 +17,9 @@ import numpy as np
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import Plant, load_plant
 from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun
-from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions, check_positive
+from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
 from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import get_nonlinear_plan
@@ -40,13 +39,16 @@ class Setup:
 
 
 def plant_for(scenario: Scenario) -> Plant:
-    """The (possibly perturbed) plant the scenario runs on: ``--param`` overrides on the MJCF."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, scenario.params)
+    """The (possibly perturbed) plant the scenario runs on: the MJCF with the scenario's
+    variant applied, then the plant-only ``--param`` overrides."""
+    model = scenario.options.get("model") or MODEL
+    return load_plant(model, PARAMETERS, scenario.params, scenario.variant)
 
 
 def nominal_plant(scenario: Scenario) -> Plant:
-    """The controller's nominal model: the same MJCF without the plant-only overrides."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {})
+    """The controller's nominal model: the same MJCF and variant without the plant-only
+    overrides."""
+    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {}, scenario.variant)
 
 
 def nominal_params(scenario: Scenario) -> BallWalkerParams:
@@ -59,36 +61,14 @@ def controller_spec(scenario: Scenario) -> BallWalkerSpec:
     return load_controller_spec(scenario.controller, scenario.controller_overrides)
 
 
-def plan_for(
-    p_nom: BallWalkerParams,
-    cspec: BallWalkerSpec | None = None,
-    speed: float = 0.2,
-    step_time: float = 0.5,
-    bounded: bool = True,
-    starts: int | None = None,
-    seed: int = 0,
-    workers: int | None = None,
-) -> GaitPlan:
-    """The gait plan (33) of the nominal model, from the shared cache (memory and disk)."""
-    return get_plan(
-        p_nom,
-        cspec or BallWalkerSpec(),
-        check_positive(speed, "speed"),
-        check_positive(step_time, "step time"),
-        bool(bounded),
-        int(starts or DEFAULT_STARTS),
-        int(seed),
-        workers,
-    )
-
-
 def setup_for(scenario: Scenario) -> Setup:
     """Parse the options, build the plant, the nominal model, K, Phi(T) and the plan."""
     o = BallWalkerOptions.from_scenario(scenario)
     plant = plant_for(scenario)
     p_nom = nominal_params(scenario)
     cspec = controller_spec(scenario)
-    plan = plan_for(p_nom, cspec, o.speed, o.step_time, o.bounded, o.starts, 0, o.workers)
+    starts = o.starts or DEFAULT_STARTS
+    plan = get_plan(p_nom, cspec, o.speed, o.step_time, o.bounded, starts, 0, o.workers)
     if o.plan_model == "nonlinear" and plan.best is not None:
         plan = get_nonlinear_plan(p_nom, cspec, plan)
     theory = build_theory(
@@ -108,7 +88,7 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
     control period, noise, Section V on or off): the linear prediction of a MuJoCo run.
     ``x_init``: the first step's initial state instead of the plan's x0."""
     th, o = setup.theory, setup.options
-    return walk_linear(
+    result = walk_linear(
         th.p_plant,
         th.p_nom,
         th.plan,
@@ -122,6 +102,8 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
         bounded=o.bounded,
         x_init=x_init,
     )
+    result.summary["variant"] = o.variant
+    return result
 
 
 def linear_prediction(scenario: Scenario) -> RolloutResult:
@@ -135,7 +117,12 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     opts, theory = setup.options, setup.theory
     if theory.x0 is None:
         msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
-        summary = {"sim": "mujoco", "swing": opts.swing, "plan_model": opts.plan_model}
+        summary = {
+            "sim": "mujoco",
+            "variant": opts.variant,
+            "swing": opts.swing,
+            "plan_model": opts.plan_model,
+        }
         return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
     if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
         raise BallwalkError(
@@ -145,7 +132,8 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     try:
         return BallWalkerRun(setup.plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
-        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], {"sim": "mujoco"})
+        summary = {"sim": "mujoco", "variant": opts.variant}
+        return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], summary)
 
 
 def run_mujoco(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
