@@ -56,7 +56,7 @@ class ToyWalker:
 
     def _rollout(self, args) -> int:
         scenario = scenario_from_args(self.NAME, args)
-        return finish_rollout(args, scenario, self.run_scenario(scenario), "toy rollout")
+        return finish_rollout(args, scenario, self.run_scenario(scenario), "toy rollout", self)
 
 
 @pytest.fixture
