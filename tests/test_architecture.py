@@ -43,7 +43,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("sim", ("ballwalk_sim.sim",)),
     # comparisons, stability tables, Floquet multipliers and the figures drawn from them
     ("analysis", ("ballwalk_sim.analysis", "ballwalk_sim.plots")),
-    ("output", ("ballwalk_sim.cli_common", "ballwalk_sim.render")),
+    ("output", ("ballwalk_sim.cli_common", "ballwalk_sim.render", "ballwalk_sim.scenario_check")),
     ("walkers", ("ballwalk_sim.walkers",)),
     (
         "app",
@@ -64,9 +64,14 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
 ]
 LAYER_NAMES = [name for name, _ in LAYERS]
 
-# Upward imports tolerated for now, each with its reason (none today); each must still occur
-# (a stale entry fails), and no new one may appear.
-KNOWN_UPWARD: set[tuple[str, str]] = set()
+# Upward imports tolerated for now, each with its reason; each must still occur (a stale entry
+# fails), and no new one may appear.
+KNOWN_UPWARD: set[tuple[str, str]] = {
+    # bad-input checks (issue 13) look the walker up in the registry at call time; to go when
+    # the caller (a walker's CLI, the sweep) passes its walker in, as finish_rollout does
+    ("ballwalk_sim.cli_common", "ballwalk_sim.walkers"),
+    ("ballwalk_sim.scenario_check", "ballwalk_sim.walkers"),
+}
 
 
 def layer_of(module: str) -> int:

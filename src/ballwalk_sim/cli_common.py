@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ballwalk_sim.analysis.stability_table import tset_grid
+from ballwalk_sim.control.spec import read_toml
 from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
 from ballwalk_sim.render import Filmable, render_result_video
-from ballwalk_sim.sim.result import RolloutResult
-from ballwalk_sim.sim.rundir import save_run
+from ballwalk_sim.scenario_check import check_model, check_scenario
+from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
+from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable, save_run
 from ballwalk_sim.sim.scenario import Scenario, parse_push
 from ballwalk_sim.variants import PAPER, known_variants, load_variant
 
@@ -26,17 +29,83 @@ def parse_range(text: str) -> list[float]:
     parts = text.split(":")
     try:
         if len(parts) == 1:
-            return [float(parts[0])]
+            value = float(parts[0])
+            if not math.isfinite(value):
+                raise ValueError
+            return [value]
         if len(parts) == 3:
             start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
-            if n < 1:
+            if n < 1 or n > MAX_RANGE or not (math.isfinite(start) and math.isfinite(stop)):
                 raise ValueError
+            if stop < start:
+                raise BallwalkError(
+                    f"range '{text}' descends: give START <= STOP (values are listed ascending)"
+                )
             if n == 1:
                 return [start]
             return [start + (stop - start) * i / (n - 1) for i in range(n)]
     except ValueError:
         pass
-    raise BallwalkError(f"expected START:STOP:N or a number, got '{text}'")
+    raise BallwalkError(
+        f"expected START:STOP:N (finite numbers, 1 <= N <= {MAX_RANGE}) or a number, got '{text}'"
+    )
+
+
+MAX_RANGE = 10_000  # values of one command-line range
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Checks every command's common flags before its handler runs (so nothing is simulated or
+    written on bad input): counts >= 1, seed >= 0, finite noise >= 0, a push within the run,
+    a --model with the walker's bodies, joints and actuators, a readable --controller, and
+    --out / --video / --still places that can be written."""
+    from ballwalk_sim import walkers  # at call time: the walker modules import this module
+
+    for flag in ("steps", "workers", "batch_size", "threads", "starts", "max_cases"):
+        value = getattr(args, flag, None)
+        if value is not None and value < 1:
+            raise BallwalkError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        raise BallwalkError(f"--seed must be >= 0, got {args.seed}")
+    noise = getattr(args, "noise", None)
+    if noise is not None and not (math.isfinite(noise) and noise >= 0):
+        raise BallwalkError(f"--noise must be a finite number >= 0 (N m), got {noise}")
+    push = parse_push(getattr(args, "push", None))
+    steps = getattr(args, "steps", None)
+    if push is not None and steps is not None and not 0 <= push.step < steps:
+        raise BallwalkError(
+            f"--push step must be in [0, {steps - 1}] (the run has --steps {steps}), "
+            f"got {push.step}"
+        )
+    walker = getattr(args, "walker", None)
+    if isinstance(walker, list):  # validate --walker W ...
+        known = walkers.available()
+        unknown = [w for w in walker if w not in known]
+        if unknown:
+            raise BallwalkError(
+                f"unknown walker(s) {', '.join(unknown)} (known: {', '.join(known)})"
+            )
+    model = getattr(args, "model", None)
+    if model is not None and isinstance(walker, str):
+        check_model(walkers.get(walker), str(model))
+    if getattr(args, "controller", None) is not None:
+        read_toml(args.controller)
+    out = getattr(args, "out", None)
+    if out is not None:
+        if args.command == "rollout":
+            check_run_dir_target(Path(out))
+        elif args.command == "render":
+            check_writable(Path(out).parent, "--out", Path(out))
+        else:
+            if Path(out).exists() and not Path(out).is_dir():
+                raise BallwalkError(f"--out {out} is a file, not a folder")
+            check_writable(Path(out), "--out")
+    for flag in ("video", "still"):
+        path = getattr(args, flag, None)
+        if path is not None:
+            if Path(path).is_dir():
+                raise BallwalkError(f"--{flag} {path} is a folder, not a file")
+            check_writable(Path(path).parent, f"--{flag}", Path(path))
 
 
 def add_plant_options(parser: argparse.ArgumentParser) -> None:
@@ -85,6 +154,17 @@ def add_rollout_options(parser: argparse.ArgumentParser, steps: int) -> None:
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("--out", type=Path, default=None, help="save the run folder here")
     parser.add_argument("--video", type=Path, default=None, help="render an mp4/gif of the run")
+    add_policy_option(parser)
+
+
+def add_policy_option(parser: argparse.ArgumentParser) -> None:
+    """`--policy MODULE:CALLABLE`: a user's controller through ballwalk_sim.envs."""
+    parser.add_argument(
+        "--policy",
+        default=None,
+        metavar="MODULE:CALLABLE",
+        help="run this policy(time_step) -> action through the dm_control environment",
+    )
 
 
 def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) -> Scenario:
@@ -92,7 +172,7 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
     options = {k: v for k, v in options.items() if v is not None}
     if getattr(args, "model", None):
         options["model"] = str(args.model)
-    return Scenario(
+    scenario = Scenario(
         walker=walker,
         steps=args.steps,
         seed=args.seed,
@@ -103,6 +183,8 @@ def scenario_from_args(walker: str, args: argparse.Namespace, **options: Any) ->
         options=options,
         variant=getattr(args, "variant", PAPER),
     )
+    check_scenario(scenario)
+    return scenario
 
 
 def print_json(obj: Any) -> None:
@@ -117,7 +199,13 @@ def finish_rollout(
     walker: Filmable,
 ) -> int:
     """Save/render if asked, print JSON or the human summary; exit code 0 (status in output).
-    ``walker`` (its plant and camera body) films the run for ``--video``."""
+
+    A run without a gait (status no_gait: nothing was simulated) is a one-line error instead
+    (exit 2), and nothing is written. ``walker`` (its plant and camera body) films the run for
+    ``--video``."""
+
+    if result.status == NO_GAIT:
+        raise NoGaitError(result.message or f"no gait for this {scenario.walker} scenario")
     if args.out is not None:
         save_run(args.out, scenario, result)
     if args.video is not None:
@@ -175,11 +263,16 @@ def add_tset_rollout_parser(
     ro.set_defaults(handler=handler)
 
 
+# s: a stance phase of the walkers lasts about a second; beyond this no gait exists, and the
+# theory's exponentials of T_set overflow (e.g. 1e300)
+TSET_MAX = 10.0
+
+
 def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
     """The Scenario of `rollout rimless-wheel|biped`, with --tset and --steps checked."""
 
-    if args.tset is not None and not args.tset > 0:
-        raise BallwalkError(f"--tset must be positive, got {args.tset}")
+    if args.tset is not None and not 0 < args.tset <= TSET_MAX:
+        raise BallwalkError(f"--tset must be in (0, {TSET_MAX:g}] s, got {args.tset}")
     if args.steps < 1:
         raise BallwalkError("--steps must be >= 1")
     return scenario_from_args(walker, args, tset=args.tset, passive=True if args.passive else None)
@@ -193,8 +286,8 @@ def stability_rows(
     refuse a range without any gait."""
 
     tsets = parse_range(args.tset)
-    if any(not t > 0 for t in tsets):
-        raise BallwalkError("--tset values must be positive")
+    if any(not 0 < t <= TSET_MAX for t in tsets):
+        raise BallwalkError(f"--tset values must be in (0, {TSET_MAX:g}] s, got {args.tset}")
     overrides = parse_param_overrides(args.param)
     rows, extras = tset_grid(
         load,

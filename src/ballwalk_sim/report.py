@@ -32,6 +32,7 @@ import mujoco
 
 from ballwalk_sim import __version__, glselect, render, walkers
 from ballwalk_sim.analysis.compare import ValidationSection
+from ballwalk_sim.cli_common import add_policy_option
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import dumps, write_json_atomic
 from ballwalk_sim.plots import error_overview
@@ -133,7 +134,6 @@ def validate_all(
     other walkers run their paper model."""
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     registry = walkers.available()
     if only:
         unknown = [w for w in only if w not in registry]
@@ -145,6 +145,7 @@ def validate_all(
     owner = load_variant(variant).walker
     if owner is not None and owner not in names:
         raise BallwalkError(f"variant '{variant}' is a {owner} variant; {owner} is not validated")
+    out_dir.mkdir(parents=True, exist_ok=True)  # after the checks: no empty folder left
     t0 = time.perf_counter()
     render_s0, frames0 = render.STATS.seconds, render.STATS.frames
     outcomes: list[WalkerOutcome] = []
@@ -402,4 +403,5 @@ def register_cli(top: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--embed", action="store_true", help="inline the PNGs into index.html (one-file report)"
     )
+    add_policy_option(p)
     p.set_defaults(handler=_handle)

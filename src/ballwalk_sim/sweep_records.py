@@ -29,18 +29,24 @@ Record = dict[str, Any]
 def record_from_result(
     scenario: Scenario, result: RolloutResult, wall_s: float, engine: str
 ) -> Record:
-    """The JSON-ready result record of one finished case."""
+    """The JSON-ready result record of one finished case. Its wall-clock measurements are
+    under ``timing``, which the driver writes to ``timings.jsonl`` instead of the result file
+    (so a result file depends on the scenario and seed alone)."""
+    rollout = result.to_json()
     return {
         "version": RESULT_VERSION,
         "key": scenario.key(),
         "scenario": scenario.to_dict(),
         "status": result.status,
         "message": result.message,
-        "summary": to_jsonable(result.summary),
-        "steps": to_jsonable(result.steps),
+        "summary": to_jsonable({k: v for k, v in rollout.items() if k not in _NOT_SUMMARY}),
+        "steps": to_jsonable(rollout["steps"]),
         "engine": engine,
-        "wall_s": wall_s,
+        "timing": to_jsonable({"wall_s": wall_s, **result.timing_json()}),
     }
+
+
+_NOT_SUMMARY = ("status", "message", "steps")
 
 
 def error_record(

@@ -24,7 +24,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 
@@ -43,12 +43,17 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plant import Plant, load_plant, parse_param_overrides
 from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy, walk_figure
+from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.ball_walker_options import (
     DEFAULT_SPEED,
     DEFAULT_STEP_TIME,
+    OPTION_NAMES,
+    STATE_NAMES,
+    BallWalkerOptions,
     check_positive,
 )
 from ballwalk_sim.sim.ball_walker_setup import (
+    controller_spec,
     mujoco_rollout,
     plant_for,
     run_linear,
@@ -57,6 +62,7 @@ from ballwalk_sim.sim.ball_walker_setup import (
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
+from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
@@ -65,7 +71,17 @@ from ballwalk_sim.variants import PAPER, check_variant
 NAME = "ball-walker"
 TRACK_BODY = "cylinder"
 
-__all__ = ["MODEL", "NAME", "PARAMETERS", "TRACK_BODY"]
+__all__ = ["MODEL", "NAME", "OPTIONS", "PARAMETERS", "TRACK_BODY", "controller_spec"]
+
+# Scenario options and their types, checked by ballwalk_sim.scenario_check before a run: the
+# BallWalkerOptions fields of those names, the swing and plan models as their allowed values
+_HINTS = get_type_hints(BallWalkerOptions)
+OPTIONS: dict[str, Any] = {
+    **{name: _HINTS[name] for name in OPTION_NAMES},
+    "swing": tuple(SWING_MODES),
+    "plan_model": tuple(PLAN_MODELS),
+}
+INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 
 
 # --- runs -------------------------------------------------------------------------------------
@@ -121,6 +137,10 @@ def _plan_cli(args: argparse.Namespace) -> int:
         not args.unbounded,
         cspec,
     )
+    if plan.best is None:  # infeasible: a one-line error (exit 2), nothing written
+        from ballwalk_sim.errors import NoGaitError
+
+        raise NoGaitError(plan.message or f"no exact cyclic gait among {args.starts} starts")
     if args.out is not None:
         write_plan_outputs(plan, Path(args.out), args.variant)
     if args.json:

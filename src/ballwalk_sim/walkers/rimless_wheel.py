@@ -31,7 +31,11 @@ from ballwalk_sim.cli_common import (
     stability_rows,
     tset_rollout_scenario,
 )
-from ballwalk_sim.control.rimless_wheel import OutputFollowingController, load_controller_spec
+from ballwalk_sim.control.rimless_wheel import (
+    OutputFollowingController,
+    OutputFollowingSpec,
+    load_controller_spec,
+)
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.params.rimless_wheel import (
     MODEL,
@@ -66,6 +70,11 @@ __all__ = [  # the walker's members (walkers.protocol.ComposedWalker)
 ]
 
 
+# Scenario options, init_perturbation names (checked by ballwalk_sim.scenario_check)
+OPTIONS: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+INIT_PERTURBATION = ("dv_plus",)
+
+
 # --- the parts of a rollout (walkers.protocol.ComposedWalker) ----------------------------------
 
 
@@ -74,16 +83,20 @@ def nominal_plant(scenario: Scenario) -> Plant:
     return load(None, scenario.options.get("model"), bool(scenario.options.get("passive", False)))
 
 
+def controller_spec(scenario: Scenario) -> OutputFollowingSpec:
+    """The controller spec of a scenario (file, dotted overrides, option ``tset``)."""
+    return load_controller_spec(
+        scenario.controller, scenario.controller_overrides, scenario.options.get("tset")
+    )
+
+
 def make_controller(scenario: Scenario, nominal: Plant, plant: Plant) -> OutputFollowingController:
     """The output-following controller of the scenario's controller TOML (T_set from the
     ``tset`` option), probing the nominal model when the plant is perturbed."""
     passive = bool(scenario.options.get("passive", False))
-    spec = load_controller_spec(
-        scenario.controller, scenario.controller_overrides, scenario.options.get("tset")
-    )
     return sim_rollout.make_controller(
         plant,
-        spec,
+        controller_spec(scenario),
         nominal=nominal if (scenario.params and not passive) else None,
         passive=passive,
         noise_sigma=scenario.noise_sigma,

@@ -71,6 +71,11 @@ __all__ = [  # the walker's members (walkers.protocol.ComposedWalker)
 ]
 
 
+# Scenario options, init_perturbation names (checked by ballwalk_sim.scenario_check)
+OPTIONS: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+INIT_PERTURBATION = ("dv_plus",)
+
+
 # --- the parts of a rollout (walkers.protocol.ComposedWalker) ----------------------------------
 
 
