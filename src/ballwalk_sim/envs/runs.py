@@ -20,7 +20,7 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from ballwalk_sim import envs
+from ballwalk_sim import envs, walkers
 from ballwalk_sim.envs.common import TaskConfig
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult, TraceRecorder
@@ -168,7 +168,7 @@ def rollout_cli(args: argparse.Namespace) -> int:
             f"speed {_fmt(s['speed'])} m/s, mean impact ratio {_fmt(s['ratio_mean'])}",
         ]
     )
-    return finish_rollout(args, scenario, result, human)
+    return finish_rollout(args, scenario, result, human, walkers.get(scenario.walker))
 
 
 def _fmt(value: float | None) -> str:
