@@ -41,6 +41,7 @@ def load(
     steps: int = DEFAULT_STEPS,
     options: Mapping[str, object] | None = None,
     config: TaskConfig | None = None,
+    init_perturbation: Mapping[str, float] | None = None,
 ) -> dm_env.Environment:
     """The environment of ``walker`` under ``task``.
 
@@ -50,7 +51,9 @@ def load(
     TimeSteps); control_timestep: seconds per action, a multiple of the physics timestep
     (default: one physics step, the native controllers' own timing); steps: finished steps
     per episode; options: the walker's run options (e.g. tset); config: the task's push,
-    noise and parameter ranges instead of its defaults (``ballwalk rollout --policy``).
+    noise and parameter ranges instead of its defaults (``ballwalk rollout --policy``);
+    init_perturbation: the walker's start perturbation (``dv_plus``, rad/s, added to the
+    post-impact speed, as in the native rollouts).
     """
     if walker not in KITS:
         raise BallwalkError(f"no environment for walker '{walker}' (known: {', '.join(KITS)})")
@@ -61,6 +64,8 @@ def load(
     if steps < 1:
         raise BallwalkError(f"steps must be >= 1, got {steps}")
     scenario = _scenario(walker, variant, params, options)
+    if init_perturbation:
+        scenario = scenario.with_(init_perturbation=dict(init_perturbation))
     physics = kit.physics(scenario)
     env_task = WalkerTask(kit, scenario, config or configs[task], seed=seed)
     try:

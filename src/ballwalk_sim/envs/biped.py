@@ -148,7 +148,7 @@ class Kit:
         clock = BipedOutputFollowing(spec, p_nom.alpha)
         sim = BipedSim(physics.mj_model, p_true, clock, push=config.push)
         bind_data(sim, physics.mj_data)
-        vplus = xi1_impulse(p_true) * v0
+        vplus = xi1_impulse(p_true) * v0 + float(scenario.init_perturbation.get("dv_plus", 0.0))
         sim.start(vplus)
         physics.monitor = BipedMonitor(sim, config.steps)
         self.tset = spec.tset

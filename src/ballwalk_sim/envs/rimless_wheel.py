@@ -239,6 +239,7 @@ class Kit:
             walker.wheel_params(nominal), slope=walker.wheel_params(physics.mj_model).slope
         )
         vplus = walker.start_speed(p_start, spec.tset)
+        vplus += float(scenario.init_perturbation.get("dv_plus", 0.0))
         self.vplus_start = vplus
         self.tset = spec.tset
         set_post_impact(physics, vplus)

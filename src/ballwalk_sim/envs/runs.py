@@ -142,6 +142,7 @@ def env_for(scenario: Scenario, control_timestep: float | None = None) -> dm_env
         options=scenario.options,
         config=config,
         control_timestep=control_timestep,
+        init_perturbation=scenario.init_perturbation,
     )
 
 

@@ -7,8 +7,10 @@ steps survived of a walk, forward speed (m/s), mean impact ratio v+/v- (Asano's 
 (5)), the pre-impact speed v- of the last step (rad/s, eq. (22)), the step-to-step multiplier
 of the v- error after a push, lambda = e_2 / e_1 with e_k the difference of v- at the k-th
 impact after the push from the unpushed walk's at the same impact, Q-bar = lambda / R-bar
-(eqs. (31)-(33)), and the largest push (N s, at step 1) and torque-noise sigma (N m) of a
-small built-in sweep that the walker survives for ``SWEEP_STEPS`` steps.
+(eqs. (31)-(33)), Q-bar by a central difference of one stance from the fixed point
+(post-impact speed +-FD_DELTA, the testbed's own MuJoCo method), and the largest push
+(N s, at step 1) and torque-noise sigma (N m) of a small built-in sweep that the walker
+survives for ``SWEEP_STEPS`` steps.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ PUSH_STEP = 1
 SWEEP_STEPS = 3
 PUSH_SWEEP = {"rimless-wheel": (0.5, 2.0), "biped": (0.3, 1.5)}  # N s
 NOISE_SWEEP = (0.5, 5.0)  # N m
+FD_DELTA = 5e-3  # rad/s, as sim.rimless_wheel.measure_stability
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,7 @@ class Measured:
     vminus_last: float | None
     multiplier: float | None
     qbar: float | None
+    qbar_fd: float | None
     push_survived: float | None
     noise_survived: float | None
 
@@ -58,9 +62,29 @@ def _vminus(result: RolloutResult) -> list[float]:
     return [float(r["vminus"]) for r in result.steps]
 
 
-def _episode(walker: str, factory, config: TaskConfig, seed: int) -> RolloutResult:
-    env = envs.load(walker, seed=seed, steps=config.steps, config=config)
+def _episode(
+    walker: str, factory, config: TaskConfig, seed: int, dv_plus: float = 0.0
+) -> RolloutResult:
+    env = envs.load(
+        walker,
+        seed=seed,
+        steps=config.steps,
+        config=config,
+        init_perturbation={"dv_plus": dv_plus} if dv_plus else None,
+    )
     return run_episode(env, factory())
+
+
+def qbar_fd(walker: str, factory, seed: int = 0) -> float | None:
+    """Q-bar = d v-_1 / d v+_0 by a central difference of one stance from the fixed point's
+    post-impact speed changed by +-FD_DELTA (rad/s), the testbed's own MuJoCo method."""
+    vm = []
+    for sign in (1.0, -1.0):
+        res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
+        if not (res.ok and res.steps):
+            return None
+        vm.append(float(res.steps[0]["vminus"]))
+    return (vm[0] - vm[1]) / (2 * FD_DELTA)
 
 
 def measure(walker: str, factory, seed: int = 0) -> Measured:
@@ -100,6 +124,7 @@ def measure(walker: str, factory, seed: int = 0) -> Measured:
         vm[-1] if vm else None,
         multiplier,
         qbar,
+        qbar_fd(walker, factory, seed),
         max(push_ok) if push_ok else None,
         max(noise_ok) if noise_ok else None,
     )
@@ -125,6 +150,7 @@ def prediction(walker: str) -> dict[str, float | None]:
         "vminus_last": a.vminus_eq,
         "multiplier": a.multiplier,
         "qbar": a.qbar,
+        "qbar_fd": a.qbar,
     }
 
 
@@ -135,6 +161,7 @@ ROWS = (
     ("vminus_last", "pre-impact speed v- (rad/s, eq. (22))"),
     ("multiplier", "v- error multiplier after a push (lambda)"),
     ("qbar", "Q-bar = lambda / R-bar (eq. (33))"),
+    ("qbar_fd", f"Q-bar, central difference dv+ = +-{FD_DELTA:g} rad/s"),
     ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
     ("noise_survived", f"largest torque noise survived (N m, {SWEEP_STEPS} steps)"),
 )
