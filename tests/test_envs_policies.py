@@ -55,3 +55,21 @@ def test_rimless_wheel_walk_equals_native():
 )
 def test_env_rollout_equals_native(walker, task):
     _assert_same_log(walker, task, 3)
+
+
+@pytest.mark.slow
+def test_coarser_control_timestep_breaks_the_impact_lock():
+    """Measured negative: at a 1 ms control timestep (the torque held over 5 physics steps,
+    the native controller's own period outside impacts) the policy cannot re-evaluate the
+    torso-locking torque within the impact's physics step, and the first post-impact speed
+    comes out ~0.10 rad/s (12 %) below the native rollout's (biped: ~0.017 rad/s, 2 %). So
+    the step logs agree only at the physics-step control timestep (the default)."""
+    env = envs.load("rimless-wheel", seed=3, steps=1, control_timestep=0.001)
+    policy = policies.native_policy("rimless-wheel")
+    ts = env.reset()
+    while not ts.last():
+        ts = env.step(policy(ts))
+    _, native = _native_log("rimless-wheel", "walk", 1)
+    mine = env.physics.monitor.records[0]
+    assert abs(mine["t_impact"] - native[0]["t_impact"]) < 1e-4  # the stance itself agrees
+    assert -0.12 < mine["vplus"] - native[0]["vplus"] < -0.08
