@@ -3,14 +3,16 @@ the way the testbed measures its own, beside the papers' controller and predicti
 
 Both controllers run through the same environment (``ballwalk_sim.envs``; the papers'
 controller is ``policies.native_policy``, whose step log equals the native rollout's). Rows:
-steps survived of a walk, forward speed (m/s), mean impact ratio v+/v- (Asano's R-bar, eq.
-(5)), the pre-impact speed v- of the last step (rad/s, eq. (22)), the step-to-step multiplier
-of the v- error after a push, lambda = e_2 / e_1 with e_k the difference of v- at the k-th
-impact after the push from the unpushed walk's at the same impact, Q-bar = lambda / R-bar
-(eqs. (31)-(33)), Q-bar by a central difference of one stance from the fixed point
-(post-impact speed +-FD_DELTA, the testbed's own MuJoCo method), and the largest push
-(N s, at step 1) and torque-noise sigma (N m) of a small built-in sweep that the walker
-survives for ``SWEEP_STEPS`` steps.
+
+- steps survived of a walk, forward speed (m/s), mean impact ratio v+/v- (Asano's R-bar;
+  eq. (5) for the rimless wheel), the pre-impact speed v- of the last step (rad/s; eq. (22));
+- lambda = e_2 / e_1, the step-to-step multiplier of the v- error after a push (e_k: v- at
+  the k-th impact after the push minus the unpushed walk's), and Q-bar = lambda / R-bar
+  (eqs. (31)-(33));
+- Q-bar by a central difference of one stance from the fixed point (post-impact speed
+  +-FD_DELTA, the testbed's own MuJoCo method);
+- the largest push (N s, at step 1) and torque-noise sigma (N m) of a small built-in sweep
+  that the walker survives for ``SWEEP_STEPS`` steps.
 """
 
 from __future__ import annotations
@@ -157,10 +159,10 @@ def prediction(walker: str) -> dict[str, float | None]:
 ROWS = (
     ("steps_survived", f"steps survived of {WALK_STEPS}"),
     ("speed", "forward speed (m/s)"),
-    ("ratio_mean", "impact ratio v+/v- (R-bar, eq. (5))"),
-    ("vminus_last", "pre-impact speed v- (rad/s, eq. (22))"),
+    ("ratio_mean", "impact ratio v+/v- (R-bar)"),
+    ("vminus_last", "pre-impact speed v- (rad/s)"),
     ("multiplier", "v- error multiplier after a push (lambda)"),
-    ("qbar", "Q-bar = lambda / R-bar (eq. (33))"),
+    ("qbar", "Q-bar = lambda / R-bar"),
     ("qbar_fd", f"Q-bar, central difference dv+ = +-{FD_DELTA:g} rad/s"),
     ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
     ("noise_survived", f"largest torque noise survived (N m, {SWEEP_STEPS} steps)"),
