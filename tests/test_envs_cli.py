@@ -90,8 +90,8 @@ def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, mon
     assert ratio["papers_controller"] == pytest.approx(ratio["paper_prediction"], rel=5e-3)
     # the central-difference Q-bar of the papers' controller through the environment agrees
     # with the nonlinear reference of the same geometry (MuJoCo's own agrees to ~4e-4)
-    from ballwalk_sim.theory.rimless_wheel import numeric
-    from ballwalk_sim.walkers.rimless_wheel import load, wheel_params
+    from ballwalk_sim.params.rimless_wheel import load, wheel_params
+    from ballwalk_sim.theory.rimless_wheel_reference import numeric
 
     reference = numeric(wheel_params(load()), 0.7, linear=False, v_guess=1.0).qbar_fd
     assert rows["qbar_fd"]["papers_controller"] == pytest.approx(reference, abs=2e-3)
