@@ -8,11 +8,17 @@ from scipy.integrate import solve_ivp
 
 from ballwalk_sim.analysis.ball_walker_model_check import impact_check
 from ballwalk_sim.analysis.ball_walker_validation import CASES, case_scenario
-from ballwalk_sim.control.ball_walker import _quintic
+from ballwalk_sim.control.ball_walker import Actuation, Layout, SwingServo
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker import SLIP_TOL
+from ballwalk_sim.sim.ball_walker_mjcf import build_models
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
-from ballwalk_sim.sim.ball_walker_setup import linear_prediction, run_mujoco, setup_for
+from ballwalk_sim.sim.ball_walker_setup import (
+    linear_prediction,
+    plant_for,
+    run_mujoco,
+    setup_for,
+)
 from ballwalk_sim.sim.result import FALL, OK
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
@@ -150,15 +156,26 @@ def test_noise_runs_are_bit_reproducible():
     assert [s["roll"] for s in r3.steps] != [s["roll"] for s in r1.steps]
 
 
-def test_quintic_meets_its_end_conditions():
-    c = _quintic(0.3, -0.5, -0.2, 1.5)
-    s = np.array([0.0, 1.0])
-    p = np.polyval(c[::-1], s)
-    dp = np.polyval(np.polyder(c[::-1]), s)
-    ddp = np.polyval(np.polyder(c[::-1], 2), s)
-    np.testing.assert_allclose(p, [0.3, -0.2], atol=1e-12)
-    np.testing.assert_allclose(dp, [-0.5, 1.5], atol=1e-12)
-    np.testing.assert_allclose(ddp, [0.0, 0.0], atol=1e-12)
+def test_swing_servo_reference_meets_its_end_conditions():
+    """The servo's joint references start at the lift-off state and reach the touchdown pose
+    and rates at t1 (the lift bump has zero height and rate at both ends); hip and ankle have
+    zero end accelerations (the quintic), and the reference's rates are its time derivative."""
+    model = build_models(plant_for(Scenario("ball-walker")), "contact")[0]
+    lay, act = Layout.from_model(model), Actuation.from_model(model)
+    servo = SwingServo(lay, act, m1=4.0, I1=0.05, L0=0.8)
+    q0, qd0 = np.array([0.3, 0.01, -0.1]), np.array([-0.5, 0.2, 1.0])
+    q1, qd1 = np.array([-0.2, -0.02, 0.15]), np.array([1.5, -0.3, -2.0])
+    t0, t1 = 0.2, 0.7
+    servo.plan(1, t0, q0, qd0, t1, q1, qd1)
+    for t, q, qd in ((t0, q0, qd0), (t1, q1, qd1)):
+        r, rd, rdd = servo.reference(t)
+        np.testing.assert_allclose(r, q, atol=1e-12)
+        np.testing.assert_allclose(rd, qd, atol=1e-11)
+        np.testing.assert_allclose(rdd[[0, 2]], 0.0, atol=1e-9)
+    h, t = 1e-6, 0.43
+    (qa, qda, _), (qb, qdb, _) = servo.reference(t - h), servo.reference(t + h)
+    np.testing.assert_allclose((qb - qa) / (2 * h), servo.reference(t)[1], rtol=1e-6)
+    np.testing.assert_allclose((qdb - qda) / (2 * h), servo.reference(t)[2], rtol=1e-5)
 
 
 @pytest.mark.parametrize(

@@ -22,6 +22,7 @@ from ballwalk_sim.analysis.ball_walker_model_check import (
 )
 from ballwalk_sim.analysis.compare import ComparisonRow
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plots.ball_walker_mujoco import plot_runs
 from ballwalk_sim.sim.ball_walker import WALKER
@@ -146,10 +147,6 @@ def _rows_for(
     return rows
 
 
-def _f(v: Any, fmt: str = ".4g") -> str:
-    return "-" if v is None else format(v, fmt)
-
-
 def comparison_table(runs: list[dict[str, Any]]) -> str:
     """Markdown table of the validation runs: linear prediction beside MuJoCo."""
     head = (
@@ -162,13 +159,14 @@ def comparison_table(runs: list[dict[str, Any]]) -> str:
         m, lin = r["mujoco"], r["linear"]
         lines.append(
             f"| {r['label']} | {lin['status']}, {lin.get('steps_completed')}, "
-            f"{_f(lin.get('mean_speed'), '.5f')}, [{_f(lin.get('theta1_min'), '.3f')}, "
-            f"{_f(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
-            f"{_f(m.get('mean_speed'), '.5f')}, [{_f(m.get('theta1_min'), '.3f')}, "
-            f"{_f(m.get('theta1_max'), '.3f')}] | {_f(m.get('post_impact_error_max'), '.3g')} | "
-            f"{_f(m.get('sole_use_heel'), '.2f')}, {_f(m.get('sole_use_toe'), '.2f')} | "
-            f"{_f(m.get('friction_use_floor_max'), '.2f')}, "
-            f"{_f(m.get('friction_use_sole_max'), '.2f')} | {m.get('message', '')} |"
+            f"{cell(lin.get('mean_speed'), '.5f')}, [{cell(lin.get('theta1_min'), '.3f')}, "
+            f"{cell(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
+            f"{cell(m.get('mean_speed'), '.5f')}, [{cell(m.get('theta1_min'), '.3f')}, "
+            f"{cell(m.get('theta1_max'), '.3f')}] | "
+            f"{cell(m.get('post_impact_error_max'), '.3g')} | "
+            f"{cell(m.get('sole_use_heel'), '.2f')}, {cell(m.get('sole_use_toe'), '.2f')} | "
+            f"{cell(m.get('friction_use_floor_max'), '.2f')}, "
+            f"{cell(m.get('friction_use_sole_max'), '.2f')} | {m.get('message', '')} |"
         )
     return head + "\n".join(lines) + "\n"
 

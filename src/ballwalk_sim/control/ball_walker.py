@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.numerics import quintic_derivatives, quintic_zero_accel
 
 LEGS = ("a", "b")
 
@@ -468,7 +469,7 @@ class SwingServo:
         self.lift = lift
         self.t0 = 0.0
         self.t1 = 1.0
-        self.coef = np.zeros((3, 6))
+        self.coef = [np.zeros(6) for _ in range(3)]  # per joint: c0..c5 in s = (t - t0) / (t1 - t0)
         self.leg = 1
         self.active = False
 
@@ -485,19 +486,18 @@ class SwingServo:
         """Quintic per joint with zero end accelerations (times in s, joint units)."""
         self.leg, self.t0, self.t1 = leg, float(t0), float(max(t1, t0 + 1e-3))
         D = self.t1 - self.t0
-        self.coef = np.array(
-            [_quintic(a, ad * D, b, bd * D) for a, ad, b, bd in zip(q0, qd0, q1, qd1)]
-        )
+        self.coef = [
+            quintic_zero_accel(a, ad * D, b, bd * D) for a, ad, b, bd in zip(q0, qd0, q1, qd1)
+        ]
         self.active = True
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd) of the swing joints at time t (clamped to the plan's interval)."""
         D = self.t1 - self.t0
         s = min(max((t - self.t0) / D, 0.0), 1.0)
-        pw = np.array([1.0, s, s * s, s**3, s**4, s**5])
-        dpw = np.array([0.0, 1.0, 2 * s, 3 * s * s, 4 * s**3, 5 * s**4]) / D
-        ddpw = np.array([0.0, 0.0, 2.0, 6 * s, 12 * s * s, 20 * s**3]) / (D * D)
-        q, qd, qdd = self.coef @ pw, self.coef @ dpw, self.coef @ ddpw
+        q, qd, qdd = (np.array(v) for v in zip(*(quintic_derivatives(c, s) for c in self.coef)))
+        qd /= D
+        qdd /= D * D
         # lift: shorten the leg by lift * 16 s^2 (1 - s)^2 (zero rate at both ends)
         sign = self.lay.legs[self.leg].leg_sign
         bump = 16.0 * s * s * (1 - s) ** 2
@@ -523,13 +523,3 @@ class SwingServo:
         data.ctrl[act.hip[leg]] = tau[0] / act.gear_hip[leg]
         data.ctrl[act.leg[leg]] = tau[1] / act.gear_leg[leg]
         data.ctrl[act.ankle[leg]] = tau[2] / act.gear_ankle[leg]
-
-
-def _quintic(a: float, va: float, b: float, vb: float) -> np.ndarray:
-    """Coefficients c0..c5 in s in [0, 1]: p(0) = a, p'(0) = va, p(1) = b, p'(1) = vb,
-    p''(0) = p''(1) = 0 (va, vb are rates times the duration)."""
-    c0, c1, c2 = a, va, 0.0
-    # remaining: c3 + c4 + c5 = b - a - va; 3c3 + 4c4 + 5c5 = vb - va; 6c3 + 12c4 + 20c5 = 0
-    M = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
-    c3, c4, c5 = np.linalg.solve(M, np.array([b - a - va, vb - va, 0.0]))
-    return np.array([c0, c1, c2, c3, c4, c5])

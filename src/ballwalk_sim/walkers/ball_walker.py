@@ -40,6 +40,7 @@ from ballwalk_sim.cli_common import (
     scenario_from_args,
 )
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plant import Plant, load_plant, parse_param_overrides
 from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy, walk_figure
@@ -184,11 +185,6 @@ def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[
     return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
 
 
-def _num(v: Any, fmt: str = ".4g") -> str:
-    """A summary number for the terminal; "n/a" where the run produced none (e.g. no step)."""
-    return "n/a" if v is None else format(v, fmt)
-
-
 def _rollout_bounded(args: argparse.Namespace) -> bool:
     """Which plan `rollout ball-walker` walks: --unbounded / --bounded if given; otherwise the
     bounded-qc- plan for the linear model and the contact swing (a real swing leg must produce
@@ -222,8 +218,8 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         f"{NAME} ({'linear model' if args.linear else 'MuJoCo ' + str(args.swing)}, "
         f"variant {args.variant}): "
         f"{result.status} after {len(result.steps)} steps; mean speed "
-        f"{_num(s.get('mean_speed'), '.6g')} rad/s (target {args.speed}); theta1 in "
-        f"[{_num(s.get('theta1_min'))}, {_num(s.get('theta1_max'))}] "
+        f"{cell(s.get('mean_speed'), '.6g')} rad/s (target {args.speed}); theta1 in "
+        f"[{cell(s.get('theta1_min'), '.4g')}, {cell(s.get('theta1_max'), '.4g')}] "
         f"rad; {wall:.1f} s" + (f"\n{result.message}" if result.message else "")
     )
     return finish_rollout(args, scenario, result, human, sys.modules[__name__])
