@@ -77,12 +77,14 @@ def sampled_states(walker: str, n: int) -> tuple[mujoco.MjModel, mujoco.MjData, 
     """(model, data, states after mj_step1 with the torque held, dof of the controlled output)."""
     if walker == "rimless-wheel":
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
-        from ballwalk_sim.walkers import rimless_wheel as rw
+        from ballwalk_sim.params import rimless_wheel as rw
+        from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
+        from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
         plant = rw.load()
         spec = load_controller_spec(None, None, 0.7)
-        sim = rw.build_sim(plant, spec, False)
-        sim.set_post_impact(rw.start_speed(rw.wheel_params(plant), spec.tset))
+        sim = build_sim(plant, spec)
+        sim.set_post_impact(start_speed(rw.wheel_params(plant), spec.tset))
         m, d = sim.model, sim.data
         dof = sim.controller.i_torso
 
@@ -93,14 +95,15 @@ def sampled_states(walker: str, n: int) -> tuple[mujoco.MjModel, mujoco.MjData, 
 
     else:
         from ballwalk_sim.control.semicircular_biped import HIP_DOF, load_controller_spec
+        from ballwalk_sim.params.semicircular_biped import load, params_from_model
+        from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
         from ballwalk_sim.theory.semicircular_biped import xi1_impulse
-        from ballwalk_sim.walkers import semicircular_biped as W
-        from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
+        from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 
-        plant = W.load()
+        plant = load()
         p = params_from_model(plant.model)
-        sim = W.build_sim(plant, load_controller_spec(None, {"tset": 0.7}), p.alpha)
-        sim.start(xi1_impulse(p) * W.start_vminus(p, 0.7))
+        sim = build_sim(plant, load_controller_spec(None, {"tset": 0.7}))
+        sim.start(xi1_impulse(p) * start_vminus(p, 0.7))
         m, d, dof = sim.m, sim.d, HIP_DOF
         step = sim.step_physics
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS

@@ -28,11 +28,12 @@ from ballwalk_sim.envs.common import (
     phase_observation,
     physics_from_plant,
 )
+from ballwalk_sim.params.semicircular_biped import load, params_from_model
 from ballwalk_sim.sim.scenario import Push, Scenario
 from ballwalk_sim.sim.semicircular_biped import BipedSim
 from ballwalk_sim.theory.semicircular_biped import xi1_impulse
+from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 from ballwalk_sim.walkers import semicircular_biped as walker
-from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
 
 NAME = walker.NAME
 PUSH = Push(2, 0.3)  # the golden rollout's push (N s on the hip)
@@ -142,13 +143,13 @@ class Kit:
         if scenario.options.get("tset") is not None:
             overrides["tset"] = float(scenario.options["tset"])
         spec = load_controller_spec(scenario.controller, overrides)
-        p_nom = params_from_model(walker.load(None, scenario.options.get("model")).model)
+        p_nom = params_from_model(load(None, scenario.options.get("model")).model)
         p_true = params_from_model(physics.mj_model)
-        v0 = walker.start_vminus(p_nom, spec.tset)
+        v0 = start_vminus(p_nom, spec.tset)
         clock = BipedOutputFollowing(spec, p_nom.alpha)
         sim = BipedSim(physics.mj_model, p_true, clock, push=config.push)
         bind_data(sim, physics.mj_data)
-        vplus = xi1_impulse(p_true) * v0
+        vplus = xi1_impulse(p_true) * v0 + float(scenario.init_perturbation.get("dv_plus", 0.0))
         sim.start(vplus)
         physics.monitor = BipedMonitor(sim, config.steps)
         self.tset = spec.tset

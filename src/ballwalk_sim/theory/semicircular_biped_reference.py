@@ -12,13 +12,15 @@ paper's estimator (34)-(35) and as the finite-difference derivative at the model
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ballwalk_sim.analysis.step_map import (
+from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.numerics import (
     StepMapError,
     fixed_point_scalar,
     iterate_stance_map,
@@ -26,6 +28,7 @@ from ballwalk_sim.analysis.step_map import (
     qbar_mean_first,
 )
 from ballwalk_sim.theory import semicircular_biped as sb
+from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
 
 RTOL = 1e-11
 ATOL = 1e-12
@@ -153,7 +156,7 @@ class ReferenceResult:
     reason: str
     vminus_eq: float | None = None
     qbar_fd: float | None = None
-    qbar_paper: float | None = None  # (34)-(35), first 3 steps from v+_eq + 0.01
+    qbar_34: float | None = None  # (34)-(35), first 3 steps from v+_eq + 0.01
     period: float | None = None  # step time at the fixed point (s)
     xi1: float | None = None
 
@@ -174,7 +177,7 @@ def reference(
         return smap(xi1 * vminus)
 
     if v_guess is None:
-        guess = sb.predict(p, tset, "linear" if model == "linear" else "paper").vminus_eq
+        guess = sb_energy.predict(p, tset, "linear" if model == "linear" else "paper").vminus_eq
         v_guess = guess if guess else 1.0
     try:
         try:
@@ -288,3 +291,18 @@ def contact_demand(
         else:
             ratio = math.inf
     return ContactDemand(fmin, ratio)
+
+
+@functools.lru_cache(maxsize=64)
+def start_vminus(p: sb.BipedParams, tset: float) -> float:
+    """Pre-impact speed to start a rollout from (rad/s): the nonlinear reference's own fixed
+    point (cached per process: a sweep's cases share a few T_set values; ~0.3 s each).
+    Raises NoGaitError (one line, with the reason) when the analytic model or the nonlinear
+    reference has no gait at this T_set."""
+    a = sb_energy.predict(p, tset, "paper")
+    if not a.valid:
+        raise NoGaitError(f"no biped gait at T_set = {tset:g} s: {a.reason}")
+    nl = reference(p, tset, "nonlinear", v_guess=a.vminus_eq)
+    if not nl.valid:
+        raise NoGaitError(f"no biped gait at T_set = {tset:g} s (nonlinear model): {nl.reason}")
+    return float(nl.vminus_eq)
