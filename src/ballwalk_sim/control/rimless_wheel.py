@@ -104,6 +104,13 @@ class OutputFollowingController:
         self.i_torso = int(model.jnt_dofadr[model.joint("torso").id]) if not passive else -1
         self.q_wheel = int(model.jnt_qposadr[model.joint("wheel").id])
         self.q_torso = int(model.jnt_qposadr[model.joint("torso").id]) if not passive else -1
+        # probe torques stay inside the actuator's ctrlrange (a clamped probe has no slope)
+        lo, hi = (
+            model.actuator_ctrlrange[0]
+            if not passive and model.actuator_ctrllimited[0]
+            else (-math.inf, math.inf)
+        )
+        self._probe_lo, self._probe_hi = float(lo), float(hi) - 1.0
         self.nominal = nominal
         self.nominal_data = mujoco.MjData(nominal) if nominal is not None else None
         self.state = ControllerState(0, 0.0)
@@ -200,7 +207,7 @@ class OutputFollowingController:
             pctrl, pacc = pd.ctrl, pd.qacc
         # probe at the last torque and one N m above it (stays in the contact solver's
         # current zone, where the acceleration is affine in u)
-        u0 = st.u
+        u0 = min(max(st.u, self._probe_lo), self._probe_hi)
         pctrl[0] = u0
         mujoco.mj_forwardSkip(pm, pd, self._vel_stage, 1)
         a0 = pacc[i]
