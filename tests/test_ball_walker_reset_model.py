@@ -55,3 +55,23 @@ def test_nonlinear_predictor_is_the_flow_on_the_orbit_and_second_order_off_it(se
     # (measured 0.114)
     lin = StepPredictor.linear(p, K, T).end_state(X_STAR, 0.0)
     assert np.max(np.abs(lin - xf)) > 5 * errs[1]
+
+
+@pytest.mark.slow
+def test_nonlinear_reset_walks_the_paper_walker_closer_to_its_plan():
+    """MuJoCo, kinematic swing, paper-literal plan, Section V on, 100 steps: the reset that
+    predicts with the nonlinear step linearized about the planned orbit (measured: 0.19979
+    rad/s, post-impact error max 0.0033, median 0.0015) against the paper's Phi(T) (0.19812,
+    0.0416, 0.0396); both labelled in the summary."""
+    from ballwalk_sim.analysis.ball_walker_validation import CASES, case_scenario
+    from ballwalk_sim.sim.ball_walker_setup import run_mujoco
+    from ballwalk_sim.sim.result import OK
+
+    r = run_mujoco(
+        case_scenario(CASES[0], "kinematic", True, 100, bounded=False, reset_model="nonlinear")
+    )
+    s = r.summary
+    print(s["mean_speed"], s["post_impact_error_max"], s["post_impact_error_median"])
+    assert r.status == OK and s["steps_completed"] == 100 and s["reset_model"] == "nonlinear"
+    assert abs(s["mean_speed"] - 0.2) / 0.2 < 0.005
+    assert s["post_impact_error_max"] < 0.01

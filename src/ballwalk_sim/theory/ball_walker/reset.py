@@ -66,6 +66,9 @@ class StepPredictor:
     T: float
     x_star: np.ndarray | None = None  # the plan's x0 (nonlinear)
     period: float = 1e-3
+    _affine: dict[int, tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     @classmethod
     def linear(cls, p: BallWalkerParams, K: np.ndarray, T: float) -> StepPredictor:
@@ -95,11 +98,14 @@ class StepPredictor:
 
         n = round(self.T / self.period)
         k = min(max(round(t_now / self.period), 0), n)
-        xk = self._orbit[k]
-        if k == n:
-            return np.eye(8), np.zeros(8)
-        f = step_flow(self.p, self.K, xk, (n - k) * self.period, self.period)
-        return f.dxf, f.xf - f.dxf @ xk
+        if k not in self._affine:  # the orbit is fixed: one linearization per control instant
+            xk = self._orbit[k]
+            if k == n:
+                self._affine[k] = (np.eye(8), np.zeros(8))
+            else:
+                f = step_flow(self.p, self.K, xk, (n - k) * self.period, self.period)
+                self._affine[k] = (f.dxf, f.xf - f.dxf @ xk)
+        return self._affine[k]
 
     def end_state(self, x_now: np.ndarray, t_now: float) -> np.ndarray:
         A, c = self.affine(t_now)
