@@ -29,7 +29,9 @@ NO_REALIZABLE_GAIT = (
     "ms, sole friction rows violated for 6 ms (LQR ankle torque -489 N m at x0), and it uses "
     "theta1 in [-0.290, 0.390] of the sole's [-0.3, 0.4] (margin 0.01 < 0.03 rad). Started "
     "there, (33) with realizability (N >= 100 N, |T| <= 0.8 mu N) and the 0.03 rad margin "
-    "stalls at E = 1.36e-4 (Gauss-Newton, 60 iterations); so the run is NO_GAIT. Not run: "
+    "stalls at E = 1.36e-4 (Gauss-Newton, 60 iterations); so the run is NO_GAIT. A longer "
+    "sole (heel 0.20, toe 0.25 m) from the same start reaches E = 2.0e-5 (max_iter; sole "
+    "friction at 0.8 mu, the toe margin and the F0/F1 cones active; N >= 161 N). Not run: "
     "planning takes tens of minutes on the shared 2 cores"
 )
 
