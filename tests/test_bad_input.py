@@ -477,3 +477,18 @@ def test_oversized_render_frame_is_diagnosed_as_such(tmp_path, capsys, monkeypat
     monkeypatch.setattr(mujoco, "Renderer", incomplete)
     err = assert_user_error(capsys, "render", d, "--width", "8000", says="8000x480 frame")
     assert "no OpenGL backend" not in err
+
+
+@pytest.mark.slow
+def test_ball_walker_same_seed_gives_byte_identical_result_files(tmp_path, capsys):
+    argv = ("rollout", "ball-walker", "--steps", "2", "--starts", "2", "--noise", "0.1", "--json")
+    runs = []
+    for name in ("a", "b"):
+        code, out, err = run_cli(capsys, *argv, "--out", tmp_path / name)
+        assert code == 0, err
+        runs.append(out)
+    assert runs[0] == runs[1]  # was: wall_s, physics_steps_per_s, steps[].reset_wall_s
+    for f in ("scenario.json", "result.json", "trace.npz"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+    timing = json.loads((tmp_path / "a" / "timing.json").read_text())
+    assert timing["summary"]["wall_s"] > 0 and "reset_wall_s" in timing["steps"][0]

@@ -5,7 +5,8 @@ a traceback, never "internal error"; on exit 2 nothing in the working folder cha
 folder written by a successful rollout holds only that run's files. ``main()`` is called
 in-process with tiny runs (--steps 1-2, sweeps of at most 4 cases); the examples are drawn
 deterministically (``derandomize``), so CI runs the same ones each time, bounded by
-``max_examples``.
+``max_examples`` (``BALLWALK_FUZZ_EXAMPLES``, default 60 per test; ``BALLWALK_FUZZ_RANDOM=1``
+draws new examples each run, for hunting).
 """
 
 from __future__ import annotations
@@ -301,7 +302,7 @@ def run_and_check(argv: list[str], capsys, spec: str | None = None) -> None:
 FUZZ = settings(
     max_examples=int(os.environ.get("BALLWALK_FUZZ_EXAMPLES", "60")),
     deadline=None,
-    derandomize=True,
+    derandomize=os.environ.get("BALLWALK_FUZZ_RANDOM") != "1",  # 1: new examples each run
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
