@@ -88,6 +88,19 @@ def test_sweep_keys_are_checked_before_any_case_runs(tmp_path, capsys, base, axe
     assert not out.exists()  # nothing written
 
 
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [('{ starts = "many" }', "starts"), ('{ swing = "legs" }', "swing"), ("{ sped = 1 }", "sped")],
+)
+def test_ball_walker_sweep_options_are_typed(tmp_path, options, says):
+    from ballwalk_sim.sweep_spec import load_sweep_spec
+
+    spec = tmp_path / "bw.toml"
+    spec.write_text(f'[base]\nwalker = "ball-walker"\nsteps = 1\noptions = {options}\n')
+    with pytest.raises(BallwalkError, match=says):
+        load_sweep_spec(spec)
+
+
 def test_sweep_with_known_keys_still_parses(tmp_path):
     from ballwalk_sim.sweep_spec import load_sweep_spec
 

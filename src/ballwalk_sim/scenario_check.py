@@ -24,8 +24,8 @@ import dataclasses
 import json
 import math
 from functools import lru_cache
-from types import ModuleType
-from typing import Any, get_type_hints
+from types import ModuleType, UnionType
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import compile_spec, load_spec
@@ -134,11 +134,13 @@ def _has_type(value: Any, kind: Any) -> bool:
         if all(isinstance(k, type) for k in kind):
             return any(_has_type(value, k) for k in kind)
         return value in kind
-    args = getattr(kind, "__args__", None)  # X | None and Literal[...] from a dataclass
-    if args is not None:
-        if getattr(kind, "__origin__", None) is not None and "Literal" in repr(kind):
-            return value in args
-        return any(a is type(None) or _has_type(value, a) for a in args)
+    origin = get_origin(kind)  # Literal[...] and X | None from a dataclass's type hints
+    if origin is Literal:
+        return value in get_args(kind)
+    if origin in (Union, UnionType):
+        return any(
+            value is None if a is type(None) else _has_type(value, a) for a in get_args(kind)
+        )
     if kind is float:
         return is_number(value)
     if kind is int:

@@ -350,8 +350,10 @@ def sweep_lock(out_dir: Path):
             ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode(), 0)
-        yield
-        os.ftruncate(fd, 0)
+        try:
+            yield
+        finally:
+            os.ftruncate(fd, 0)  # the holder's line goes with the lock
     finally:
         os.close(fd)  # releases the lock
 
