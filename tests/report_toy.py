@@ -20,10 +20,9 @@ import numpy as np
 from scipy.special import ellipk
 
 from ballwalk_sim import plant as plant_mod
-from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.analysis.compare import ComparisonRow, ValidationSection
 from ballwalk_sim.sim.result import OK, RolloutResult, TraceRecorder
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.walkers import ValidationSection
 
 NAME = "toy-pendulum"
 XML = """
@@ -78,6 +77,10 @@ OWN_VIDEO = False  # validate() renders its own short video (else the report ren
 
 def make_plant(scenario: Scenario) -> plant_mod.Plant:
     return plant_mod.load_plant(MODEL, PARAMETERS, scenario.params)
+
+
+def video_scenario(quick: bool) -> Scenario | None:
+    return None  # the report films a default rollout
 
 
 def register_cli(commands) -> None:  # the toy has no CLI
@@ -142,12 +145,22 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
     exact, small = predicted_period(plant.model, THETA0)
     result = run_scenario(scenario, record_trace=True)
     measured = result.summary["period"]
+
+    def row(quantity, predicted, measured, tolerance, unit, source) -> ComparisonRow:
+        return ComparisonRow(
+            walker=NAME,
+            quantity=quantity,
+            predicted=predicted,
+            measured=measured,
+            tolerance=tolerance,
+            unit=unit,
+            source=source,
+        )
+
     rows = [
-        ComparisonRow(NAME, "period", exact, measured, 1e-4, unit="s", source="elliptic K"),
-        ComparisonRow(
-            NAME, "period (small angle)", small, measured, 1e-3, unit="s", source="linearized"
-        ),
-        ComparisonRow(NAME, "length", None, plant.param("length"), None, unit="m", source="model"),
+        row("period", exact, measured, 1e-4, "s", "elliptic K"),
+        row("period (small angle)", small, measured, 1e-3, "s", "linearized"),
+        row("length", None, plant.param("length"), None, "m", "model"),
     ]
     fig, ax = new_figure()
     trace = result.trace
@@ -159,10 +172,14 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
     )
     videos = []
     if OWN_VIDEO:
+        import report_toy  # this module as the walker the video is filmed with
+
         from ballwalk_sim.render import RenderOptions, render_result_video
 
         opts = RenderOptions(width=160, height=120, fps=10, max_seconds=1.0)
-        videos.append(render_result_video(scenario, result, Path(out_dir) / "own.mp4", opts))
+        videos.append(
+            render_result_video(report_toy, scenario, result, Path(out_dir) / "own.mp4", opts)
+        )
     return ValidationSection(
         NAME,
         "Toy pendulum (test only)",

@@ -74,7 +74,7 @@ def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, mon
     noise level of one step): the rows exist for the policy, the papers' controller and the
     paper; the papers' controller's impact ratio matches the paper's R-bar (eq. (5)) within
     0.5 %, as the native validation does; files are written."""
-    from ballwalk_sim import policy_validate as pv
+    from ballwalk_sim.envs import validate as pv
 
     monkeypatch.setattr(pv, "WALK_STEPS", 3)
     monkeypatch.setattr(pv, "SWEEP_STEPS", 1)
@@ -88,5 +88,22 @@ def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, mon
     assert rows["steps_survived"]["policy"] == rows["steps_survived"]["papers_controller"] == 3
     ratio = rows["ratio_mean"]
     assert ratio["papers_controller"] == pytest.approx(ratio["paper_prediction"], rel=5e-3)
+    # the central-difference Q-bar of the papers' controller through the environment agrees
+    # with the nonlinear reference of the same geometry (MuJoCo's own agrees to ~4e-4)
+    from ballwalk_sim.params.rimless_wheel import load, wheel_params
+    from ballwalk_sim.theory.rimless_wheel_reference import numeric
+
+    reference = numeric(wheel_params(load()), 0.7, linear=False, v_guess=1.0).qbar_fd
+    assert rows["qbar_fd"]["papers_controller"] == pytest.approx(reference, abs=2e-3)
     assert (tmp_path / "policy_validation.json").is_file()
     assert "| quantity |" in (tmp_path / "policy_validation.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "extra", [["--noise", "nan"], ["--steps", "0"], ["--push", "1:inf"], ["--passive"]]
+)
+def test_bad_rollout_numbers_with_a_policy_are_one_line_errors(capsys, extra):
+    """--policy runs are checked like the walker's own rollout, before anything runs."""
+    rc = main(["rollout", "rimless-wheel", "--policy", f"{TOYS}:zero", *extra])
+    out, err = capsys.readouterr()
+    assert rc == 2 and out == "" and err.count("\n") == 1 and err.startswith("ballwalk: error:")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -170,6 +171,22 @@ def test_controller_spec_strict_keys(tmp_path):
         load_spec(_Spec, tmp_path / "none.toml")
 
 
+def test_controller_defaults_live_only_in_the_toml(tmp_path):
+    """The Asano controllers' dataclasses carry no defaults: a key left out of the TOML is a
+    one-line error naming it, and the bundled files give every value."""
+    from ballwalk_sim.control import rimless_wheel as crw
+    from ballwalk_sim.control import semicircular_biped as cb
+
+    for cls in (crw.OutputFollowingSpec, cb.OutputFollowingSpec):
+        fields = dataclasses.fields(cls)
+        assert all(f.default is dataclasses.MISSING for f in fields), cls
+    assert crw.load_controller_spec(None).tset == 0.7 and cb.load_controller_spec().kp == 2500.0
+    partial = tmp_path / "p.toml"
+    partial.write_text("tset = 0.7\nkp = 2500.0\nkd = 100.0\nprobe = 1.0\n")
+    with pytest.raises(BallwalkError, match=r"missing key.*passive"):
+        cb.load_controller_spec(str(partial))
+
+
 def test_json_is_strict_and_atomic(tmp_path):
     text = dumps({"a": np.float64("nan"), "b": np.arange(3), "c": np.int64(2), "d": math.inf})
     assert json.loads(text) == {"a": None, "b": [0, 1, 2], "c": 2, "d": None}
@@ -180,11 +197,28 @@ def test_json_is_strict_and_atomic(tmp_path):
 
 
 def test_comparison_row_verdicts():
-    assert ComparisonRow("w", "q", 1.0, 1.001, 0.002).passed is True
-    assert ComparisonRow("w", "q", 1.0, 1.01, 0.002).passed is False
-    assert ComparisonRow("w", "q", 0.1, 0.1025, 0.003, "abs").passed is True
-    assert ComparisonRow("w", "q", 1.0, None, 0.1).passed is False
-    assert ComparisonRow("w", "q", 1.0, 2.0, None).passed is None
+    def row(predicted, measured, tolerance, tolerance_kind="rel"):
+        return ComparisonRow(
+            walker="w",
+            quantity="q",
+            predicted=predicted,
+            measured=measured,
+            tolerance=tolerance,
+            tolerance_kind=tolerance_kind,
+        )
+
+    assert row(1.0, 1.001, 0.002).passed is True
+    assert row(1.0, 1.01, 0.002).passed is False
+    assert row(0.1, 0.1025, 0.003, "abs").passed is True
+    assert row(1.0, None, 0.1).passed is False
+    assert row(1.0, 2.0, None).passed is None
+    assert row(1.0, 2.0, None).kind == "reported" and row(1.0, 1.0, 0.1).kind == (
+        "mujoco-vs-prediction"
+    )
+    with pytest.raises(TypeError):
+        ComparisonRow("w", "q", 1.0, 1.0, 0.1)  # keyword-only
+    with pytest.raises(ValueError, match="unknown comparison kind"):
+        ComparisonRow(walker="w", quantity="q", predicted=1, measured=1, tolerance=1, kind="x")
 
 
 def test_cli_errors_are_one_line():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 
@@ -11,12 +10,12 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import ballwalk_sim.glselect  # noqa: F401  (picks MUJOCO_GL before mujoco is imported)
-from ballwalk_sim import __version__
+from ballwalk_sim import __version__, floquet_cli, render_cli, report, sweep, walkers
 from ballwalk_sim.cli_common import check_args
 from ballwalk_sim.errors import BallwalkError
 
-# Modules that add top-level commands (each has register_cli(subparsers)), if present.
-_COMMAND_MODULES = ("ballwalk_sim.report", "ballwalk_sim.render", "ballwalk_sim.sweep")
+# Modules that add top-level commands (each has register_cli(subparsers)).
+_COMMAND_MODULES = (report, render_cli, sweep, floquet_cli)
 _WALKER_COMMANDS = ("stability", "rollout", "plan")
 
 
@@ -28,8 +27,6 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ballwalk_sim import walkers
-
     parser = OneLineParser(
         prog="ballwalk",
         description="Validate reduced-model gait predictions against full MuJoCo simulation.",
@@ -49,13 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
         groups[command].required = True
     for module in walkers.available().values():
         module.register_cli(groups)
-    for name in _COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
+    for module in _COMMAND_MODULES:
         module.register_cli(top)
     return parser
 
@@ -71,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         handler = args.handler
         if getattr(args, "policy", None) is not None:
             # lazy: dm_control (and its GL setup) loads only for --policy command lines
-            from ballwalk_sim.policy_runs import main_hook
+            from ballwalk_sim.envs.validate import main_hook
 
             handler = main_hook(args) or handler
         return int(handler(args) or 0)

@@ -5,13 +5,17 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ballwalk_sim.analysis.stability_table import tset_grid
 from ballwalk_sim.control.spec import read_toml
 from ballwalk_sim.errors import BallwalkError, NoGaitError
+from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
+from ballwalk_sim.render import Filmable, render_result_video
 from ballwalk_sim.scenario_check import check_model, check_scenario
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable, save_run
@@ -188,21 +192,24 @@ def print_json(obj: Any) -> None:
 
 
 def finish_rollout(
-    args: argparse.Namespace, scenario: Scenario, result: RolloutResult, human: str
+    args: argparse.Namespace,
+    scenario: Scenario,
+    result: RolloutResult,
+    human: str,
+    walker: Filmable,
 ) -> int:
     """Save/render if asked, print JSON or the human summary; exit code 0 (status in output).
 
     A run without a gait (status no_gait: nothing was simulated) is a one-line error instead
-    (exit 2), and nothing is written."""
+    (exit 2), and nothing is written. ``walker`` (its plant and camera body) films the run for
+    ``--video``."""
 
     if result.status == NO_GAIT:
         raise NoGaitError(result.message or f"no gait for this {scenario.walker} scenario")
     if args.out is not None:
         save_run(args.out, scenario, result)
     if args.video is not None:
-        from ballwalk_sim.render import render_result_video
-
-        render_result_video(scenario, result, args.video)
+        render_result_video(walker, scenario, result, args.video)
     if args.json:
         print_json(result.to_json())
     else:
@@ -210,25 +217,8 @@ def finish_rollout(
     return 0
 
 
-def progress(iterable, **kwargs):
-    """tqdm progress on stderr (disabled when stderr is not a terminal unless forced)."""
-    from tqdm import tqdm
-
-    kwargs.setdefault("file", sys.stderr)
-    kwargs.setdefault("disable", None)
-    kwargs.setdefault("leave", False)
-    return tqdm(iterable, **kwargs)
-
-
 def format_table(headers: list[str], rows: list[list[Any]]) -> str:
     """Fixed-width text table; floats with 6 significant digits, None as '-'."""
-
-    def cell(v: Any) -> str:
-        if v is None:
-            return "-"
-        if isinstance(v, float):
-            return f"{v:.6g}"
-        return str(v)
 
     cells = [[cell(v) for v in row] for row in rows]
     widths = [
@@ -288,15 +278,26 @@ def tset_rollout_scenario(walker: str, args: argparse.Namespace) -> Scenario:
     return scenario_from_args(walker, args, tset=args.tset, passive=True if args.passive else None)
 
 
-def stability_rows(args: argparse.Namespace, stability_table, what: str) -> tuple[list, list]:
-    """Parse --tset and --param, run ``stability_table`` and refuse a range without any gait."""
+def stability_rows(
+    args: argparse.Namespace, load: Callable, stability_row: Callable, what: str
+) -> tuple[list, list]:
+    """Parse --tset and --param, run the walker's ``stability_row`` over the grid
+    (analysis.stability_table.tset_grid; ``load(overrides, model)`` compiles its plant) and
+    refuse a range without any gait."""
 
     tsets = parse_range(args.tset)
     if any(not 0 < t <= TSET_MAX for t in tsets):
         raise BallwalkError(f"--tset values must be in (0, {TSET_MAX:g}] s, got {args.tset}")
     overrides = parse_param_overrides(args.param)
-    rows, extras = stability_table(
-        tsets, args.mujoco, overrides, args.model, args.controller, show_progress=not args.json
+    rows, extras = tset_grid(
+        load,
+        stability_row,
+        tsets,
+        args.mujoco,
+        overrides,
+        args.model,
+        args.controller,
+        show_progress=not args.json,
     )
     if not any(r["valid"] for r in rows):
         reasons = "; ".join(f"T_set={r['tset']:g}: {e['reason']}" for r, e in zip(rows, extras))

@@ -2,9 +2,10 @@
 
 A line-by-line vectorized mirror of ``sim/rimless_wheel.WheelSim.run`` and of
 ``control/rimless_wheel.OutputFollowingController.act``, built from the same pieces as
-``walkers.rimless_wheel.run_scenario`` (``load``, ``make_plant``, ``start_speed``,
-``build_sim``), so that a scenario's step log and summary are bit-identical to
-``run_scenario``'s (tests/test_sweep_rimless.py checks this; keep the two in step).
+``walkers.rimless_wheel.run_scenario`` (``params.rimless_wheel.load`` and ``make_plant``,
+``theory.rimless_wheel.start_speed``, ``sim.rimless_wheel_rollout.build_sim``), so that a
+scenario's step log and summary are bit-identical to ``run_scenario``'s
+(tests/test_sweep_rimless.py checks this; keep the two in step).
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult
+from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
 # --- rimless wheel with torso: the lockstep version of sim/rimless_wheel.WheelSim.run ----------
 
@@ -40,8 +43,8 @@ class RimlessWheelVector:
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
+        from ballwalk_sim.params import rimless_wheel as rw
         from ballwalk_sim.sim.rimless_wheel import SimConfig
-        from ballwalk_sim.walkers import rimless_wheel as rw
 
         self.rw = rw
         self.scenarios = list(scenarios)
@@ -171,7 +174,7 @@ class RimlessWheelVector:
             self.rw.wheel_params(self.nominal_plants[i]),
             slope=self.rw.wheel_params(self.plants[i]).slope,
         )
-        v = float(self.rw.start_speed(p_start, sp.tset, self.passive))
+        v = float(start_speed(p_start, sp.tset, self.passive))
         return v + float(s.init_perturbation.get("dv_plus", 0.0))
 
     # --- the VectorWalker protocol ---------------------------------------------------------
@@ -196,9 +199,13 @@ class RimlessWheelVector:
         if self.nominal_batch is not None:
             self._nb = {name: self.nominal_batch.bind(name) for name in names}
         for i, s in enumerate(self.scenarios):
-            nominal = self.nominal_plants[i].model if self.use_nominal[i] else None
-            sim = self.rw.build_sim(
-                self.plants[i], self.specs[i], self.passive, s.noise_sigma, s.seed, nominal
+            sim = build_sim(
+                self.plants[i],
+                self.specs[i],
+                nominal=self.nominal_plants[i] if self.use_nominal[i] else None,
+                passive=self.passive,
+                noise_sigma=s.noise_sigma,
+                seed=s.seed,
             )
             assert isinstance(sim, WheelSim)
             sim.set_post_impact(self.v0[i], stance=0)

@@ -3,12 +3,16 @@ the way the testbed measures its own, beside the papers' controller and predicti
 
 Both controllers run through the same environment (``ballwalk_sim.envs``; the papers'
 controller is ``policies.native_policy``, whose step log equals the native rollout's). Rows:
-steps survived of a walk, forward speed (m/s), mean impact ratio v+/v- (Asano's R-bar, eq.
-(5)), the pre-impact speed v- of the last step (rad/s, eq. (22)), the step-to-step multiplier
-of the v- error after a push, lambda = e_2 / e_1 with e_k the difference of v- at the k-th
-impact after the push from the unpushed walk's at the same impact, Q-bar = lambda / R-bar
-(eqs. (31)-(33)), and the largest push (N s, at step 1) and torque-noise sigma (N m) of a
-small built-in sweep that the walker survives for ``SWEEP_STEPS`` steps.
+
+- steps survived of a walk, forward speed (m/s), mean impact ratio v+/v- (Asano's R-bar;
+  eq. (5) for the rimless wheel), the pre-impact speed v- of the last step (rad/s; eq. (22));
+- lambda = e_2 / e_1, the step-to-step multiplier of the v- error after a push (e_k: v- at
+  the k-th impact after the push minus the unpushed walk's), and Q-bar = lambda / R-bar
+  (eqs. (31)-(33));
+- Q-bar by a central difference of one stance from the fixed point (post-impact speed
+  +-FD_DELTA, the testbed's own MuJoCo method);
+- the largest push (N s, at step 1) and torque-noise sigma (N m) of a small built-in sweep
+  that the walker survives for ``SWEEP_STEPS`` steps.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,9 +30,9 @@ import numpy as np
 
 from ballwalk_sim import envs, policies
 from ballwalk_sim.envs.common import TaskConfig
+from ballwalk_sim.envs.runs import load_policy, rollout_cli, run_episode
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
-from ballwalk_sim.policy_runs import load_policy, run_episode
 from ballwalk_sim.sim.result import OK, RolloutResult
 from ballwalk_sim.sim.scenario import Push
 
@@ -36,6 +41,7 @@ PUSH_STEP = 1
 SWEEP_STEPS = 3
 PUSH_SWEEP = {"rimless-wheel": (0.5, 2.0), "biped": (0.3, 1.5)}  # N s
 NOISE_SWEEP = (0.5, 5.0)  # N m
+FD_DELTA = 5e-3  # rad/s, as sim.rimless_wheel.measure_stability
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,7 @@ class Measured:
     vminus_last: float | None
     multiplier: float | None
     qbar: float | None
+    qbar_fd: float | None
     push_survived: float | None
     noise_survived: float | None
 
@@ -57,9 +64,29 @@ def _vminus(result: RolloutResult) -> list[float]:
     return [float(r["vminus"]) for r in result.steps]
 
 
-def _episode(walker: str, factory, config: TaskConfig, seed: int) -> RolloutResult:
-    env = envs.load(walker, seed=seed, steps=config.steps, config=config)
+def _episode(
+    walker: str, factory, config: TaskConfig, seed: int, dv_plus: float = 0.0
+) -> RolloutResult:
+    env = envs.load(
+        walker,
+        seed=seed,
+        steps=config.steps,
+        config=config,
+        init_perturbation={"dv_plus": dv_plus} if dv_plus else None,
+    )
     return run_episode(env, factory())
+
+
+def qbar_fd(walker: str, factory, seed: int = 0) -> float | None:
+    """Q-bar = d v-_1 / d v+_0 by a central difference of one stance from the fixed point's
+    post-impact speed changed by +-FD_DELTA (rad/s), the testbed's own MuJoCo method."""
+    vm = []
+    for sign in (1.0, -1.0):
+        res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
+        if not (res.ok and res.steps):
+            return None
+        vm.append(float(res.steps[0]["vminus"]))
+    return (vm[0] - vm[1]) / (2 * FD_DELTA)
 
 
 def measure(walker: str, factory, seed: int = 0) -> Measured:
@@ -99,6 +126,7 @@ def measure(walker: str, factory, seed: int = 0) -> Measured:
         vm[-1] if vm else None,
         multiplier,
         qbar,
+        qbar_fd(walker, factory, seed),
         max(push_ok) if push_ok else None,
         max(noise_ok) if noise_ok else None,
     )
@@ -108,15 +136,14 @@ def prediction(walker: str) -> dict[str, float | None]:
     """The paper's analytic R-bar, v-_eq and Q-bar for the nominal model at its T_set."""
     if walker == "rimless-wheel":
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
+        from ballwalk_sim.params.rimless_wheel import load, wheel_params
         from ballwalk_sim.theory.rimless_wheel import analytic
-        from ballwalk_sim.walkers.rimless_wheel import load, wheel_params
 
         a = analytic(wheel_params(load()), load_controller_spec(None).tset)
     else:
         from ballwalk_sim.control.semicircular_biped import load_controller_spec
-        from ballwalk_sim.theory.semicircular_biped import predict
-        from ballwalk_sim.walkers.semicircular_biped import load
-        from ballwalk_sim.walkers.semicircular_biped_params import params_from_model
+        from ballwalk_sim.params.semicircular_biped import load, params_from_model
+        from ballwalk_sim.theory.semicircular_biped_energy import predict
 
         a = predict(params_from_model(load().model), load_controller_spec(None).tset, "paper")
     return {
@@ -124,16 +151,18 @@ def prediction(walker: str) -> dict[str, float | None]:
         "vminus_last": a.vminus_eq,
         "multiplier": a.multiplier,
         "qbar": a.qbar,
+        "qbar_fd": a.qbar,
     }
 
 
 ROWS = (
     ("steps_survived", f"steps survived of {WALK_STEPS}"),
     ("speed", "forward speed (m/s)"),
-    ("ratio_mean", "impact ratio v+/v- (R-bar, eq. (5))"),
-    ("vminus_last", "pre-impact speed v- (rad/s, eq. (22))"),
+    ("ratio_mean", "impact ratio v+/v- (R-bar)"),
+    ("vminus_last", "pre-impact speed v- (rad/s)"),
     ("multiplier", "v- error multiplier after a push (lambda)"),
-    ("qbar", "Q-bar = lambda / R-bar (eq. (33))"),
+    ("qbar", "Q-bar = lambda / R-bar"),
+    ("qbar_fd", f"Q-bar, central difference dv+ = +-{FD_DELTA:g} rad/s"),
     ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
     ("noise_survived", f"largest torque noise survived (N m, {SWEEP_STEPS} steps)"),
 )
@@ -201,3 +230,14 @@ def validate_cli(args: argparse.Namespace) -> int:
     else:
         print(text, end="")
     return 0 if report["policy_status"] == OK else 1
+
+
+def main_hook(args: argparse.Namespace) -> Callable[[argparse.Namespace], int] | None:
+    """The handler for a command line that names ``--policy`` (None: the usual one)."""
+    if getattr(args, "policy", None) is None:
+        return None
+    if args.command == "rollout":
+        return rollout_cli
+    if args.command == "validate":
+        return validate_cli
+    return None
