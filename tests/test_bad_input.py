@@ -101,6 +101,18 @@ def test_ball_walker_sweep_options_are_typed(tmp_path, options, says):
         load_sweep_spec(spec)
 
 
+def test_ball_walker_linear_sweep_refuses_an_ignored_init_perturbation(tmp_path):
+    from ballwalk_sim.sweep_spec import load_sweep_spec
+
+    spec = tmp_path / "bw.toml"
+    spec.write_text(
+        '[base]\nwalker = "ball-walker"\nsteps = 1\noptions = { linear = true }\n'
+        '[[axes]]\npath = "init_perturbation.theta0"\nvalues = [0.0, 0.01]\n'
+    )
+    with pytest.raises(BallwalkError, match="MuJoCo runs only"):
+        load_sweep_spec(spec)
+
+
 def test_sweep_with_known_keys_still_parses(tmp_path):
     from ballwalk_sim.sweep_spec import load_sweep_spec
 

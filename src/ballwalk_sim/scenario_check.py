@@ -13,7 +13,8 @@ an error instead of a silently ignored value:
 - ``options.model``: the MJCF must have every named body, joint and actuator of the walker's
   bundled model (the walker's code addresses them by name);
 - ``steps`` >= 1, ``seed`` >= 0, ``noise_sigma`` finite and >= 0, a push at a step in
-  [0, steps) with a finite impulse.
+  [0, steps) with a finite impulse;
+- anything else the walker's ``check_options(scenario)`` refuses (combinations of keys).
 
 A walker that does not declare one of these names is not checked for it.
 """
@@ -70,6 +71,9 @@ def check_scenario(scenario: Scenario, where: str = "") -> None:
         if model is not None:
             check_model(module, str(model))
         _check_controller(module, scenario)
+        extra = getattr(module, "check_options", None)
+        if extra is not None:
+            extra(scenario)
     except BallwalkError as exc:
         raise BallwalkError(f"{where}: {exc}" if where else str(exc)) from None
 

@@ -84,6 +84,13 @@ OPTIONS: dict[str, Any] = {
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 
 
+def check_options(scenario: Scenario) -> None:
+    """What OPTIONS cannot say (called by scenario_check): the linear walk starts on the plan,
+    so an init_perturbation there would be silently ignored."""
+    if scenario.options.get("linear") and scenario.init_perturbation:
+        raise BallwalkError("init_perturbation applies to MuJoCo runs only, not linear = true")
+
+
 # --- runs -------------------------------------------------------------------------------------
 
 
