@@ -8,12 +8,18 @@ from scipy.integrate import solve_ivp
 
 from ballwalk_sim.analysis.ball_walker_model_check import impact_check
 from ballwalk_sim.analysis.ball_walker_validation import CASES, case_scenario
-from ballwalk_sim.control.ball_walker import _quintic
+from ballwalk_sim.control.ball_walker import Actuation, Layout, SwingServo
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker import SLIP_TOL
+from ballwalk_sim.sim.ball_walker_mjcf import build_models
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
-from ballwalk_sim.sim.ball_walker_setup import linear_prediction, run_mujoco, setup_for
-from ballwalk_sim.sim.result import FALL, OK
+from ballwalk_sim.sim.ball_walker_setup import (
+    linear_prediction,
+    plant_for,
+    run_mujoco,
+    setup_for,
+)
+from ballwalk_sim.sim.result import FALL, NO_GAIT, OK
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
 
@@ -73,9 +79,10 @@ def _nonlinear_theta1_range(p, K, x0, T=0.5, period=1e-3):
 
 @pytest.mark.slow
 def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
-    """The bounded plan's optimum keeps theta1 on the sole in the linear model, but MuJoCo
-    and the rigid nonlinear model (independently) roll the foot off the toe in step 0."""
-    sc = case_scenario(NOMINAL, "kinematic", True, 3)
+    """The bounded plan of (33) as written (--no-realizability) keeps theta1 on the sole in
+    the linear model, but MuJoCo and the rigid nonlinear model (independently) roll the foot
+    off the toe in step 0; its step also needs the cylinder to pull on the stance foot."""
+    sc = case_scenario(NOMINAL, "kinematic", True, 3, realizable=False)
     r = run_mujoco(sc)
     lin = linear_prediction(sc)
     th = setup_for(sc).theory
@@ -85,35 +92,41 @@ def test_bounded_plan_rolls_off_the_toe_in_mujoco_and_in_the_rigid_model():
         f"linear theta1 max {lin.summary['theta1_max']:.3f}; rigid nonlinear {hi:.3f}; "
         f"toe {toe:.3f}; MuJoCo: {r.status} {r.message}"
     )
+    assert not th.cspec.gait.realizable
     assert lin.summary["theta1_max"] <= toe
     assert hi > toe
     assert r.status == FALL and "off the sole" in r.message
     assert len(r.steps) == 0
+    # measured: the stance normal force along its step is -218 N at t = 0
+    assert th.plan.stats["realizability"]["min_normal_force_sole"] < 0.0
+
+
+@pytest.mark.slow
+def test_paper_walker_contact_mode_has_no_realizable_bounded_gait_and_falls_off_the_toe():
+    """The finding for the paper's walker in the contact swing mode (a real swing foot needs
+    the bounded-qc- plan): with the realizability constraints (default for MuJoCo) no bounded
+    exact gait exists at 0.2 rad/s, T = 0.5 s (measured: 0 of 100 starts), so the run is
+    NO_GAIT; the bounded plan of (33) as written, walked anyway, falls in step 0 off the toe
+    (measured: t = 0.096 s, r0 theta1 = 0.374 m, toe at 0.15 m), as the rigid nonlinear model
+    predicts."""
+    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 3))
+    print(f"realizable: {r.status} {r.message}")
+    assert r.status == NO_GAIT and "no exact cyclic gait" in r.message
+    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 3, realizable=False))
+    print(f"as written: {r.status} {r.message}; theta1 max {r.summary['theta1_max']}")
+    assert r.status == FALL and "off the sole" in r.message
+    assert len(r.steps) == 0
+    toe = 0.15 / 0.5
+    assert r.summary["theta1_max"] > toe
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=False,
     reason=(
-        "measured: with the bounded plan (the only plan whose qc- a servoed leg can produce; "
-        "its optimum has theta2 = 0.69 rad, theta1dot = -1.5 rad/s) the contact-mode walker "
-        "rolls off the toe in step 0 (t = 0.10 s, theta1 > 0.3 rad); the rigid nonlinear "
-        "model does the same (theta1 max 0.50 rad vs 0.29 linear): every bounded exact gait "
-        "(also with 20-40 rad/s rate bounds or a 0.06-0.12 rad sole margin: none) lies outside "
-        "the linear model's validity, while the small paper-literal gait needs qc- ~ 400 rad/s"
-    ),
-)
-def test_contact_nominal_walks_100_steps():
-    r = run_mujoco(case_scenario(NOMINAL, "contact", True, 100))
-    assert r.status == OK, r.message
-    assert abs(r.summary["mean_speed"] - 0.2) / 0.2 < 0.02
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "measured: plan_model = nonlinear finds no exact gait, so the run is NO_GAIT: "
+        "measured: NO_GAIT. With the realizability constraints (the MuJoCo default) the "
+        "bounded linear plan has no exact gait (0 of 100 starts), so there is nothing to "
+        "continue. Without them (--no-realizability) plan_model = nonlinear finds none either: "
         "continuing the bounded linear optima onto the rigid nonlinear model (blend linear -> "
         "nonlinear), the exact family ends at 6-12% of the blend (paper box), at 69-75% with "
         "the x0 box widened (theta1 to the sole, rates +-6 rad/s) where both sole limits are "
@@ -150,15 +163,26 @@ def test_noise_runs_are_bit_reproducible():
     assert [s["roll"] for s in r3.steps] != [s["roll"] for s in r1.steps]
 
 
-def test_quintic_meets_its_end_conditions():
-    c = _quintic(0.3, -0.5, -0.2, 1.5)
-    s = np.array([0.0, 1.0])
-    p = np.polyval(c[::-1], s)
-    dp = np.polyval(np.polyder(c[::-1]), s)
-    ddp = np.polyval(np.polyder(c[::-1], 2), s)
-    np.testing.assert_allclose(p, [0.3, -0.2], atol=1e-12)
-    np.testing.assert_allclose(dp, [-0.5, 1.5], atol=1e-12)
-    np.testing.assert_allclose(ddp, [0.0, 0.0], atol=1e-12)
+def test_swing_servo_reference_meets_its_end_conditions():
+    """The servo's joint references start at the lift-off state and reach the touchdown pose
+    and rates at t1 (the lift bump has zero height and rate at both ends); hip and ankle have
+    zero end accelerations (the quintic), and the reference's rates are its time derivative."""
+    model = build_models(plant_for(Scenario("ball-walker")), "contact")[0]
+    lay, act = Layout.from_model(model), Actuation.from_model(model)
+    servo = SwingServo(lay, act, m1=4.0, I1=0.05, L0=0.8)
+    q0, qd0 = np.array([0.3, 0.01, -0.1]), np.array([-0.5, 0.2, 1.0])
+    q1, qd1 = np.array([-0.2, -0.02, 0.15]), np.array([1.5, -0.3, -2.0])
+    t0, t1 = 0.2, 0.7
+    servo.plan(1, t0, q0, qd0, t1, q1, qd1)
+    for t, q, qd in ((t0, q0, qd0), (t1, q1, qd1)):
+        r, rd, rdd = servo.reference(t)
+        np.testing.assert_allclose(r, q, atol=1e-12)
+        np.testing.assert_allclose(rd, qd, atol=1e-11)
+        np.testing.assert_allclose(rdd[[0, 2]], 0.0, atol=1e-9)
+    h, t = 1e-6, 0.43
+    (qa, qda, _), (qb, qdb, _) = servo.reference(t - h), servo.reference(t + h)
+    np.testing.assert_allclose((qb - qa) / (2 * h), servo.reference(t)[1], rtol=1e-6)
+    np.testing.assert_allclose((qdb - qda) / (2 * h), servo.reference(t)[2], rtol=1e-5)
 
 
 @pytest.mark.parametrize(
@@ -167,6 +191,10 @@ def test_quintic_meets_its_end_conditions():
         ({"swing": "flying"}, 5, "--swing"),
         ({"step_time": -1.0}, 5, "step time"),
         ({"plan_model": "quadratic"}, 5, "--plan-model"),
+        ({"reset_model": "cubic"}, 5, "--reset-model"),
+        ({"sole_margin": -0.1}, 5, "--sole-margin"),
+        ({"plan_box": "huge"}, 5, "--plan-box"),
+        ({"plan_rate_box": -3.0}, 5, "plan rate box"),
         ({}, 0, "--steps"),
     ],
 )

@@ -22,6 +22,7 @@ from ballwalk_sim.analysis.ball_walker_model_check import (
 )
 from ballwalk_sim.analysis.compare import ComparisonRow
 from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plots.ball_walker_mujoco import plot_runs
 from ballwalk_sim.sim.ball_walker import WALKER
@@ -146,10 +147,6 @@ def _rows_for(
     return rows
 
 
-def _f(v: Any, fmt: str = ".4g") -> str:
-    return "-" if v is None else format(v, fmt)
-
-
 def comparison_table(runs: list[dict[str, Any]]) -> str:
     """Markdown table of the validation runs: linear prediction beside MuJoCo."""
     head = (
@@ -162,13 +159,14 @@ def comparison_table(runs: list[dict[str, Any]]) -> str:
         m, lin = r["mujoco"], r["linear"]
         lines.append(
             f"| {r['label']} | {lin['status']}, {lin.get('steps_completed')}, "
-            f"{_f(lin.get('mean_speed'), '.5f')}, [{_f(lin.get('theta1_min'), '.3f')}, "
-            f"{_f(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
-            f"{_f(m.get('mean_speed'), '.5f')}, [{_f(m.get('theta1_min'), '.3f')}, "
-            f"{_f(m.get('theta1_max'), '.3f')}] | {_f(m.get('post_impact_error_max'), '.3g')} | "
-            f"{_f(m.get('sole_use_heel'), '.2f')}, {_f(m.get('sole_use_toe'), '.2f')} | "
-            f"{_f(m.get('friction_use_floor_max'), '.2f')}, "
-            f"{_f(m.get('friction_use_sole_max'), '.2f')} | {m.get('message', '')} |"
+            f"{cell(lin.get('mean_speed'), '.5f')}, [{cell(lin.get('theta1_min'), '.3f')}, "
+            f"{cell(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
+            f"{cell(m.get('mean_speed'), '.5f')}, [{cell(m.get('theta1_min'), '.3f')}, "
+            f"{cell(m.get('theta1_max'), '.3f')}] | "
+            f"{cell(m.get('post_impact_error_max'), '.3g')} | "
+            f"{cell(m.get('sole_use_heel'), '.2f')}, {cell(m.get('sole_use_toe'), '.2f')} | "
+            f"{cell(m.get('friction_use_floor_max'), '.2f')}, "
+            f"{cell(m.get('friction_use_sole_max'), '.2f')} | {m.get('message', '')} |"
         )
     return head + "\n".join(lines) + "\n"
 
@@ -177,7 +175,10 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
     """(case, swing, reset, extra options) of the MuJoCo validation.
 
     The kinematic swing walks the paper-literal (unbounded) plan, whose impact it applies from
-    the collision model, and the bounded plan; the contact swing needs the bounded plan.
+    the collision model, and the bounded plan; the contact swing needs the bounded plan. Plans
+    are realizable (single-support contact forces, the MuJoCo default) except the rows labelled
+    "(33) as written": the bounded plan without those constraints, which shows where the
+    paper's walker fails (on its sole no realizable bounded gait exists).
     quick: the nominal kinematic run (paper-literal plan, speed-corrected reset) and the
     nominal contact run, both on the default 100-start plans (measured: the best optimum of a
     16-start plan is a different exact gait, which MuJoCo walks for 3 steps only).
@@ -193,13 +194,15 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
             (CASES[0], "contact", True, {}),
         ]
     out = []
+    written = {"realizable": False}  # the bounded plan of (33) as written (the finding)
     for case in CASES:
         out.append((case, "kinematic", True, {"bounded": False, "speed_correction": True}))
         for reset in (True, False):
             out.append((case, "kinematic", reset, {"bounded": False}))
-        out.append((case, "kinematic", True, {}))
+        out.append((case, "kinematic", True, written))
+        out.append((case, "contact", True, {}))
         for reset in (True, False):
-            out.append((case, "contact", reset, {}))
+            out.append((case, "contact", reset, written))
     return out
 
 
@@ -276,6 +279,8 @@ def validate_mujoco(
     for case, swing, reset, extra in plan_cases:
         sc = case_scenario(case, swing, reset, steps, variant=variant, **extra)
         plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
+        if extra.get("realizable") is False:
+            plan_kind += ", (33) as written"
         label = f"{case.name} / {swing} / {plan_kind} / reset {'on' if reset else 'off'}" + (
             " / speed-corrected" if extra.get("speed_correction") else ""
         )

@@ -28,7 +28,7 @@ from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
-CACHE_VERSION = "bw-plan-5"  # 5: npz + JSON entries (4: pickles of the proxsuite build)
+CACHE_VERSION = "bw-plan-6"  # 6: realizability constraints; 5: npz + JSON entries
 DEFAULT_STARTS = 100
 _MEMORY: dict[str, GaitPlan] = {}
 
