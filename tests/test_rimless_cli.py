@@ -132,13 +132,10 @@ def test_malformed_xml_and_unknown_toml_key(capsys, tmp_path):
 
 @pytest.mark.slow
 def test_validate_quick_section(tmp_path):
-    import time
-
+    """The quick section's checks all pass (its wall time is bench/bench_validate.py's job)."""
     from ballwalk_sim.walkers import rimless_wheel as W
 
-    t0 = time.perf_counter()
     section = W.validate(tmp_path, quick=True)
-    assert time.perf_counter() - t0 < 25.0
     checked = [r for r in section.rows if r.passed is not None]
     assert len(checked) >= 19
     failed = [(r.quantity, r.source, r.predicted, r.measured) for r in checked if not r.passed]
