@@ -88,6 +88,31 @@ def test_sweep_keys_are_checked_before_any_case_runs(tmp_path, capsys, base, axe
     assert not out.exists()  # nothing written
 
 
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [('{ starts = "many" }', "starts"), ('{ swing = "legs" }', "swing"), ("{ sped = 1 }", "sped")],
+)
+def test_ball_walker_sweep_options_are_typed(tmp_path, options, says):
+    from ballwalk_sim.sweep_spec import load_sweep_spec
+
+    spec = tmp_path / "bw.toml"
+    spec.write_text(f'[base]\nwalker = "ball-walker"\nsteps = 1\noptions = {options}\n')
+    with pytest.raises(BallwalkError, match=says):
+        load_sweep_spec(spec)
+
+
+def test_ball_walker_linear_sweep_refuses_an_ignored_init_perturbation(tmp_path):
+    from ballwalk_sim.sweep_spec import load_sweep_spec
+
+    spec = tmp_path / "bw.toml"
+    spec.write_text(
+        '[base]\nwalker = "ball-walker"\nsteps = 1\noptions = { linear = true }\n'
+        '[[axes]]\npath = "init_perturbation.theta0"\nvalues = [0.0, 0.01]\n'
+    )
+    with pytest.raises(BallwalkError, match="MuJoCo runs only"):
+        load_sweep_spec(spec)
+
+
 def test_sweep_with_known_keys_still_parses(tmp_path):
     from ballwalk_sim.sweep_spec import load_sweep_spec
 
@@ -477,3 +502,18 @@ def test_oversized_render_frame_is_diagnosed_as_such(tmp_path, capsys, monkeypat
     monkeypatch.setattr(mujoco, "Renderer", incomplete)
     err = assert_user_error(capsys, "render", d, "--width", "8000", says="8000x480 frame")
     assert "no OpenGL backend" not in err
+
+
+@pytest.mark.slow
+def test_ball_walker_same_seed_gives_byte_identical_result_files(tmp_path, capsys):
+    argv = ("rollout", "ball-walker", "--steps", "2", "--starts", "2", "--noise", "0.1", "--json")
+    runs = []
+    for name in ("a", "b"):
+        code, out, err = run_cli(capsys, *argv, "--out", tmp_path / name)
+        assert code == 0, err
+        runs.append(out)
+    assert runs[0] == runs[1]  # was: wall_s, physics_steps_per_s, steps[].reset_wall_s
+    for f in ("scenario.json", "result.json", "trace.npz"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+    timing = json.loads((tmp_path / "a" / "timing.json").read_text())
+    assert timing["summary"]["wall_s"] > 0 and "reset_wall_s" in timing["steps"][0]

@@ -13,7 +13,8 @@ an error instead of a silently ignored value:
 - ``options.model``: the MJCF must have every named body, joint and actuator of the walker's
   bundled model (the walker's code addresses them by name);
 - ``steps`` >= 1, ``seed`` >= 0, ``noise_sigma`` finite and >= 0, a push at a step in
-  [0, steps) with a finite impulse.
+  [0, steps) with a finite impulse;
+- anything else the walker's ``check_options(scenario)`` refuses (combinations of keys).
 
 A walker that does not declare one of these names is not checked for it.
 """
@@ -24,8 +25,8 @@ import dataclasses
 import json
 import math
 from functools import lru_cache
-from types import ModuleType
-from typing import Any, get_type_hints
+from types import ModuleType, UnionType
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import compile_spec, load_spec
@@ -70,6 +71,9 @@ def check_scenario(scenario: Scenario, where: str = "") -> None:
         if model is not None:
             check_model(module, str(model))
         _check_controller(module, scenario)
+        extra = getattr(module, "check_options", None)
+        if extra is not None:
+            extra(scenario)
     except BallwalkError as exc:
         raise BallwalkError(f"{where}: {exc}" if where else str(exc)) from None
 
@@ -134,11 +138,13 @@ def _has_type(value: Any, kind: Any) -> bool:
         if all(isinstance(k, type) for k in kind):
             return any(_has_type(value, k) for k in kind)
         return value in kind
-    args = getattr(kind, "__args__", None)  # X | None and Literal[...] from a dataclass
-    if args is not None:
-        if getattr(kind, "__origin__", None) is not None and "Literal" in repr(kind):
-            return value in args
-        return any(a is type(None) or _has_type(value, a) for a in args)
+    origin = get_origin(kind)  # Literal[...] and X | None from a dataclass's type hints
+    if origin is Literal:
+        return value in get_args(kind)
+    if origin in (Union, UnionType):
+        return any(
+            value is None if a is type(None) else _has_type(value, a) for a in get_args(kind)
+        )
     if kind is float:
         return is_number(value)
     if kind is int:
