@@ -105,6 +105,20 @@ class RimlessWheelVector:
         self.leg = np.array([p.l for p in wp])
         self.radius = np.array([p.foot_radius for p in wp])
         self.dt = np.array([mm.opt.timestep for mm in self.models])
+        # probe torques inside the actuator's ctrlrange, as OutputFollowingController does
+        limited = [not self.passive and bool(mm.actuator_ctrllimited[0]) for mm in self.models]
+        self.probe_lo = np.array(
+            [
+                mm.actuator_ctrlrange[0, 0] if lim else -math.inf
+                for mm, lim in zip(self.models, limited)
+            ]
+        )
+        self.probe_hi = np.array(
+            [
+                mm.actuator_ctrlrange[0, 1] - 1.0 if lim else math.inf
+                for mm, lim in zip(self.models, limited)
+            ]
+        )
         self.feet = np.array([m.geom(f"foot{k}").id for k in range(self.n_spokes)])
         self.hub = m.body("hub").id
         self.i_wheel = int(m.jnt_dofadr[m.joint("wheel").id])
@@ -277,7 +291,9 @@ class RimlessWheelVector:
         self.last_error[rows] = np.abs(yd - y)
         self.ncon[rows] = ncon[~hold]
         target = -(yd_ddot + self.kd[rows] * (yd_dot - y_dot) + self.kp[rows] * (yd - y))
-        u0 = self._b["ctrl"][rows, 0].copy()  # the torque held so far (noise included)
+        held = self._b["ctrl"][rows, 0].copy()  # the torque held so far (noise included)
+        u0 = np.minimum(np.maximum(held, self.probe_lo[rows]), self.probe_hi[rows])
+        self.acc_fresh[rows[u0 != held]] = False  # the step's qacc was for the held torque
         a0, a1 = self._probes(batch, rows, u0)
         self.countdown[rows] = self.period_steps[rows] - 1
         return rows, (u0 + (target - a0) / a1)[:, None]
