@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -192,3 +193,35 @@ def test_passive_rollout_json_angles_are_from_the_vertical(capsys) -> None:
     th = obj["steps"][-1]["theta_plus"]
     assert 0.5 * (th[0] + th[1]) == pytest.approx(0.0524, abs=2e-3)
     assert 0.5 * (th[1] - th[0]) == pytest.approx(0.2725, abs=2e-3)
+
+
+def test_perturbed_plant_controller_probes_the_nominal_model() -> None:
+    """With --param the controller keeps the nominal model: at the same measured state its
+    torque is the exact output-following torque of the nominal model, not of the plant."""
+    from ballwalk_sim.control.semicircular_biped import load_controller_spec
+    from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
+
+    nominal, plant = BP.load(), BP.load({"hip_mass": 12.0})
+    spec = load_controller_spec()
+    sim = build_sim(plant, spec, nominal=nominal)
+    assert sim.ctrl.nominal is not None
+    sim.start(0.9)
+    for _ in range(500):  # 0.1 s into the stance, away from the start transient
+        sim.step_physics()
+
+    def torque_on(model_plant) -> float:
+        """The exact output-following torque of ``model_plant`` at the sim's state."""
+        ref = build_sim(model_plant, spec)
+        assert ref.ctrl.nominal is None
+        ref.start(0.9)
+        ref.d.qpos[:], ref.d.qvel[:], ref.d.time = sim.d.qpos, sim.d.qvel, sim.d.time
+        ref.m.geom_contype[:] = sim.m.geom_contype
+        ref.ctrl.stance, ref.ctrl.t0 = sim.ctrl.stance, sim.ctrl.t0
+        mujoco.mj_step1(ref.m, ref.d)
+        return float(ref.ctrl.act(ref.m, ref.d)[0])
+
+    mujoco.mj_step1(sim.m, sim.d)
+    u = float(sim.ctrl.act(sim.m, sim.d)[0])
+    u_nominal, u_plant = torque_on(BP.load()), torque_on(BP.load({"hip_mass": 12.0}))
+    assert u == pytest.approx(u_nominal, rel=1e-9, abs=1e-9)
+    assert abs(u - u_plant) > 1e-3 * abs(u_plant)  # the model error is felt

@@ -5,7 +5,8 @@ forward dynamics makes the joint acceleration affine in the hip torque, so two p
 ``mj_forwardSkip`` (torque 0 and ``probe``) give the torque for which the hip angle's
 acceleration equals yddot_d(t) + kp (y_d - y) + kd (ydot_d - ydot). This includes the contact
 forces, so the hip stays locked through the (soft, ~1 ms) impacts without a special case; the
-locking torque reaches ~1000 N m for a millisecond, so the motor has no force limit.
+locking torque reaches ~1000 N m for a millisecond (the MJCF's ctrlrange is +-3000 N m).
+With a perturbed plant (``--param``) the probes run on the nominal model at the measured state.
 
 Sign convention: y = theta_stance - theta_swing. The MJCF hip joint is q = theta_leg1 - theta_leg2,
 so y = sigma q with sigma = +1 when leg1 is the stance leg, -1 otherwise, and u_H = sigma * ctrl.
@@ -60,9 +61,16 @@ def load_controller_spec(
 class BipedOutputFollowing:
     """Controller protocol implementation; ``stance`` is 0 (leg1) or 1 (leg2)."""
 
-    def __init__(self, spec: OutputFollowingSpec, alpha: float) -> None:
+    def __init__(
+        self, spec: OutputFollowingSpec, alpha: float, nominal: mujoco.MjModel | None = None
+    ) -> None:
+        """``nominal``: the controller's model when the plant is perturbed (``--param``); the
+        probes then run on it at the measured state, so a model error is felt as a tracking
+        error. None: probe the plant itself (exact output following)."""
         self.spec = spec
         self.alpha = float(alpha)
+        self.nominal = nominal
+        self.nominal_data = mujoco.MjData(nominal) if nominal is not None else None
         self.stance = 0
         self.t0 = 0.0  # time of the last impact (s)
         self.last_error = 0.0  # y_d - y (rad)
@@ -118,12 +126,21 @@ class BipedOutputFollowing:
         ed = yd_desired(alpha, T, t) - s * float(self._qvel[HIP_DOF])
         self.last_error = e
         target = ydd_desired(alpha, T, t) + self._kp * e + self._kd * ed
-        qacc, vel = self._qacc, self._vel
-        ctrl[0] = 0.0
-        mujoco.mj_forwardSkip(model, data, vel, 0)
+        qacc, vel, pm, pd, pctrl = self._qacc, self._vel, model, data, ctrl
+        if self.nominal is not None:  # the nominal model at the measured state and contacts
+            pm, pd = self.nominal, self.nominal_data
+            pm.geom_contype[:] = model.geom_contype  # the sim switches the swing foot's contact
+            pd.qpos[:] = data.qpos
+            pd.qvel[:] = data.qvel
+            pd.time = data.time
+            mujoco.mj_fwdPosition(pm, pd)
+            mujoco.mj_fwdVelocity(pm, pd)
+            qacc, pctrl = pd.qacc, pd.ctrl
+        pctrl[0] = 0.0
+        mujoco.mj_forwardSkip(pm, pd, vel, 0)
         a0 = s * float(qacc[HIP_DOF])
-        ctrl[0] = self._probe
-        mujoco.mj_forwardSkip(model, data, vel, 0)
+        pctrl[0] = self._probe
+        mujoco.mj_forwardSkip(pm, pd, vel, 0)
         gain = (s * float(qacc[HIP_DOF]) - a0) / self._probe
         ctrl[0] = (target - a0) / gain if gain != 0 else 0.0
         return ctrl

@@ -31,8 +31,12 @@ class BipedStart:
 def make_controller(
     plant: Plant, spec: OutputFollowingSpec, *, nominal: Plant | None = None
 ) -> BipedOutputFollowing:
-    """The output-following controller; it uses the nominal model's impact posture alpha."""
-    return BipedOutputFollowing(spec, params_from_model((nominal or plant).model).alpha)
+    """The output-following controller; it uses the nominal model's impact posture alpha and,
+    when ``nominal`` is a model other than the (perturbed) plant, probes the nominal model."""
+    probe = nominal.model if nominal is not None and nominal is not plant else None
+    if spec.passive:
+        probe = None
+    return BipedOutputFollowing(spec, params_from_model((nominal or plant).model).alpha, probe)
 
 
 def build_sim(
