@@ -517,3 +517,15 @@ def test_ball_walker_same_seed_gives_byte_identical_result_files(tmp_path, capsy
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
     timing = json.loads((tmp_path / "a" / "timing.json").read_text())
     assert timing["summary"]["wall_s"] > 0 and "reset_wall_s" in timing["steps"][0]
+
+
+def test_plan_json_has_no_timing_and_is_byte_identical(tmp_path, capsys):
+    """Item 11 for `plan`: the same seed gives byte-identical plan JSON on stdout and in
+    plan.json; the wall time goes to timing.json."""
+    argv = ("plan", "ball-walker", "--unbounded", "--starts", "4", "--workers", "1", "--json")
+    code1, out1, _ = run_cli(capsys, *argv, "--out", str(tmp_path / "a"))
+    code2, out2, _ = run_cli(capsys, *argv, "--out", str(tmp_path / "b"))
+    assert code1 == code2 == 0 and out1 == out2 and "wall_s" not in json.loads(out1)
+    a, b = (tmp_path / d / "plan.json" for d in ("a", "b"))
+    assert a.read_bytes() == b.read_bytes()
+    assert json.loads((tmp_path / "a" / "timing.json").read_text())["wall_s"] > 0

@@ -195,14 +195,18 @@ def _plan_cli(args: argparse.Namespace) -> int:
 
 
 def plan_json(plan: GaitPlan, variant: str) -> dict[str, Any]:
-    """The plan's JSON object, naming the model variant it was planned on."""
-    return {"variant": variant, **plan.to_json()}
+    """The plan's JSON object, naming the model variant it was planned on; no wall-clock
+    timing (the same seed gives byte-identical JSON; the time goes to timing.json)."""
+    body = plan.to_json()
+    body.pop("wall_s", None)
+    return {"variant": variant, **body}
 
 
 def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[Path]:
-    """plan.json and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
+    """plan.json, timing.json (wall time, s) and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "plan.json", plan_json(plan, variant))
+    write_json_atomic(out / "timing.json", {"wall_s": plan.wall_s})
     return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
 
 
