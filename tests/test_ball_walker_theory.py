@@ -301,8 +301,9 @@ def test_cli_plan_and_linear_rollout_json(tmp_path) -> None:
     out = _cli("plan", "ball-walker", "--starts", "6", "--json", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
-    for key in ("optima", "fraction_exact", "best", "wall_s"):
+    for key in ("optima", "fraction_exact", "best"):
         assert key in d
+    assert "wall_s" not in d and (tmp_path / "timing.json").is_file()  # timings kept apart
     o = d["optima"][0]
     assert len(o["x0"]) == 8 and len(o["qc_minus"]) == 5
     assert {"cost", "energy", "exact"} <= set(o)

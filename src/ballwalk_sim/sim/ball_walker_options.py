@@ -52,6 +52,15 @@ def check_positive(v: Any, what: str) -> float:
     return float(v)
 
 
+def bounded_default(linear: bool, swing: str) -> bool:
+    """Which plan a run walks when ``bounded`` is not given: the bounded-qc- plan for the linear
+    model and the contact swing (a real swing leg must produce its qc-), the paper-literal plan
+    for the kinematic swing, whose impact comes from the collision model (measured: with the
+    realizability constraints the paper's walker has no bounded gait; as written every bounded
+    gait rolls off the toe in step 0 in MuJoCo)."""
+    return bool(linear or swing == "contact")
+
+
 @dataclass(frozen=True)
 class BallWalkerOptions:
     """What one ball-walker rollout (linear model or MuJoCo) needs beyond the plant."""
@@ -60,7 +69,8 @@ class BallWalkerOptions:
     speed: float = DEFAULT_SPEED  # rad/s desired mean rolling speed of the plan
     step_time: float = DEFAULT_STEP_TIME  # s
     reset: bool = True  # Section V reset at every impact
-    bounded: bool = True  # bounded-qc- plan
+    # bounded-qc- plan; the option's default (None) is bounded_default(linear, swing)
+    bounded: bool = True
     linear: bool = False  # walk the paper's linear model instead of MuJoCo
     steps: int = 100
     noise_sigma: float = 0.0  # N m ankle-torque noise per control period
@@ -136,7 +146,9 @@ class BallWalkerOptions:
             speed=speed,
             step_time=step_time,
             reset=bool(o.get("reset", True)),
-            bounded=bool(o.get("bounded", True)),
+            bounded=bounded_default(bool(o.get("linear", False)), swing)
+            if o.get("bounded") is None
+            else bool(o["bounded"]),
             linear=bool(o.get("linear", False)),
             speed_correction=bool(o.get("speed_correction", False)),
             reset_bounded=None if o.get("reset_bounded") is None else bool(o["reset_bounded"]),

@@ -52,6 +52,7 @@ from ballwalk_sim.sim.ball_walker_options import (
     OPTION_NAMES,
     STATE_NAMES,
     BallWalkerOptions,
+    bounded_default,
     check_positive,
 )
 from ballwalk_sim.sim.ball_walker_setup import (
@@ -211,15 +212,13 @@ def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[
 
 
 def _rollout_bounded(args: argparse.Namespace) -> bool:
-    """Which plan `rollout ball-walker` walks: --unbounded / --bounded if given; otherwise the
-    bounded-qc- plan for the linear model and the contact swing (a real swing leg must produce
-    its qc-) and the paper-literal plan for the kinematic swing, whose impact comes from the
-    collision model (measured: every bounded plan rolls off the toe in step 0 in MuJoCo)."""
+    """Which plan `rollout ball-walker` walks: --unbounded / --bounded if given, otherwise the
+    options' default (``bounded_default``: paper-literal for the kinematic swing)."""
     if args.unbounded and args.bounded:
         raise BallwalkError("--bounded and --unbounded exclude each other")
     if args.unbounded or args.bounded:
         return bool(args.bounded)
-    return bool(args.linear or args.swing == "contact")
+    return bounded_default(bool(args.linear), args.swing)
 
 
 def _rollout_cli(args: argparse.Namespace) -> int:
