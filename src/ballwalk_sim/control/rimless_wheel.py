@@ -75,6 +75,15 @@ class ControllerState:
     countdown: int = 0  # physics steps left in the current control period
 
 
+def probe_torque_range(model: mujoco.MjModel, passive: bool) -> tuple[float, float]:
+    """(lo, hi) of the first probe torque u0 (N m): the second probe, u0 + 1, must stay inside
+    the actuator's ctrlrange too, since a clamped probe has no slope."""
+    if passive or not model.actuator_ctrllimited[0]:
+        return -math.inf, math.inf
+    lo, hi = model.actuator_ctrlrange[0]
+    return float(lo), float(hi) - 1.0
+
+
 class OutputFollowingController:
     """Computed-torque output following through MuJoCo's forward dynamics (two probes)."""
 
@@ -104,13 +113,7 @@ class OutputFollowingController:
         self.i_torso = int(model.jnt_dofadr[model.joint("torso").id]) if not passive else -1
         self.q_wheel = int(model.jnt_qposadr[model.joint("wheel").id])
         self.q_torso = int(model.jnt_qposadr[model.joint("torso").id]) if not passive else -1
-        # probe torques stay inside the actuator's ctrlrange (a clamped probe has no slope)
-        lo, hi = (
-            model.actuator_ctrlrange[0]
-            if not passive and model.actuator_ctrllimited[0]
-            else (-math.inf, math.inf)
-        )
-        self._probe_lo, self._probe_hi = float(lo), float(hi) - 1.0
+        self._probe_lo, self._probe_hi = probe_torque_range(model, passive)
         self.nominal = nominal
         self.nominal_data = mujoco.MjData(nominal) if nominal is not None else None
         self.state = ControllerState(0, 0.0)

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from ballwalk_sim.control.rimless_wheel import probe_torque_range
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.sim.scenario import Scenario
@@ -106,19 +107,9 @@ class RimlessWheelVector:
         self.radius = np.array([p.foot_radius for p in wp])
         self.dt = np.array([mm.opt.timestep for mm in self.models])
         # probe torques inside the actuator's ctrlrange, as OutputFollowingController does
-        limited = [not self.passive and bool(mm.actuator_ctrllimited[0]) for mm in self.models]
-        self.probe_lo = np.array(
-            [
-                mm.actuator_ctrlrange[0, 0] if lim else -math.inf
-                for mm, lim in zip(self.models, limited)
-            ]
-        )
-        self.probe_hi = np.array(
-            [
-                mm.actuator_ctrlrange[0, 1] - 1.0 if lim else math.inf
-                for mm, lim in zip(self.models, limited)
-            ]
-        )
+        self.probe_lo, self.probe_hi = np.array(
+            [probe_torque_range(mm, self.passive) for mm in self.models]
+        ).T
         self.feet = np.array([m.geom(f"foot{k}").id for k in range(self.n_spokes)])
         self.hub = m.body("hub").id
         self.i_wheel = int(m.jnt_dofadr[m.joint("wheel").id])
