@@ -21,3 +21,15 @@ class Controller(Protocol):
     def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray: ...
 
     def on_impact(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
+
+
+def at_measured_state(
+    data: mujoco.MjData, nominal: mujoco.MjModel, nominal_data: mujoco.MjData
+) -> None:
+    """Put the controller's nominal model at the plant's measured state (qpos, qvel, time) and
+    run its position and velocity stages, so its probes see the nominal dynamics there."""
+    nominal_data.qpos[:] = data.qpos
+    nominal_data.qvel[:] = data.qvel
+    nominal_data.time = data.time
+    mujoco.mj_fwdPosition(nominal, nominal_data)
+    mujoco.mj_fwdVelocity(nominal, nominal_data)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ballwalk_sim.control.base import at_measured_state
 from ballwalk_sim.control.spec import load_spec
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.theory.rimless_wheel import quintic_coefficients
@@ -202,11 +203,7 @@ class OutputFollowingController:
             pm, pd, pctrl, pacc = model, data, ctrl, self._qacc
         else:
             pm, pd = self.nominal, self.nominal_data
-            pd.qpos[:] = data.qpos
-            pd.qvel[:] = data.qvel
-            pd.time = data.time
-            mujoco.mj_fwdPosition(pm, pd)
-            mujoco.mj_fwdVelocity(pm, pd)
+            at_measured_state(data, pm, pd)
             pctrl, pacc = pd.ctrl, pd.qacc
         # probe at the last torque and one N m above it (stays in the contact solver's
         # current zone, where the acceleration is affine in u)

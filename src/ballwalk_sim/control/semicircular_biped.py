@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ballwalk_sim.control.base import at_measured_state
 from ballwalk_sim.control.spec import load_spec
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.theory.semicircular_biped import y_desired, yd_desired, ydd_desired
@@ -130,11 +131,7 @@ class BipedOutputFollowing:
         if self.nominal is not None:  # the nominal model at the measured state and contacts
             pm, pd = self.nominal, self.nominal_data
             pm.geom_contype[:] = model.geom_contype  # the sim switches the swing foot's contact
-            pd.qpos[:] = data.qpos
-            pd.qvel[:] = data.qvel
-            pd.time = data.time
-            mujoco.mj_fwdPosition(pm, pd)
-            mujoco.mj_fwdVelocity(pm, pd)
+            at_measured_state(data, pm, pd)
             qacc, pctrl = pd.qacc, pd.ctrl
         pctrl[0] = 0.0
         mujoco.mj_forwardSkip(pm, pd, vel, 0)
