@@ -21,11 +21,9 @@ Frames: MuJoCo x forward, z up (the paper's y); clockwise angles = positive abou
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import time
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -41,6 +39,7 @@ from ballwalk_sim.control.ball_walker import (
     planar_angle,
     world_pose,
 )
+from ballwalk_sim.control.ball_walker_touchdown import SwingPlan, TouchdownPlanner
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.sim.ball_walker_contact import ContactSwing
@@ -56,44 +55,35 @@ from ballwalk_sim.sim.ball_walker_record import (
     summarize,
 )
 from ballwalk_sim.sim.result import ERROR, FALL, OK, SLIP, RolloutResult, TraceRecorder
-from ballwalk_sim.theory.ball_walker.collision import ImpactOptions, solve_impact
-from ballwalk_sim.theory.ball_walker.dynamics import com_position, linear_model
-from ballwalk_sim.theory.ball_walker.gait import GaitPlan
-from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
+from ballwalk_sim.theory.ball_walker.collision import ImpactOptions, ImpactResult, solve_impact
 from ballwalk_sim.theory.ball_walker.nominal import Theory
-from ballwalk_sim.theory.ball_walker.reset import inverse_kinematics, swing_reset
 
 WALKER = "ball-walker"
 SLIP_TOL = 5e-3  # m of accumulated slip per step at either contact before it is a slip
-BIAS_WINDOW = 5  # steps averaged by the reset's speed correction
 SWING_LIFT = 0.05  # m the kinematic swing leg's slide shortens mid-swing
-
-
-@dataclass(frozen=True)
-class SwingPlan:
-    """The touchdown for one impact: pose theta_c, pre-impact swing velocity qc-, and the
-    reset's prediction (reset on); ``error`` when it could not be planned."""
-
-    theta_c: np.ndarray | None
-    qc_minus: np.ndarray | None
-    predicted_x_plus: np.ndarray | None
-    reset_status: str
-    reset_wall_s: float
-    error: str | None = None
 
 
 class BallWalkerRun:
     """One MuJoCo rollout of the ball walker (either swing mode)."""
 
     def __init__(
-        self, plant: Plant, theory: Theory, opts: BallWalkerOptions, record_trace: bool = False
+        self,
+        plant: Plant,
+        theory: Theory,
+        opts: BallWalkerOptions,
+        record_trace: bool = False,
+        *,
+        models: list[mujoco.MjModel] | None = None,
+        data: mujoco.MjData | None = None,
     ) -> None:
+        """``models``/``data``: run on these (the environment's physics) instead of fresh
+        copies of ``build_models(plant, opts.swing)`` and a new MjData."""
         self.plant = plant
         self.th = theory
         self.opts = opts
-        self.models = build_models(plant, opts.swing)
+        self.models = build_models(plant, opts.swing) if models is None else models
         self.m = self.models[0]
-        self.d = mujoco.MjData(self.m)
+        self.d = mujoco.MjData(self.m) if data is None else data
         self.lay = Layout.from_model(self.m)
         self.act = Actuation.from_model(self.m)
         pn, pp = theory.p_nom, theory.p_plant
@@ -118,7 +108,9 @@ class BallWalkerRun:
         self.swing_from = np.zeros(3)
         self.swing_to = np.zeros(3)
         self.t_step_start = 0.0
-        self.roll_bias: list[float] = []
+        self.touchdown = TouchdownPlanner(
+            theory, opts.step_time, opts.reset, opts.reset_bounded, opts.speed_correction
+        )
         self._partial: tuple[float, float] = (math.inf, -math.inf)
         self.servo = SwingServo(self.lay, self.act, pp.m1, pp.I1, pp.L0)
         self.contact = ContactSwing(self)
@@ -221,77 +213,8 @@ class BallWalkerRun:
     def swing_plan(
         self, x_now: np.ndarray, t_in_step: float, x_step_start: np.ndarray
     ) -> SwingPlan:
-        """Touchdown configuration theta_c and pre-impact swing velocity qc- for this impact.
-
-        Reset on: Section V (``swing_reset``: IK (34)-(35), QP (41)) with the nominal model from
-        the measured state x_now at t_in_step into the step (the stance end state is predicted
-        by Phi(T - t)). Reset off: the plan's qc- and the touchdown pose reached by IK from the
-        plan's x0 (the leg must reach from the lump mass to the cylinder).
-        """
-        th = self.th
-        T = self.opts.step_time
-        if self.opts.reset:
-            t0 = time.perf_counter()
-            rr = swing_reset(
-                th.p_nom,
-                x_now,
-                t_in_step,
-                self._reset_plan(),
-                th.K,
-                th.cspec,
-                x_step_start=x_step_start,
-                bounded=self.opts.reset_bounded,
-                predictor=th.reset_predictor,
-            )
-            wall = time.perf_counter() - t0
-            if rr.status == "ok" and np.all(np.isfinite(rr.qc_minus)):
-                return SwingPlan(
-                    np.asarray(rr.predicted_x_plus[:4], float),
-                    np.asarray(rr.qc_minus, float),
-                    np.asarray(rr.predicted_x_plus, float),
-                    rr.status,
-                    wall,
-                )
-            # as the linear walk: a failed reset ends the run (no silent fallback)
-            return SwingPlan(None, None, None, str(rr.status), wall, f"reset failed: {rr.status}")
-        if abs(t_in_step) < 1e-12:
-            x_sf = th.end_state(np.asarray(x_now, float))
-        elif abs(T - t_in_step) > 1e-12:
-            lm_A = self._lm_AB
-            x_sf = closed_loop_transition(lm_A[0], lm_A[1], th.K, T - t_in_step) @ x_now
-        else:
-            x_sf = np.asarray(x_now, float)
-        rs = th.cspec.reset
-        theta_c, _, ok = inverse_kinematics(
-            th.p_nom,
-            com_position(th.p_nom, x_sf[:4]),
-            th.x0[:4],
-            rs.ik_damping,
-            rs.ik_tol,
-            rs.ik_max_iter,
-        )
-        return SwingPlan(
-            np.asarray(theta_c, float),
-            np.asarray(th.qc_minus, float),
-            None,
-            "off",
-            0.0,
-            None if ok else "swing-leg IK failed",
-        )
-
-    def _reset_plan(self) -> GaitPlan:
-        """The plan the reset aims at; with speed correction, its speed lowered by the mean
-        bias (measured roll - linear prediction) per step over the last steps."""
-        plan = self.th.plan
-        if not self.opts.speed_correction or not self.roll_bias:
-            return plan
-        bias = float(np.mean(self.roll_bias[-BIAS_WINDOW:]))
-        return dataclasses.replace(plan, speed=plan.speed - bias / self.opts.step_time)
-
-    @functools.cached_property
-    def _lm_AB(self) -> tuple[np.ndarray, np.ndarray]:
-        lm = linear_model(self.th.p_nom)
-        return lm.A, lm.B
+        """The controller's touchdown for this impact (``TouchdownPlanner.plan``)."""
+        return self.touchdown.plan(x_now, t_in_step, x_step_start)
 
     def impact_options(self, theta_c: np.ndarray) -> ImpactOptions:
         """Collision-model options for touchdown pose theta_c: cones, and the qc-/impulse
@@ -309,26 +232,27 @@ class BallWalkerRun:
     def exchange_kinematic(
         self, x_minus: np.ndarray, x_step_start: np.ndarray
     ) -> tuple[Impact, str | None]:
-        """Impact from the collision model on the measured state; place the new stance leg.
+        """The controller's touchdown (``swing_plan``), then the plant's impact (``impact``).
 
         Returns the impact record and an error message (None if the impact succeeded).
         """
         sp = self.swing_plan(x_minus, self.opts.step_time, x_step_start)
         if sp.error is not None:
             return SwingFailure(sp.reset_status), sp.error
-        imp = solve_impact(self.th.p_plant, x_minus, sp.qc_minus, self.impact_options(sp.theta_c))
-        rec = CollisionImpact(
-            reset_status=sp.reset_status,
-            reset_wall_s=sp.reset_wall_s,
-            impact_status=imp.status,
-            qc_minus=imp.qc_minus,
-            impulses={k: getattr(imp, k) for k in ("F0", "F1", "F2", "F3")},
-            impact_cones_ok=imp.cone_ok,
-            x_plus_collision=imp.x_plus,
-            x_plus_reset_prediction=sp.predicted_x_plus,
-        )
+        imp, err = self.impact(x_minus, sp.theta_c, sp.qc_minus)
+        rec = collision_record(imp, sp.reset_status, sp.reset_wall_s, sp.predicted_x_plus)
+        return rec, err
+
+    def impact(
+        self, x_minus: np.ndarray, theta_c: np.ndarray, qc_minus: np.ndarray
+    ) -> tuple[ImpactResult, str | None]:
+        """The plant's support exchange for a commanded touchdown (pose theta_c, pre-impact
+        swing velocity qc-): the collision model on the measured pre-impact state x_minus with
+        the plant's parameters; on success the new stance leg is placed at the touchdown pose
+        with the post-impact velocities. Returns the impact and an error message (or None)."""
+        imp = solve_impact(self.th.p_plant, x_minus, qc_minus, self.impact_options(theta_c))
         if imp.status != "ok" or not np.all(np.isfinite(imp.x_plus)):
-            return rec, f"collision model failed: {imp.status}"
+            return imp, f"collision model failed: {imp.status}"
         c, phi = self.cylinder_state()
         new = 1 - self.stance
         self.swing_from = self.leg_q(self.stance)
@@ -338,31 +262,44 @@ class BallWalkerRun:
         self.place(new, imp.x_plus, c, phi, cdot)
         mujoco.mj_step1(self.m, self.d)
         self.swing_to = self._nominal_touchdown_joints(self.obs.leg_state(self.d, new))
-        return rec, None
+        return imp, None
 
     # -- phases ---------------------------------------------------------------------------------
 
-    def control_period(self, step: int, k: int, tau: float) -> tuple[str, str] | None:
-        """One control period: observe, check, command, step the physics (nsub steps)."""
-        m, d, st = self.m, self.d, self.stance
+    def contacts_check(self, k: int) -> tuple[str, str] | None:
+        """Before control period k's ``mj_step1``: the last physics step's contacts every
+        ``MONITOR_EVERY`` periods (friction use, sole contact points, loss of the stance
+        contact)."""
         if k % MONITOR_EVERY == MONITOR_EVERY - 1:
-            msg = self.monitor.sample_contacts(m, d, st)
+            msg = self.monitor.sample_contacts(self.m, self.d, self.stance)
             if msg is not None:
                 return FALL, msg
-        mujoco.mj_step1(m, d)
-        x = self.obs.leg_state(d, st)
-        u = self.lqr.command(x, self.noise())
+        return None
+
+    def state_checks(self, k: int, x: np.ndarray, tau2: float) -> tuple[str, str] | None:
+        """After control period k's ``mj_step1``: the step monitor's sample of the observed
+        stance state x (theta1 range, contact point on the sole, energy of the ankle torque
+        tau2 held over the period) and the divergence / fall checks."""
+        st = self.stance
         # a foot rolling off the sole is a fall even when the state then runs away
-        msg = self.monitor.sample(m, d, st, x, float(u[0]), self.period)
+        msg = self.monitor.sample(self.m, self.d, st, x, tau2, self.period)
         if msg is not None:
             return FALL, msg
         p = self.th.p_plant
-        fail = check_state(d, self.lay, x, p.r0, p.L0, k % MONITOR_EVERY == 0)
+        fail = check_state(self.d, self.lay, x, p.r0, p.L0, k % MONITOR_EVERY == 0)
         if fail is not None:
             if self.monitor.off_sole_since is not None:
                 return FALL, f"contact point off the sole, then {fail[1]}"
             return fail
-        self.lqr.apply(d, st, u)
+        return None
+
+    def advance(self, step: int, k: int, tau: float, nsub: int | None = None) -> None:
+        """The physics of control period k of step ``step`` (ctrl already written): the
+        swing leg (kinematic path at 200 Hz, or the servo), the push on the torso in the
+        period's first physics step, ``mj_step2`` and the period's other physics steps.
+        nsub: physics steps of the period (default: the control period's)."""
+        m, d = self.m, self.d
+        nsub = self.nsub if nsub is None else nsub
         if self.opts.swing == "kinematic":
             if k % MONITOR_EVERY == 0:  # the massless leg's path is cosmetic: 200 Hz is plenty
                 self._swing_targets(tau)
@@ -375,8 +312,23 @@ class BallWalkerRun:
         mujoco.mj_step2(m, d)
         if kick:
             d.xfrc_applied[self.lay.torso, 0] = 0.0
-        if self.nsub > 1:
-            mujoco.mj_step(m, d, self.nsub - 1)
+        if nsub > 1:
+            mujoco.mj_step(m, d, nsub - 1)
+
+    def control_period(self, step: int, k: int, tau: float) -> tuple[str, str] | None:
+        """One control period: observe, check, command, step the physics (nsub steps)."""
+        fail = self.contacts_check(k)
+        if fail is not None:
+            return fail
+        m, d, st = self.m, self.d, self.stance
+        mujoco.mj_step1(m, d)
+        x = self.obs.leg_state(d, st)
+        u = self.lqr.command(x, self.noise())
+        fail = self.state_checks(k, x, float(u[0]))
+        if fail is not None:
+            return fail
+        self.lqr.apply(d, st, u)
+        self.advance(step, k, tau)
         if self.recorder is not None:
             self.recorder.maybe_record(float(d.time), d.qpos, step)
         return None
@@ -420,20 +372,31 @@ class BallWalkerRun:
             x0[STATE_NAMES.index(k)] += v
         return x0
 
-    def _stance_record(
+    def begin(self) -> np.ndarray:
+        """Place the walker at the start state (plan x0 plus ``init_perturbation``) on stance
+        leg a, the swing leg as planned; returns the measured start state."""
+        x_start = self.initial_state()
+        self.hip_lock = 0.0
+        self.start_at(x_start)
+        self.swing_from = self.leg_q(1)
+        self.swing_to = self._nominal_touchdown_joints(x_start)
+        mujoco.mj_step1(self.m, self.d)
+        return self.obs.leg_state(self.d, 0)
+
+    def stance_record(
         self, i: int, stance: int, x_start: np.ndarray, c0: np.ndarray, phi0: float
-    ) -> StepRecord:
-        """The record of the single support just completed (before the support exchange)."""
+    ) -> tuple[StepRecord, float]:
+        """The record of the single support just completed (before the support exchange),
+        and the cylinder's measured roll over it (rad)."""
         p = self.th.p_plant
         x_minus = self.obs.leg_state(self.d, stance)
         c1, phi1 = self.cylinder_state()
         roll_stance = phi1 - phi0
         predicted_roll = float(self.th.end_state(x_start)[0] - x_start[0])
-        self.roll_bias.append(roll_stance - predicted_roll)
         mon = self.monitor
         slip_floor = (c1[0] - c0[0]) - p.r0 * roll_stance
         slip_sole = p.r0 * ((x_minus[0] - x_start[0]) - roll_stance)
-        return StepRecord(
+        rec = StepRecord(
             step=i,
             stance=LEGS[stance],
             time=float(self.d.time),
@@ -453,18 +416,40 @@ class BallWalkerRun:
             mech_energy=self.mechanical_energy(),
             slip=bool(max(abs(slip_floor), abs(slip_sole)) > SLIP_TOL),
         )
+        return rec, roll_stance
+
+    def close_step(
+        self, rec: StepRecord, err: str | None, phi0: float, t0: float
+    ) -> tuple[str, str] | None:
+        """After the support exchange of step ``rec.step`` (started at time t0 with cylinder
+        rotation phi0): the step's roll, duration and post-impact state; the run's end
+        (status, message) for a failed exchange, an impact outside the friction cone or a
+        slip, else None."""
+        i = rec.step
+        _, phi2 = self.cylinder_state()
+        rec.roll = phi2 - phi0  # step start to the next step's start (after the impact)
+        rec.duration = float(self.d.time) - t0
+        if err is None:
+            x_plus = self.obs.leg_state(self.d, self.stance)
+            rec.x_plus = x_plus
+            rec.x_plus_error = float(np.max(np.abs(x_plus - self.th.x0)))
+        if err is not None:
+            return ERROR, f"step {i}: {err}"
+        if isinstance(rec.impact, CollisionImpact) and rec.impact.impact_cones_ok is False:
+            rec.slip = True
+            return SLIP, f"step {i}: impact impulse outside the friction cone (foot would slip)"
+        if rec.slip:
+            slip = max(abs(rec.slip_floor_m), abs(rec.slip_sole_m))
+            return SLIP, (
+                f"step {i}: contact slipped {slip * 1e3:.1f} mm (tolerance {SLIP_TOL * 1e3:g} mm)"
+            )
+        return None
 
     def run(self) -> RolloutResult:
         """Walk ``opts.steps`` steps; never raises for a physical failure (status instead)."""
         wall0 = time.perf_counter()
-        th, opts = self.th, self.opts
-        x_start = self.initial_state()
-        self.hip_lock = 0.0
-        self.start_at(x_start)
-        self.swing_from = self.leg_q(1)
-        self.swing_to = self._nominal_touchdown_joints(x_start)
-        mujoco.mj_step1(self.m, self.d)
-        x_start = self.obs.leg_state(self.d, 0)
+        opts = self.opts
+        x_start = self.begin()
         steps: list[StepRecord] = []
         status, message = OK, ""
         total_roll = total_time = 0.0
@@ -486,37 +471,20 @@ class BallWalkerRun:
                 status, message = fail
                 self._partial = (self.monitor.theta1_min, self.monitor.theta1_max)
                 break
-            rec = self._stance_record(i, stance, x_start, c0, phi0)
-            slip = max(abs(rec.slip_floor_m), abs(rec.slip_sole_m))
+            rec, roll_stance = self.stance_record(i, stance, x_start, c0, phi0)
+            self.touchdown.note_roll(roll_stance, rec.roll_prediction)
             if contact:
                 rec.impact, err = self.contact.exchange(rec.x_minus, sp), None
             else:
                 rec.impact, err = self.exchange_kinematic(rec.x_minus, x_start)
-            _, phi2 = self.cylinder_state()
-            rec.roll = phi2 - phi0  # step start to the next step's start (after the impact)
-            rec.duration = float(self.d.time) - t0
+            end = self.close_step(rec, err, phi0, t0)
             total_roll += rec.roll
             total_time += rec.duration
-            if err is None:
-                x_start = self.obs.leg_state(self.d, self.stance)
-                rec.x_plus = x_start
-                rec.x_plus_error = float(np.max(np.abs(x_start - th.x0)))
             steps.append(rec)
-            if err is not None:
-                status, message = ERROR, f"step {i}: {err}"
+            if end is not None:
+                status, message = end
                 break
-            if isinstance(rec.impact, CollisionImpact) and rec.impact.impact_cones_ok is False:
-                rec.slip = True
-                status = SLIP
-                message = f"step {i}: impact impulse outside the friction cone (foot would slip)"
-                break
-            if rec.slip:
-                status = SLIP
-                message = (
-                    f"step {i}: contact slipped {slip * 1e3:.1f} mm "
-                    f"(tolerance {SLIP_TOL * 1e3:g} mm)"
-                )
-                break
+            x_start = rec.x_plus
         wall = time.perf_counter() - wall0
         totals = RunTotals(
             roll=total_roll,
@@ -527,8 +495,27 @@ class BallWalkerRun:
             control_period=self.period,
             timestep=self.dt,
         )
-        summary = summarize(steps, totals, opts, th.p_plant, self.plant.overrides, th.x0)
+        summary = summarize(steps, totals, opts, self.th.p_plant, self.plant.overrides, self.th.x0)
         result = RolloutResult(WALKER, status, message, [s.to_json() for s in steps], summary)
         if self.recorder is not None:
             result.trace = self.recorder.trace()
         return result
+
+
+def collision_record(
+    imp: ImpactResult,
+    reset_status: str,
+    reset_wall_s: float,
+    predicted_x_plus: np.ndarray | None = None,
+) -> CollisionImpact:
+    """The step record's impact part for a collision-model exchange (kinematic swing)."""
+    return CollisionImpact(
+        reset_status=reset_status,
+        reset_wall_s=reset_wall_s,
+        impact_status=imp.status,
+        qc_minus=imp.qc_minus,
+        impulses={k: getattr(imp, k) for k in ("F0", "F1", "F2", "F3")},
+        impact_cones_ok=imp.cone_ok,
+        x_plus_collision=imp.x_plus,
+        x_plus_reset_prediction=predicted_x_plus,
+    )
