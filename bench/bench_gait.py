@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from ballwalk_sim.theory.ball_walker.gait import GaitProblem, _random_starts, plan_gait
+from ballwalk_sim.theory.ball_walker.gait import GaitProblem, plan_gait
+from ballwalk_sim.theory.ball_walker.gait_sqp import random_starts
 from ballwalk_sim.theory.ball_walker.params import nominal_params
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
@@ -42,7 +43,7 @@ def main() -> None:
             times = {}
             for method in ("gn", "slsqp"):
                 pr = GaitProblem(p, spec, 0.2, 0.5, bounded, method=method)
-                xs = _random_starts(pr.lo, pr.hi, args.compare, 0)
+                xs = random_starts(pr.lo, pr.hi, args.compare, 0)
                 t0 = time.perf_counter()
                 costs = [pr.solve_from(x).cost for x in xs]
                 times[method] = time.perf_counter() - t0

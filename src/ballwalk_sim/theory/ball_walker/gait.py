@@ -28,6 +28,13 @@ from ballwalk_sim.theory.ball_walker.contact_forces import (
     force_report,
 )
 from ballwalk_sim.theory.ball_walker.dynamics import com_position, jacobians, linear_model
+from ballwalk_sim.theory.ball_walker.gait_sqp import (
+    gauss_newton,
+    ineq_jacobian,
+    project_start,
+    random_starts,
+)
+from ballwalk_sim.theory.ball_walker.gait_statistics import plan_statistics
 from ballwalk_sim.theory.ball_walker.lqr import (
     closed_loop_transition,
     design_lqr,
@@ -38,7 +45,6 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
 IMPULSE_SCALE = 100.0  # N s per NLP unit (variables are scaled for SLSQP)
-FORCE_SCREEN = 400.0  # N: realizability rows above this are left out of one Gauss-Newton QP
 
 
 @dataclass
@@ -150,6 +156,7 @@ class GaitProblem:
         self.P = col.selector_P()
         self.bounds_spec = spec.bounds if bounded else None
         self._cache_key: bytes | None = None
+        self.sqp_bounds = self.var_bounds()  # set again by each Gauss-Newton solve
         self._cache: dict[str, Any] = {}
         # single-support realizability at the control instants k period, k = 0..n
         self.period = float(spec.walk.control_period)
@@ -298,7 +305,7 @@ class GaitProblem:
         x0, z = v[:8], self.D * v[8:]
         pc = self._pieces(x0, deriv=True)
         dg = self.force_rows(x0, deriv=True)[1]
-        return _ineq_jacobian(pc, z, self.D, dg, self.theta1_rows)
+        return ineq_jacobian(pc, z, self.D, dg, self.theta1_rows)
 
     def var_bounds(self) -> list[tuple[float | None, float | None]]:
         out: list[tuple[float | None, float | None]] = list(zip(self.lo, self.hi))
@@ -425,150 +432,6 @@ class GaitProblem:
         J[2:, 8:] = self.P * self.D
         return r, J
 
-    def _violation(self, v: np.ndarray, with_eq: bool = True, tol: float = 0.0) -> float:
-        """l1 constraint violation (equalities optional: restore() keeps them at rounding)."""
-        lo = np.array([b[0] if b[0] is not None else -np.inf for b in self._vb])
-        hi = np.array([b[1] if b[1] is not None else np.inf for b in self._vb])
-        out = float(
-            np.sum(np.maximum(-self.ineq(v) - tol, 0.0))
-            + np.sum(np.maximum(lo - v - tol, 0.0))
-            + np.sum(np.maximum(v - hi - tol, 0.0))
-        )
-        if with_eq:
-            out += float(np.sum(np.abs(self.eq(v))))
-        return out
-
-    def gauss_newton(
-        self, v: np.ndarray, max_iter: int, verbose: bool = False
-    ) -> tuple[np.ndarray, str]:
-        """Gauss-Newton over QPs (SQP with the Gauss-Newton Hessian J^T J and Levenberg
-        damping): each step solves the QP of the linearized residual, equalities (27), (32)
-        and inequalities (cones, approach, (31), variable bounds) with proxqp; the cone and
-        approach rows are elastic (l1 slack, the standard S-l1-QP), steps are accepted on the
-        l1 merit function. Zero-residual (exact) gaits converge quadratically."""
-        import proxsuite
-
-        self._vb = self.var_bounds()
-        lo = np.array([b[0] if b[0] is not None else -1e20 for b in self._vb])
-        hi = np.array([b[1] if b[1] is not None else 1e20 for b in self._vb])
-        rho, mu_merit = 1e-8, 1e3
-        nc = self._pieces(v[:8])["C"].shape[0]
-        nf = 1 if self.realizable else 0  # one shared l-inf slack for the realizability rows
-        nfr = self.force_rows(v[:8])[0].shape[0]
-
-        def merit(w: np.ndarray) -> float:
-            r, _ = self.residual(w)
-            return 0.5 * float(r @ r) + mu_merit * self._violation(w, False, 1e-13)
-
-        phi = merit(v)
-        status = "max_iter"
-        n = 34 + nc + nf
-        active = None
-        keep_prev: np.ndarray | None = None
-        for _ in range(max_iter):
-            r, Jr = self.residual(v)
-            h, Jh = self.eq(v), self.eq_jac(v)
-            g, Jg = self.ineq(v), self.ineq_jac(v)
-            # realizability rows far from their limit are screened out of this QP (a step
-            # moves them far less than FORCE_SCREEN); the merit function keeps them all
-            keep = np.ones(len(g), bool)
-            keep[nc : nc + nfr] = g[nc : nc + nfr] < FORCE_SCREEN
-            if keep_prev is None or not np.array_equal(keep, keep_prev):
-                active = None
-            keep_prev = keep
-            g, Jg = g[keep], Jg[keep]
-            nfk = int(np.sum(keep[nc : nc + nfr]))
-            if 0.5 * r @ r < 1e-22 and self._violation(v, False, 1e-12) < 1e-10:
-                status = "converged"
-                break
-            Hx = Jr.T @ Jr + rho * np.eye(34)
-            qx = Jr.T @ r
-            blo, bhi = lo - v, hi - v
-            # active-set step (exact KKT, deterministic); proxqp when the guess fails
-            dv = _kkt_step(Hx, qx, Jh, -h, Jg, -g, blo, bhi, active) if active else None
-            if dv is None:
-                H = np.zeros((n, n))
-                H[:34, :34] = Hx
-                H[34:, 34:] = 1e-10 * np.eye(nc + nf)
-                q = np.concatenate([qx, np.full(nc + nf, mu_merit)])
-                A = np.zeros((len(h), n))
-                A[:, :34] = Jh
-                C = np.zeros((len(g), n))
-                C[:, :34] = Jg
-                C[:nc, 34 : 34 + nc] = np.eye(nc)
-                if nf:
-                    C[nc : nc + nfk, 34 + nc] = 1.0
-                lb = np.concatenate([blo, np.zeros(nc + nf)])
-                ub = np.concatenate([bhi, np.full(nc + nf, 1e20)])
-                res = proxsuite.proxqp.dense.solve(
-                    H,
-                    q,
-                    A,
-                    -h,
-                    C,
-                    -g,
-                    np.full(len(g), 1e20),
-                    l_box=lb,
-                    u_box=ub,
-                    eps_abs=1e-10,
-                    eps_rel=0.0,
-                    max_iter=100,
-                )
-                x_qp = np.asarray(res.x)
-                if not np.all(np.isfinite(x_qp)):
-                    rho *= 10.0
-                    if rho > 1e8:
-                        status = "qp_failed"
-                        break
-                    continue
-                dv = x_qp[:34]
-                if np.max(x_qp[34:], initial=0.0) < 1e-9:
-                    tol = 1e-8
-                    active = (
-                        np.where(Jg @ dv + g < tol)[0],
-                        np.where(dv - blo < tol)[0],
-                        np.where(bhi - dv < tol)[0],
-                    )
-                    polished = _kkt_step(Hx, qx, Jh, -h, Jg, -g, blo, bhi, active)
-                    if polished is not None:
-                        dv = polished
-                    else:
-                        active = None
-                else:
-                    active = None
-            if verbose:
-                print(
-                    f"E={0.5 * r @ r:.3e} viol={self._violation(v):.3e} rho={rho:.1e} "
-                    f"|dv|={np.abs(dv).max():.2e} active={active is not None}"
-                )
-            if rho <= 1e-8 and np.max(np.abs(dv)) < 1e-10 * max(1.0, float(np.max(np.abs(v)))):
-                status = "stationary"
-                break
-            accepted = False
-            for step in (1.0, 0.5, 0.25, 0.1):
-                w = self.restore(v + step * dv)
-                pw = merit(w)
-                if verbose:
-                    rr, _ = self.residual(w)
-                    print(
-                        f"   step {step}: E={0.5 * rr @ rr:.3e} "
-                        f"viol={self._violation(w, False, 1e-13):.3e} phi={phi:.3e}"
-                    )
-                if pw < phi or (step == 1.0 and pw <= phi * (1 + 1e-12)):
-                    v, phi, accepted = w, pw, True
-                    break
-            if accepted:
-                rho = max(rho / 10.0, 1e-15)
-                if np.max(np.abs(step * dv)) < 1e-13:
-                    status = "small_step"
-                    break
-            else:
-                rho *= 10.0
-                if rho > 1e8:
-                    status = "stalled"
-                    break
-        return v, status
-
     def restore(self, w: np.ndarray) -> np.ndarray:
         """Second-order correction: (27) is linear in qdot for fixed x0, so the qdot part of a
         trial point is moved (min-norm, in the scaled variables) back onto Q(x0) qdot = b(x0)."""
@@ -581,57 +444,8 @@ class GaitProblem:
         return out
 
     def project_start(self, x: np.ndarray) -> np.ndarray:
-        """Closest x0 to a random draw that satisfies the linear constraints (31), (32) and the
-        box, each tightened by ``shrink`` (a fraction of its width) so that starts lie inside
-        the feasible set rather than on its faces and corners (a plain projection piles the
-        infeasible draws onto the boundary, biasing starts towards constrained minima)."""
-        import proxsuite
-
-        ng = self.theta1_rows.shape[0]
-        shrink = self.start_shrink
-        c, w = 0.5 * (self.lo + self.hi), 0.5 * (self.hi - self.lo) * (1.0 - shrink)
-        t1c, t1w = 0.5 * (self.t1_lo + self.t1_hi), 0.5 * (self.t1_hi - self.t1_lo) * (1 - shrink)
-        res = proxsuite.proxqp.dense.solve(
-            np.eye(8),
-            -x,
-            self.a_speed[None, :],
-            np.array([self.speed * self.T]),
-            self.theta1_rows,
-            np.full(ng, t1c - t1w),
-            np.full(ng, t1c + t1w),
-            l_box=c - w,
-            u_box=c + w,
-            eps_abs=1e-12,
-            eps_rel=0.0,
-            max_iter=1000,
-        )
-        xs = np.asarray(res.x)
-        if not np.all(np.isfinite(xs)):
-            return x
-        # exact, deterministic answer on proxqp's active set (proxqp's last bits vary run to run)
-        C = np.vstack([self.theta1_rows, -self.theta1_rows])
-        d = np.concatenate([np.full(ng, t1c - t1w), np.full(ng, -(t1c + t1w))])
-        lo, hi = c - w, c + w
-        for tol in (1e-9, 1e-7, 1e-5):
-            act = (
-                np.where(C @ xs - d < tol)[0],
-                np.where(xs - lo < tol)[0],
-                np.where(hi - xs < tol)[0],
-            )
-            exact = _kkt_step(
-                np.eye(8),
-                -x,
-                self.a_speed[None, :],
-                np.array([self.speed * self.T]),
-                C,
-                d,
-                lo,
-                hi,
-                act,
-            )
-            if exact is not None:
-                return exact
-        return xs
+        """x projected into the shrunk linear constraints (``gait_sqp.project_start``)."""
+        return project_start(self, x)
 
     def solve_from(self, x_start: np.ndarray, start: int = -1) -> Optimum:
         """Local solve from x_start (projected onto the linear constraints; the collision
@@ -689,78 +503,11 @@ class GaitProblem:
                 )
                 v, msg = res.x, str(res.message)
             else:
-                v, msg = self.gauss_newton(v0, self.spec.gait.maxiter)
+                v, msg = gauss_newton(self, v0, self.spec.gait.maxiter)
             x_opt, fun = v[:8], self.objective(v)[0]
         except (ValueError, np.linalg.LinAlgError) as exc:
             x_opt, fun, msg = x_start, np.nan, f"solver error: {exc}"
         return self.score(np.clip(x_opt, self.lo, self.hi), fun, msg, start)
-
-
-def _ineq_jacobian(
-    pc: dict[str, Any], z: np.ndarray, D: np.ndarray, dg: np.ndarray, dth1: np.ndarray
-) -> np.ndarray:
-    """Jacobian (rows, 34) of the inequalities [cones/approach (C z - d); realizability rows
-    (dg = their x0-derivatives); theta1 - lower (31); upper - theta1], dth1 = dtheta1/dx0."""
-    nc, nf, ng = pc["C"].shape[0], dg.shape[0], dth1.shape[0]
-    J = np.zeros((nc + nf + 2 * ng, 34))
-    if nc:
-        J[:nc, :8] = (pc["dC"] @ z - pc["dd"]).T
-        J[:nc, 8:] = pc["C"] * D
-    J[nc : nc + nf, :8] = dg
-    J[nc + nf : nc + nf + ng, :8] = dth1
-    J[nc + nf + ng :, :8] = -dth1
-    return J
-
-
-def _kkt_step(
-    H: np.ndarray,
-    q: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    C: np.ndarray,
-    d: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    active: tuple[np.ndarray, np.ndarray, np.ndarray],
-) -> np.ndarray | None:
-    """min 1/2 x^T H x + q^T x s.t. A x = b, C x >= d, lo <= x <= hi, solved exactly as the
-    equality-constrained KKT system of a guessed active set; None unless the guess is right
-    (all constraints hold and the multipliers of the active inequalities are >= 0)."""
-    rows, at_lo, at_hi = active
-    n = H.shape[0]
-    E = np.eye(n)
-    G = np.vstack([A, C[rows], E[at_lo], E[at_hi]])
-    rhs = np.concatenate([b, d[rows], lo[at_lo], hi[at_hi]])
-    m = G.shape[0]
-    if m > n:
-        return None
-    K = np.block([[H, -G.T], [G, np.zeros((m, m))]])
-    try:
-        sol = np.linalg.solve(K, np.concatenate([-q, rhs]))
-    except np.linalg.LinAlgError:
-        return None
-    x, lam = sol[:n], sol[n:]
-    ne, nr, nl = A.shape[0], len(rows), len(at_lo)
-    mu_rows = lam[ne : ne + nr]
-    mu_lo = lam[ne + nr : ne + nr + nl]
-    mu_hi = -lam[ne + nr + nl :]
-    tol = 1e-9
-    if (
-        np.min(C @ x - d, initial=0.0) < -tol
-        or np.min(x - lo, initial=0.0) < -tol
-        or np.min(hi - x, initial=0.0) < -tol
-        or np.min(mu_rows, initial=0.0) < -tol
-        or np.min(mu_lo, initial=0.0) < -tol
-        or np.min(mu_hi, initial=0.0) < -tol
-        or not np.all(np.isfinite(x))
-    ):
-        return None
-    return x
-
-
-def _random_starts(lo: np.ndarray, hi: np.ndarray, n: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    return lo + (hi - lo) * rng.random((n, 8))
 
 
 _WORKER_PROBLEM: GaitProblem | None = None
@@ -775,41 +522,6 @@ def _solve_index(args: tuple[int, np.ndarray]) -> Optimum:
     i, x = args
     assert _WORKER_PROBLEM is not None
     return _WORKER_PROBLEM.solve_from(x, i)
-
-
-def distinct_minima(optima: list[Optimum], tol: float = 1e-4) -> int:
-    """Number of distinct x0 among optima (greedy clustering, max-norm distance tol)."""
-    centres: list[np.ndarray] = []
-    for o in optima:
-        if not any(np.max(np.abs(o.x0 - c)) < tol for c in centres):
-            centres.append(o.x0)
-    return len(centres)
-
-
-def plan_statistics(optima: list[Optimum]) -> dict[str, Any]:
-    """Fractions below thresholds, distinct minima, rank correlation |theta0+theta1| ~ energy."""
-    from scipy.stats import spearmanr
-
-    costs = np.array([o.cost if o.feasible else np.inf for o in optima])
-    exact = [o for o in optima if o.exact]
-    n = max(len(optima), 1)
-    out: dict[str, Any] = {
-        "starts": len(optima),
-        "fraction_below_1e-8": float(np.sum(costs < 1e-8) / n),
-        "fraction_below_1e-10": float(np.sum(costs < 1e-10) / n),
-        "fraction_below_1e-12": float(np.sum(costs < 1e-12) / n),
-        "distinct_minima": distinct_minima(optima),
-        "distinct_exact": distinct_minima(exact),
-        "spearman_abs_theta01_energy": None,
-    }
-    if len(exact) >= 3:
-        a = np.abs([o.x0[0] + o.x0[1] for o in exact])
-        e = np.array([o.energy for o in exact])
-        out["spearman_abs_theta01_energy"] = float(spearmanr(a, e).statistic)
-    if exact:
-        qmax = np.max([np.max(np.abs(o.qc_minus)) for o in exact])
-        out["max_abs_qc_minus_exact"] = float(qmax)
-    return out
 
 
 def plan_gait(
@@ -830,7 +542,7 @@ def plan_gait(
     spec = spec or BallWalkerSpec()
     t0 = time.perf_counter()
     problem = GaitProblem(p, spec, float(speed), float(step_time), bounded, box)
-    xs = _random_starts(problem.lo, problem.hi, int(starts), int(seed))
+    xs = random_starts(problem.lo, problem.hi, int(starts), int(seed))
     jobs = list(enumerate(xs))
     if workers > 1 and len(jobs) > 1:
         ctx = mp.get_context("fork")

@@ -28,11 +28,11 @@ from ballwalk_sim.theory.ball_walker.gait import (
     GaitPlan,
     GaitProblem,
     Optimum,
-    _ineq_jacobian,
     assemble_plan,
-    plan_statistics,
     with_realizability,
 )
+from ballwalk_sim.theory.ball_walker.gait_sqp import ineq_jacobian, random_starts
+from ballwalk_sim.theory.ball_walker.gait_statistics import plan_statistics
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import StepFlow, complex_step_points, step_flow
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
@@ -178,7 +178,7 @@ class NonlinearGaitProblem(GaitProblem):
         x0, z = v[:8], self.D * v[8:]
         pc = self._pieces(x0, deriv=True)
         dth = self.flow(x0, deriv=True).dtheta1
-        return _ineq_jacobian(pc, z, self.D, self.force_rows(x0, deriv=True)[1], dth)
+        return ineq_jacobian(pc, z, self.D, self.force_rows(x0, deriv=True)[1], dth)
 
     def project_start(self, x: np.ndarray) -> np.ndarray:
         """Starts are used as given (clipped to the box): the linear optima, or random draws
@@ -307,13 +307,11 @@ def linear_starts_widened(
 ) -> list[np.ndarray]:
     """Exact optima of the LINEAR (33) with the x0 rate box widened to +-rate_box (rad/s)
     (seeded random starts, single process): the starts for a widened nonlinear plan."""
-    from ballwalk_sim.theory.ball_walker.gait import _random_starts
-
     lin = GaitProblem(p, spec, float(speed), float(step_time), bounded, box)
     lin.lo[4:7], lin.hi[4:7] = -float(rate_box), float(rate_box)
     if sole_margin is not None:
         set_sole_margin(lin, sole_margin)
-    xs = _random_starts(lin.lo, lin.hi, LINEAR_RANDOM_STARTS, seed)
+    xs = random_starts(lin.lo, lin.hi, LINEAR_RANDOM_STARTS, seed)
     optima = [lin.solve_from(x, i) for i, x in enumerate(xs)]
     return _lowest_distinct([o for o in optima if o.exact], n)
 
