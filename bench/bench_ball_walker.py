@@ -57,7 +57,7 @@ def main() -> None:
         wall = time.perf_counter() - t0
         n = res.summary["physics_steps"]
         full.append(n / wall)
-        resets += [s["reset_wall_s"] for s in res.steps if s.get("reset_wall_s")]
+        resets += [w for s in res.timing_json()["steps"] if (w := s.get("reset_wall_s"))]
         # raw mj_step on the same model, same contacts and locks: from the plan's initial
         # state with the static leg force, in 0.1 s chunks (before the uncontrolled walker
         # drifts off its contacts), restarting each chunk from that state

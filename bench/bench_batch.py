@@ -99,7 +99,7 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
         t0 = time.perf_counter()
         res = module.run_scenario(s)
         dt = time.perf_counter() - t0
-        last = res.steps[-1] if res.steps else {}
+        last = res.steps[-1].to_json() if res.steps else {}
         if res.status != "ok" or "t_impact" not in last:
             continue  # a failed run's length is unknown here: leave it out
         steps += last["t_impact"] / module.make_plant(s).model.opt.timestep

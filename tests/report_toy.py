@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -21,7 +22,7 @@ from scipy.special import ellipk
 
 from ballwalk_sim import plant as plant_mod
 from ballwalk_sim.analysis.compare import ComparisonRow, ValidationSection
-from ballwalk_sim.sim.result import OK, RolloutResult, TraceRecorder
+from ballwalk_sim.sim.result import OK, FieldsRecord, RolloutResult, TraceRecorder
 from ballwalk_sim.sim.scenario import Scenario
 
 NAME = "toy-pendulum"
@@ -102,6 +103,13 @@ def predicted_period(model: mujoco.MjModel, theta0: float) -> tuple[float, float
     return exact, 2 * math.pi / omega0
 
 
+@dataclass(frozen=True)
+class Crossing(FieldsRecord):
+    """One zero crossing of the hinge angle at t_cross (s)."""
+
+    t_cross: float
+
+
 def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
     """Release from THETA0 and log ``scenario.steps`` zero crossings (linear interpolation)."""
     plant = make_plant(scenario)
@@ -110,7 +118,7 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
     d.qpos[0] = THETA0
     mujoco.mj_forward(m, d)
     rec = TraceRecorder(60.0) if record_trace else None
-    steps: list[dict] = []
+    steps: list[Crossing] = []
     prev_q, prev_t = float(d.qpos[0]), float(d.time)
     while len(steps) < scenario.steps and d.time < 60.0:
         if rec is not None:
@@ -118,11 +126,11 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
         mujoco.mj_step(m, d)
         q, t = float(d.qpos[0]), float(d.time)
         if prev_q * q < 0:
-            steps.append({"t_cross": prev_t + (t - prev_t) * prev_q / (prev_q - q)})
+            steps.append(Crossing(prev_t + (t - prev_t) * prev_q / (prev_q - q)))
         prev_q, prev_t = q, t
     if rec is not None:
         rec.maybe_record(d.time, d.qpos, len(steps))
-    crossings = [s["t_cross"] for s in steps]
+    crossings = [s.t_cross for s in steps]
     period = 2 * float(np.mean(np.diff(crossings))) if len(crossings) > 1 else None
     return RolloutResult(
         NAME,

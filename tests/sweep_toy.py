@@ -8,13 +8,14 @@ is logged every ``options.period`` s; the pendulum "falls" when |q| > ``options.
 from __future__ import annotations
 
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ballwalk_sim import plant as plant_mod
 from ballwalk_sim.sim import batch as batch_mod
-from ballwalk_sim.sim.result import DIVERGED, ERROR, FALL, OK, RolloutResult
+from ballwalk_sim.sim.result import DIVERGED, ERROR, FALL, OK, FieldsRecord, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
 NAME = "toy-pendulum"
@@ -37,6 +38,15 @@ PARAMETERS = {
     "arm_mass": plant_mod.parameter("arm_mass", "kg", "arm mass", plant_mod.body_mass("arm", "")),
 }
 CONTROL = {"kp": 20.0, "kd": 2.0}
+
+
+@dataclass(frozen=True)
+class ToyStep(FieldsRecord):
+    """One logged instant: time (s), angle (rad), rate (rad/s)."""
+
+    t: float
+    q: float
+    qd: float
 
 
 def make_plant(scenario: Scenario) -> plant_mod.Plant:
@@ -67,7 +77,7 @@ class ToyVector:
         self.fall = np.array([float(s.options.get("fall_angle", 1.0)) for s in scenarios])
         self.nsteps = np.array([s.steps for s in scenarios])
         self.count = np.zeros(n, dtype=int)
-        self.steps: list[list[dict]] = [[] for _ in range(n)]
+        self.steps: list[list[ToyStep]] = [[] for _ in range(n)]
         self.status = [OK] * n
         self.message = [""] * n
 
@@ -95,7 +105,7 @@ class ToyVector:
                 self.status[i], self.message[i] = FALL, f"fell at t = {t[j]:.3f} s"
                 done[j] = True
             elif t[j] + 1e-9 >= (self.count[i] + 1) * self.period[i]:
-                self.steps[i].append({"t": float(t[j]), "q": float(q[j]), "qd": float(qd[j])})
+                self.steps[i].append(ToyStep(float(t[j]), float(q[j]), float(qd[j])))
                 self.count[i] += 1
                 done[j] = self.count[i] >= self.nsteps[i]
         return done
@@ -109,7 +119,7 @@ class ToyVector:
 
     def results(self):
         return [
-            RolloutResult(NAME, st, msg, steps, {"final_q": steps[-1]["q"] if steps else None})
+            RolloutResult(NAME, st, msg, steps, {"final_q": steps[-1].q if steps else None})
             for st, msg, steps in zip(self.status, self.message, self.steps)
         ]
 

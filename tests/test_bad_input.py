@@ -12,6 +12,7 @@ import pickle
 import stat
 import sys
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ import pytest
 from ballwalk_sim.cli import main
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.resources import model_path
-from ballwalk_sim.sim.result import OK, RolloutResult, Trace
+from ballwalk_sim.sim.result import OK, FieldsRecord, RolloutResult, Trace
 from ballwalk_sim.sim.rundir import load_run, save_run
 from ballwalk_sim.sim.scenario import Scenario
 
@@ -128,11 +129,22 @@ def test_sweep_with_known_keys_still_parses(tmp_path):
 # --- 2. a run folder holds one run, written whole ---------------------------------------------
 
 
+@dataclass(frozen=True)
+class _Impact(FieldsRecord):
+    vminus: float
+
+
+@dataclass(frozen=True)
+class _TimedStep(FieldsRecord):
+    roll: float
+    reset_wall_s: float
+
+
 def _result(with_trace: bool, value: float) -> RolloutResult:
     trace = None
     if with_trace:
         trace = Trace(np.array([0.0, 0.1]), np.ones((2, 4)) * value, np.array([0, 1]))
-    return RolloutResult("rimless-wheel", OK, "", [{"vminus": value}], {"x": value}, trace)
+    return RolloutResult("rimless-wheel", OK, "", [_Impact(value)], {"x": value}, trace)
 
 
 def test_reused_out_folder_does_not_mix_two_runs(tmp_path):
@@ -460,7 +472,7 @@ def test_timings_are_kept_out_of_the_rollout_json():
         "ball-walker",
         OK,
         "",
-        [{"roll": 0.1, "reset_wall_s": 0.01}],
+        [_TimedStep(0.1, 0.01)],
         {"mean_speed": 0.2, "wall_s": 1.5, "physics_steps_per_s": 1e5},
     )
     j = res.to_json()

@@ -62,7 +62,7 @@ def test_kinematic_nominal_walks_100_steps_at_plan_speed(kinematic_nominal):
 def test_kinematic_nominal_roll_per_step_is_the_plan(kinematic_nominal):
     """Roll per step 0.1 rad (0.2 rad/s x 0.5 s) within 1% on every step after the first few
     (the speed correction averages the bias of the previous steps)."""
-    rolls = np.array([s["roll"] for s in kinematic_nominal.steps])
+    rolls = np.array([s.roll for s in kinematic_nominal.steps])
     assert np.all(np.abs(rolls[5:] - 0.1) < 1e-3)
 
 
@@ -158,9 +158,9 @@ def test_noise_runs_are_bit_reproducible():
     a = case_scenario(CASES[1], "kinematic", True, 2, seed=3, bounded=False)
     r1, r2 = run_mujoco(a), run_mujoco(a)
     assert r1.status == r2.status
-    assert [s["roll"] for s in r1.steps] == [s["roll"] for s in r2.steps]
+    assert [s.roll for s in r1.steps] == [s.roll for s in r2.steps]
     r3 = run_mujoco(a.with_(seed=4))
-    assert [s["roll"] for s in r3.steps] != [s["roll"] for s in r1.steps]
+    assert [s.roll for s in r3.steps] != [s.roll for s in r1.steps]
 
 
 def test_swing_servo_reference_meets_its_end_conditions():

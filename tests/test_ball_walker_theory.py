@@ -254,7 +254,7 @@ def test_reset_on_the_plan_returns_the_plan(plans, bounded) -> None:
 def test_hundred_linear_steps_roll_point_one_rad(plans, bounded) -> None:
     res = walk_linear(P, P, plans[bounded], K, 100, spec=SPEC)
     assert res.status == OK
-    rolls = np.array([s["roll"] for s in res.steps])
+    rolls = np.array([s.roll for s in res.steps])
     assert len(rolls) == 100
     assert np.max(np.abs(rolls - 0.1)) < 1e-3
     assert res.summary["mean_speed"] == pytest.approx(0.2, abs=1e-3)
@@ -264,7 +264,7 @@ def test_walk_is_bit_reproducible(plans) -> None:
     pa = load_params({"m2": 70.0, "I2": 15.0})
     a = walk_linear(pa, P, plans[False], K, 5, 0.2, 7, True, spec=SPEC)
     b = walk_linear(pa, P, plans[False], K, 5, 0.2, 7, True, spec=SPEC)
-    assert [s["roll"] for s in a.steps] == [s["roll"] for s in b.steps]
+    assert [s.roll for s in a.steps] == [s.roll for s in b.steps]
 
 
 @pytest.mark.slow
@@ -280,7 +280,7 @@ def test_case_a_paper_literal_with_reset(plans) -> None:
         res.summary["theta1_max"],
     )
     assert res.status == OK and len(res.steps) == 100
-    assert all(s["contact_on_sole"] for s in res.steps)
+    assert all(s.contact_on_sole for s in res.steps)
     assert res.summary["mean_speed"] == pytest.approx(0.2, rel=0.02)
 
 

@@ -22,14 +22,16 @@ def _env_log(walker: str, task: str, steps: int) -> tuple[str, list[dict]]:
     ts = env.reset()
     while not ts.last():
         ts = env.step(policy(ts))
-    return env.task.status, env.physics.monitor.records
+    return env.task.status, [r.details() for r in env.physics.monitor.records]
 
 
 def _native_log(walker: str, task: str, steps: int) -> tuple[str, list[dict]]:
     cfg = envs.load(walker, task, seed=3, steps=steps).task.config
     scenario = Scenario(walker, steps=steps, seed=3, push=cfg.push, noise_sigma=cfg.noise_sigma)
     res = get(walker).run_scenario(scenario)
-    return res.status, res.summary["details"] if walker == "rimless-wheel" else res.steps
+    return res.status, res.summary["details"] if walker == "rimless-wheel" else res.to_json()[
+        "steps"
+    ]
 
 
 def _assert_same_log(walker: str, task: str, steps: int) -> None:
@@ -71,5 +73,5 @@ def test_coarser_control_timestep_breaks_the_impact_lock():
         ts = env.step(policy(ts))
     _, native = _native_log("rimless-wheel", "walk", 1)
     mine = env.physics.monitor.records[0]
-    assert abs(mine["t_impact"] - native[0]["t_impact"]) < 1e-4  # the stance itself agrees
-    assert -0.12 < mine["vplus"] - native[0]["vplus"] < -0.08
+    assert abs(mine.t_impact - native[0]["t_impact"]) < 1e-4  # the stance itself agrees
+    assert -0.12 < mine.vplus - native[0]["vplus"] < -0.08

@@ -79,13 +79,13 @@ def test_impacts_at_the_impact_posture_and_torso_locked(measured):
     _, ms = measured[0.7]
     alpha = math.pi / 4
     for rec in ms.steps:
-        assert rec["stance_angle"] == pytest.approx(alpha / 2, abs=2e-4)
-        assert rec["tracking_error"] < 1e-3
-        assert abs(rec["slip"]) < 1e-4
-        assert rec["penetration_max"] < 1e-3
+        assert rec.stance_angle == pytest.approx(alpha / 2, abs=2e-4)
+        assert rec.tracking_error < 1e-3
+        assert abs(rec.slip) < 1e-4
+        assert rec.penetration_max < 1e-3
     # energy at impact (posture fixed) follows the speed: K- = I'(th) v-^2 / 2 + const
-    e = np.array([r["energy"] for r in ms.steps])
-    v = np.array([r["vminus"] for r in ms.steps])
+    e = np.array([r.energy for r in ms.steps])
+    v = np.array([r.vminus for r in ms.steps])
     assert np.ptp(e - 0.5 * 3.0 * v * v) < 1e-2 * e.mean()
 
 
@@ -135,7 +135,7 @@ def test_model_error_plant_keeps_nominal_controller():
     assert res.status == "ok", res.message
     nominal = W.run_scenario(sc.with_(params={}))
     # a heavier hub walks at a different speed; the controller still tracks y_d
-    assert res.steps[-1]["vminus"] != pytest.approx(nominal.steps[-1]["vminus"], rel=1e-4)
+    assert res.steps[-1].vminus != pytest.approx(nominal.steps[-1].vminus, rel=1e-4)
     assert max(d["tracking_error"] for d in res.summary["details"]) < 1e-3
 
 

@@ -14,7 +14,8 @@ import numpy as np
 
 
 def to_jsonable(obj: Any) -> Any:
-    """Recursively convert numpy scalars/arrays, dataclass-like dicts, NaN -> None."""
+    """Recursively convert numpy scalars/arrays, dataclass-like dicts, NaN -> None; an object
+    with a ``to_json()`` method (a typed record) becomes what that method returns."""
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -30,6 +31,8 @@ def to_jsonable(obj: Any) -> Any:
         return value if math.isfinite(value) else None
     if isinstance(obj, Path):
         return str(obj)
+    if callable(getattr(obj, "to_json", None)):
+        return to_jsonable(obj.to_json())
     return obj
 
 

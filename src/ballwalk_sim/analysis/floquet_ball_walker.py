@@ -109,9 +109,9 @@ class BallWalkerSection:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x+ of step k -> x+ of step k + 1 (NaN where the step fails)."""
         res = self.run_one(np.asarray(x, dtype=float))
-        if res.status != "ok" or not res.steps or "x_plus" not in res.steps[0]:
+        if res.status != "ok" or not res.steps or res.steps[0].x_plus is None:
             return np.full(8, np.nan)
-        return np.asarray(res.steps[0]["x_plus"], dtype=float)
+        return np.asarray(res.steps[0].x_plus, dtype=float)
 
 
 class LinearBallWalkerSection:

@@ -16,6 +16,7 @@ from ballwalk_sim.params.rimless_wheel import load, wheel_params
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.sim.rimless_wheel import WheelSim
+from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.theory import rimless_wheel as rw
 from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
@@ -116,7 +117,7 @@ def passive_check(steps: int = 12, slope: float = PASSIVE_SLOPE) -> dict:
         "closed_form": closed,
         "closed_form_point_foot": closed_point,
         "mujoco": res.summary.get("vminus_limit"),
-        "steps": res.steps,
+        "steps": [r.details() for r in res.steps],
         "rbar_mujoco": res.summary.get("ratio_mean"),
         "rbar_closed": rw_ref.nonlinear_rbar(p),
     }
@@ -156,7 +157,7 @@ class WheelStability:
     qbar_34: float | None = None
     qbar_fd_spread: float | None = None
     ratios: list[float] = field(default_factory=list)
-    steps: list[dict] = field(default_factory=list)
+    steps: list[RimlessImpact] = field(default_factory=list)
 
 
 def measure_stability(
@@ -180,9 +181,9 @@ def measure_stability(
     if not res.ok or len(res.steps) < settle_steps:
         return WheelStability(tset, res.status, res.message or "too few impacts", steps=res.steps)
     saved = sim.saved[-1]
-    vm_eq = float(np.mean([r["vminus"] for r in res.steps[-tail:]]))
-    vp_eq = float(np.mean([r["vplus"] for r in res.steps[-tail:]]))
-    ratios = [float(r["ratio"]) for r in res.steps[1:]]
+    vm_eq = float(np.mean([r.vminus for r in res.steps[-tail:]]))
+    vp_eq = float(np.mean([r.vplus for r in res.steps[-tail:]]))
+    ratios = [float(r.ratio) for r in res.steps[1:]]
     rbar = float(np.mean(ratios))
     out = WheelStability(
         tset,
@@ -206,8 +207,8 @@ def measure_stability(
         sim.restore(saved, perturbation)
         pert = sim.run(4)
         if pert.ok and len(pert.steps) >= 3:
-            vps = [saved.vplus + perturbation] + [r["vplus"] for r in pert.steps[:2]]
-            vms = [r["vminus"] for r in pert.steps[:3]]
+            vps = [saved.vplus + perturbation] + [r.vplus for r in pert.steps[:2]]
+            vms = [r.vminus for r in pert.steps[:3]]
             out.qbar_34 = qbar_mean_first(vps, vms, vp_eq, vm_eq, 3)
     except RuntimeError as exc:
         out.message = str(exc)

@@ -16,7 +16,6 @@ theta_leg2 = qpos[2] - qpos[3]; ``theta`` observations are [stance, swing].
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import mujoco
 import numpy as np
@@ -30,7 +29,7 @@ from ballwalk_sim.envs.common import (
 )
 from ballwalk_sim.params.semicircular_biped import load, params_from_model
 from ballwalk_sim.sim.scenario import Push, Scenario
-from ballwalk_sim.sim.semicircular_biped import BipedSim
+from ballwalk_sim.sim.semicircular_biped import BipedSim, ImpactRecord
 from ballwalk_sim.theory.semicircular_biped import xi1_impulse
 from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 from ballwalk_sim.walkers import semicircular_biped as walker
@@ -76,7 +75,7 @@ class BipedMonitor:
     def __init__(self, sim: BipedSim, target_steps: int) -> None:
         self.sim = sim
         self.target_steps = target_steps
-        self.records: list[dict[str, Any]] = []
+        self.records: list[ImpactRecord] = []
         self.done = False
         self.message = ""
         self._finished_this_step = False
@@ -102,9 +101,7 @@ class BipedMonitor:
         done = self.sim.events()
         self._finished_this_step = done is not None
         if done is not None:
-            self.records.append(
-                {**done.__dict__, "ratio": done.ratio, "section": done.section.tolist()}
-            )
+            self.records.append(done)
             if len(self.records) >= self.target_steps:
                 self.done = True
 

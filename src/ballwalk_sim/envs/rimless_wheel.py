@@ -33,6 +33,7 @@ from ballwalk_sim.params import rimless_wheel as rwp
 from ballwalk_sim.sim.events import active_contacts, contact_info, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP
 from ballwalk_sim.sim.rimless_wheel import SimConfig, WheelSim
+from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact, impact_from_pending
 from ballwalk_sim.sim.scenario import Push, Scenario
 from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 from ballwalk_sim.walkers import rimless_wheel as walker
@@ -101,7 +102,7 @@ class RimlessMonitor:
         self.target_steps = target_steps
         self.push = push
         self.status, self.message = OK, ""
-        self.records: list[dict[str, Any]] = []
+        self.records: list[RimlessImpact] = []
         self.done = False
         self.pending: dict[str, Any] | None = None
         self.counter = 0
@@ -195,10 +196,7 @@ class RimlessMonitor:
         pending, d = self.pending, self.d
         elapsed = float(d.time) - pending["t_impact"]
         vplus = float(d.qvel[self.wheel_dof]) - self.prev_acc * elapsed
-        rec = {key: pending[key] for key in pending if key != "old_foot"}
-        rec["vplus"] = vplus
-        rec["ratio"] = vplus / rec["vminus"] if rec["vminus"] else math.nan
-        self.records.append(rec)
+        self.records.append(impact_from_pending(pending, vplus))
         self.pending = None
         if self.push_armed and len(self.records) == self.push.step:
             self.push_left = 1

@@ -14,6 +14,7 @@ import importlib
 import importlib.util
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,9 @@ from ballwalk_sim import envs, walkers
 from ballwalk_sim.envs.common import TaskConfig
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult, TraceRecorder
+from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.sim.semicircular_biped import ImpactRecord
 
 Policy = Callable[[dm_env.TimeStep], Any]
 
@@ -96,9 +99,9 @@ def run_episode(
             trace.maybe_record(float(physics.data.time), physics.data.qpos, ts_step(ts))
     if status == OK:
         status, message = task.status, task.message
-    records = [_json_ready(r) for r in physics.monitor.records]
+    records = [EpisodeStep(r) for r in physics.monitor.records]
     elapsed = float(physics.data.time) - t0
-    ratios = [r["ratio"] for r in records[1:] if math.isfinite(r.get("ratio", math.nan))]
+    ratios = [r.record.ratio for r in records[1:] if math.isfinite(r.record.ratio)]
     summary = {
         "walker_env": True,
         "steps_survived": len(records),
@@ -114,6 +117,17 @@ def run_episode(
 
 def ts_step(ts: dm_env.TimeStep) -> int:
     return int(ts.observation["step_index"][0])
+
+
+@dataclass(frozen=True)
+class EpisodeStep:
+    """One step of an environment episode's step log: the walker's own record (its monitor's),
+    every field of it in the JSON (``details``)."""
+
+    record: RimlessImpact | ImpactRecord
+
+    def to_json(self) -> dict[str, Any]:
+        return _json_ready(self.record.details())
 
 
 def _json_ready(record: dict[str, Any]) -> dict[str, Any]:

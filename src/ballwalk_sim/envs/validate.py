@@ -61,7 +61,7 @@ class Measured:
 
 
 def _vminus(result: RolloutResult) -> list[float]:
-    return [float(r["vminus"]) for r in result.steps]
+    return [float(r.record.vminus) for r in result.steps]
 
 
 def _episode(
@@ -85,7 +85,7 @@ def qbar_fd(walker: str, factory, seed: int = 0) -> float | None:
         res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
         if not (res.ok and res.steps):
             return None
-        vm.append(float(res.steps[0]["vminus"]))
+        vm.append(float(res.steps[0].record.vminus))
     return (vm[0] - vm[1]) / (2 * FD_DELTA)
 
 

@@ -61,9 +61,9 @@ def walk_figure(result, path: Path, title: str) -> Path:
 
     steps = result.steps
     k = np.arange(len(steps))
-    roll = np.array([s["roll"] for s in steps])
-    lo = np.array([s["theta1_min"] for s in steps])
-    hi = np.array([s["theta1_max"] for s in steps])
+    roll = np.array([s.roll for s in steps])
+    lo = np.array([s.theta1_min for s in steps])
+    hi = np.array([s.theta1_max for s in steps])
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.6, 3.6), dpi=110)
     a1.plot(k, roll, ".-")
     a1.set_xlabel("step")

@@ -496,7 +496,7 @@ class BallWalkerRun:
             timestep=self.dt,
         )
         summary = summarize(steps, totals, opts, self.th.p_plant, self.plant.overrides, self.th.x0)
-        result = RolloutResult(WALKER, status, message, [s.to_json() for s in steps], summary)
+        result = RolloutResult(WALKER, status, message, steps, summary)
         if self.recorder is not None:
             result.trace = self.recorder.trace()
         return result

@@ -22,6 +22,7 @@ from mujoco import batch as mjbatch
 
 from ballwalk_sim.control.rimless_wheel import probe_torque_range
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult
+from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact, impact_from_pending, summarize
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.rimless_wheel_reference import start_speed
@@ -165,7 +166,7 @@ class RimlessWheelVector:
         self.t_stance_start = np.zeros(n)
         self.rear_clear = np.zeros(n, dtype=bool)
         self.count = np.zeros(n, dtype=int)
-        self.records: list[list[dict]] = [[] for _ in range(n)]
+        self.records: list[list[RimlessImpact]] = [[] for _ in range(n)]
         self.status = [OK] * n
         self.message = [""] * n
         self._data = mujoco.MjData(m)
@@ -397,10 +398,7 @@ class RimlessWheelVector:
                 if fz[j, p["old_foot_index"]] >= r[j] and t[j] - p["t_impact"] >= cfg.settle:
                     elapsed = float(t[j]) - p["t_impact"]
                     vplus = float(w[j]) - self.prev_acc[i] * elapsed
-                    rec = {key: p[key] for key in p if key not in ("old_foot", "old_foot_index")}
-                    rec["vplus"] = vplus
-                    rec["ratio"] = vplus / rec["vminus"] if rec["vminus"] else math.nan
-                    self.records[i].append(rec)
+                    self.records[i].append(impact_from_pending(p, vplus))
                     self.pending[i] = None
                     self.pend[i] = False
                     self.count[i] = len(self.records[i])
@@ -467,19 +465,16 @@ class RimlessWheelVector:
         return int(i) in getattr(self, "_finished", set())
 
     def results(self) -> list[RolloutResult]:
-        from ballwalk_sim.sim.rimless_wheel import summarize
-
         out = []
         for i in range(self.n):
-            details = self.records[i]
-            steps = [{k: r[k] for k in ("t_impact", "vminus", "vplus")} for r in details]
+            steps = self.records[i]
             summary = {
-                **summarize(details),
+                **summarize(steps),
                 "physics_steps": int(self.counter[i]) - 1,  # events run once before stepping
                 "tset": self.specs[i].tset,
                 "passive": self.passive,
                 "vplus_start": self.v0[i],
-                "details": details,
+                "details": [r.details() for r in steps],
             }
             out.append(
                 RolloutResult("rimless-wheel", self.status[i], self.message[i], steps, summary)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -76,14 +76,32 @@ class TraceRecorder:
         return Trace(np.array(self.times), qpos, np.array(self.steps, dtype=int))
 
 
+class StepRecord(Protocol):
+    """One step of a rollout's step log: each walker has its own record dataclass
+    (``sim.rimless_wheel_record.RimlessImpact``, ``sim.semicircular_biped.ImpactRecord``,
+    ``sim.ball_walker_record.StepRecord``); ``to_json`` is its step in the rollout JSON."""
+
+    def to_json(self) -> dict[str, Any]: ...
+
+
+StepLog = list[StepRecord]  # the step log of a rollout: one typed record per step
+
+
+class FieldsRecord:
+    """Base of a step-record dataclass whose JSON step is all its fields, in order."""
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)  # type: ignore[call-overload]  # subclasses are dataclasses
+
+
 @dataclass
 class RolloutResult:
-    """Outcome of one scenario. ``steps`` holds one JSON-ready dict per impact."""
+    """Outcome of one scenario. ``steps`` is its step log: one typed record per impact."""
 
     walker: str
     status: str
     message: str = ""
-    steps: list[dict[str, Any]] = field(default_factory=list)
+    steps: StepLog = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
     trace: Trace | None = None
 
@@ -98,7 +116,7 @@ class RolloutResult:
         if self.message:
             out["message"] = self.message
         out.update(without_timings(self.summary))
-        out["steps"] = [without_timings(s) for s in self.steps]
+        out["steps"] = [without_timings(s.to_json()) for s in self.steps]
         return out
 
     def timing_json(self) -> dict[str, Any]:
@@ -106,7 +124,7 @@ class RolloutResult:
         ``to_json``: ``{summary: {...}, steps: [{...}, ...]}``."""
         return {
             "summary": timings_of(self.summary),
-            "steps": [timings_of(s) for s in self.steps],
+            "steps": [timings_of(s.to_json()) for s in self.steps],
         }
 
 

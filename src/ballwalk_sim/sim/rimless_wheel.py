@@ -24,6 +24,7 @@ import numpy as np
 from ballwalk_sim.control.rimless_wheel import ControllerState, OutputFollowingController
 from ballwalk_sim.sim.events import active_contacts, contact_info, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP, RolloutResult
+from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact, impact_from_pending, summarize
 from ballwalk_sim.sim.scenario import Push
 
 WALKER = "rimless-wheel"
@@ -151,7 +152,7 @@ class WheelSim:
         m, d, ctrl, cfg = self.model, self.data, self.controller, self.config
         dt = m.opt.timestep
         self.saved = []
-        records: list[dict] = []
+        records: list[RimlessImpact] = []
         pending: dict | None = None  # impact waiting for its v+
         wheel_dof, hub, n = self.i_wheel, self.hub, self.n_spokes
         feet = [int(g) for g in self.feet]
@@ -249,10 +250,7 @@ class WheelSim:
                 # post-impact speed, extrapolated back to the crossing instant
                 elapsed = float(d.time) - pending["t_impact"]
                 vplus = float(d.qvel[wheel_dof]) - prev_acc * elapsed
-                rec = {key: pending[key] for key in pending if key != "old_foot"}
-                rec["vplus"] = vplus
-                rec["ratio"] = vplus / rec["vminus"] if rec["vminus"] else math.nan
-                records.append(rec)
+                records.append(impact_from_pending(pending, vplus))
                 if save_states:
                     self.saved.append(self.save(vplus, prev_acc, elapsed))
                 pending = None
@@ -298,22 +296,4 @@ class WheelSim:
         res = self.run(1, stop_after_impacts=1)
         if not res.steps:
             raise RuntimeError(f"one-stance re-run failed: {res.status} {res.message}")
-        return vplus, float(res.steps[0]["vminus"])
-
-
-def summarize(records: list[dict], tail: int = 5) -> dict:
-    """Limit-cycle figures from the last ``tail`` impacts (rad/s; ratio dimensionless)."""
-    if not records:
-        return {"impacts": 0}
-    last = records[-tail:]
-    vm = np.array([r["vminus"] for r in last])
-    vp = np.array([r["vplus"] for r in last])
-    ratio = np.array([r["ratio"] for r in records[1:]] or [records[0]["ratio"]])
-    return {
-        "impacts": len(records),
-        "vminus_limit": float(vm.mean()),
-        "vminus_spread": float(vm.max() - vm.min()),
-        "vplus_limit": float(vp.mean()),
-        "ratio_mean": float(ratio.mean()),
-        "ratio_max_dev": float(np.max(np.abs(ratio - ratio.mean()))),
-    }
+        return vplus, float(res.steps[0].vminus)

@@ -70,20 +70,19 @@ def rollout(
     push: Push | None = None,
     record_trace: bool = False,
 ) -> RolloutResult:
-    """Run ``steps`` impacts from the post-impact speed ``vplus_start`` (rad/s). The JSON
-    ``steps`` are ``{t_impact, vminus, vplus}``; the full per-impact records (stance angle,
-    ratio, tracking error, slip, penetration, energy) go under ``summary['details']``."""
+    """Run ``steps`` impacts from the post-impact speed ``vplus_start`` (rad/s). The steps are
+    ``RimlessImpact`` records, ``{t_impact, vminus, vplus}`` in the JSON; the full records
+    (stance angle, ratio, tracking error, slip, penetration, energy) go to the JSON under
+    ``summary['details']``."""
     sim.set_post_impact(vplus_start)
     trace = TraceRecorder() if record_trace else None
     res = sim.run(steps, push=push, trace=trace)
-    details = res.steps
-    res.steps = [{k: r[k] for k in ("t_impact", "vminus", "vplus")} for r in details]
     spec = sim.controller.spec
     res.summary = {
         **res.summary,
         "tset": spec.tset,
         "passive": sim.controller.passive,
         "vplus_start": vplus_start,
-        "details": details,
+        "details": [r.details() for r in res.steps],
     }
     return res

@@ -15,7 +15,8 @@ theta_leg1 = qpos[2], theta_leg2 = qpos[2] - qpos[3].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -85,6 +86,7 @@ class ImpactRecord:
     max_slip: float
     max_penetration: float
     energy_minus: float
+    slope: float = 0.0  # floor slope of the run (rad): to_json's angles are from the vertical
 
     @property
     def ratio(self) -> float:
@@ -104,16 +106,21 @@ class ImpactRecord:
         phi = 0.5 * (self.theta_plus[1] - self.theta_plus[0])
         return np.array([phi, self.thetadot_plus[0], self.thetadot_plus[1]])
 
-    def to_json(self, slope: float = 0.0) -> dict:
+    def to_json(self) -> dict[str, Any]:
         """The rollout JSON step: {t_impact, theta_plus, thetadot_plus}.
 
         Angles here are from the true vertical (the gravity direction): the floor-normal angles
-        of the simulation plus the slope (rad); on level ground the two coincide."""
+        of the simulation plus ``slope`` (rad); on level ground the two coincide."""
         return {
             "t_impact": self.t_impact,
-            "theta_plus": [float(t + slope) for t in self.theta_plus],
+            "theta_plus": [float(t + self.slope) for t in self.theta_plus],
             "thetadot_plus": list(self.thetadot_plus),
         }
+
+    def details(self) -> dict[str, Any]:
+        """Every measured field (floor-normal angles), the ratio and the section state."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "slope"}
+        return {**out, "ratio": self.ratio, "section": self.section.tolist()}
 
 
 @dataclass

@@ -4,7 +4,7 @@ planned start (pre-impact speed, or the passive gait's section state) to the rol
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -91,8 +91,8 @@ def rollout(
     record_trace: bool = False,
 ) -> RolloutResult:
     """Run ``steps`` impacts from ``start``. JSON steps ``{t_impact, theta_plus,
-    thetadot_plus}`` (angles from the true vertical); the ImpactRecords are kept on the
-    result as ``records`` for callers that need every field."""
+    thetadot_plus}`` (angles from the true vertical): the steps are the ImpactRecords, each
+    with the plant's slope."""
     trace = TraceRecorder() if record_trace else None
     sim = biped_sim(plant, controller, passive, noise_sigma, seed, push, trace)
     if start.theta is None:
@@ -112,13 +112,11 @@ def rollout(
         summary["vminus_limit"] = float(np.mean([r.vminus for r in half[-4:]]))
         summary["ratio_mean"] = float(np.mean([r.ratio for r in half]))
     slope = params_from_model(plant.model).slope
-    res = RolloutResult(
+    return RolloutResult(
         WALKER,
         sim.status,
         sim.message,
-        [r.to_json(slope) for r in recs],
+        [replace(r, slope=slope) for r in recs],
         summary,
         trace.trace() if trace else None,
     )
-    res.records = recs  # type: ignore[attr-defined]  # full per-step records for callers
-    return res

@@ -472,7 +472,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
         n_ok = s.get("steps_completed", 0)
         tol = 0.02 if case["name"].startswith("case (a) unbounded reset") else None
         if case["name"].startswith("nominal"):
-            rolls = [r["roll"] for r in res.steps]
+            rolls = [r.roll for r in res.steps]
             rows.append(
                 ComparisonRow(
                     walker=NAME,

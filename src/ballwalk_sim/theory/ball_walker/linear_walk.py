@@ -168,7 +168,7 @@ def walk_linear(
         "sole_use": float(max(t1max / hi1, t1min / lo1)) if n_done else np.nan,
         "plan_x0": plan.best.x0,
     }
-    return RolloutResult(WALKER, status, message, [r.to_json() for r in records], summary)
+    return RolloutResult(WALKER, status, message, records, summary)
 
 
 def touchdown_impact(
