@@ -52,6 +52,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.report_pages",
             "ballwalk_sim.sweep",
             "ballwalk_sim.sweep_spec",
+            "ballwalk_sim.sweep_executors",
             "ballwalk_sim.sweep_records",
             "ballwalk_sim.sweep_summary",
             "ballwalk_sim.floquet_cli",

@@ -369,10 +369,10 @@ def test_plan_cache_entry_roundtrip_is_exact_and_versioned(tmp_path, monkeypatch
     from ballwalk_sim.theory.ball_walker import plan_cache as pc
     from ballwalk_sim.theory.ball_walker.gait import plan_gait
     from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
-    from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+    from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
     p = BallWalkerParams.from_model(load_plant(MODEL, PARAMETERS).model)
-    plan = plan_gait(p, 0.2, 0.5, 2, 0, 1, True, BallWalkerSpec())
+    plan = plan_gait(p, 0.2, 0.5, 2, 0, 1, True, load_controller_spec())
     path = tmp_path / "e.npz"
     path.write_bytes(pc.entry_bytes(plan))
     back = pc.read_entry(path)

@@ -9,10 +9,11 @@ _PLAN = """
 import hashlib, numpy as np
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import plan_gait
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 from ballwalk_sim.sim.ball_walker_setup import nominal_params
 import proxsuite
-plan = plan_gait(nominal_params(Scenario("ball-walker")), 0.2, 0.5, 8, 0, 1, True, BallWalkerSpec())
+spec = load_controller_spec()
+plan = plan_gait(nominal_params(Scenario("ball-walker")), 0.2, 0.5, 8, 0, 1, True, spec)
 data = np.concatenate([np.r_[o.cost, o.x0] for o in plan.optima])
 print(proxsuite.proxqp.__name__, hashlib.sha256(data.tobytes()).hexdigest())
 """

@@ -23,7 +23,8 @@ from ballwalk_sim.errors import BallwalkError  # noqa: E402
 from ballwalk_sim.jsonio import dumps  # noqa: E402
 from ballwalk_sim.sim import batch as batch_mod  # noqa: E402
 from ballwalk_sim.sim.scenario import Push, Scenario  # noqa: E402
-from ballwalk_sim.sweep import read_record, run_batch, run_sweep  # noqa: E402
+from ballwalk_sim.sweep import read_record, run_sweep  # noqa: E402
+from ballwalk_sim.sweep_records import run_batch  # noqa: E402
 from ballwalk_sim.sweep_spec import load_sweep_spec, parse_sweep_spec  # noqa: E402
 
 

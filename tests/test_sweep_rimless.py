@@ -8,7 +8,8 @@ from ballwalk_sim import walkers
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.sim import batch as batch_mod
 from ballwalk_sim.sim.scenario import Push, Scenario
-from ballwalk_sim.sweep import read_record, run_batch, run_sweep
+from ballwalk_sim.sweep import read_record, run_sweep
+from ballwalk_sim.sweep_records import run_batch
 from ballwalk_sim.sweep_spec import SweepCase, parse_sweep_spec
 
 pytestmark = pytest.mark.skipif(

@@ -29,7 +29,8 @@ from ballwalk_sim.envs.common import (
 )
 from ballwalk_sim.params.semicircular_biped import load, params_from_model
 from ballwalk_sim.sim.scenario import Push, Scenario
-from ballwalk_sim.sim.semicircular_biped import BipedSim, ImpactRecord
+from ballwalk_sim.sim.semicircular_biped import BipedSim
+from ballwalk_sim.sim.semicircular_biped_record import ImpactRecord
 from ballwalk_sim.theory.semicircular_biped import xi1_impulse
 from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 from ballwalk_sim.walkers import semicircular_biped as walker

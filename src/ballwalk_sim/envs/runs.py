@@ -27,7 +27,7 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult, TraceRecorder
 from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.sim.semicircular_biped import ImpactRecord
+from ballwalk_sim.sim.semicircular_biped_record import ImpactRecord
 
 Policy = Callable[[dm_env.TimeStep], Any]
 

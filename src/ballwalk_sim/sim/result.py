@@ -78,7 +78,7 @@ class TraceRecorder:
 
 class StepRecord(Protocol):
     """One step of a rollout's step log: each walker has its own record dataclass
-    (``sim.rimless_wheel_record.RimlessImpact``, ``sim.semicircular_biped.ImpactRecord``,
+    (``sim.rimless_wheel_record.RimlessImpact``, ``sim.semicircular_biped_record.ImpactRecord``,
     ``sim.ball_walker_record.StepRecord``); ``to_json`` is its step in the rollout JSON."""
 
     def to_json(self) -> dict[str, Any]: ...

@@ -5,8 +5,9 @@ it. Typed as a Protocol, so a module conforms structurally (type checkers accept
 protocol implementations) and `isinstance(module, Walker)` checks the members at run time.
 
 The Asano walkers are also `ComposedWalker`s: their rollout is assembled from the parts
-the issue names (plan -> controller -> rollout), so ``run_scenario`` is
-``rollout(scenario, plant, controller, plan)`` and never builds theory itself.
+(controller from its TOML -> plan from theory -> rollout), so ``run_scenario`` is
+``rollout(scenario, plant, controller, plan(scenario, nominal, plant, controller))`` and the
+rollout never builds theory itself.
 """
 
 from __future__ import annotations
@@ -67,15 +68,17 @@ class Walker(Protocol):
 
 @runtime_checkable
 class ComposedWalker(Walker, Protocol):
-    """A walker whose rollout is built from its parts: plan (from theory), controller (from
-    its controllers/*.toml) and rollout (MuJoCo, taking both)."""
-
-    def plan(self, scenario: Scenario, nominal: Plant, plant: Plant) -> Any:
-        """The start state / gait the rollout walks (theory's prediction, nominal model)."""
-        ...
+    """A walker whose rollout is built from its parts: controller (from its
+    controllers/*.toml), plan (from theory, for that controller) and rollout (MuJoCo, taking
+    both)."""
 
     def make_controller(self, scenario: Scenario, nominal: Plant, plant: Plant) -> Any:
         """The controller, built from the scenario's controller TOML and the nominal model."""
+        ...
+
+    def plan(self, scenario: Scenario, nominal: Plant, plant: Plant, controller: Any) -> Any:
+        """The start state / gait the rollout walks (theory's prediction on the nominal model
+        for ``controller``'s settings, e.g. its T_set)."""
         ...
 
     def rollout(

@@ -42,7 +42,7 @@ from ballwalk_sim.theory.ball_walker.lqr import (
 )
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import H_CS, complex_step_points
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 IMPULSE_SCALE = 100.0  # N s per NLP unit (variables are scaled for SLSQP)
 
@@ -539,7 +539,7 @@ def plan_gait(
 
     The result does not depend on ``workers`` (starts are drawn up front from the seed).
     """
-    spec = spec or BallWalkerSpec()
+    spec = spec or load_controller_spec()
     t0 = time.perf_counter()
     problem = GaitProblem(p, spec, float(speed), float(step_time), bounded, box)
     xs = random_starts(problem.lo, problem.hi, int(starts), int(seed))

@@ -29,7 +29,7 @@ from ballwalk_sim.theory.ball_walker.dynamics import com_position, linear_model
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import inverse_kinematics, swing_reset
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 WALKER = "ball-walker"
 
@@ -81,7 +81,7 @@ def walk_linear(
 ) -> RolloutResult:
     """Walk ``steps`` steps from the plan's best exact optimum (or from ``x_init``, the first
     step's initial state, 8-vector in rad, m, rad/s, m/s); never raises for a fall."""
-    spec = spec or plan.spec or BallWalkerSpec()
+    spec = spec or plan.spec or load_controller_spec()
     h = float(control_period or spec.walk.control_period)
     bounded = plan.bounded if bounded is None else bounded
     if plan is None or plan.best is None:

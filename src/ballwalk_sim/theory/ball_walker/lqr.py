@@ -14,7 +14,7 @@ from scipy.signal import place_poles
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, LQRSpec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, LQRSpec, load_controller_spec
 
 THETA_IDX = np.array([0, 1, 2, 4, 5, 6])
 L_IDX = np.array([3, 7])
@@ -22,7 +22,7 @@ L_IDX = np.array([3, 7])
 
 def design_lqr(p: BallWalkerParams, spec: BallWalkerSpec | LQRSpec | None = None) -> np.ndarray:
     """K (2x8): row 0 gives tau2 (N m), row 1 the leg force f (N), from the nominal ``p``."""
-    lq = spec.lqr if isinstance(spec, BallWalkerSpec) else (spec or LQRSpec())
+    lq = spec.lqr if isinstance(spec, BallWalkerSpec) else (spec or load_controller_spec().lqr)
     lm = linear_model(p)
     A, B = lm.A, lm.B
     K = np.zeros((2, 8))

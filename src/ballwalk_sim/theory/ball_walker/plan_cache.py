@@ -26,7 +26,7 @@ import numpy as np
 
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 CACHE_VERSION = "bw-plan-6"  # 6: realizability constraints; 5: npz + JSON entries
 DEFAULT_STARTS = 100
@@ -79,7 +79,7 @@ def get_plan(
     box: str = "auto",
 ) -> GaitPlan:
     """The plan for these inputs: from memory, from disk, or computed (and stored)."""
-    spec = spec or BallWalkerSpec()
+    spec = spec or load_controller_spec()
     key = plan_key(p, spec, speed, step_time, bounded, starts, seed, box)
     workers = workers or max(1, min(os.cpu_count() or 1, 4))
     return cached(
