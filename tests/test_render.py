@@ -61,11 +61,13 @@ def test_frame_indices_pick_latest_sample_at_display_rate():
 def test_video_ends_on_the_final_state_with_its_status(toy_run):
     _, result = toy_run
     opts = render.RenderOptions(fps=7.0).validated()
-    idx, captions = render._trace_plan(result.trace, opts, "toy", "fall", 2)
+    idx, captions = render.trace_plan(result.trace, opts, render.Film("toy", "fall", 2))
     end = len(result.trace.time) - 1
     assert idx[-1] == end and idx.count(end) == 1 + round(0.5 * 7)
     assert captions[-1].endswith("fall") and "running" in captions[0]
-    cut = render._trace_plan(result.trace, replace(opts, max_seconds=0.5), "toy", "fall", 2)
+    cut = render.trace_plan(
+        result.trace, replace(opts, max_seconds=0.5), render.Film("toy", "fall", 2)
+    )
     assert cut[0][-1] < end and "video ends here; run fall" in cut[1][-1]
 
 
@@ -129,7 +131,7 @@ def test_mp4_and_gif_written_and_read_back(tmp_path, toy_registry, toy_run):
     assert _moved(back[len(back) // 2], frames[len(frames) // 2]) < 8.0
     gif = render.write_video(frames[:5], tmp_path / "v.gif", fps=10)
     assert len(mediapy.read_video(gif)) == 5
-    with pytest.raises(render.BallwalkError, match=r"\.mp4 or \.gif"):
+    with pytest.raises(render.BallwalkError, match=r"\.webm, \.mp4 or \.gif"):
         render.write_video(frames, tmp_path / "v.avi")
 
 
@@ -180,7 +182,7 @@ def test_result_video_without_gl_writes_nothing_and_says_how(
     def unavailable():
         raise render.RenderUnavailable(glselect.HOW_TO_GET_ONE)
 
-    monkeypatch.setattr(render, "headless_context_class", unavailable)
+    monkeypatch.setattr(render.scene, "headless_context_class", unavailable)
     assert render.render_result_video(toy_registry, scenario, result, tmp_path / "v.mp4") is None
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "apt-get install" in err[0]

@@ -17,6 +17,7 @@ from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.plant import parse_param_overrides
 from ballwalk_sim.render import Filmable, render_result_video
 from ballwalk_sim.scenario_check import check_model, check_scenario
+from ballwalk_sim.sim.prediction import GHOST_CHOICES
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.rundir import check_run_dir_target, check_writable, save_run
 from ballwalk_sim.sim.scenario import Scenario, parse_push
@@ -100,6 +101,8 @@ def check_args(args: argparse.Namespace) -> None:
             if Path(out).exists() and not Path(out).is_dir():
                 raise BallwalkError(f"--out {out} is a file, not a folder")
             check_writable(Path(out), "--out")
+    if getattr(args, "ghost", "none") != "none" and args.command == "rollout" and not args.video:
+        raise BallwalkError("--ghost draws into the video: give --video FILE as well")
     for flag in ("video", "still"):
         path = getattr(args, flag, None)
         if path is not None:
@@ -153,8 +156,21 @@ def add_rollout_options(parser: argparse.ArgumentParser, steps: int) -> None:
     )
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("--out", type=Path, default=None, help="save the run folder here")
-    parser.add_argument("--video", type=Path, default=None, help="render an mp4/gif of the run")
+    parser.add_argument("--video", type=Path, default=None, help="render a webm/mp4/gif of the run")
+    add_ghost_option(parser)
     add_policy_option(parser)
+
+
+def add_ghost_option(parser: argparse.ArgumentParser) -> None:
+    """``--ghost linear|nonlinear|none``: which model's prediction a video draws beside the
+    simulated walker (default none: drawing one integrates the walker's theory as well)."""
+    parser.add_argument(
+        "--ghost",
+        choices=GHOST_CHOICES,
+        default="none",
+        help="draw this model's prediction of the same run (same plan, start state and seed) "
+        "as a translucent ghost in the video (default none)",
+    )
 
 
 def add_policy_option(parser: argparse.ArgumentParser) -> None:
@@ -209,7 +225,7 @@ def finish_rollout(
     if args.out is not None:
         save_run(args.out, scenario, result)
     if args.video is not None:
-        render_result_video(walker, scenario, result, args.video)
+        render_result_video(walker, scenario, result, args.video, ghost=args.ghost)
     if args.json:
         print_json(result.to_json())
     else:

@@ -7,10 +7,10 @@ import argparse
 from pathlib import Path
 
 from ballwalk_sim import walkers
-from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.cli_common import add_ghost_option
 from ballwalk_sim.render import (
-    VIDEO_SUFFIXES,
     RenderOptions,
+    check_video_path,
     render_result_video,
     write_scenario_video,
 )
@@ -18,14 +18,14 @@ from ballwalk_sim.sim.rundir import load_run, save_run
 from ballwalk_sim.sim.scenario import Scenario
 
 
-def simulate_save_render(scenario: Scenario, out_dir: Path) -> str:
+def simulate_save_render(scenario: Scenario, out_dir: Path, ghost: str = "none") -> str:
     """Simulate ``scenario`` once (trace recorded), save it as a run folder ``out_dir`` and
-    render ``out_dir/video.mp4`` from the trace; returns a one-line account of what it did.
-    The body of the scripts/rollout_*.py scripts."""
+    render ``out_dir/video.webm`` from the trace (with the ``ghost`` prediction); returns a
+    one-line account of what it did. The body of the scripts/rollout_*.py scripts."""
     walker = walkers.get(scenario.walker)
     result = walker.run_scenario(scenario, record_trace=True)
     save_run(out_dir, scenario, result)
-    video = render_result_video(walker, scenario, result, Path(out_dir) / "video.mp4")
+    video = render_result_video(walker, scenario, result, Path(out_dir) / "video.webm", ghost=ghost)
     return (
         f"status {result.status}, {len(result.steps)} steps; run folder {out_dir}; "
         f"video {video or 'not written'}" + (f"\n{result.message}" if result.message else "")
@@ -37,16 +37,16 @@ def render_run(
     out: Path | None = None,
     options: RenderOptions | None = None,
     poster: Path | None = None,
+    ghost: str = "none",
 ) -> Path:
-    """Render a saved run folder (scenario.json, result.json, trace.npz) without simulating;
-    ``poster``: also save the middle frame there as PNG."""
+    """Render a saved run folder (scenario.json, result.json, trace.npz) without simulating
+    it; ``poster``: also save the middle frame there as PNG; ``ghost``: draw that prediction
+    of the saved scenario (computed from the scenario, not simulated in MuJoCo)."""
     scenario, result_json, trace = load_run(Path(run_dir))
-    out = Path(out) if out is not None else Path(run_dir) / "video.mp4"
-    if out.suffix.lower() not in VIDEO_SUFFIXES:
-        raise BallwalkError(f"--out must end in .mp4 or .gif, got '{out.name}'")
+    out = check_video_path(Path(out) if out is not None else Path(run_dir) / "video.webm", "--out")
     status = str(result_json.get("status", ""))
     walker = walkers.get(scenario.walker)
-    return write_scenario_video(walker, scenario, trace, status, out, options, poster)[0]
+    return write_scenario_video(walker, scenario, trace, status, out, options, poster, ghost)[0]
 
 
 def add_render_options(parser: argparse.ArgumentParser) -> None:
@@ -74,6 +74,7 @@ def add_render_options(parser: argparse.ArgumentParser) -> None:
         help="floor reflections (default: only on a hardware GPU)",
     )
     parser.add_argument("--no-caption", action="store_true", help="no time/step/status caption")
+    add_ghost_option(parser)
     parser.add_argument(
         "--max-seconds",
         type=float,
@@ -96,13 +97,15 @@ def options_from_args(args: argparse.Namespace) -> RenderOptions:
 
 
 def _handle_render(args: argparse.Namespace) -> int:
-    path = render_run(args.run_dir, args.out, options_from_args(args), args.still)
+    path = render_run(args.run_dir, args.out, options_from_args(args), args.still, args.ghost)
     print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
     return 0
 
 
 def register_cli(top: argparse._SubParsersAction) -> None:
-    p = top.add_parser("render", help="render a saved run folder to mp4/gif (no re-simulation)")
+    p = top.add_parser(
+        "render", help="render a saved run folder to webm/mp4/gif (no re-simulation)"
+    )
     p.add_argument(
         "run_dir",
         type=Path,
@@ -113,7 +116,7 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         "--out",
         type=Path,
         default=None,
-        help="video file (.mp4 or .gif; default RUN_DIR/video.mp4)",
+        help="video file (.webm, .mp4 or .gif; default RUN_DIR/video.webm)",
     )
     p.add_argument("--still", type=Path, default=None, help="also save the middle frame (PNG)")
     add_render_options(p)

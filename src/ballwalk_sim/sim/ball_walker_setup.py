@@ -100,10 +100,15 @@ def setup_for(scenario: Scenario) -> Setup:
     return Setup(scenario, o, plant, theory)
 
 
-def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
+def run_linear(
+    setup: Setup,
+    x_init: np.ndarray | None = None,
+    trajectory: list[tuple[int, np.ndarray]] | None = None,
+) -> RolloutResult:
     """The paper's linear model walking the setup's plan (plant/controller split, ZOH at the
     control period, noise, Section V on or off): the linear prediction of a MuJoCo run.
-    ``x_init``: the first step's initial state instead of the plan's x0."""
+    ``x_init``: the first step's initial state instead of the plan's x0; ``trajectory``: gets
+    (step, state) at every control instant (``walk_linear``)."""
     th, o = setup.theory, setup.options
     result = walk_linear(
         th.p_plant,
@@ -118,6 +123,7 @@ def run_linear(setup: Setup, x_init: np.ndarray | None = None) -> RolloutResult:
         spec=th.cspec,
         bounded=o.bounded,
         x_init=x_init,
+        trajectory=trajectory,
     )
     result.summary["variant"] = o.variant
     return result

@@ -20,7 +20,7 @@ from ballwalk_sim.sim.scenario import Scenario
 
 RUN_FILES = ("scenario.json", "result.json", "timing.json", "trace.npz")
 # what a user may have added to a run folder (renders of that run): replaced with the run
-RENDER_SUFFIXES = (".mp4", ".gif", ".png")
+RENDER_SUFFIXES = (".webm", ".mp4", ".gif", ".png")
 
 
 def _is_run_file(path: Path) -> bool:

@@ -45,7 +45,7 @@ class StanceResult:
     period: float
 
 
-class _Model:
+class StanceModel:
     """Closed-loop stance dynamics theta1'' = f(t, theta1, theta1') of one reference model."""
 
     def __init__(self, p: WheelParams, tset: float, linear: bool, passive: bool = False):
@@ -98,11 +98,18 @@ def nonlinear_rbar(p: WheelParams) -> float:
 
 
 def simulate_stance(
-    model: _Model, vplus: float, rtol: float = 1e-11, atol: float = 1e-12, t_max: float = 20.0
-) -> StanceResult:
+    model: StanceModel,
+    vplus: float,
+    rtol: float = 1e-11,
+    atol: float = 1e-12,
+    t_max: float = 20.0,
+    dense: bool = False,
+):
     """Integrate one stance from theta1 = -alpha/2 with speed v+ to the next impact posture.
 
-    Raises StepMapError on early impact (before T_set), falling back, or no impact in t_max.
+    Returns the StanceResult; with ``dense`` also the solve_ivp solutions of the stance (its
+    pieces before and after T_set, with dense output ``sol``). Raises StepMapError on early
+    impact (before T_set), falling back, or no impact in t_max.
     """
     h = model.p.alpha / 2
     T = 0.0 if model.passive else model.tset
@@ -121,21 +128,21 @@ def simulate_stance(
     back.terminal, back.direction = True, -1.0
     x0 = [-h, vplus]
     t0 = 0.0
+    opts = {"method": "DOP853", "rtol": rtol, "atol": atol, "events": (hit, back)}
+    pieces = []
     if T > 0:
-        sol = solve_ivp(
-            rhs, (0.0, T), x0, method="DOP853", rtol=rtol, atol=atol, events=(hit, back)
-        )
+        sol = solve_ivp(rhs, (0.0, T), x0, dense_output=dense, **opts)
         if sol.status == 1:
             if sol.t_events[0].size:
                 raise StepMapError("impact posture reached before T_set")
             raise StepMapError("wheel falls back during the stance")
         x0, t0 = sol.y[:, -1], T
-    sol = solve_ivp(
-        rhs, (t0, t0 + t_max), x0, method="DOP853", rtol=rtol, atol=atol, events=(hit, back)
-    )
+        pieces.append(sol)
+    sol = solve_ivp(rhs, (t0, t0 + t_max), x0, dense_output=dense, **opts)
     if sol.status != 1 or not sol.t_events[0].size:
         raise StepMapError("the impact posture is not reached (falls back)")
-    return StanceResult(float(sol.y_events[0][0][1]), float(sol.t_events[0][0]))
+    result = StanceResult(float(sol.y_events[0][0][1]), float(sol.t_events[0][0]))
+    return (result, [*pieces, sol]) if dense else result
 
 
 @dataclass(frozen=True)
@@ -169,7 +176,7 @@ def numeric(
     differences of v+ -> v-_next at it, and the paper's (34)-(35) started from
     v+_eq + ``perturbation`` (the paper uses 0.01 rad/s).
     """
-    model = _Model(p, tset, linear, passive)
+    model = StanceModel(p, tset, linear, passive)
     R = model.rbar()
 
     def stance(v: float) -> float:
@@ -202,7 +209,7 @@ def numeric(
 
 def stance_map(p: WheelParams, tset: float, linear: bool, passive: bool = False):
     """The stance map v+ -> v-_next of a reference model (a callable), and its R-bar."""
-    model = _Model(p, tset, linear, passive)
+    model = StanceModel(p, tset, linear, passive)
     return (lambda v: simulate_stance(model, v).vminus), model.rbar()
 
 
@@ -270,7 +277,7 @@ def contact_demand(p: WheelParams, tset: float, vplus: float, n: int = 400) -> t
     needs. The ground reaction is M times the hub acceleration plus its weight (the torso's
     centre of mass is at the hub; level ground or the slope's tilted gravity).
     """
-    model = _Model(p, tset, linear=False)
+    model = StanceModel(p, tset, linear=False)
     h = p.alpha / 2
 
     def rhs(t, x):

@@ -24,6 +24,7 @@ import argparse
 import dataclasses
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, get_type_hints
 
@@ -40,6 +41,7 @@ from ballwalk_sim.cli_common import (
     print_json,
     scenario_from_args,
 )
+from ballwalk_sim.control.ball_walker import LEGS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
@@ -55,6 +57,7 @@ from ballwalk_sim.sim.ball_walker_options import (
     bounded_default,
     check_positive,
 )
+from ballwalk_sim.sim.ball_walker_prediction import ball_walker_prediction
 from ballwalk_sim.sim.ball_walker_setup import (
     controller_spec,
     mujoco_rollout,
@@ -62,6 +65,7 @@ from ballwalk_sim.sim.ball_walker_setup import (
     run_linear,
     setup_for,
 )
+from ballwalk_sim.sim.prediction import Prediction
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
@@ -112,6 +116,23 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
     if scenario.push is not None:
         result.summary["note"] = "push is not modelled by the linear walk"
     return result
+
+
+def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
+    """The video's ghost: the ``kind`` ('linear' (1)-(2) | 'nonlinear') model walking the
+    rollout's own setup (plan, K, reset, noise draws) from its start state, sampled at
+    ``times`` (s)."""
+    return ball_walker_prediction(setup_for(scenario), kind, plant_for(scenario).model, times)
+
+
+def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
+    """(step, s since the step began) -> the phase the caption shows."""
+    T = BallWalkerOptions.from_scenario(scenario).step_time
+
+    def phase(step: int, t: float) -> str:
+        return f"single support on leg {LEGS[step % 2]} ({min(t, T):.2f} s of T = {T:g} s)"
+
+    return phase
 
 
 def video_scenario(quick: bool) -> Scenario:

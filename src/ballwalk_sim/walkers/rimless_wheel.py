@@ -15,7 +15,10 @@ ratio, tracking error, slip, penetration, energy) are under ``details``.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from ballwalk_sim.analysis.compare import ValidationSection
 from ballwalk_sim.analysis.rimless_wheel_checks import validation
@@ -42,11 +45,14 @@ from ballwalk_sim.params.rimless_wheel import (
     PARAMETERS,
     load,
     make_plant,
+    wheel_params,
 )
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
 from ballwalk_sim.sim import rimless_wheel_rollout as sim_rollout
+from ballwalk_sim.sim.prediction import Prediction
 from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.sim.rimless_wheel_prediction import wheel_prediction
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory import rimless_wheel as rw
 from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
@@ -62,10 +68,12 @@ __all__ = [  # the walker's members (walkers.protocol.ComposedWalker)
     "make_controller",
     "make_plant",
     "plan",
+    "prediction",
     "register_cli",
     "rollout",
     "run_scenario",
     "validate",
+    "video_phase",
     "video_scenario",
 ]
 
@@ -126,15 +134,49 @@ def rollout(
     return sim_rollout.rollout(sim, plan, scenario.steps, scenario.push, record_trace)
 
 
-def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
-    """Run a rollout scenario (options: tset (s), passive (bool), model (path)): nominal and
-    perturbed plant, controller, plan, rollout."""
+def _parts(scenario: Scenario) -> tuple[Plant, Plant, OutputFollowingController, float]:
+    """Nominal and (perturbed) plant, controller and planned start speed of a scenario."""
     nominal = nominal_plant(scenario)
     plant = make_plant(scenario) if scenario.params else nominal
     controller = make_controller(scenario, nominal, plant)
-    return rollout(
-        scenario, plant, controller, plan(scenario, nominal, plant, controller), record_trace
+    return nominal, plant, controller, plan(scenario, nominal, plant, controller)
+
+
+def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
+    """Run a rollout scenario (options: tset (s), passive (bool), model (path)): nominal and
+    perturbed plant, controller, plan, rollout."""
+    _, plant, controller, start = _parts(scenario)
+    return rollout(scenario, plant, controller, start, record_trace)
+
+
+def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
+    """The video's ghost: the ``kind`` ('linear' (12) | 'nonlinear' (1)) model of the same gait
+    from the rollout's planned v+, on the nominal geometry, sampled at ``times`` (s)."""
+    nominal, plant, controller, start = _parts(scenario)
+    return wheel_prediction(
+        sim_rollout.start_params(nominal, plant),
+        wheel_params(plant),
+        controller.spec.tset,
+        controller.passive,
+        start,
+        kind,
+        plant.model,
+        times,
     )
+
+
+def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
+    """(step, s since the last impact) -> the phase the caption shows."""
+    spec = controller_spec(scenario)
+    if scenario.options.get("passive", False):
+        return lambda step, t: "passive stance (torso welded, u = 0)"
+
+    def phase(step: int, t: float) -> str:
+        if t < spec.tset:
+            return f"stance, torso servo y -> y_d ({t:.2f} s of T_set = {spec.tset:g} s)"
+        return f"stance, y held (t > T_set = {spec.tset:g} s), rolling to the impact"
+
+    return phase
 
 
 def video_scenario(quick: bool) -> Scenario | None:

@@ -16,7 +16,10 @@ derivative of each model's own stance map v+ -> v-_next at its own fixed point.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from ballwalk_sim.analysis.biped_checks import validation
 from ballwalk_sim.analysis.biped_stability import ROW_KEYS, stability_row
@@ -31,7 +34,7 @@ from ballwalk_sim.cli_common import (
     tset_rollout_scenario,
 )
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing, load_controller_spec
-from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.formatting import MISSING
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.params.semicircular_biped import (
@@ -44,8 +47,10 @@ from ballwalk_sim.params.semicircular_biped import (
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.biped import plot_fig7, plot_fig8
 from ballwalk_sim.sim import semicircular_biped_rollout as sim_rollout
+from ballwalk_sim.sim.prediction import Prediction
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.sim.semicircular_biped_prediction import biped_prediction
 from ballwalk_sim.sim.semicircular_biped_rollout import BipedStart
 from ballwalk_sim.theory import semicircular_biped as sb
 from ballwalk_sim.theory.compass_gait import passive_start
@@ -63,10 +68,12 @@ __all__ = [  # the walker's members (walkers.protocol.ComposedWalker)
     "make_controller",
     "make_plant",
     "plan",
+    "prediction",
     "register_cli",
     "rollout",
     "run_scenario",
     "validate",
+    "video_phase",
     "video_scenario",
 ]
 
@@ -137,17 +144,54 @@ def rollout(
     )
 
 
-def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
-    """Run a rollout (options: tset (s), passive (bool), model (path)); no gait is a
-    recorded ``no_gait`` status."""
+def _parts(scenario: Scenario) -> tuple[Plant, Plant, BipedOutputFollowing, BipedStart]:
+    """Nominal and (perturbed) plant, controller and planned start (NoGaitError: none)."""
     nominal = nominal_plant(scenario)
     plant = make_plant(scenario) if scenario.params else nominal
     controller = make_controller(scenario, nominal, plant)
+    return nominal, plant, controller, plan(scenario, nominal, plant, controller)
+
+
+def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
+    """Run a rollout (options: tset (s), passive (bool), model (path)); no gait is a
+    recorded ``no_gait`` status."""
     try:
-        start = plan(scenario, nominal, plant, controller)
+        _, plant, controller, start = _parts(scenario)
     except NoGaitError as exc:
         return RolloutResult(NAME, NO_GAIT, str(exc))
     return rollout(scenario, plant, controller, start, record_trace)
+
+
+def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
+    """The video's ghost: the ``kind`` ('linear' (40) | 'nonlinear' (36)) model of the same
+    gait from the rollout's planned v+, on the nominal parameters, sampled at ``times`` (s)."""
+    if scenario.options.get("passive", False):
+        raise BallwalkError("no ghost for the passive biped: the theory models the controlled gait")
+    nominal, plant, controller, start = _parts(scenario)
+    return biped_prediction(
+        params_from_model(nominal.model),
+        params_from_model(plant.model),
+        controller.spec.tset,
+        start.stance_rate,
+        kind,
+        plant.model,
+        times,
+    )
+
+
+def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
+    """(step, s since the last impact) -> the phase the caption shows."""
+    spec = controller_spec(scenario)
+    if scenario.options.get("passive", False):
+        return lambda step, t: f"passive stance on leg {1 + step % 2}"
+
+    def phase(step: int, t: float) -> str:
+        leg = 1 + step % 2
+        if t < spec.tset:
+            return f"stance leg {leg}, hip servo y -> y_d ({t:.2f} s of T_set = {spec.tset:g} s)"
+        return f"stance leg {leg}, hip held (t > T_set = {spec.tset:g} s), to the impact"
+
+    return phase
 
 
 def video_scenario(quick: bool) -> Scenario | None:

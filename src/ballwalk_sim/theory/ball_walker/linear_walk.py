@@ -78,9 +78,12 @@ def walk_linear(
     spec: BallWalkerSpec | None = None,
     bounded: bool | None = None,
     x_init: np.ndarray | None = None,
+    trajectory: list[tuple[int, np.ndarray]] | None = None,
 ) -> RolloutResult:
     """Walk ``steps`` steps from the plan's best exact optimum (or from ``x_init``, the first
-    step's initial state, 8-vector in rad, m, rad/s, m/s); never raises for a fall."""
+    step's initial state, 8-vector in rad, m, rad/s, m/s); never raises for a fall.
+    ``trajectory``: (step, state) is appended there at every control instant of every step,
+    the step's initial state first (a video draws the walk from it)."""
     spec = spec or plan.spec or BallWalkerSpec()
     h = float(control_period or spec.walk.control_period)
     bounded = plan.bounded if bounded is None else bounded
@@ -102,12 +105,16 @@ def walk_linear(
     for k in range(int(steps)):
         x_start = x.copy()
         th1_min, th1_max = x[1], x[1]
+        if trajectory is not None:
+            trajectory.append((k, x_start))
         for _ in range(n_per):
             u = -K @ x
             if noise_sigma > 0:
                 u[0] += noise_sigma * rng.standard_normal()
             x = Ad @ x + Bd @ u
             th1_min, th1_max = min(th1_min, x[1]), max(th1_max, x[1])
+            if trajectory is not None:
+                trajectory.append((k, x))
         roll = float(x[0] - x_start[0])
         rec = LinearStepRecord(roll, x_start, float(th1_min), float(th1_max))
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > 1e3:
