@@ -21,7 +21,8 @@ from scipy.special import ellipk
 
 from ballwalk_sim import plant as plant_mod
 from ballwalk_sim.analysis.compare import ComparisonRow, ValidationSection
-from ballwalk_sim.sim.result import OK, RolloutResult, TraceRecorder
+from ballwalk_sim.sim.prediction import Prediction
+from ballwalk_sim.sim.result import OK, RolloutResult, Trace, TraceRecorder
 from ballwalk_sim.sim.scenario import Scenario
 
 NAME = "toy-pendulum"
@@ -131,6 +132,31 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
         summary={"period": period},
         trace=rec.trace() if rec is not None else None,
     )
+
+
+def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
+    """The video's ghost: theta(t) released from THETA0 by the small-angle model ('linear':
+    theta0 cos(omega0 t)) or the pendulum equation ('nonlinear', solve_ivp), as qpos."""
+    from scipy.integrate import solve_ivp
+
+    _, small = predicted_period(make_plant(scenario).model, THETA0)
+    omega0 = 2 * math.pi / small
+    times = np.asarray(times, dtype=float)
+    if kind == "linear":
+        theta = THETA0 * np.cos(omega0 * times)
+    else:
+        sol = solve_ivp(
+            lambda t, z: [z[1], -(omega0**2) * math.sin(z[0])],
+            (0.0, float(times.max(initial=0.0))),
+            [THETA0, 0.0],
+            t_eval=times,
+            rtol=1e-10,
+            atol=1e-12,
+        )
+        theta = sol.y[0]
+    crossings = np.concatenate([[0], np.cumsum(theta[1:] * theta[:-1] < 0)])
+    trace = Trace(times, theta[:, None], crossings.astype(int))
+    return Prediction(kind, f"{kind} pendulum model", trace)
 
 
 def validate(out_dir: Path, quick: bool) -> ValidationSection:

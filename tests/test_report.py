@@ -271,7 +271,7 @@ def test_report_without_gl_writes_everything_else(registry, tmp_path, monkeypatc
     def unavailable():
         raise render.RenderUnavailable(glselect.HOW_TO_GET_ONE)
 
-    monkeypatch.setattr(render, "headless_context_class", unavailable)
+    monkeypatch.setattr(render.scene, "headless_context_class", unavailable)
     rep = report.validate_all(tmp_path, quick=True, only=[report_toy.NAME])
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["checked"] == 2 and summary["walkers"][0]["videos"] == []

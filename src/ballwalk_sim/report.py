@@ -44,12 +44,18 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.variants import PAPER, known_variants, load_variant
 
 # Short default rollout rendered for a walker whose validate() returned no video:
-# (steps, width, height, fps, max simulated seconds), quick and full.
+# (steps, width, height, fps, max simulated seconds), quick and full; the full run films at
+# least 10 s of motion (11 steps of the Asano walkers' ~1.0-1.2 s; the ball walker's
+# video_scenario asks for its own 22 steps of 0.5 s).
 # `--quick` must finish in QUICK_BUDGET_S on 2 cores; each walker's validate() gets about
 # QUICK_SHARE_S of it (a walker over its share is flagged in the report).
 QUICK_BUDGET_S = 120.0
 QUICK_SHARE_S = 25.0
-VIDEO_SETTINGS = {True: (4, 320, 240, 15.0, 4.0), False: (10, 640, 480, 30.0, 8.0)}
+VIDEO_SETTINGS = {True: (4, 320, 240, 15.0, 4.0), False: (11, 640, 480, 30.0, None)}
+# The ghost each video draws: the paper's linear model (the walker's analytic predictions are
+# made on it), integrated from the filmed run's own start state; WebM (VP9) plays in Chromium.
+VIDEO_GHOST = "linear"
+VIDEO_SUFFIX = ".webm"
 
 
 @dataclass
@@ -234,20 +240,24 @@ def _ensure_video(
             return
         options = render.RenderOptions(width=width, height=height, fps=fps, max_seconds=max_s)
         poster = walker_dir / f"{outcome.name}.png"
+        ghost = VIDEO_GHOST if getattr(module, "prediction", None) is not None else "none"
         path, n_frames = render.write_scenario_video(
             module,
             scenario,
             result.trace,
             result.status,
-            walker_dir / f"{outcome.name}.mp4",
+            walker_dir / f"{outcome.name}{VIDEO_SUFFIX}",
             options,
             poster=poster,
+            ghost=ghost,
         )
         section.videos.append(path)
         outcome.posters[str(path)] = str(poster)
+        shown = min(float(result.trace.time[-1]), max_s or float("inf"))
         outcome.video_note = (
-            f"default rollout, {steps} steps, status {result.status}; "
+            f"rollout of {scenario.steps} steps, status {result.status}; {shown:.1f} s of motion, "
             f"{n_frames} frames {width}x{height} at {fps:g} fps"
+            + (f"; magenta ghost: the {ghost} model's prediction" if ghost != "none" else "")
         )
     except render.RenderUnavailable as exc:
         outcome.video_note = f"no video: {exc}"
@@ -262,12 +272,12 @@ def _ensure_video(
 
 
 def _posters_from_videos(outcome: WalkerOutcome) -> None:
-    """A still (middle frame) beside each mp4 the walker rendered itself, for the report."""
+    """A still (middle frame) beside each mp4/webm the walker rendered itself, for the report."""
     import mediapy  # heavy (ffmpeg bindings): loaded only when a video needs a poster
 
     for video in outcome.section.videos:
         video = Path(video)
-        if video.suffix.lower() != ".mp4" or not video.is_file():
+        if video.suffix.lower() not in (".mp4", ".webm") or not video.is_file():
             continue
         try:
             frames = mediapy.read_video(video)

@@ -137,9 +137,10 @@ def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
 
 def video_scenario(quick: bool) -> Scenario:
     """The run `ballwalk validate` films: the configuration that walks in MuJoCo (kinematic
-    swing, paper-literal plan, Section V reset with the speed correction)."""
+    swing, paper-literal plan, Section V reset with the speed correction); 22 steps of 0.5 s
+    in the full run (at least 10 s of motion)."""
     options: dict[str, Any] = {"swing": "kinematic", "bounded": False, "speed_correction": True}
-    return Scenario(NAME, steps=4 if quick else 10, options=options)
+    return Scenario(NAME, steps=4 if quick else 22, options=options)
 
 
 # --- CLI ----------------------------------------------------------------------------------------
