@@ -5,6 +5,9 @@ Writes into docs/img/ (default):
   validate_overview.png        error / tolerance of every checked prediction (the report's plot)
   <walker>_frame.png           a frame from the middle of each walker's report video
   <walker>_<figure>.png        every figure each walker's validate() produced (with its data)
+  validate_first_screen.png    headless Chromium's screenshot of the report at 1280x800
+                               (report_browser.py; the script fails if an image or video of
+                               the report does not load or play)
 and docs/img/summary.md, the verdict table the README quotes.
 
     python scripts/make_readme_figures.py [--out docs/img] [--full] [--report validate_out]
@@ -19,6 +22,7 @@ import shutil  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from ballwalk_sim.report import validate_all  # noqa: E402
+from ballwalk_sim.report_browser import check_report  # noqa: E402
 
 
 def main() -> None:
@@ -49,6 +53,11 @@ def main() -> None:
                     target = args.out / f"{outcome.name}_{stem}{src.suffix}"
                     written.append(shutil.copy2(src, target))
     written.append(shutil.copy2(args.report / "summary.md", args.out / "summary.md"))
+    check = check_report(args.report, args.report / "screenshots")
+    if check.problems():
+        raise SystemExit("report does not load in Chromium: " + "; ".join(check.problems()))
+    shot = args.report / "screenshots" / "first_screen.png"
+    written.append(shutil.copy2(shot, args.out / "validate_first_screen.png"))
     print(f"{len(written)} files in {args.out} (report: {args.report / 'index.html'})")
 
 

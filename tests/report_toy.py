@@ -17,10 +17,12 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from scipy.integrate import quad
 from scipy.special import ellipk
 
 from ballwalk_sim import plant as plant_mod
-from ballwalk_sim.analysis.compare import ComparisonRow, ValidationSection
+from ballwalk_sim.analysis.compare import THEORY_VS_THEORY, ComparisonRow, ValidationSection
+from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.sim.result import OK, RolloutResult, TraceRecorder
 from ballwalk_sim.sim.scenario import Scenario
 
@@ -102,6 +104,24 @@ def predicted_period(model: mujoco.MjModel, theta0: float) -> tuple[float, float
     return exact, 2 * math.pi / omega0
 
 
+def quadrature_period(model: mujoco.MjModel, theta0: float) -> float:
+    """The period from the energy integral T = 4 int_0^theta0 dtheta / sqrt(2 omega0^2
+    (cos theta - cos theta0)) by scipy's quad (the (theta0 - theta)^-1/2 end as its weight)."""
+    _, small = predicted_period(model, theta0)
+    omega0 = 2 * math.pi / small
+
+    def smooth(th: float) -> float:  # the integrand times sqrt(theta0 - theta)
+        gap = theta0 - th
+        return (
+            math.sqrt(gap / (2 * omega0**2 * (math.cos(th) - math.cos(theta0))))
+            if gap
+            else (1.0 / math.sqrt(2 * omega0**2 * math.sin(theta0)))
+        )
+
+    value, _ = quad(smooth, 0.0, theta0, weight="alg", wvar=(0.0, -0.5), epsabs=1e-13)
+    return 4.0 * value
+
+
 def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
     """Release from THETA0 and log ``scenario.steps`` zero crossings (linear interpolation)."""
     plant = make_plant(scenario)
@@ -159,6 +179,16 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
 
     rows = [
         row("period", exact, measured, 1e-4, "s", "elliptic K"),
+        ComparisonRow(
+            walker=NAME,
+            quantity="period: elliptic K vs quadrature",
+            predicted=exact,
+            measured=quadrature_period(plant.model, THETA0),
+            tolerance=1e-8,
+            unit="s",
+            source="energy integral, scipy quad",
+            kind=THEORY_VS_THEORY,
+        ),
         row("period (small angle)", small, measured, 1e-3, "s", "linearized"),
         row("length", None, plant.param("length"), None, "m", "model"),
     ]
@@ -180,11 +210,17 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
         videos.append(
             render_result_video(report_toy, scenario, result, Path(out_dir) / "own.mp4", opts)
         )
-    return ValidationSection(
+    data = Path(out_dir) / "toy.json"
+    write_json_atomic(data, {"period": measured, "exact": exact})
+    section = ValidationSection(
         NAME,
         "Toy pendulum (test only)",
         rows,
         [figure],
         videos,
         notes=f"Released from **{THETA0} rad**.\n\n- exact: `elliptic`",
+        key_figure=figure,
+        data=data,
     )
+    section.link(figure, lambda r: r.quantity.startswith("period"))
+    return section

@@ -215,6 +215,10 @@ def test_comparison_row_verdicts():
     assert row(1.0, 2.0, None).kind == "reported" and row(1.0, 1.0, 0.1).kind == (
         "mujoco-vs-prediction"
     )
+    # a theory check without a tolerance asserts nothing: it is reported, not counted
+    theory = dict(walker="w", quantity="q", predicted=1.0, measured=1.0, kind="theory-vs-theory")
+    assert ComparisonRow(**theory, tolerance=None).kind == "reported"
+    assert ComparisonRow(**theory, tolerance=1e-9).kind == "theory-vs-theory"
     with pytest.raises(TypeError):
         ComparisonRow("w", "q", 1.0, 1.0, 0.1)  # keyword-only
     with pytest.raises(ValueError, match="unknown comparison kind"):

@@ -67,7 +67,12 @@ def quick_report(registry, tmp_path_factory):
 def test_summary_rows_from_the_runs(quick_report):
     _out, _rep, summary = quick_report
     rows = {r["quantity"]: r for r in summary["rows"]}
-    assert set(rows) == {"period", "period (small angle)", "length"}
+    assert set(rows) == {
+        "period",
+        "period (small angle)",
+        "period: elliptic K vs quadrature",
+        "length",
+    }
     for r in summary["rows"]:
         assert ROW_KEYS <= set(r)
     exact = rows["period"]
@@ -77,7 +82,33 @@ def test_summary_rows_from_the_runs(quick_report):
     small = rows["period (small angle)"]
     assert small["passed"] is False and 0.015 < small["rel_error"] < 0.03
     assert rows["length"]["passed"] is None
+    # the headline counts MuJoCo against a prediction only; the theory self-check and the
+    # reported figure are counted apart
+    assert summary["headline_kind"] == "mujoco-vs-prediction"
     assert (summary["confirmed"], summary["checked"], summary["not_confirmed"]) == (1, 2, 1)
+    kinds = summary["by_kind"]
+    assert kinds["theory-vs-theory"] == {
+        "rows": 1,
+        "checked": 1,
+        "confirmed": 1,
+        "not_confirmed": 0,
+    }
+    assert kinds["reported"]["rows"] == summary["reported"] == 1
+    assert [rows[q]["kind"] for q in ("period", "period: elliptic K vs quadrature", "length")] == [
+        "mujoco-vs-prediction",
+        "theory-vs-theory",
+        "reported",
+    ]
+    # the two period predictions agree with each other to quadrature accuracy
+    quad = rows["period: elliptic K vs quadrature"]
+    assert quad["rel_error"] < 1e-10
+    # each row links its figure and a data file inside the report folder
+    assert rows["period"]["figure"] == "toy-pendulum/angle.png"
+    assert rows["period"]["data"] == "toy-pendulum/angle.json"
+    assert rows["length"]["figure"] is None and rows["length"]["data"] == "toy-pendulum/toy.json"
+    toy = next(w for w in summary["walkers"] if w["walker"] == report_toy.NAME)
+    assert toy["key_figure"] == "toy-pendulum/angle.png"
+    assert toy["by_kind"]["mujoco-vs-prediction"]["not_confirmed"] == 1
     assert summary["quick"] is True and summary["wall_s"] > 0
     assert 0 < summary["render_fraction"] < 1 and summary["render_frames"] > 0
 
@@ -97,10 +128,21 @@ def test_first_screen_verdict_and_files(quick_report):
     out, _rep, summary = quick_report
     html = (out / "index.html").read_text()
     verdict = re.search(r"<p id='verdict'>(.*?)</p>", html).group(1)
-    assert "confirmed 1 of 2" in verdict and "wall time" in verdict
-    # the not-confirmed prediction is named with how far off it is, before the table
-    head = html[: html.index("<table id='summary'>")]
-    assert "period (small angle)" in head and "x tolerance" in head
+    assert "MuJoCo confirmed 1 of 2 predictions" in verdict and "wall time" in verdict
+    assert "Theory vs theory" in verdict and "1 of 1 agree" in verdict
+    # the walker's card comes before any table: verdict with numbers, figure, video and the
+    # not-confirmed row with how far off it is and its cause
+    head = html[: html.index("<table")]
+    card = re.search(r"<section class='card bad' id='card-toy-pendulum'>(.*?)</section>", head)
+    assert card, head[:2000]
+    card = card.group(1)
+    assert "MuJoCo confirmed 1 of 2 predictions" in card and "contradicted 1" in card
+    assert "src='toy-pendulum/angle.png'" in card and "<video" in card
+    assert "period (small angle)" in card and "x tolerance" in card and "Cause:" in card
+    # the full tables are folded, each row links its figure and data
+    assert re.search(r"<details id='rows-toy-pendulum'><summary>", html)
+    assert "<a href='toy-pendulum/angle.png'>fig</a>" in html
+    assert "<a href='toy-pendulum/toy.json'>json</a>" in html
     toy = next(w for w in summary["walkers"] if w["walker"] == report_toy.NAME)
     assert toy["videos"] and (out / toy["videos"][0]).stat().st_size > 1000
     assert all((out / f).is_file() for f in toy["figures"])
@@ -155,6 +197,18 @@ def test_cli_json_stdout_clean(registry, tmp_path, capsys):
     assert "unknown walker" in capsys.readouterr().err
 
 
+def test_cli_terminal_line_counts_mujoco_apart(registry, tmp_path, capsys):
+    argv = ["validate", "--quick", "--out", str(tmp_path), "--walker", report_toy.NAME]
+    assert main([*argv, "--no-video"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[0]
+    assert line.startswith("validate: MuJoCo confirmed 1 of 2 predictions"), line
+    assert "Theory vs theory" in line and "1 of 1 agree" in line
+    md = (tmp_path / "summary.md").read_text()
+    assert "MuJoCo confirmed 1 of 2 predictions" in md
+    assert "| MuJoCo vs prediction | 2 | 2 | 1 | 1 |" in md
+    assert "| theory vs theory | 1 | 1 | 1 | 0 |" in md
+
+
 def test_cli_exit_1_when_a_walker_crashes(registry, tmp_path, capsys):
     rc = main(["validate", "--quick", "--out", str(tmp_path), "--walker", "broken"])
     assert rc == 1
@@ -170,61 +224,45 @@ def test_markdown_notes():
     assert "<table><tr><td>q</td><td>v</td></tr><tr><td>1</td><td>2</td></tr></table>" in out
 
 
-_MARK_BROKEN = """
-<script>
-window.addEventListener('load', () => {
-  const bad = [...document.images].filter(i => !(i.complete && i.naturalWidth > 0))
-    .map(i => i.getAttribute('src'));
-  const p = document.createElement('pre');
-  p.id = 'broken-images';
-  p.textContent = JSON.stringify({bad: bad, total: document.images.length,
-    table: !!document.querySelector('table#summary tr td')});
-  document.body.appendChild(p);
-});
-</script>
-"""
-
-
-def _chromium(args: list[str], user_dir: Path) -> subprocess.CompletedProcess:
-    cmd = [
-        CHROMIUM,
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--no-first-run",
-        f"--user-data-dir={user_dir}",
-        *args,
-    ]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-
-
 @pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="chromium not installed")
-def test_index_html_in_headless_chromium(quick_report, tmp_path):
-    """Every image of index.html loads (checked in the browser) and the summary table exists."""
+def test_report_in_headless_chromium(quick_report, tmp_path):
+    """Chromium (DevTools pipe) loads index.html: every image decodes, every video plays in its
+    own decoder, nothing fails to load; the walker card's verdict, figure and video are on the
+    1280x800 first screen; screenshots of it and of each card are kept in tests/artifacts."""
+    from ballwalk_sim import report_browser
+
     out, _, _ = quick_report
-    probe = out / "probe.html"
-    page = (out / "index.html").read_text()
-    # a deliberately broken image proves the check can fail
-    page = page.replace("</body>", "<img id='x' src='missing.png'>" + _MARK_BROKEN + "</body>")
-    probe.write_text(page)
-    done = _chromium(
-        ["--virtual-time-budget=10000", "--dump-dom", probe.as_uri()], tmp_path / "chrome1"
-    )
-    found = re.search(r"<pre id=\"broken-images\">(.*?)</pre>", done.stdout, re.S)
-    assert found, done.stderr[-2000:]
-    state = json.loads(found.group(1))
-    assert state["bad"] == ["missing.png"], state  # only the planted one is broken
-    assert state["total"] >= 3 and state["table"] is True
     ARTIFACTS.mkdir(exist_ok=True)
-    shot = ARTIFACTS / "validate_report.png"
-    done = _chromium(
-        ["--window-size=1280,1600", f"--screenshot={shot}", (out / "index.html").as_uri()],
-        tmp_path / "chrome2",
-    )
-    assert shot.is_file() and shot.stat().st_size > 10_000, done.stderr[-2000:]
+    with report_browser.Chromium() as browser:
+        check = browser.check_page(out / "index.html", ARTIFACTS / "validate_report")
+        # a missing image and a missing video prove the checks can fail
+        probe = out / "probe.html"
+        probe.write_text(
+            (out / "index.html")
+            .read_text()
+            .replace(
+                "</body>",
+                "<img src='missing.png'><video><source src='missing.mp4' type='video/mp4'>"
+                "</video></body>",
+            )
+        )
+        planted = browser.check_page(probe)
+    assert check.problems() == [], check.to_dict()
+    assert len(check.images) >= 3 and len(check.videos) >= 1
+    assert all(v["duration"] > 1.0 and v["played"] > 0 for v in check.videos), check.videos
+    cards = {c["id"]: c for c in check.cards}
+    assert set(cards) == {"card-broken", "card-toy-pendulum"}  # the failed walker has one too
+    card = cards["card-toy-pendulum"]
+    assert card["verdict_on_first_screen"] and card["figure_on_first_screen"]
+    assert card["video_on_first_screen"], card
+    assert check.first_table_top > max(c["y"] + c["height"] for c in check.cards)
+    shots = {p.name: p for p in check.screenshots}
+    assert set(shots) == {"first_screen.png", "card-broken.png", "card-toy-pendulum.png"}
+    assert all(p.stat().st_size > 10_000 for p in shots.values())
+    assert planted.broken_images == ["missing.png"]
+    assert [Path(v).name for v in planted.unplayable_videos] == ["missing.mp4"]
+    failed = sorted(Path(u.split()[0]).name for u in planted.failed_requests)
+    assert failed == ["missing.mp4", "missing.png"], planted.failed_requests
 
 
 def test_generic_plot_helpers(tmp_path):
@@ -234,7 +272,9 @@ def test_generic_plot_helpers(tmp_path):
     assert colors[0] == "tab:red" and set(colors[-2:]) == {"tab:blue", "tab:green"}
     assert colors[1:4] == ["0.75"] * 3
     fig, ax = plots.new_figure()
-    plots.plot_per_step(ax, {"linear": [0.2, 0.21], "MuJoCo": [0.19, None]}, target=0.2)
+    plots.plot_per_step(
+        ax, {"linear": [0.2, 0.21], "MuJoCo": [0.19, None]}, target=0.2, ylabel="speed (rad/s)"
+    )
     png = plots.save_figure(fig, tmp_path / "speed.png", {"speed": [0.2, 0.21]})
     assert png.stat().st_size > 1000
     assert json.loads(png.with_suffix(".json").read_text()) == {"speed": [0.2, 0.21]}
@@ -251,6 +291,7 @@ SCRIPTS = [
         "reproduce_asano",
         "reproduce_zheng_yamane",
         "make_readme_figures",
+        "check_report_in_chromium",
     )
 ]
 

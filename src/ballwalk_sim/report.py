@@ -23,6 +23,7 @@ import platform
 import sys
 import time
 import traceback
+import warnings
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -31,11 +32,11 @@ from typing import Any
 import mujoco
 
 from ballwalk_sim import __version__, glselect, render, walkers
-from ballwalk_sim.analysis.compare import ValidationSection
+from ballwalk_sim.analysis.compare import KINDS, MUJOCO_VS_PREDICTION, REPORTED, ValidationSection
 from ballwalk_sim.cli_common import add_policy_option
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import dumps, write_json_atomic
-from ballwalk_sim.plots import error_overview
+from ballwalk_sim.plots import FigureWarning, error_overview
 from ballwalk_sim.progress import progress
 from ballwalk_sim.render import save_frame
 from ballwalk_sim.report_pages import headline, html_page, markdown_page, rel_path
@@ -66,6 +67,7 @@ class WalkerOutcome:
     video_note: str = ""
     posters: dict[str, str] = field(default_factory=dict)  # video path -> poster png
     variant: str = PAPER  # the model variant this walker ran (variants.py)
+    figure_problems: list[str] = field(default_factory=list)  # plots/style.py problems()
 
 
 @dataclass
@@ -88,19 +90,41 @@ class ValidationReport:
 
     @property
     def rows(self) -> list[dict[str, Any]]:
-        return [_row_dict(r) for s in self.sections for r in s.rows]
+        return [_row_dict(self, s, r) for s in self.sections for r in s.rows]
 
     @property
     def failed(self) -> list[WalkerOutcome]:
         return [o for o in self.outcomes if o.error is not None]
 
 
-def _row_dict(row) -> dict[str, Any]:
+def _row_dict(report: ValidationReport, section: ValidationSection, row) -> dict[str, Any]:
+    """A row of summary.json: the row's fields, its error over tolerance, and the figure that
+    shows it and the data file behind it (paths relative to the report folder, or None)."""
     d = row.to_dict()
     err = d["abs_error"] if d["tolerance_kind"] == "abs" else d["rel_error"]
     tol = d["tolerance"]
     d["error_over_tolerance"] = (err / tol) if (err is not None and tol) else None
+    figure = Path(row.figure) if row.figure else None
+    data = figure.with_suffix(".json") if figure is not None else section.data
+    d["figure"] = rel_path(report, figure, row.walker) if figure and figure.is_file() else None
+    d["data"] = rel_path(report, data, row.walker) if data and Path(data).is_file() else None
     return d
+
+
+def kind_counts(rows: list[dict[str, Any]]) -> dict[str, dict[str, int]]:
+    """Per row kind (compare.KINDS): rows, checked (with a tolerance), confirmed, not confirmed."""
+    out = {}
+    for kind in KINDS:
+        sel = [r for r in rows if r["kind"] == kind]
+        checked = [r for r in sel if r["passed"] is not None]
+        ok = sum(1 for r in checked if r["passed"])
+        out[kind] = {
+            "rows": len(sel),
+            "checked": len(checked),
+            "confirmed": ok,
+            "not_confirmed": len(checked) - ok,
+        }
+    return out
 
 
 # --- running -------------------------------------------------------------------------------
@@ -188,12 +212,15 @@ def _validate_one(
     try:
         # only a walker with variants takes the argument (the others run their paper model)
         kwargs = {} if variant == PAPER else {"variant": variant}
-        section = module.validate(walker_dir, quick=quick, **kwargs)
+        with _figure_problems(outcome):
+            section = module.validate(walker_dir, quick=quick, **kwargs)
         if not isinstance(section, ValidationSection):
             raise TypeError(f"validate() returned {type(section).__name__}, not ValidationSection")
         # a walker may hand back str paths, or None for a video it could not render
         section.figures = [Path(f) for f in section.figures if f]
         section.videos = [Path(v) for v in section.videos if v]
+        section.key_figure = Path(section.key_figure) if section.key_figure else None
+        section.data = Path(section.data) if section.data else None
         outcome.section = section
     except Exception as exc:  # a failing walker must not kill the report
         outcome.error = f"{type(exc).__name__}: {exc}".splitlines()[0]
@@ -210,6 +237,22 @@ def _validate_one(
     if outcome.section is not None:
         outcome.section.wall_s = outcome.validate_s
     return outcome
+
+
+@contextlib.contextmanager
+def _figure_problems(outcome: WalkerOutcome):
+    """Collect the FigureWarnings (plots/style.py) of a walker's figures into ``outcome``;
+    every other warning goes on as it would have."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FigureWarning)
+        try:
+            yield
+        finally:
+            for w in caught:
+                if issubclass(w.category, FigureWarning):
+                    outcome.figure_problems.append(str(w.message))
+                else:
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def _ensure_video(
@@ -305,8 +348,8 @@ def summary_dict(report: ValidationReport) -> dict[str, Any]:
     """The content of summary.json."""
 
     rows = report.rows
-    checked = [r for r in rows if r["passed"] is not None]
-    confirmed = [r for r in checked if r["passed"]]
+    kinds = kind_counts(rows)
+    head = kinds[MUJOCO_VS_PREDICTION]
     return {
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": report.command,
@@ -324,11 +367,15 @@ def summary_dict(report: ValidationReport) -> dict[str, Any]:
         "render_frames": report.render_frames,
         "quick_budget_s": QUICK_BUDGET_S if report.quick else None,
         "within_quick_budget": (report.wall_s <= QUICK_BUDGET_S) if report.quick else None,
-        "confirmed": len(confirmed),
-        "checked": len(checked),
-        "not_confirmed": len(checked) - len(confirmed),
-        "reported": len(rows) - len(checked),
-        "walkers": [_walker_dict(report, o) for o in report.outcomes],
+        # the headline: MuJoCo against a prediction only; the theory self-checks and the
+        # figures reported without a tolerance are counted apart (by_kind)
+        "headline_kind": MUJOCO_VS_PREDICTION,
+        "confirmed": head["confirmed"],
+        "checked": head["checked"],
+        "not_confirmed": head["not_confirmed"],
+        "reported": kinds[REPORTED]["rows"],
+        "by_kind": kinds,
+        "walkers": [_walker_dict(report, o, rows) for o in report.outcomes],
         "rows": rows,
     }
 
@@ -337,8 +384,12 @@ def is_file(path: Path | str) -> bool:
     return Path(path).is_file()
 
 
-def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
+def _walker_dict(
+    report: ValidationReport, o: WalkerOutcome, rows: list[dict[str, Any]]
+) -> dict[str, Any]:
     s = o.section
+    own = [r for r in rows if r["walker"] == o.name]
+    key = s and (s.key_figure or (s.figures[0] if s.figures else None))
     return {
         "walker": o.name,
         "variant": o.variant,
@@ -350,6 +401,9 @@ def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
         "video_s": o.video_s,
         "render_s": o.render_s,
         "rows": len(s.rows) if s else 0,
+        "by_kind": kind_counts(own),
+        "key_figure": rel_path(report, key, o.name) if key and Path(key).is_file() else None,
+        "data": rel_path(report, s.data, o.name) if s and s.data and s.data.is_file() else None,
         "figures": [rel_path(report, f, o.name) for f in s.figures if Path(f).is_file()]
         if s
         else [],
@@ -358,6 +412,7 @@ def _walker_dict(report: ValidationReport, o: WalkerOutcome) -> dict[str, Any]:
         if s
         else [],
         "video_note": o.video_note,
+        "figure_problems": o.figure_problems,
     }
 
 

@@ -27,7 +27,7 @@ from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.plots.ball_walker_mujoco import plot_runs
 from ballwalk_sim.sim.ball_walker import WALKER
 from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, plant_for, run_linear, setup_for
-from ballwalk_sim.sim.result import RolloutResult
+from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
@@ -112,7 +112,9 @@ def _rows_for(
             quantity=f"{label}: steps survived",
             predicted=float(ls.get("steps_completed", 0)),
             measured=float(ms.get("steps_completed", 0)),
-            tolerance=0.0 if nominal else None,
+            # asserted for the nominal case, unless there is no gait to walk (then neither
+            # MuJoCo nor the linear model took a step: nothing was checked)
+            tolerance=0.0 if nominal and mj.status != NO_GAIT else None,
             tolerance_kind="abs",
             unit="steps",
             source=src,
@@ -316,4 +318,10 @@ def validate_mujoco(
     write_json_atomic(out / "mujoco_runs.json", runs)
     (out / "mujoco_table.md").write_text(comparison_table(runs))
     figures = plot_runs(runs, out)
+    for run in runs:  # each run's rows link the figure of its swing mode
+        swing, label = run["swing"], run["label"]
+        for row in rows:
+            if row.quantity.startswith(f"{label}: "):
+                kind = "post_impact" if "post-impact" in row.quantity else "roll"
+                row.figure = str(out / f"mujoco_{kind}_{swing}.png")
     return rows, figures

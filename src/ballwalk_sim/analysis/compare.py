@@ -4,6 +4,7 @@ walker's validation section (its rows, figures, videos and notes)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,8 @@ class ComparisonRow:
 
     tolerance is absolute when ``tolerance_kind == 'abs'`` and relative otherwise.
     ``passed`` is None when no tolerance applies (a reported, not asserted, figure).
-    ``kind`` (KINDS) defaults to 'reported' without a tolerance, else 'mujoco-vs-prediction'.
+    ``kind`` (KINDS): 'reported' whenever there is no tolerance; else as given, by default
+    'mujoco-vs-prediction' (a row comparing two theories must say 'theory-vs-theory').
     """
 
     walker: str
@@ -35,13 +37,16 @@ class ComparisonRow:
     source: str = ""  # what produced the prediction (analytic, linear, nonlinear reference...)
     note: str = ""
     kind: str | None = None
+    figure: str = ""  # the figure that shows this row (path), set by ValidationSection.link
     passed: bool | None = None
     abs_error: float | None = None
     rel_error: float | None = None
 
     def __post_init__(self) -> None:
-        if self.kind is None:
-            self.kind = REPORTED if self.tolerance is None else MUJOCO_VS_PREDICTION
+        if self.tolerance is None:  # nothing asserted: reported, whatever it compares
+            self.kind = REPORTED
+        elif self.kind is None:
+            self.kind = MUJOCO_VS_PREDICTION
         if self.kind not in KINDS:
             raise ValueError(f"unknown comparison kind {self.kind!r} (one of {KINDS})")
         p, m = self.predicted, self.measured
@@ -72,3 +77,13 @@ class ValidationSection:
     videos: list[Path] = field(default_factory=list)
     notes: str = ""  # markdown
     wall_s: float = 0.0
+    key_figure: Path | None = None  # the one figure of the report's walker card (else figures[0])
+    data: Path | None = None  # the walker's data file (rows without a figure link it)
+
+    def link(self, figure: Path | str | None, match: Callable[[ComparisonRow], bool]) -> None:
+        """Let every row ``match`` accepts (and no figure has yet) link ``figure``."""
+        if figure is None:
+            return
+        for row in self.rows:
+            if not row.figure and match(row):
+                row.figure = str(figure)

@@ -17,26 +17,50 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.plots.style import RC, FigureWarning, warn_problems
+
+matplotlib.rcParams.update(RC)  # one style for every figure (plots/style.py)
+
+__all__ = ["FigureWarning", "new_figure", "note_figure", "plt", "save_figure", "subplots"]
+
+
+def subplots(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 4.2, **kw):
+    """``plt.subplots`` in the project's style (plots/style.py); width and height in inches."""
+    return plt.subplots(nrows, ncols, figsize=(width, height), **kw)
 
 
 def new_figure(width: float = 6.4, height: float = 4.2):
-    """A figure and axes with the project's defaults."""
-    fig, ax = plt.subplots(figsize=(width, height), dpi=110)
-    ax.grid(True, alpha=0.3)
-    return fig, ax
+    """A figure and one axes in the project's style."""
+    return subplots(1, 1, width, height)
 
 
 def save_figure(fig, path: Path, data: dict[str, Any]) -> Path:
-    """Save ``fig`` as PNG at ``path`` and ``data`` (the numbers plotted) beside it as JSON."""
+    """Save ``fig`` as PNG at ``path`` and ``data`` (the numbers plotted) beside it as JSON.
+
+    A figure that does not read (plots/style.py ``problems``: an axis without a unit, empty
+    axes, offset notation) is still saved, with a FigureWarning naming the problem."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():  # colour bars etc. may not suit tight_layout: still fine
         warnings.simplefilter("ignore", UserWarning)
         fig.tight_layout()
+    warn_problems(fig, path.name)
     fig.savefig(path)
     plt.close(fig)
     write_json_atomic(path.with_suffix(".json"), data)
     return path
+
+
+def note_figure(path: Path, title: str, note: str, data: dict[str, Any]) -> Path:
+    """A figure that says why there is nothing to plot (a run that ended before its second
+    step), in place of empty axes; ``data`` beside it as JSON as for any figure."""
+    import textwrap
+
+    fig, ax = new_figure(6.4, 2.4)
+    ax.set_axis_off()
+    ax.set_title(title)
+    ax.text(0.5, 0.5, textwrap.fill(note, 70), ha="center", va="center", fontsize=9, wrap=True)
+    return save_figure(fig, path, {**data, "note": note})
 
 
 def save_csv(path: Path, columns: dict[str, Any]) -> Path:
@@ -168,8 +192,8 @@ def error_overview(rows: list[dict[str, Any]], path: Path) -> Path:
     ax.set_xscale("log")
     ax.axvline(1.0, color="black", lw=1)
     ax.set_yticks(ypos, labels, fontsize=7)
-    ax.set_xlabel("error / tolerance (log; <= 1: confirmed by MuJoCo)")
-    ax.set_title("Predictions vs MuJoCo")
+    ax.set_xlabel("error / tolerance (-, log scale; <= 1: confirmed)")
+    ax.set_title("Error over tolerance of every checked row")
     data = {
         "quantity": labels,
         "error_over_tolerance": ratio.tolist(),
@@ -197,7 +221,7 @@ def plot_per_step(
     if target is not None:
         ax.axhline(target, color="0.3", lw=1.0, ls=":", label=f"{target_label} {target:g}")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("step k")
+    ax.set_xlabel("step k (-)")
     if ylabel:
         ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)

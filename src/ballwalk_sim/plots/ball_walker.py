@@ -7,14 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ballwalk_sim.plots import save_figure
+from ballwalk_sim.plots import note_figure, plt, save_figure, subplots
 
 
 def _scatter(plan, values: np.ndarray, label: str, title: str, path: Path, log: bool) -> Path:
-    import matplotlib.pyplot as plt
-
     x0 = np.array([o.x0 for o in plan.optima])
-    fig = plt.figure(figsize=(9.6, 4.2), dpi=110)
+    fig = plt.figure(figsize=(9.6, 4.2))
     c = np.log10(np.maximum(values, 1e-30)) if log else values
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     sc = ax.scatter(x0[:, 0], x0[:, 1], x0[:, 2], c=c, cmap="coolwarm", s=14)
@@ -25,7 +23,6 @@ def _scatter(plan, values: np.ndarray, label: str, title: str, path: Path, log: 
     ax2.scatter(x0[:, 4], x0[:, 5], c=c, cmap="coolwarm", s=14)
     ax2.set_xlabel("theta0dot (rad/s)")
     ax2.set_ylabel("theta1dot (rad/s)")
-    ax2.grid(True, alpha=0.3)
     fig.colorbar(sc, ax=[ax, ax2], label=("log10 " if log else "") + label, shrink=0.8)
     fig.suptitle(title)
     data = {
@@ -56,27 +53,31 @@ def fig5_energy(plan, path: Path) -> Path:
 
 
 def walk_figure(result, path: Path, title: str) -> Path:
-    """Roll per step and the theta1 range per step of a walk."""
-    import matplotlib.pyplot as plt
-
+    """Roll per step and the theta1 range per step of a walk; a walk that ended before its
+    second step gets a note (its status and where it ended) instead of empty axes."""
     steps = result.steps
     k = np.arange(len(steps))
     roll = np.array([s["roll"] for s in steps])
     lo = np.array([s["theta1_min"] for s in steps])
     hi = np.array([s["theta1_max"] for s in steps])
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.6, 3.6), dpi=110)
+    data = {"roll": roll, "theta1_min": lo, "theta1_max": hi, "status": result.status}
+    if len(steps) < 2:
+        message = getattr(result, "message", "") or ""
+        note = (
+            f"The walk ended with status '{result.status}' after {len(steps)} step(s)"
+            + (f": {message}" if message else "")
+            + "; no per-step curve to draw."
+        )
+        return note_figure(path, title, note, data)
+    fig, (a1, a2) = subplots(1, 2, 9.6, 3.6)
     a1.plot(k, roll, ".-")
-    a1.set_xlabel("step")
+    a1.set_xlabel("step k (-)")
     a1.set_ylabel("roll per step (rad)")
-    a1.grid(True, alpha=0.3)
     a2.fill_between(k, lo, hi, alpha=0.4)
     lims = result.summary.get("sole_limits", [np.nan, np.nan])
     a2.axhline(lims[0], color="r", lw=0.8)
     a2.axhline(lims[1], color="r", lw=0.8)
-    a2.set_xlabel("step")
+    a2.set_xlabel("step k (-)")
     a2.set_ylabel("theta1 range (rad)")
-    a2.grid(True, alpha=0.3)
     fig.suptitle(title)
-    return save_figure(
-        fig, path, {"roll": roll, "theta1_min": lo, "theta1_max": hi, "status": result.status}
-    )
+    return save_figure(fig, path, data)

@@ -6,23 +6,44 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ballwalk_sim.plots import new_figure, save_figure
+from ballwalk_sim.plots import new_figure, note_figure, save_figure
 
 
 def _series(steps: list[dict[str, Any]], key: str) -> list[float | None]:
     return [s.get(key) for s in steps]
 
 
+def _note_short(label: str, n: int, status: str) -> str:
+    return f"{label}: MuJoCo {status} after {n} step(s), no curve"
+
+
 def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     """One PNG per swing mode (roll per step and theta1 range, MuJoCo solid, linear dashed)
-    and one of the post-impact error to the plan's x0; each with its data as JSON."""
+    and one of the post-impact error to the plan's x0; each with its data as JSON. A run with
+    fewer than two steps is named in the legend without a curve; a mode where no run has two
+    steps gets a note figure instead of empty axes."""
     out_dir = Path(out_dir)
     figures: list[Path] = []
     for swing in sorted({r["swing"] for r in runs}):
         sel = [r for r in runs if r["swing"] == swing]
+        walked = [r for r in sel if len(r["mujoco"]["steps"]) >= 2]
+        short = [
+            _note_short(r["label"], len(r["mujoco"]["steps"]), r["mujoco"]["status"])
+            for r in sel
+            if len(r["mujoco"]["steps"]) < 2
+        ]
+        title = f"ball walker, {swing} swing"
+        if not walked:
+            data = {"runs": [r["label"] for r in sel], "short": short}
+            note = "No MuJoCo run of this swing mode walked two steps: " + "; ".join(short)
+            for name in ("roll", "post_impact"):
+                figures.append(
+                    note_figure(out_dir / f"mujoco_{name}_{swing}.png", title, note, data)
+                )
+            continue
         fig, ax = new_figure(7.5, 4.5)
-        data: dict[str, Any] = {}
-        for i, r in enumerate(sel):
+        data: dict[str, Any] = {"short": short}
+        for i, r in enumerate(walked):
             color = f"C{i % 10}"
             mj, lin = r["mujoco"]["steps"], r["linear"]["steps"]
             ax.plot(
@@ -38,17 +59,18 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
                 "mujoco_roll": _series(mj, "roll"),
                 "linear_roll": _series(lin, "roll"),
             }
-        ax.set_xlabel("step")
+        for text in short:
+            ax.plot([], [], " ", label=text)
+        ax.set_xlabel("step k (-)")
         ax.set_ylabel("cylinder roll per step (rad)")
-        ax.set_title(f"ball walker, {swing} swing: MuJoCo (solid) vs linear model (dashed)")
+        ax.set_title(f"{title}: MuJoCo (solid) vs linear model (dashed)")
         ax.legend(fontsize=6, loc="best")
         figures.append(save_figure(fig, out_dir / f"mujoco_roll_{swing}.png", data))
 
         fig, ax = new_figure(7.5, 4.5)
-        data = {}
-        for i, r in enumerate(sel):
-            mj = r["mujoco"]["steps"]
-            err = _series(mj, "x_plus_error")
+        data = {"short": short}
+        for i, r in enumerate(walked):
+            err = _series(r["mujoco"]["steps"], "x_plus_error")
             ax.semilogy(
                 range(len(err)),
                 [e if e else None for e in err],
@@ -58,9 +80,11 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
                 label=r["label"],
             )
             data[r["label"]] = {"post_impact_error": err}
-        ax.set_xlabel("step")
+        for text in short:
+            ax.plot([], [], " ", label=text)
+        ax.set_xlabel("step k (-)")
         ax.set_ylabel("max |x+ - x0*| (rad, rad/s)")
-        ax.set_title(f"ball walker, {swing} swing: post-impact state vs the plan's x0")
+        ax.set_title(f"{title}: post-impact state vs the plan's x0")
         ax.legend(fontsize=6, loc="best")
         figures.append(save_figure(fig, out_dir / f"mujoco_post_impact_{swing}.png", data))
     return figures

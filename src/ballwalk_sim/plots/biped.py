@@ -60,8 +60,8 @@ def plot_fig8(rows: list[dict], extras: list[dict], path: Path) -> Path:
         if xs:
             ax.plot(xs, ys, label=label, **st)
     ax.axhline(0.0, color="0.5", lw=0.8)
-    ax.set_xlabel("T_set [s]")
-    ax.set_ylabel("Q-bar [-]")
+    ax.set_xlabel("T_set (s)")
+    ax.set_ylabel("Q-bar (-)")
     ax.set_title("Fig. 8: Q-bar vs T_set (semicircular-foot biped)")
     ax.legend(fontsize=7)
     return save_figure(fig, path, data)
@@ -84,8 +84,8 @@ def plot_fig7(p, tset: float, path: Path, steps: int = 4) -> Path:
         tr = ref.energy_trace(p, tset, r.vminus_eq, steps, model)
         data[model] = tr
         ax.plot(tr["time"], tr["energy"], label=label, **st)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("energy [J]")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("energy (J)")
     ax.set_title(f"Fig. 7: mechanical energy, T_set = {tset:g} s, alpha = {p.alpha:g} rad")
     ax.legend(fontsize=8)
     return save_figure(fig, path, data)

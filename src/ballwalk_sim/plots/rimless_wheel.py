@@ -51,8 +51,8 @@ def plot_fig4(rows: list[dict], extras: list[dict], path: Path) -> Path:
         if xs:
             ax.plot(xs, ys, label=label, **st)
     ax.axhline(0.0, color="0.5", lw=0.8)
-    ax.set_xlabel("T_set [s]")
-    ax.set_ylabel("Q-bar [-]")
+    ax.set_xlabel("T_set (s)")
+    ax.set_ylabel("Q-bar (-)")
     ax.set_title("Fig. 4: Q-bar vs T_set (rimless wheel with torso)")
     ax.legend(fontsize=7)
     return save_figure(fig, path, data)
@@ -73,8 +73,8 @@ def plot_fig5(rows: list[dict], extras: list[dict], path: Path) -> Path:
         data[key] = {"tset": xs, "value": ys}
         if xs:
             ax.plot(xs, ys, label=label, **st)
-    ax.set_xlabel("T_set [s]")
-    ax.set_ylabel("pre-impact speed [rad/s]")
+    ax.set_xlabel("T_set (s)")
+    ax.set_ylabel("pre-impact speed (rad/s)")
     ax.set_title("Fig. 5: equilibrium pre-impact speed vs T_set")
     ax.legend(fontsize=7)
     return save_figure(fig, path, data)

@@ -30,7 +30,7 @@ from typing import Any, get_type_hints
 import numpy as np
 
 from ballwalk_sim.analysis.ball_walker_validation import validate_mujoco
-from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.analysis.compare import THEORY_VS_THEORY, ComparisonRow
 from ballwalk_sim.cli_common import (
     add_plant_options,
     add_rollout_options,
@@ -448,7 +448,11 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                 )
             )
         try:
-            figures += write_plan_outputs(plan, out_dir / f"plan_{mode}", variant)
+            plan_figures = write_plan_outputs(plan, out_dir / f"plan_{mode}", variant)
+            figures += plan_figures
+            for row in rows:  # the plan statistics of this mode: Fig. 4 (optima by cost)
+                if f"({mode}" in row.quantity and plan_figures and not row.figure:
+                    row.figure = str(plan_figures[0])
         except Exception as exc:  # a figure problem must not sink the report
             notes.append(f"plan figures ({mode}) failed: {exc}")
     for case in linear_cases(quick):
@@ -483,6 +487,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                     tolerance_kind="abs",
                     unit="rad",
                     source="linear model walk",
+                    kind=THEORY_VS_THEORY,  # the plan against the linear model's own walk
                 )
             )
         rows.append(
@@ -495,6 +500,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                 tolerance_kind="rel",
                 unit="rad/s",
                 source="linear model walk",
+                kind=THEORY_VS_THEORY,
                 note=f"{res.status}, {n_ok}/{case['steps']} steps, theta1 "
                 f"[{s.get('theta1_min', np.nan):.3f}, "
                 f"{s.get('theta1_max', np.nan):.3f}]",
@@ -516,6 +522,9 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
             )
             try:
                 figures.append(walk_figure(res, out_dir / f"walk_{slug}.png", case["name"]))
+                for row in rows[-3:]:  # this case's rows (roll, speed, steps survived)
+                    if case["name"] in row.quantity:
+                        row.figure = str(figures[-1])
             except Exception as exc:
                 notes.append(f"walk figure failed: {exc}")
     mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant)
@@ -526,6 +535,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
         title += f", variant {variant}"
         for row in rows:
             row.quantity = f"{row.quantity} [variant {variant}]"
+    key = next((f for f in figures if f.name == "mujoco_roll_kinematic.png"), None)
     return ValidationSection(
         NAME,
         title,
@@ -533,4 +543,6 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
         figures,
         [],
         "\n".join(notes),
+        key_figure=key,  # roll per step, MuJoCo against the linear model (its rows' verdict)
+        data=out_dir / "mujoco" / "mujoco_runs.json",
     )

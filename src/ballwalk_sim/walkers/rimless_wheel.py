@@ -248,6 +248,16 @@ def validate(out_dir: Path, quick: bool = False) -> ValidationSection:
         f"max |F_t/F_n| of the reference gait (MuJoCo friction {v.friction:g}; a larger demand "
         f"ends in status 'slip'): {demand_txt}."
     )
-    return ValidationSection(
-        NAME, "Rimless wheel with torso (Asano, sections II-IV)", list(v.rows), figs, [], notes
+    section = ValidationSection(
+        NAME,
+        "Rimless wheel with torso (Asano, sections II-IV)",
+        list(v.rows),
+        figs,
+        [],
+        notes,
+        key_figure=figs[0],  # Q-bar vs T_set: the prediction curves with the MuJoCo points
+        data=out_dir / "stability.json",
     )
+    section.link(figs[0], lambda r: "Q-bar" in r.quantity)
+    section.link(figs[1], lambda r: "v-" in r.quantity)
+    return section

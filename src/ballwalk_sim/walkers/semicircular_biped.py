@@ -254,9 +254,18 @@ def validate(out_dir: Path, quick: bool = False) -> ValidationSection:
         "lower T_set: the nonlinear model's ground reaction needs more than the MJCF friction "
         "below it, and MuJoCo's stance foot slips there."
     )
-    return ValidationSection(
-        NAME, "Semicircular-foot biped (Asano, section V)", list(v.rows), figs, [], notes
+    section = ValidationSection(
+        NAME,
+        "Semicircular-foot biped (Asano, section V)",
+        list(v.rows),
+        figs,
+        [],
+        notes,
+        key_figure=figs[0],  # Q-bar vs T_set: the prediction curves with the MuJoCo points
+        data=out_dir / "stability.json",
     )
+    section.link(figs[0], lambda r: "Q-bar" in r.quantity or "T_set (Q-bar = 0)" in r.quantity)
+    return section
 
 
 def _fmt_eigs(e) -> str:
