@@ -29,18 +29,6 @@ from ballwalk_sim.sim.scenario import Scenario
 BARE = render.RenderOptions(160, 120, 10.0, caption=False, hold_s=0.0, markers=None)
 
 
-@pytest.fixture
-def toy_registry(monkeypatch):
-    monkeypatch.setattr(walkers, "available", lambda: {report_toy.NAME: report_toy})
-    return report_toy
-
-
-@pytest.fixture(scope="module")
-def toy_run():
-    scenario = Scenario(walker=report_toy.NAME, steps=2)
-    return scenario, report_toy.run_scenario(scenario, record_trace=True)
-
-
 def project(scene, point: np.ndarray, width: int, height: int) -> np.ndarray:
     """Pixel (column, row) of a world point through the scene's (left) GL camera."""
     cam = scene.camera[0]

@@ -36,18 +36,6 @@ def _moved(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.mean(np.abs(a.astype(float) - b.astype(float))))
 
 
-@pytest.fixture
-def toy_registry(monkeypatch):
-    monkeypatch.setattr(walkers, "available", lambda: {report_toy.NAME: report_toy})
-    return report_toy
-
-
-@pytest.fixture(scope="module")
-def toy_run():
-    scenario = Scenario(walker=report_toy.NAME, steps=2)
-    return scenario, report_toy.run_scenario(scenario, record_trace=True)
-
-
 def test_frame_indices_pick_latest_sample_at_display_rate():
     t = np.arange(0, 1.0 + 1e-9, 0.01)  # 100 Hz trace, 1 s
     idx = render.frame_indices(t, fps=10)

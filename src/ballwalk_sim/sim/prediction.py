@@ -9,6 +9,7 @@ qpos of the plant model so that it is rendered through the same scene.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,3 +63,17 @@ class Prediction:
     @property
     def end_time(self) -> float:
         return float(self.trace.time[-1])
+
+
+def output_following_phase(tset: float, servo: str, legs: int = 0) -> Callable[[int, float], str]:
+    """(step, s since the last impact) -> the caption's phase of an output-following stance
+    (Asano): the ``servo`` tracks y_d until T_set (s), then holds it until the impact;
+    ``legs`` > 0 names the stance leg (1-based, alternating each step)."""
+
+    def phase(step: int, t: float) -> str:
+        head = f"stance leg {1 + step % legs}" if legs else "stance"
+        if t < tset:
+            return f"{head}, {servo} servo y -> y_d ({t:.2f} s of T_set = {tset:g} s)"
+        return f"{head}, {servo} held (t > T_set = {tset:g} s), to the impact"
+
+    return phase

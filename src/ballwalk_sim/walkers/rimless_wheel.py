@@ -50,7 +50,7 @@ from ballwalk_sim.params.rimless_wheel import (
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
 from ballwalk_sim.sim import rimless_wheel_rollout as sim_rollout
-from ballwalk_sim.sim.prediction import Prediction
+from ballwalk_sim.sim.prediction import Prediction, output_following_phase
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.rimless_wheel_prediction import wheel_prediction
 from ballwalk_sim.sim.scenario import Scenario
@@ -167,16 +167,9 @@ def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
 
 def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
     """(step, s since the last impact) -> the phase the caption shows."""
-    spec = controller_spec(scenario)
     if scenario.options.get("passive", False):
         return lambda step, t: "passive stance (torso welded, u = 0)"
-
-    def phase(step: int, t: float) -> str:
-        if t < spec.tset:
-            return f"stance, torso servo y -> y_d ({t:.2f} s of T_set = {spec.tset:g} s)"
-        return f"stance, y held (t > T_set = {spec.tset:g} s), rolling to the impact"
-
-    return phase
+    return output_following_phase(controller_spec(scenario).tset, "torso")
 
 
 def video_scenario(quick: bool) -> Scenario | None:

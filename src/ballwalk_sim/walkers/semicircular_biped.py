@@ -47,7 +47,7 @@ from ballwalk_sim.params.semicircular_biped import (
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.biped import plot_fig7, plot_fig8
 from ballwalk_sim.sim import semicircular_biped_rollout as sim_rollout
-from ballwalk_sim.sim.prediction import Prediction
+from ballwalk_sim.sim.prediction import Prediction, output_following_phase
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.sim.semicircular_biped_prediction import biped_prediction
@@ -181,17 +181,9 @@ def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
 
 def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
     """(step, s since the last impact) -> the phase the caption shows."""
-    spec = controller_spec(scenario)
     if scenario.options.get("passive", False):
         return lambda step, t: f"passive stance on leg {1 + step % 2}"
-
-    def phase(step: int, t: float) -> str:
-        leg = 1 + step % 2
-        if t < spec.tset:
-            return f"stance leg {leg}, hip servo y -> y_d ({t:.2f} s of T_set = {spec.tset:g} s)"
-        return f"stance leg {leg}, hip held (t > T_set = {spec.tset:g} s), to the impact"
-
-    return phase
+    return output_following_phase(controller_spec(scenario).tset, "hip", legs=2)
 
 
 def video_scenario(quick: bool) -> Scenario | None:
