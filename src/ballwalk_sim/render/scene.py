@@ -16,6 +16,7 @@ depth-sorted and framed exactly like the simulated walker.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
@@ -349,16 +350,24 @@ class FrameRenderer:
             scene.ngeom += 1
 
 
+@functools.cache
+def caption_font(size: int):
+    """Pillow's default font at ``size`` px (loaded once per size: loading costs a frame's
+    worth of time)."""
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow without FreeType sizes
+        return ImageFont.load_default()
+
+
 def draw_caption(image: np.ndarray, text: str) -> np.ndarray:
     """Draw ``text`` (one or more lines) on a dark band at the top-left of ``image``."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
 
-    h = image.shape[0]
-    size = max(10, h // 30)
-    try:
-        font = ImageFont.load_default(size=size)
-    except TypeError:  # Pillow without FreeType sizes
-        font = ImageFont.load_default()
+    size = max(10, image.shape[0] // 30)
+    font = caption_font(size)
     pil = Image.fromarray(image)
     draw = ImageDraw.Draw(pil, "RGBA")
     pad = max(3, size // 3)
@@ -374,6 +383,9 @@ def wrap_lines(text: str, width_of, max_width: float) -> str:
     ``max_width``; continuation lines are indented two spaces."""
     out = []
     for line in text.splitlines():
+        if width_of(line) <= max_width:
+            out.append(line)
+            continue
         words, current = line.split(" "), ""
         for word in words:
             trial = f"{current} {word}" if current else word
