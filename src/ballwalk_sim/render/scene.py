@@ -38,6 +38,7 @@ GHOST_RGBA = (1.0, 0.2, 0.85, 0.4)  # translucent magenta
 CONTACT_RGBA = (1.0, 0.1, 0.1, 1.0)  # simulated contact points: red
 GHOST_CONTACT_RGBA = (0.85, 0.0, 0.75, 0.9)  # the ghost's contact points: magenta
 CONTACT_MARK = 0.012  # contact sphere radius per metre of camera distance
+CAPTION_HEADROOM = 0.12  # fraction of the view height the walker sits lower (caption room)
 GHOST_SHIFT = 0.01  # the ghost is drawn this fraction of the camera distance nearer the camera
 
 
@@ -279,15 +280,18 @@ class FrameRenderer:
             zlo, zhi, xlo, xhi = 0.0, 1.0, -0.5, 0.5
         zlo = min(zlo, 0.0)  # keep the floor (z = 0) in view
         height, width = max(zhi - zlo, 0.2), max(xhi - xlo, 0.2)
-        self.lookat_z = 0.5 * (zlo + zhi)
+        tan_half = math.tan(math.radians(float(m.vis.global_.fovy)) / 2)
         if self.options.distance is not None:
             self.camera.distance = self.options.distance
         else:
-            tan_half = math.tan(math.radians(float(m.vis.global_.fovy)) / 2)
             aspect = self.options.width / self.options.height
             d_vertical = 1.7 * height / (2 * tan_half)
             d_horizontal = 2.2 * width / (2 * tan_half * aspect)
             self.camera.distance = max(d_vertical, d_horizontal)
+        # the walker sits below the caption band (the same framing with the caption off, so
+        # the caption only ever changes its band): the view is raised by part of its height
+        view_height = 2 * self.camera.distance * tan_half
+        self.lookat_z = 0.5 * (zlo + zhi) + CAPTION_HEADROOM * view_height
         self.track_body = track_body
 
     def render(self, data, caption: str | None = None, ghost: GhostLayer | None = None):
