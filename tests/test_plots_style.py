@@ -96,7 +96,7 @@ def _run(label: str, swing: str, n: int, status: str) -> dict:
     return {
         "label": label,
         "swing": swing,
-        "mujoco": {"steps": steps, "status": status},
+        "mujoco": {"steps": steps, "status": status} | ({"message": "why"} if n < 2 else {}),
         "linear": {"steps": steps, "status": "ok"},
     }
 
@@ -115,9 +115,9 @@ def test_mujoco_run_figures_never_empty(tmp_path, strict):
         "mujoco_post_impact_kinematic.png",
     ]
     contact = json.loads((tmp_path / "mujoco_roll_contact.json").read_text())
-    assert "contact nominal: MuJoCo no_gait after 0 step(s)" in contact["note"]
+    assert "contact nominal: MuJoCo no_gait after 0 step(s) (why)" in contact["note"]
     kin = json.loads((tmp_path / "mujoco_roll_kinematic.json").read_text())
-    assert kin["short"] == ["bounded: MuJoCo fall after 1 step(s), no curve"]
+    assert kin["short"] == ["bounded: MuJoCo fall after 1 step(s) (why), no curve"]
 
 
 def test_paper_figures_read(tmp_path, strict):

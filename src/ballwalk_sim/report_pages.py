@@ -389,8 +389,16 @@ def html_page(report: ValidationReport, summary: dict) -> str:
                 f"alt='{esc(Path(f).name)}'><figcaption>{esc(Path(f).name)} {links}"
                 "</figcaption></figure>"
             )
-    parts.append("</body></html>")
+    parts.append(_OPEN_LINKED_DETAILS + "</body></html>")
     return "\n".join(parts)
+
+
+# a card's 'rows' link opens its folded table
+_OPEN_LINKED_DETAILS = (
+    "<script>function openLinked(){const e=document.getElementById(location.hash.slice(1));"
+    "if(e&&e.tagName==='DETAILS'){e.open=true;}}"
+    "addEventListener('hashchange',openLinked);openLinked();</script>"
+)
 
 
 # --- minimal markdown (walker notes) -----------------------------------------------------------

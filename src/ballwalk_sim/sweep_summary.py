@@ -22,7 +22,7 @@ from ballwalk_sim.control.rimless_wheel import load_controller_spec
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.params import rimless_wheel as rw
-from ballwalk_sim.plots import new_figure, plt, save_figure
+from ballwalk_sim.plots import new_figure, save_figure, subplots
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.theory.rimless_wheel import analytic
 
@@ -255,12 +255,12 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
             max_steps.append(max(st))
         fig, (ax1, ax2) = _two_panels()
         ax1.plot(xs, rate, "o-")
-        ax1.set_ylabel("success rate")
+        ax1.set_ylabel("success rate (-)")
         ax1.set_ylim(-0.05, 1.05)
         ax1.set_title(f"{title}: success vs {name}")
         ax2.plot(xs, mean_steps, "o-", label="mean")
         ax2.fill_between(xs, min_steps, max_steps, alpha=0.25, label="min-max")
-        ax2.set_ylabel("steps survived")
+        ax2.set_ylabel("steps survived (-)")
         ax2.set_xlabel(name)
         ax2.legend()
         if not _numeric_axis(values):
@@ -303,7 +303,7 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
             if pred_key
             else "predicted Q-bar (the paper's analytic (33), point feet)"
         )
-        ax.set_ylabel("measured Q-bar (MuJoCo)")
+        ax.set_ylabel("measured Q-bar (-, MuJoCo)")
         ax.set_title(f"{title}: Q-bar over the sweep")
         ax.legend()
         files.append(
@@ -321,9 +321,7 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
 
 
 def _two_panels():
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=110, sharex=True)
-    for a in (ax1, ax2):
-        a.grid(True, alpha=0.3)
+    fig, (ax1, ax2) = subplots(2, 1, 6.4, 6.0, sharex=True)
     return fig, (ax1, ax2)
 
 
@@ -348,7 +346,7 @@ def _success_map(
     fig, ax = new_figure()
     ax.grid(False)
     im = ax.pcolormesh(_edges(xs), _edges(ys), grid, vmin=0, vmax=1, cmap="viridis", shading="flat")
-    fig.colorbar(im, ax=ax, label="success rate")
+    fig.colorbar(im, ax=ax, label="success rate (-)")
     ax.set_xlabel(xname)
     ax.set_ylabel(yname)
     ax.set_title(f"{title}: basin of attraction")

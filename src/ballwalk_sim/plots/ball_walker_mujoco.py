@@ -13,8 +13,11 @@ def _series(steps: list[dict[str, Any]], key: str) -> list[float | None]:
     return [s.get(key) for s in steps]
 
 
-def _note_short(label: str, n: int, status: str) -> str:
-    return f"{label}: MuJoCo {status} after {n} step(s), no curve"
+def _note_short(run: dict[str, Any]) -> str:
+    """'label: MuJoCo fall after 1 step(s) (why), no curve' for a run too short to draw."""
+    mj = run["mujoco"]
+    why = f" ({mj['message']})" if mj.get("message") else ""
+    return f"{run['label']}: MuJoCo {mj['status']} after {len(mj['steps'])} step(s){why}, no curve"
 
 
 def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
@@ -27,11 +30,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     for swing in sorted({r["swing"] for r in runs}):
         sel = [r for r in runs if r["swing"] == swing]
         walked = [r for r in sel if len(r["mujoco"]["steps"]) >= 2]
-        short = [
-            _note_short(r["label"], len(r["mujoco"]["steps"]), r["mujoco"]["status"])
-            for r in sel
-            if len(r["mujoco"]["steps"]) < 2
-        ]
+        short = [_note_short(r) for r in sel if len(r["mujoco"]["steps"]) < 2]
         title = f"ball walker, {swing} swing"
         if not walked:
             data = {"runs": [r["label"] for r in sel], "short": short}
