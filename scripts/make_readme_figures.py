@@ -5,7 +5,8 @@ Writes into docs/img/ (default):
   validate_overview.png        error / tolerance of every checked prediction (the report's plot)
   <walker>_frame.png           a frame from the middle of each walker's report video
   <walker>_<figure>.png        every figure each walker's validate() produced (with its data)
-  validate_first_screen.png    headless Chromium's screenshot of the report at 1280x800
+  validate_first_screen_<quick|full>.png
+                               headless Chromium's screenshot of the report at 1280x800
                                (report_browser.py; the script fails if an image or video of
                                the report does not load or play)
 and docs/img/summary.md, the verdict table the README quotes.
@@ -57,7 +58,8 @@ def main() -> None:
     if check.problems():
         raise SystemExit("report does not load in Chromium: " + "; ".join(check.problems()))
     shot = args.report / "screenshots" / "first_screen.png"
-    written.append(shutil.copy2(shot, args.out / "validate_first_screen.png"))
+    kind = "full" if args.full else "quick"
+    written.append(shutil.copy2(shot, args.out / f"validate_first_screen_{kind}.png"))
     print(f"{len(written)} files in {args.out} (report: {args.report / 'index.html'})")
 
 

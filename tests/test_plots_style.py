@@ -40,6 +40,18 @@ def test_no_offset_notation_on_a_tiny_range():
     plots.plt.close(fig)
 
 
+def test_save_figure_warns_about_a_forced_offset(tmp_path):
+    """The offset check after savefig sees the offset a figure asked for itself."""
+    fig, ax = plots.new_figure()
+    ax.plot(np.arange(50), 0.1000091 + 1e-8 * np.sin(np.linspace(0, 6, 50)))
+    ax.ticklabel_format(axis="y", useOffset=True)
+    ax.set_xlabel("step k (-)")
+    ax.set_ylabel("roll per step (rad)")
+    with pytest.warns(style.FigureWarning, match="y axis uses an offset"):
+        plots.save_figure(fig, tmp_path / "offset.png", {})
+    assert (tmp_path / "offset.png").is_file()  # saved all the same
+
+
 def test_problems_name_what_does_not_read():
     fig, (a, b, c) = plots.subplots(1, 3)
     a.plot([0.0], [1.0], "o")  # one point: a walk that fell in step 0

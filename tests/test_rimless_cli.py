@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -142,3 +143,8 @@ def test_validate_quick_section(tmp_path):
     assert not failed
     assert all(f.is_file() for f in section.figures)
     assert any("deadbeat" in r.quantity for r in section.rows)
+    # the report's card shows Fig. 4; the Q-bar and v- rows link the figure that shows them
+    assert section.key_figure == section.figures[0] and section.data.is_file()
+    linked = {r.quantity: Path(r.figure).name for r in section.rows if r.figure}
+    assert set(linked.values()) == {"fig4_qbar_vs_tset.png", "fig5_vminus_vs_tset.png"}
+    assert all(("Q-bar" in q) == (f.startswith("fig4")) for q, f in linked.items())

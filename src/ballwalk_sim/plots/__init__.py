@@ -44,8 +44,8 @@ def save_figure(fig, path: Path, data: dict[str, Any]) -> Path:
     with warnings.catch_warnings():  # colour bars etc. may not suit tight_layout: still fine
         warnings.simplefilter("ignore", UserWarning)
         fig.tight_layout()
-    warn_problems(fig, path.name)
     fig.savefig(path)
+    warn_problems(fig, path.name, draw=False)  # savefig drew it: ticks and offsets are set
     plt.close(fig)
     write_json_atomic(path.with_suffix(".json"), data)
     return path

@@ -74,9 +74,11 @@ def _points(ax) -> int:
     return max(best, len(ax.patches), 2 * len(ax.images))
 
 
-def problems(fig) -> list[str]:
-    """What keeps ``fig`` from reading; empty when it reads (draws the figure to find out)."""
-    fig.canvas.draw()
+def problems(fig, draw: bool = True) -> list[str]:
+    """What keeps ``fig`` from reading; empty when it reads. ``draw``: draw the figure first
+    (ticks and offsets exist only once drawn; False right after ``savefig``, which drew it)."""
+    if draw:
+        fig.canvas.draw()
     out: list[str] = []
     for i, ax in enumerate(fig.axes):
         if not ax.axison:
@@ -102,9 +104,9 @@ def problems(fig) -> list[str]:
     return out
 
 
-def warn_problems(fig, name: str) -> list[str]:
-    """``problems(fig)``, each also warned as a FigureWarning naming the figure."""
-    found = problems(fig)
+def warn_problems(fig, name: str, draw: bool = True) -> list[str]:
+    """``problems(fig, draw)``, each also warned as a FigureWarning naming the figure."""
+    found = problems(fig, draw)
     for p in found:
         warnings.warn(f"figure {name}: {p}", FigureWarning, stacklevel=3)
     return found
