@@ -19,12 +19,16 @@ from collections.abc import Mapping
 import dm_env
 from dm_control.rl import control
 
-from ballwalk_sim.envs import biped, rimless_wheel
+from ballwalk_sim.envs import ball_walker, biped, rimless_wheel
 from ballwalk_sim.envs.common import TaskConfig, WalkerTask, task_configs
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.scenario import Scenario
 
-KITS = {rimless_wheel.NAME: rimless_wheel.Kit, biped.NAME: biped.Kit}
+KITS = {
+    rimless_wheel.NAME: rimless_wheel.Kit,
+    biped.NAME: biped.Kit,
+    ball_walker.NAME: ball_walker.Kit,
+}
 TASKS = ("walk", "push", "torque_noise", "param_shift")
 ALL: tuple[tuple[str, str], ...] = tuple((w, t) for w in KITS for t in TASKS)
 DEFAULT_STEPS = 10
@@ -49,7 +53,8 @@ def load(
     params: plant-only parameter overrides (name -> SI value; the controller's nominal model
     is untouched); seed: the task's random state and torque-noise stream (same seed, same
     TimeSteps); control_timestep: seconds per action, a multiple of the physics timestep
-    (default: one physics step, the native controllers' own timing); steps: finished steps
+    (default: the native controllers' own timing: one physics step for the Asano walkers,
+    the LQR's control period for the ball walker); steps: finished steps
     per episode; options: the walker's run options (e.g. tset); config: the task's push,
     noise and parameter ranges instead of its defaults (``ballwalk rollout --policy``);
     init_perturbation: the walker's start perturbation (``dv_plus``, rad/s, added to the
@@ -67,6 +72,8 @@ def load(
     if init_perturbation:
         scenario = scenario.with_(init_perturbation=dict(init_perturbation))
     physics = kit.physics(scenario)
+    if control_timestep is None and hasattr(kit, "control_timestep"):
+        control_timestep = kit.control_timestep(scenario)  # the native controller's period
     env_task = WalkerTask(kit, scenario, config or configs[task], seed=seed)
     try:
         return control.Environment(physics, env_task, control_timestep=control_timestep)

@@ -189,11 +189,22 @@ class WalkerTask(base.Task):
         self.kit.start(physics, scenario, self.config)
         super().initialize_episode(physics)
 
+    def action_spec(self, physics: WalkerPhysics):
+        """The kit's action spec where it has one (the ball walker's touchdown), else the
+        actuators with their ctrlranges."""
+        spec = getattr(self.kit, "action_spec", None)
+        return super().action_spec(physics) if spec is None else spec(physics)
+
     def before_step(self, action, physics: WalkerPhysics) -> None:
         action = np.asarray(action, dtype=float)
+        shape = self.action_spec(physics).shape
+        if action.shape != shape:
+            raise BallwalkError(f"action must have shape {shape}, got {action.shape}")
+        apply = getattr(self.kit, "apply_action", None)
+        if apply is not None:
+            apply(physics, action, self.config.noise_sigma, self.noise_rng)
+            return
         nu = physics.model.nu
-        if action.shape != (nu,):
-            raise BallwalkError(f"action must have shape ({nu},), got {action.shape}")
         if not np.all(np.isfinite(action)):
             physics.monitor.status = ERROR
             physics.monitor.message = f"non-finite action {action.tolist()}"
