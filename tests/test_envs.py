@@ -28,11 +28,12 @@ def _contract_case(walker: str, task: str) -> type:
             return envs.load(walker, task, seed=0, steps=1)
 
         def make_action_sequence(self):
-            # zero torque for 30 control steps of 0.2 ms, then the episode is cut short by a
-            # non-finite action (recorded status 'error', discount 0): a LAST step is reached
+            # zero torque for 30 control steps, then the episode is cut short by a non-finite
+            # action (recorded status 'error', discount 0): a LAST step is reached
+            shape = self.environment.action_spec().shape
             for _ in range(30):
-                yield np.zeros(1)
-            yield np.full(1, np.nan)
+                yield np.zeros(shape)
+            yield np.full(shape, np.nan)
 
     Contract.__name__ = Contract.__qualname__ = f"TestContract_{walker}_{task}".replace("-", "_")
     return Contract
@@ -46,7 +47,7 @@ del _cls
 
 def test_all_lists_every_walker_task_pair():
     assert set(envs.ALL) == {(w, t) for w in envs.KITS for t in envs.TASKS}
-    assert len(envs.ALL) == len(set(envs.ALL)) == 8
+    assert len(envs.ALL) == len(set(envs.ALL)) == 12
 
 
 # --- determinism, rewards, endings ----------------------------------------------------------------
@@ -61,14 +62,35 @@ def _roll(env: dm_env.Environment, action: np.ndarray, n: int) -> list[dm_env.Ti
     return out
 
 
-@pytest.mark.parametrize("task", ["torque_noise", "param_shift"])
-def test_same_seed_same_timesteps(task):
+@pytest.mark.parametrize(
+    ("walker", "task"),
+    [
+        ("biped", "torque_noise"),
+        ("biped", "param_shift"),
+        ("ball-walker", "torque_noise"),
+        ("ball-walker", "param_shift"),
+    ],
+)
+def test_same_seed_same_timesteps(walker, task):
     """Two environments with the same seed give identical TimeStep sequences (noise and
-    resampled parameters included); another seed differs."""
-    a = _roll(envs.load("biped", task, seed=7), np.zeros(1), 300)
-    b = _roll(envs.load("biped", task, seed=7), np.zeros(1), 300)
-    c = _roll(envs.load("biped", task, seed=8), np.zeros(1), 300)
-    assert len(a) == len(b) == 301
+    resampled parameters included); another seed differs. The ball walker under its own
+    LQR policy (zero ctrl lets its lump mass drop: the episode would end at once)."""
+    from ballwalk_sim.policies import native_policy
+
+    n = 300 if walker == "biped" else 120
+
+    def roll(seed):
+        env = envs.load(walker, task, seed=seed)
+        if walker == "biped":
+            return _roll(env, np.zeros(1), n)
+        policy = native_policy(walker)
+        out = [env.reset()]
+        for _ in range(n):
+            out.append(env.step(policy(out[-1])))
+        return out
+
+    a, b, c = roll(7), roll(7), roll(8)
+    assert len(a) == len(b) == n + 1 and not a[-1].last()
     for x, y in zip(a, b):
         assert x.step_type == y.step_type and x.reward == y.reward and x.discount == y.discount
         for key in x.observation:
@@ -87,6 +109,35 @@ def test_zero_torque_rimless_wheel_falls_with_the_fall_status():
     rewards = [s.reward for s in steps[1:]]
     assert all(0.0 <= r <= 1.0 for r in rewards)
     assert max(rewards) == 1.0 and rewards[-1] == 0.0  # upright at speed at first, not at the end
+
+
+def test_pushed_ball_walker_falls_with_the_fall_status():
+    """The ball walker under its own LQR + reset policy, pushed 5 N s on the torso at step
+    0: the rolling contact leaves the heel of the sole, the episode ends with the rollouts'
+    'fall' status and discount 0, and every reward lies in [0, 1]."""
+    from ballwalk_sim.envs.common import TaskConfig
+    from ballwalk_sim.policies import native_policy
+    from ballwalk_sim.sim.scenario import Push
+
+    env = envs.load("ball-walker", config=TaskConfig(steps=3, push=Push(0, 5.0)))
+    policy = native_policy("ball-walker")
+    steps = [env.reset()]
+    while not steps[-1].last():
+        steps.append(env.step(policy(steps[-1])))
+    assert steps[-1].discount == 0.0 and env.task.status == FALL
+    assert "contact point off the sole" in env.task.message
+    assert env.physics.monitor.records == []  # fell inside step 0
+    rewards = [s.reward for s in steps[1:]]
+    assert all(0.0 <= r <= 1.0 for r in rewards) and rewards[-1] == 0.0 and max(rewards) > 0.5
+
+
+def test_ball_walker_environment_refuses_what_it_does_not_run():
+    with pytest.raises(BallwalkError, match="kinematic swing"):
+        envs.load("ball-walker", options={"swing": "contact"})
+    with pytest.raises(BallwalkError, match="drop --linear"):
+        envs.load("ball-walker", options={"linear": True})
+    with pytest.raises(BallwalkError, match="unknown init perturbation"):
+        envs.load("ball-walker", init_perturbation={"dv_plus": 0.1})
 
 
 def test_nan_action_is_a_recorded_status_and_wrong_shape_a_one_line_error():

@@ -30,11 +30,16 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from dm_control.mujoco import wrapper
 from dm_env import specs
 
 from ballwalk_sim.control.ball_walker import LEGS
-from ballwalk_sim.envs.common import TaskConfig, WalkerPhysics, phase_observation, scalar
+from ballwalk_sim.envs.common import (
+    TaskConfig,
+    WalkerPhysics,
+    phase_observation,
+    physics_from_model,
+    scalar,
+)
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import compile_spec
 from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun, collision_record
@@ -53,7 +58,10 @@ CTRL = 6  # actuators: ankle_a, leg_a, ankle_b, leg_b, hip_a, hip_b
 THETA_C = slice(CTRL, CTRL + 4)
 QC_MINUS = slice(CTRL + 4, CTRL + 9)
 ACTION_SIZE = CTRL + 9
-QC_BOUND = (10.0, 10.0, 50.0, 50.0, 10.0)  # |qc-| bounds of the action spec (m/s, rad/s)
+# |qc-| bound of the action spec (m/s, rad/s): the paper-literal plan's massless swing leg
+# arrives fast (golden rollout: qc- = [0.86, -96, 494, -494, 96]; the impact is the
+# collision model's, so these rates cost nothing)
+QC_BOUND = 1000.0
 # controller-side keys of the native step record (the reset's status, time and prediction)
 CONTROLLER_KEYS = ("reset_status", "reset_wall_s", "x_plus_reset_prediction")
 
@@ -213,7 +221,7 @@ class Kit:
         """The run-ready model for stance leg a (swing foot b massless, non-colliding)."""
         self.check(scenario)
         model = _stance_model(scenario, 0)
-        return BallWalkerPhysics.from_model(wrapper.MjModel(model))
+        return physics_from_model(BallWalkerPhysics, model)
 
     def start(self, physics: BallWalkerPhysics, scenario: Scenario, config: TaskConfig) -> None:
         """At the plan's x0 (plus ``init_perturbation``) on stance leg a, as the native run."""
@@ -232,8 +240,8 @@ class Kit:
         m = physics.mj_model
         lo = [*m.actuator_ctrlrange[:, 0], -DIVERGE_STATE, -DIVERGE_STATE, -DIVERGE_STATE]
         hi = [*m.actuator_ctrlrange[:, 1], DIVERGE_STATE, DIVERGE_STATE, DIVERGE_STATE]
-        lo += [-DIVERGE_LEG, *(-b for b in QC_BOUND)]
-        hi += [DIVERGE_LEG, *QC_BOUND]
+        lo += [-DIVERGE_LEG, *[-QC_BOUND] * 5]
+        hi += [DIVERGE_LEG, *[QC_BOUND] * 5]
         return specs.BoundedArray(
             (ACTION_SIZE,),
             float,

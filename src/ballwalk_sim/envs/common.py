@@ -146,7 +146,12 @@ class WalkerKit(Protocol):
 
 def physics_from_plant(cls: type[WalkerPhysics], plant: Plant) -> WalkerPhysics:
     """A Physics of class ``cls`` on the compiled plant model (shared, not copied)."""
-    return cls.from_model(wrapper.MjModel(plant.model))
+    return physics_from_model(cls, plant.model)
+
+
+def physics_from_model(cls: type[WalkerPhysics], model: mujoco.MjModel) -> WalkerPhysics:
+    """A Physics of class ``cls`` on a compiled model (shared, not copied)."""
+    return cls.from_model(wrapper.MjModel(model))
 
 
 class WalkerTask(base.Task):

@@ -107,6 +107,9 @@ def run_episode(
         "speed": (float(physics.data.qpos[0]) - x0) / elapsed if elapsed > 0 else None,
         "ratio_mean": float(np.mean(ratios)) if ratios else None,
     }
+    extra = getattr(task.kit, "episode_summary", None)  # the walker's own figures
+    if extra is not None:
+        summary.update(extra(records))
     return RolloutResult(
         task.kit.NAME, status, message, records, summary, trace.trace() if trace else None
     )
@@ -156,7 +159,8 @@ def rollout_cli(args: argparse.Namespace) -> int:
         raise BallwalkError(f"--policy: no environment for walker '{walker}' yet")
     if getattr(args, "passive", False):
         raise BallwalkError("--policy drives the actuated walker: drop --passive")
-    scenario = tset_rollout_scenario(walker, args)
+    own = getattr(walkers.get(walker), "rollout_scenario", None)  # the ball walker's options
+    scenario = tset_rollout_scenario(walker, args) if own is None else own(args)
     policy = load_policy(args.policy)
     env = env_for(scenario)
     result = run_episode(env, policy, record_trace=args.out is not None or args.video is not None)
@@ -168,6 +172,11 @@ def rollout_cli(args: argparse.Namespace) -> int:
             f"policy {args.policy}: {s['steps_survived']} steps in {s['time_s']:.4g} s, "
             f"speed {_fmt(s['speed'])} m/s, mean impact ratio {_fmt(s['ratio_mean'])}",
         ]
+        + (
+            [f"mean rolling speed {_fmt(s['mean_speed'])} rad/s"]
+            if s.get("mean_speed") is not None
+            else []
+        )
     )
     return finish_rollout(args, scenario, result, human, walkers.get(scenario.walker))
 

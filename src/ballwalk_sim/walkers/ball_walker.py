@@ -221,8 +221,9 @@ def _rollout_bounded(args: argparse.Namespace) -> bool:
     return bounded_default(bool(args.linear), args.swing)
 
 
-def _rollout_cli(args: argparse.Namespace) -> int:
-    scenario = scenario_from_args(
+def rollout_scenario(args: argparse.Namespace) -> Scenario:
+    """The Scenario a `ballwalk rollout ball-walker` command line describes."""
+    return scenario_from_args(
         NAME,
         args,
         speed=args.speed,
@@ -239,6 +240,10 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         plan_rate_box=args.plan_rate_box,
         realizable=False if args.no_realizability else None,
     )
+
+
+def _rollout_cli(args: argparse.Namespace) -> int:
+    scenario = rollout_scenario(args)
     t0 = time.perf_counter()
     result = run_scenario(scenario, record_trace=args.video is not None or args.out is not None)
     wall = time.perf_counter() - t0
