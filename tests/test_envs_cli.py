@@ -107,3 +107,72 @@ def test_bad_rollout_numbers_with_a_policy_are_one_line_errors(capsys, extra):
     rc = main(["rollout", "rimless-wheel", "--policy", f"{TOYS}:zero", *extra])
     out, err = capsys.readouterr()
     assert rc == 2 and out == "" and err.count("\n") == 1 and err.startswith("ballwalk: error:")
+
+
+# --- the ball walker through --policy ------------------------------------------------------------
+
+
+def test_ball_walker_rollout_with_its_own_policy_equals_the_native_rollout(capsys):
+    """`ballwalk rollout ball-walker --policy ballwalk_sim.policies:BallWalkerLQR` walks the
+    same steps as the native `ballwalk rollout ball-walker` (JSON step records equal, the
+    reset's own keys aside), and reports the mean rolling speed near the plan's 0.2 rad/s."""
+    from ballwalk_sim.envs.ball_walker import CONTROLLER_KEYS
+
+    argv = ["rollout", "ball-walker", "--steps", "1", "--seed", "2", "--json"]
+    assert main([*argv, "--policy", "ballwalk_sim.policies:BallWalkerLQR"]) == 0
+    mine = json.loads(capsys.readouterr().out)
+    assert main(argv) == 0
+    native = json.loads(capsys.readouterr().out)
+    assert mine["status"] == native["status"] == "ok" and mine["steps_survived"] == 1
+    assert mine["mean_speed"] == native["mean_speed"]
+    assert abs(mine["mean_speed"] - 0.2) < 0.01
+    expected = {k: v for k, v in native["steps"][0].items() if k not in CONTROLLER_KEYS}
+    assert mine["steps"][0] == expected
+
+
+@pytest.mark.parametrize(
+    ("policy", "message"),
+    [(f"{TOYS}:zero", "returned an action of shape (1,), need (15,)")],
+)
+def test_ball_walker_wrong_policy_is_a_one_line_error(capsys, policy, message):
+    rc = main(["rollout", "ball-walker", "--policy", policy, "--steps", "1"])
+    out, err = capsys.readouterr()
+    assert rc == 2 and out == "" and err.count("\n") == 1 and message in err
+
+
+def test_ball_walker_nan_touchdown_is_a_recorded_status(capsys):
+    """A policy whose touchdown is NaN at the impact step ends the run with 'error' there."""
+    rc = main(["rollout", "ball-walker", "--policy", f"{TOYS}:ball_walker_nan_touchdown",
+               "--steps", "2", "--json"])  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
+    assert rc == 0 and result["status"] == "error"
+    assert "non-finite touchdown" in result["message"] and result["steps_survived"] == 0
+
+
+@pytest.mark.slow
+def test_validate_ball_walker_policy_rows(tmp_path, capsys, monkeypatch):
+    """`ballwalk validate --walker ball-walker --policy ...` (walk cut to 2 steps, one push and
+    one noise level of one step, the Floquet search replaced by its 'no gait nearby' answer:
+    the multipliers themselves are checked by tests/test_envs_floquet.py): the testbed's own
+    policy gives the papers' controller's rows exactly, its mean rolling speed is the linear
+    model's within 2 %, and the Floquet rows are empty, not invented."""
+    from ballwalk_sim.envs import validate as pv
+
+    monkeypatch.setattr(pv, "WALK_STEPS", 2)
+    monkeypatch.setattr(pv, "SWEEP_STEPS", 1)
+    monkeypatch.setattr(pv, "PUSH_SWEEP", {"ball-walker": (1.0,)})
+    monkeypatch.setattr(pv, "NOISE_SWEEP", (0.5,))
+    monkeypatch.setattr(pv, "policy_floquet", lambda factory, seed: None)
+    argv = ["validate", "--walker", "ball-walker", "--policy"]
+    rc = main([*argv, "ballwalk_sim.policies:BallWalkerLQR", "--out", str(tmp_path), "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert rc == 0 and report["policy_status"] == report["papers_controller_status"] == "ok"
+    rows = {r["key"]: r for r in report["rows"]}
+    for row in rows.values():
+        assert row["policy"] == row["papers_controller"], row["key"]
+    assert rows["steps_survived"]["policy"] == 2 and rows["push_survived"]["policy"] == 1.0
+    speed = rows["mean_speed"]
+    assert speed["policy"] == pytest.approx(speed["paper_prediction"], rel=2e-2)
+    assert rows["floquet_radius"]["policy"] is None
+    assert rows["floquet_radius"]["paper_prediction"] == pytest.approx(0.8, abs=1e-4)
+    assert (tmp_path / "policy_validation.md").is_file()

@@ -153,7 +153,6 @@ class Kit:
         sim.start(vplus)
         physics.monitor = BipedMonitor(sim, config.steps)
         self.tset = spec.tset
-        self.vplus_start = vplus  # rad/s, the start's post-impact speed (envs.floquet)
         self._target = vplus * (p_true.r + (p_true.l - p_true.r) * math.cos(p_true.alpha))
 
     def observation(self, physics: BipedPhysics) -> dict[str, np.ndarray]:

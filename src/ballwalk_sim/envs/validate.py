@@ -11,13 +11,22 @@ controller is ``policies.native_policy``, whose step log equals the native rollo
   (eqs. (31)-(33));
 - Q-bar by a central difference of one stance from the fixed point (post-impact speed
   +-FD_DELTA, the testbed's own MuJoCo method);
+- the MuJoCo Floquet multiplier of the post-impact speed map v+_k -> v+_(k+1) through the
+  environment (a central difference of the same one-stance runs; lambda = R-bar Q-bar);
 - the largest push (N s, at step 1) and torque-noise sigma (N m) of a small built-in sweep
   that the walker survives for ``SWEEP_STEPS`` steps.
+
+Ball walker (``BALL_WALKER_ROWS``): steps survived, mean rolling speed (rad/s), the largest
+post-impact error against the plan's x0, the MuJoCo Floquet multipliers at the impact section
+through the environment (``envs.floquet``: the policy's own fixed point, 8 coordinates; the
+two largest moduli) beside the linear model's (``analysis.floquet_ball_walker``), and the push
+and torque-noise sweep.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -29,17 +38,25 @@ from typing import Any
 import numpy as np
 
 from ballwalk_sim import envs, policies
+from ballwalk_sim.analysis.floquet_ball_walker import (
+    BALL_WALKER_DELTA,
+    BallWalkerSection,
+    ball_walker_prediction,
+    ball_walker_scenario,
+)
 from ballwalk_sim.envs.common import TaskConfig
+from ballwalk_sim.envs.floquet import policy_floquet
 from ballwalk_sim.envs.runs import load_policy, rollout_cli, run_episode
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.sim.ball_walker_setup import run_linear, setup_for
 from ballwalk_sim.sim.result import OK, RolloutResult
 from ballwalk_sim.sim.scenario import Push
 
 WALK_STEPS = 5
 PUSH_STEP = 1
 SWEEP_STEPS = 3
-PUSH_SWEEP = {"rimless-wheel": (0.5, 2.0), "biped": (0.3, 1.5)}  # N s
+PUSH_SWEEP = {"rimless-wheel": (0.5, 2.0), "biped": (0.3, 1.5), "ball-walker": (1.0, 3.0)}  # N s
 NOISE_SWEEP = (0.5, 5.0)  # N m
 FD_DELTA = 5e-3  # rad/s, as sim.rimless_wheel.measure_stability
 
@@ -56,6 +73,7 @@ class Measured:
     multiplier: float | None
     qbar: float | None
     qbar_fd: float | None
+    floquet: float | None
     push_survived: float | None
     noise_survived: float | None
 
@@ -77,16 +95,36 @@ def _episode(
     return run_episode(env, factory())
 
 
-def qbar_fd(walker: str, factory, seed: int = 0) -> float | None:
-    """Q-bar = d v-_1 / d v+_0 by a central difference of one stance from the fixed point's
-    post-impact speed changed by +-FD_DELTA (rad/s), the testbed's own MuJoCo method."""
-    vm = []
+def qbar_fd(walker: str, factory, seed: int = 0) -> tuple[float | None, float | None]:
+    """Q-bar = d v-_1 / d v+_0 and the speed map's multiplier d v+_1 / d v+_0 by a central
+    difference of one stance from the start's post-impact speed changed by +-FD_DELTA (rad/s),
+    the testbed's own MuJoCo method (None, None where a run fails)."""
+    vm, vp = [], []
     for sign in (1.0, -1.0):
         res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
         if not (res.ok and res.steps):
-            return None
+            return None, None
         vm.append(float(res.steps[0]["vminus"]))
-    return (vm[0] - vm[1]) / (2 * FD_DELTA)
+        vp.append(float(res.steps[0]["vplus"]))
+    return (vm[0] - vm[1]) / (2 * FD_DELTA), (vp[0] - vp[1]) / (2 * FD_DELTA)
+
+
+def _sweeps(walker: str, factory, seed: int) -> tuple[float | None, float | None]:
+    """The largest push (N s at step PUSH_STEP) and torque noise (N m) of the built-in sweep
+    that the policy survives for SWEEP_STEPS steps."""
+    push_ok = [
+        imp
+        for imp in PUSH_SWEEP[walker]
+        if _episode(
+            walker, factory, TaskConfig(steps=SWEEP_STEPS, push=Push(PUSH_STEP, imp)), seed
+        ).ok
+    ]
+    noise_ok = [
+        s
+        for s in NOISE_SWEEP
+        if _episode(walker, factory, TaskConfig(steps=SWEEP_STEPS, noise_sigma=s), seed).ok
+    ]
+    return (max(push_ok) if push_ok else None), (max(noise_ok) if noise_ok else None)
 
 
 def measure(walker: str, factory, seed: int = 0) -> Measured:
@@ -105,19 +143,9 @@ def measure(walker: str, factory, seed: int = 0) -> Measured:
             multiplier = float(e[1] / e[0])
             rbar = walk.summary["ratio_mean"]
             qbar = multiplier / rbar if rbar else None
-    push_ok = [
-        imp
-        for imp in PUSH_SWEEP[walker]
-        if _episode(
-            walker, factory, TaskConfig(steps=SWEEP_STEPS, push=Push(PUSH_STEP, imp)), seed
-        ).ok
-    ]
-    noise_ok = [
-        s
-        for s in NOISE_SWEEP
-        if _episode(walker, factory, TaskConfig(steps=SWEEP_STEPS, noise_sigma=s), seed).ok
-    ]
+    push_survived, noise_survived = _sweeps(walker, factory, seed)
     vm = _vminus(walk)
+    q_fd, speed_multiplier = qbar_fd(walker, factory, seed)
     return Measured(
         len(walk.steps),
         walk.status,
@@ -126,10 +154,49 @@ def measure(walker: str, factory, seed: int = 0) -> Measured:
         vm[-1] if vm else None,
         multiplier,
         qbar,
-        qbar_fd(walker, factory, seed),
-        max(push_ok) if push_ok else None,
-        max(noise_ok) if noise_ok else None,
+        q_fd,
+        speed_multiplier,
+        push_survived,
+        noise_survived,
     )
+
+
+def measure_ball_walker(factory, seed: int = 0) -> dict[str, Any]:
+    """The ball walker's rows for the policy ``factory()`` builds (see the module doc)."""
+    walk = _episode("ball-walker", factory, TaskConfig(steps=WALK_STEPS), seed)
+    fl = policy_floquet(factory, seed)
+    moduli = np.abs(fl.multipliers) if fl is not None else None
+    push_survived, noise_survived = _sweeps("ball-walker", factory, seed)
+    return {
+        "status": walk.status,
+        "steps_survived": len(walk.steps),
+        "mean_speed": walk.summary.get("mean_speed"),
+        "post_impact_error_max": walk.summary.get("post_impact_error_max"),
+        "floquet_radius": float(moduli[0]) if moduli is not None else None,
+        "floquet_second": float(moduli[1]) if moduli is not None else None,
+        "push_survived": push_survived,
+        "noise_survived": noise_survived,
+        "floquet": None if fl is None else fl.to_dict(),
+    }
+
+
+def ball_walker_predicted() -> dict[str, float | None]:
+    """The paper's linear model on the same plan: its walk's mean speed and post-impact
+    error, and its Floquet multipliers at the same section (linear model (1) + collision
+    map, Section V reset)."""
+    scenario = ball_walker_scenario()
+    walk = run_linear(setup_for(scenario.with_(steps=WALK_STEPS)))
+    moduli = np.abs(
+        ball_walker_prediction(BallWalkerSection(scenario), np.asarray(BALL_WALKER_DELTA))[
+            "multipliers"
+        ]
+    )
+    return {
+        "mean_speed": walk.summary.get("mean_speed"),
+        "post_impact_error_max": walk.summary.get("post_impact_error_max"),
+        "floquet_radius": float(moduli[0]),
+        "floquet_second": float(moduli[1]),
+    }
 
 
 def prediction(walker: str) -> dict[str, float | None]:
@@ -152,6 +219,7 @@ def prediction(walker: str) -> dict[str, float | None]:
         "multiplier": a.multiplier,
         "qbar": a.qbar,
         "qbar_fd": a.qbar,
+        "floquet": a.multiplier,
     }
 
 
@@ -163,8 +231,20 @@ ROWS = (
     ("multiplier", "v- error multiplier after a push (lambda)"),
     ("qbar", "Q-bar = lambda / R-bar"),
     ("qbar_fd", f"Q-bar, central difference dv+ = +-{FD_DELTA:g} rad/s"),
+    ("floquet", "MuJoCo Floquet multiplier of v+ -> v+ (central difference, environment)"),
     ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
     ("noise_survived", f"largest torque noise survived (N m, {SWEEP_STEPS} steps)"),
+)
+
+
+BALL_WALKER_ROWS = (
+    ("steps_survived", f"steps survived of {WALK_STEPS}"),
+    ("mean_speed", "mean rolling speed (rad/s)"),
+    ("post_impact_error_max", "largest post-impact error against the plan's x0"),
+    ("floquet_radius", "Floquet multipliers at the impact section: largest modulus"),
+    ("floquet_second", "Floquet multipliers: second modulus"),
+    ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
+    ("noise_survived", f"largest ankle-torque noise survived (N m, {SWEEP_STEPS} steps)"),
 )
 
 
@@ -173,26 +253,36 @@ def validate(walker: str, policy_text: str, seed: int = 0) -> dict[str, Any]:
     if walker not in envs.KITS:
         raise BallwalkError(f"--policy: no environment for walker '{walker}' yet")
     load_policy(policy_text)  # one-line errors before any simulation
-    user = measure(walker, lambda: load_policy(policy_text), seed)
-    papers = measure(walker, lambda: policies.native_policy(walker), seed)
-    predicted = prediction(walker)
+    user_factory = lambda: load_policy(policy_text)  # noqa: E731
+    papers_factory = lambda: policies.native_policy(walker)  # noqa: E731
+    if walker == "ball-walker":
+        user = measure_ball_walker(user_factory, seed)
+        papers = measure_ball_walker(papers_factory, seed)
+        predicted, table = ball_walker_predicted(), BALL_WALKER_ROWS
+    else:
+        user = dataclasses.asdict(measure(walker, user_factory, seed))
+        papers = dataclasses.asdict(measure(walker, papers_factory, seed))
+        predicted, table = prediction(walker), ROWS
     rows = [
         {
             "quantity": label,
             "key": key,
-            "policy": getattr(user, key),
-            "papers_controller": getattr(papers, key),
+            "policy": user[key],
+            "papers_controller": papers[key],
             "paper_prediction": predicted.get(key),
         }
-        for key, label in ROWS
+        for key, label in table
     ]
-    return {
+    report = {
         "walker": walker,
         "policy": policy_text,
-        "policy_status": user.status,
-        "papers_controller_status": papers.status,
+        "policy_status": user["status"],
+        "papers_controller_status": papers["status"],
         "rows": rows,
     }
+    if walker == "ball-walker":
+        report["floquet"] = {"policy": user["floquet"], "papers_controller": papers["floquet"]}
+    return report
 
 
 def markdown(report: dict[str, Any]) -> str:
