@@ -18,11 +18,14 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from scipy.integrate import quad
 from scipy.special import ellipk
 
 from ballwalk_sim import plant as plant_mod
-from ballwalk_sim.analysis.compare import ComparisonRow, ValidationSection
-from ballwalk_sim.sim.result import OK, FieldsRecord, RolloutResult, TraceRecorder
+from ballwalk_sim.analysis.compare import THEORY_VS_THEORY, ComparisonRow, ValidationSection
+from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.sim.prediction import Prediction
+from ballwalk_sim.sim.result import OK, FieldsRecord, RolloutResult, Trace, TraceRecorder
 from ballwalk_sim.sim.scenario import Scenario
 
 NAME = "toy-pendulum"
@@ -110,6 +113,24 @@ class Crossing(FieldsRecord):
     t_cross: float
 
 
+def quadrature_period(model: mujoco.MjModel, theta0: float) -> float:
+    """The period from the energy integral T = 4 int_0^theta0 dtheta / sqrt(2 omega0^2
+    (cos theta - cos theta0)) by scipy's quad (the (theta0 - theta)^-1/2 end as its weight)."""
+    _, small = predicted_period(model, theta0)
+    omega0 = 2 * math.pi / small
+
+    def smooth(th: float) -> float:  # the integrand times sqrt(theta0 - theta)
+        gap = theta0 - th
+        return (
+            math.sqrt(gap / (2 * omega0**2 * (math.cos(th) - math.cos(theta0))))
+            if gap
+            else (1.0 / math.sqrt(2 * omega0**2 * math.sin(theta0)))
+        )
+
+    value, _ = quad(smooth, 0.0, theta0, weight="alg", wvar=(0.0, -0.5), epsabs=1e-13)
+    return 4.0 * value
+
+
 def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
     """Release from THETA0 and log ``scenario.steps`` zero crossings (linear interpolation)."""
     plant = make_plant(scenario)
@@ -141,6 +162,31 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
     )
 
 
+def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
+    """The video's ghost: theta(t) released from THETA0 by the small-angle model ('linear':
+    theta0 cos(omega0 t)) or the pendulum equation ('nonlinear', solve_ivp), as qpos."""
+    from scipy.integrate import solve_ivp
+
+    _, small = predicted_period(make_plant(scenario).model, THETA0)
+    omega0 = 2 * math.pi / small
+    times = np.asarray(times, dtype=float)
+    if kind == "linear":
+        theta = THETA0 * np.cos(omega0 * times)
+    else:
+        sol = solve_ivp(
+            lambda t, z: [z[1], -(omega0**2) * math.sin(z[0])],
+            (0.0, float(times.max(initial=0.0))),
+            [THETA0, 0.0],
+            t_eval=times,
+            rtol=1e-10,
+            atol=1e-12,
+        )
+        theta = sol.y[0]
+    crossings = np.concatenate([[0], np.cumsum(theta[1:] * theta[:-1] < 0)])
+    trace = Trace(times, theta[:, None], crossings.astype(int))
+    return Prediction(kind, f"{kind} pendulum model", trace)
+
+
 def validate(out_dir: Path, quick: bool) -> ValidationSection:
     """Exact and small-angle period predictions against MuJoCo, plus a figure."""
     from ballwalk_sim.plots import new_figure, save_figure
@@ -167,6 +213,16 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
 
     rows = [
         row("period", exact, measured, 1e-4, "s", "elliptic K"),
+        ComparisonRow(
+            walker=NAME,
+            quantity="period: elliptic K vs quadrature",
+            predicted=exact,
+            measured=quadrature_period(plant.model, THETA0),
+            tolerance=1e-8,
+            unit="s",
+            source="energy integral, scipy quad",
+            kind=THEORY_VS_THEORY,
+        ),
         row("period (small angle)", small, measured, 1e-3, "s", "linearized"),
         row("length", None, plant.param("length"), None, "m", "model"),
     ]
@@ -188,11 +244,17 @@ def validate(out_dir: Path, quick: bool) -> ValidationSection:
         videos.append(
             render_result_video(report_toy, scenario, result, Path(out_dir) / "own.mp4", opts)
         )
-    return ValidationSection(
+    data = Path(out_dir) / "toy.json"
+    write_json_atomic(data, {"period": measured, "exact": exact})
+    section = ValidationSection(
         NAME,
         "Toy pendulum (test only)",
         rows,
         [figure],
         videos,
         notes=f"Released from **{THETA0} rad**.\n\n- exact: `elliptic`",
+        key_figure=figure,
+        data=data,
     )
+    section.link(figure, lambda r: r.quantity.startswith("period"))
+    return section

@@ -22,6 +22,7 @@ import dm_env
 import numpy as np
 
 from ballwalk_sim import envs, walkers
+from ballwalk_sim.envs.ball_walker import PlantStep
 from ballwalk_sim.envs.common import TaskConfig
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult, TraceRecorder
@@ -110,6 +111,9 @@ def run_episode(
         "speed": (float(physics.data.qpos[0]) - x0) / elapsed if elapsed > 0 else None,
         "ratio_mean": float(np.mean(ratios)) if ratios else None,
     }
+    extra = getattr(task.kit, "episode_summary", None)  # the walker's own figures
+    if extra is not None:
+        summary.update(extra(physics.monitor.records))
     return RolloutResult(
         task.kit.NAME, status, message, records, summary, trace.trace() if trace else None
     )
@@ -124,7 +128,7 @@ class EpisodeStep:
     """One step of an environment episode's step log: the walker's own record (its monitor's),
     every field of it in the JSON (``details``)."""
 
-    record: RimlessImpact | ImpactRecord
+    record: RimlessImpact | ImpactRecord | PlantStep
 
     def to_json(self) -> dict[str, Any]:
         return _json_ready(self.record.details())
@@ -170,7 +174,8 @@ def rollout_cli(args: argparse.Namespace) -> int:
         raise BallwalkError(f"--policy: no environment for walker '{walker}' yet")
     if getattr(args, "passive", False):
         raise BallwalkError("--policy drives the actuated walker: drop --passive")
-    scenario = tset_rollout_scenario(walker, args)
+    own = getattr(walkers.get(walker), "rollout_scenario", None)  # the ball walker's options
+    scenario = tset_rollout_scenario(walker, args) if own is None else own(args)
     policy = load_policy(args.policy)
     env = env_for(scenario)
     result = run_episode(env, policy, record_trace=args.out is not None or args.video is not None)
@@ -182,6 +187,11 @@ def rollout_cli(args: argparse.Namespace) -> int:
             f"policy {args.policy}: {s['steps_survived']} steps in {s['time_s']:.4g} s, "
             f"speed {_fmt(s['speed'])} m/s, mean impact ratio {_fmt(s['ratio_mean'])}",
         ]
+        + (
+            [f"mean rolling speed {_fmt(s['mean_speed'])} rad/s"]
+            if s.get("mean_speed") is not None
+            else []
+        )
     )
     return finish_rollout(args, scenario, result, human, walkers.get(scenario.walker))
 
