@@ -1,6 +1,6 @@
 """Frame cost of offscreen rendering at 640x480: ms per frame without and with shadows (and with
-shadows + reflections), on every bundled model, through the FrameRenderer the videos use
-(scene update + render + pixel readback + caption). Variants are interleaved in rounds on one
+shadows + reflections, and with the translucent prediction ghost), on every bundled model,
+through the FrameRenderer the videos use (scene update + render + pixel readback + caption). Variants are interleaved in rounds on one
 renderer and the median and the minimum over rounds are printed, with the ratio to the plain
 variant (no shadows, no reflections), so a loaded shared machine biases all variants alike.
 
@@ -22,10 +22,11 @@ import mujoco  # noqa: E402
 from ballwalk_sim import render  # noqa: E402
 from ballwalk_sim.resources import models_dir  # noqa: E402
 
-VARIANTS = {
-    "plain": (False, False),
-    "shadows": (True, False),
-    "shadows+reflections": (True, True),
+VARIANTS = {  # (shadows, reflections, ghost)
+    "plain": (False, False, False),
+    "ghost": (False, False, True),
+    "shadows": (True, False, False),
+    "shadows+reflections": (True, True, False),
 }
 
 
@@ -42,14 +43,17 @@ def bench_model(path, args) -> tuple[dict[str, list[float]], str]:
         fr.frame_camera(data, 1 if model.nbody > 1 else -1)
         flags = fr._renderer.scene.flags
         fr.render(data, "warm-up")
+        ghost = render.GhostLayer(model)  # the walker's own pose: every geom drawn twice
+        ghost.pose(data.qpos)
         for _ in range(args.rounds):
-            for name, (shadows, reflections) in VARIANTS.items():
+            for name, (shadows, reflections, with_ghost) in VARIANTS.items():
                 flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
                 flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = reflections
-                fr.render(data)  # the first frame after a flag change is not timed
+                g = ghost if with_ghost else None
+                fr.render(data, ghost=g)  # the first frame after a flag change is not timed
                 start = time.perf_counter()
                 for k in range(args.frames):
-                    fr.render(data, f"t = {k / 30:6.2f} s   step {k}")
+                    fr.render(data, f"t = {k / 30:6.2f} s   step {k}", ghost=g)
                 times[name].append(1000 * (time.perf_counter() - start) / args.frames)
         return times, fr.gl_renderer
 
