@@ -1,8 +1,9 @@
 """Frame cost of offscreen rendering at 640x480: ms per frame without and with shadows (and with
 shadows + reflections, and with the translucent prediction ghost), on every bundled model,
 through the FrameRenderer the videos use (scene update + render + pixel readback + caption).
-Variants are interleaved in rounds on one renderer and the median and the minimum over rounds are printed, with the ratio to the plain
-variant (no shadows, no reflections), so a loaded shared machine biases all variants alike.
+Variants are interleaved in rounds on one renderer and the median and the minimum over rounds
+are printed, with the ratio to the plain variant (no shadows, no reflections, no ghost), so a
+loaded shared machine biases all variants alike.
 
     python bench/bench_render.py [--rounds 5] [--frames 10] [--width 640 --height 480]
 """
