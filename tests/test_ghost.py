@@ -269,3 +269,14 @@ def test_ball_walker_linear_prediction_against_mujoco():
     np.testing.assert_allclose(x_world, r0 * rolls, atol=1e-9)
     np.testing.assert_allclose(ends.trace.qpos[:, 2], rolls, atol=1e-9)
     assert pred.hidden(0) == ("foot_b",) and pred.hidden(1) == ("foot_a",)
+
+
+def test_caption_says_what_the_prediction_leaves_out(toy_run):
+    from ballwalk_sim.sim.scenario import parse_push
+
+    scenario, _ = toy_run
+    t = np.linspace(0.0, 0.5, 6)
+    assert render.predict(report_toy, scenario, "linear", t).label == "linear pendulum model"
+    noisy = scenario.with_(noise_sigma=0.1, push=parse_push("0:0.5"))
+    label = render.predict(report_toy, noisy, "linear", t).label
+    assert label == "linear pendulum model; noise and push not modelled"

@@ -1,9 +1,10 @@
 """`ballwalk validate`: every walker on its defaults, prediction vs MuJoCo, one report folder.
 
 For each registered walker this calls ``validate(out_dir/<walker>, quick)`` (a walker that
-raises is recorded as failed, the others still run), renders one short video per walker (the
-videos its validate() returned, else a short rollout recorded and rendered here: the walker's
-``video_scenario(quick)`` or, where that is None, its defaults for a few steps), and writes
+raises is recorded as failed, the others still run), renders one video per walker (the
+videos its validate() returned, else a rollout recorded and rendered here, WebM with the
+linear model's prediction as a ghost: the walker's ``video_scenario(quick)`` or, where that is
+None, its defaults for a few steps), and writes
 
 * ``summary.json``: every prediction-vs-measurement row of this invocation (quantity, predicted,
   measured, absolute and relative error, tolerance, pass/fail), per-walker status and timings,

@@ -9,6 +9,7 @@ in its realtime mode so a 10 s clip costs about as much as the rendering itself.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -106,7 +107,16 @@ def predict(walker: Filmable, scenario: Scenario, ghost: str, times: np.ndarray)
     fn = getattr(walker, "prediction", None)
     if fn is None:
         raise BallwalkError(f"walker {scenario.walker} has no prediction to draw as a ghost")
-    return fn(scenario, ghost, np.asarray(times, dtype=float))
+    prediction = fn(scenario, ghost, np.asarray(times, dtype=float))
+    missing = [
+        what
+        for what, present in (("noise", scenario.noise_sigma > 0), ("push", scenario.push))
+        if present and what not in prediction.label
+    ]
+    if missing:  # the caption says what the run had that the model does not
+        label = f"{prediction.label}; {' and '.join(missing)} not modelled"
+        prediction = dataclasses.replace(prediction, label=label)
+    return prediction
 
 
 def scenario_film(
