@@ -15,6 +15,7 @@ Units: rad, m, s; state x = [theta0, theta1, theta2, l, rates] (spec coordinates
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,15 +84,19 @@ def accelerations(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> dict[str
     return {"qdd": qdd, "aA": aA, "aM": aM, "a": a}
 
 
+@functools.lru_cache(maxsize=64)
 def _const_inertia(p: BallWalkerParams) -> np.ndarray:
     """The configuration-independent part of M: cylinder (m0 r0^2 + I0) on theta0, the foot
-    inertia I1 on a = theta0 + theta1 and the lump's I2 on b = a + theta2 (4x4)."""
+    inertia I1 on a = theta0 + theta1 and the lump's I2 on b = a + theta2 (4x4; cached per
+    parameter set, read-only, instead of once per RK4 stage)."""
     e0, ea, eb = np.eye(4)[0], np.array([1.0, 1, 0, 0]), np.array([1.0, 1, 1, 0])
-    return (
+    out = (
         (p.m0 * p.r0**2 + p.I0) * np.outer(e0, e0)
         + p.I1 * np.outer(ea, ea)
         + p.I2 * np.outer(eb, eb)
     )
+    out.setflags(write=False)
+    return out
 
 
 def flow_batch(
