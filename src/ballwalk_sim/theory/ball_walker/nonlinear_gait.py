@@ -180,6 +180,11 @@ class NonlinearGaitProblem(GaitProblem):
         dth = self.flow(x0, deriv=True).dtheta1
         return _ineq_jacobian(pc, z, self.D, self.force_rows(x0, deriv=True)[1], dth)
 
+    def solve_warm(self, x: np.ndarray, start: int = -1) -> Optimum:
+        """One local solve of the problem as configured (realizability included when on)
+        from x used as given (a warm start from a neighbouring problem's optimum)."""
+        return self._solve_from(x, start, project=False)
+
     def project_start(self, x: np.ndarray) -> np.ndarray:
         """Starts are used as given (clipped to the box): the linear optima, or random draws
         (the linear projection's sole and speed rows do not hold for the nonlinear step)."""
@@ -232,11 +237,14 @@ def plan_gait_nonlinear(
     box: str = "auto",
     rate_box: float | None = None,
     sole_margin: float = SOLE_MARGIN,
+    continuation: bool = True,
 ) -> GaitPlan:
     """Solve (33) on the nonlinear model by continuation (``continue_to_nonlinear``) from each
-    given exact linear optimum. Single process. stats: plan_model, box, rate_box, sole_margin,
-    the largest blend with an exact gait per start (homotopy_s_exact), the sole margin the
-    best gait achieves (sole_margin_achieved, rad) and its realizability."""
+    given exact linear optimum (``continuation`` False: one solve on the nonlinear model from
+    each given start, a committed warm start of ``plan_starts``). Single process. stats:
+    plan_model, box, rate_box, sole_margin, the largest blend with an exact gait per start
+    (homotopy_s_exact; 1.0 for a direct solve), the sole margin the best gait achieves
+    (sole_margin_achieved, rad) and its realizability."""
     t0 = time.perf_counter()
     problem = NonlinearGaitProblem(
         p,
@@ -248,7 +256,10 @@ def plan_gait_nonlinear(
         rate_box=rate_box,
         sole_margin=sole_margin,
     )
-    runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
+    if continuation:
+        runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
+    else:
+        runs = [(problem.solve_warm(x, i), 1.0) for i, x in enumerate(starts_x0)]
     optima: list[Optimum] = [o for o, _ in runs]
     stats = {
         **plan_statistics(optima),
@@ -257,6 +268,7 @@ def plan_gait_nonlinear(
         "rate_box": rate_box,
         "sole_margin": sole_margin,
         "homotopy_s_exact": [s for _, s in runs],
+        "start": "continuation" if continuation else "committed warm start",
     }
     best_cost = min((o.cost for o in optima), default=np.inf)
     no_gait = (
@@ -363,3 +375,36 @@ def get_nonlinear_plan(
         return plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box, sole_margin)
 
     return pc.cached(key, compute)
+
+
+def committed_start_plan(
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+    speed: float,
+    step_time: float,
+    bounded: bool,
+    box: str = "auto",
+    rate_box: float | None = None,
+    sole_margin: float = SOLE_MARGIN,
+) -> GaitPlan | None:
+    """The nonlinear plan solved from the committed warm start for exactly these inputs
+    (``plan_starts``; cached like every plan), or None when no start was committed for them."""
+    import hashlib
+
+    from ballwalk_sim.theory.ball_walker import plan_cache as pc
+    from ballwalk_sim.theory.ball_walker.plan_starts import PlanInputs, find_start
+
+    if not spec.gait.realizable:
+        return None
+    inputs = PlanInputs.of(p, spec, speed, step_time, bounded, box, rate_box, sole_margin)
+    x = find_start(inputs)
+    if x is None:
+        return None
+    text = repr((pc.CACHE_VERSION, "nonlinear-start-1", SUBSTEPS, repr(spec), inputs, x.tolist()))
+    key = "nls-" + hashlib.sha256(text.encode()).hexdigest()[:20]
+    return pc.cached(
+        key,
+        lambda: plan_gait_nonlinear(
+            p, spec, speed, step_time, [x], bounded, box, rate_box, sole_margin, False
+        ),
+    )
