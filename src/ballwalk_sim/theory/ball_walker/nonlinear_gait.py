@@ -38,6 +38,7 @@ from ballwalk_sim.theory.ball_walker.nonlinear_flow import StepFlow, complex_ste
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
+FLOW_CACHE = 6  # nonlinear steps kept per problem (by x0)
 SUBSTEPS = 1  # RK4 steps per control period (1 ms): end-state error ~7e-8 vs 8 substeps
 
 
@@ -65,8 +66,7 @@ class NonlinearGaitProblem(GaitProblem):
         self.period = float(spec.walk.control_period)
         self.lm = linear_model(p)
         self.substeps = int(substeps)
-        self._flow_key: bytes | None = None
-        self._flow: StepFlow | None = None
+        self._flows: dict[bytes, StepFlow] = {}  # the last FLOW_CACHE steps, by x0
         # homotopy parameter s: the step is (1 - s) linear + s nonlinear (1 = nonlinear model)
         self.blend = float(blend)
         n = round(T / self.period)
@@ -80,19 +80,22 @@ class NonlinearGaitProblem(GaitProblem):
     def set_blend(self, s: float) -> None:
         """Homotopy parameter s in [0, 1] (1 = the nonlinear model); clears the caches."""
         self.blend = float(s)
-        self._flow_key = None
+        self._flows = {}
         self._cache_key = None
         self._force_key = None
 
     # -- the nonlinear step -----------------------------------------------------------------
     def flow(self, x0: np.ndarray, deriv: bool = False) -> StepFlow:
-        """The nonlinear step from x0 (cached for the last x0; derivatives on request)."""
+        """The nonlinear step from x0 with its x0-derivatives (``deriv`` is accepted for the
+        callers' intent: the complex-step batch costs about what one real step costs, 0.3 s,
+        so every step is computed with derivatives and the last FLOW_CACHE are kept: the
+        Gauss-Newton line search returns to its base point and trial points repeatedly)."""
         x0 = np.asarray(x0, float)
         key = x0.tobytes()
-        f = self._flow
-        if key == self._flow_key and f is not None and (not deriv or np.isfinite(f.dxf[0, 0])):
+        f = self._flows.get(key)
+        if f is not None:
             return f
-        f = step_flow(self.p, self.K, x0, self.T, self.period, self.substeps, deriv)
+        f = step_flow(self.p, self.K, x0, self.T, self.period, self.substeps, True)
         s = self.blend
         if s != 1.0:
             X = f.traj[0]
@@ -104,7 +107,9 @@ class NonlinearGaitProblem(GaitProblem):
                 (1 - s) * self._theta1_lin + s * f.dtheta1,
                 (1 - s) * np.einsum("kij,bj->kbi", self.Phi_k, X) + s * f.traj,
             )
-        self._flow, self._flow_key = f, key
+        if len(self._flows) >= FLOW_CACHE:
+            self._flows.pop(next(iter(self._flows)))
+        self._flows[key] = f
         return f
 
     def end_state(self, x0: np.ndarray) -> np.ndarray:
