@@ -24,13 +24,14 @@ import argparse
 import dataclasses
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, get_type_hints
 
 import numpy as np
 
 from ballwalk_sim.analysis.ball_walker_validation import validate_mujoco
-from ballwalk_sim.analysis.compare import ComparisonRow
+from ballwalk_sim.analysis.compare import THEORY_VS_THEORY, ComparisonRow
 from ballwalk_sim.cli_common import (
     add_plant_options,
     add_rollout_options,
@@ -40,6 +41,7 @@ from ballwalk_sim.cli_common import (
     print_json,
     scenario_from_args,
 )
+from ballwalk_sim.control.ball_walker import LEGS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
@@ -55,6 +57,7 @@ from ballwalk_sim.sim.ball_walker_options import (
     bounded_default,
     check_positive,
 )
+from ballwalk_sim.sim.ball_walker_prediction import ball_walker_prediction
 from ballwalk_sim.sim.ball_walker_setup import (
     controller_spec,
     mujoco_rollout,
@@ -62,6 +65,7 @@ from ballwalk_sim.sim.ball_walker_setup import (
     run_linear,
     setup_for,
 )
+from ballwalk_sim.sim.prediction import Prediction
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
@@ -114,11 +118,29 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
     return result
 
 
+def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
+    """The video's ghost: the ``kind`` ('linear' (1)-(2) | 'nonlinear') model walking the
+    rollout's own setup (plan, K, reset, noise draws) from its start state, sampled at
+    ``times`` (s)."""
+    return ball_walker_prediction(setup_for(scenario), kind, plant_for(scenario).model, times)
+
+
+def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
+    """(step, s since the step began) -> the phase the caption shows."""
+    T = BallWalkerOptions.from_scenario(scenario).step_time
+
+    def phase(step: int, t: float) -> str:
+        return f"single support on leg {LEGS[step % 2]} ({min(t, T):.2f} s of T = {T:g} s)"
+
+    return phase
+
+
 def video_scenario(quick: bool) -> Scenario:
     """The run `ballwalk validate` films: the configuration that walks in MuJoCo (kinematic
-    swing, paper-literal plan, Section V reset with the speed correction)."""
+    swing, paper-literal plan, Section V reset with the speed correction); 22 steps of 0.5 s
+    in the full run (at least 10 s of motion)."""
     options: dict[str, Any] = {"swing": "kinematic", "bounded": False, "speed_correction": True}
-    return Scenario(NAME, steps=4 if quick else 10, options=options)
+    return Scenario(NAME, steps=4 if quick else 22, options=options)
 
 
 # --- CLI ----------------------------------------------------------------------------------------
@@ -221,8 +243,9 @@ def _rollout_bounded(args: argparse.Namespace) -> bool:
     return bounded_default(bool(args.linear), args.swing)
 
 
-def _rollout_cli(args: argparse.Namespace) -> int:
-    scenario = scenario_from_args(
+def rollout_scenario(args: argparse.Namespace) -> Scenario:
+    """The Scenario a `ballwalk rollout ball-walker` command line describes."""
+    return scenario_from_args(
         NAME,
         args,
         speed=args.speed,
@@ -239,6 +262,10 @@ def _rollout_cli(args: argparse.Namespace) -> int:
         plan_rate_box=args.plan_rate_box,
         realizable=False if args.no_realizability else None,
     )
+
+
+def _rollout_cli(args: argparse.Namespace) -> int:
+    scenario = rollout_scenario(args)
     t0 = time.perf_counter()
     result = run_scenario(scenario, record_trace=args.video is not None or args.out is not None)
     wall = time.perf_counter() - t0
@@ -448,7 +475,11 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                 )
             )
         try:
-            figures += write_plan_outputs(plan, out_dir / f"plan_{mode}", variant)
+            plan_figures = write_plan_outputs(plan, out_dir / f"plan_{mode}", variant)
+            figures += plan_figures
+            for row in rows:  # the plan statistics of this mode: Fig. 4 (optima by cost)
+                if f"({mode}" in row.quantity and plan_figures and not row.figure:
+                    row.figure = str(plan_figures[0])
         except Exception as exc:  # a figure problem must not sink the report
             notes.append(f"plan figures ({mode}) failed: {exc}")
     for case in linear_cases(quick):
@@ -483,6 +514,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                     tolerance_kind="abs",
                     unit="rad",
                     source="linear model walk",
+                    kind=THEORY_VS_THEORY,  # the plan against the linear model's own walk
                 )
             )
         rows.append(
@@ -495,6 +527,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                 tolerance_kind="rel",
                 unit="rad/s",
                 source="linear model walk",
+                kind=THEORY_VS_THEORY,
                 note=f"{res.status}, {n_ok}/{case['steps']} steps, theta1 "
                 f"[{s.get('theta1_min', np.nan):.3f}, "
                 f"{s.get('theta1_max', np.nan):.3f}]",
@@ -516,6 +549,9 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
             )
             try:
                 figures.append(walk_figure(res, out_dir / f"walk_{slug}.png", case["name"]))
+                for row in rows[-3:]:  # this case's rows (roll, speed, steps survived)
+                    if case["name"] in row.quantity:
+                        row.figure = str(figures[-1])
             except Exception as exc:
                 notes.append(f"walk figure failed: {exc}")
     mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant)
@@ -526,6 +562,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
         title += f", variant {variant}"
         for row in rows:
             row.quantity = f"{row.quantity} [variant {variant}]"
+    key = next((f for f in figures if f.name == "mujoco_roll_kinematic.png"), None)
     return ValidationSection(
         NAME,
         title,
@@ -533,4 +570,6 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
         figures,
         [],
         "\n".join(notes),
+        key_figure=key,  # roll per step, MuJoCo against the linear model (its rows' verdict)
+        data=out_dir / "mujoco" / "mujoco_runs.json",
     )
