@@ -1,8 +1,9 @@
 #!/usr/bin/env python
-"""Ball walker (Zheng & Yamane): one MuJoCo rollout, saved as a run folder, rendered to mp4.
+"""Ball walker (Zheng & Yamane): one MuJoCo rollout, saved as a run folder, rendered to webm.
 
     python scripts/rollout_ball_walker.py [--speed 0.2] [--steps 20] [--swing kinematic|contact]
         [--noise 0.2] [--param m2=70 --param I2=15] [--no-reset] [--out runs/ball_walker]
+        [--ghost linear|nonlinear|none]
 
 Re-render the saved run later without simulating: ``ballwalk render runs/ball_walker``.
 """
@@ -15,6 +16,7 @@ import argparse  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from ballwalk_sim import render_cli  # noqa: E402
+from ballwalk_sim.cli_common import add_ghost_option  # noqa: E402
 from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
 from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
 
@@ -29,6 +31,7 @@ def main() -> None:
     ap.add_argument("--no-reset", action="store_true", help="Section V swing-leg reset off")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--out", type=Path, default=Path("runs/ball_walker"))
+    add_ghost_option(ap)
     args = ap.parse_args()
     # the kinematic swing walks the paper-literal plan, the contact swing needs the bounded one
     options = {
@@ -45,7 +48,7 @@ def main() -> None:
         params=parse_param_overrides(args.param),
         options=options,
     )
-    print(render_cli.simulate_save_render(scenario, args.out))
+    print(render_cli.simulate_save_render(scenario, args.out, args.ghost))
 
 
 if __name__ == "__main__":

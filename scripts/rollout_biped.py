@@ -1,8 +1,8 @@
 #!/usr/bin/env python
-"""Semicircular-foot biped (Asano, sec. V): one MuJoCo rollout, saved, rendered to mp4.
+"""Semicircular-foot biped (Asano, sec. V): one MuJoCo rollout, saved, rendered to webm.
 
     python scripts/rollout_biped.py [--tset 0.7] [--steps 30] [--passive]
-        [--param slope=0.05] [--out runs/biped]
+        [--param slope=0.05] [--out runs/biped] [--ghost linear|nonlinear|none]
 
 Re-render the saved run later without simulating: ``ballwalk render runs/biped``.
 """
@@ -15,6 +15,7 @@ import argparse  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from ballwalk_sim import render_cli  # noqa: E402
+from ballwalk_sim.cli_common import add_ghost_option  # noqa: E402
 from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
 from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
 
@@ -28,12 +29,13 @@ def main() -> None:
     )
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--out", type=Path, default=Path("runs/biped"))
+    add_ghost_option(ap)
     args = ap.parse_args()
     options = {"passive": True} if args.passive else {"tset": args.tset}
     scenario = Scenario(
         walker="biped", steps=args.steps, params=parse_param_overrides(args.param), options=options
     )
-    print(render_cli.simulate_save_render(scenario, args.out))
+    print(render_cli.simulate_save_render(scenario, args.out, args.ghost))
 
 
 if __name__ == "__main__":

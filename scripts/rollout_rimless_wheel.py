@@ -1,8 +1,8 @@
 #!/usr/bin/env python
-"""Rimless wheel with torso (Asano): one MuJoCo rollout, saved as a run folder, rendered to mp4.
+"""Rimless wheel with torso (Asano): one MuJoCo rollout, saved as a run folder, rendered to webm.
 
     python scripts/rollout_rimless_wheel.py [--tset 0.7] [--steps 30] [--passive]
-        [--param slope=0.1] [--out runs/rimless_wheel]
+        [--param slope=0.1] [--out runs/rimless_wheel] [--ghost linear|nonlinear|none]
 
 Re-render the saved run later without simulating: ``ballwalk render runs/rimless_wheel``.
 """
@@ -15,6 +15,7 @@ import argparse  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from ballwalk_sim import render_cli  # noqa: E402
+from ballwalk_sim.cli_common import add_ghost_option  # noqa: E402
 from ballwalk_sim.plant import parse_param_overrides  # noqa: E402
 from ballwalk_sim.sim.scenario import Scenario  # noqa: E402
 
@@ -26,6 +27,7 @@ def main() -> None:
     ap.add_argument("--passive", action="store_true", help="u = 0, torso welded (use a slope)")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--out", type=Path, default=Path("runs/rimless_wheel"))
+    add_ghost_option(ap)
     args = ap.parse_args()
     options = {"passive": True} if args.passive else {"tset": args.tset}
     scenario = Scenario(
@@ -34,7 +36,7 @@ def main() -> None:
         params=parse_param_overrides(args.param),
         options=options,
     )
-    print(render_cli.simulate_save_render(scenario, args.out))
+    print(render_cli.simulate_save_render(scenario, args.out, args.ghost))
 
 
 if __name__ == "__main__":
