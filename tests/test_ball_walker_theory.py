@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -293,7 +294,12 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
         capture_output=True,
         text=True,
         timeout=300,
-        env={"BALLWALK_CACHE": "off", "PATH": "/usr/bin:/bin"},
+        # bare environment, no cache; PYTHONPATH kept so a checkout under test runs its own code
+        env={
+            "BALLWALK_CACHE": "off",
+            "PATH": "/usr/bin:/bin",
+            "PYTHONPATH": os.environ.get("PYTHONPATH", ""),
+        },
     )
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -24,7 +25,12 @@ def _run(extra_env: dict[str, str]) -> str:
         capture_output=True,
         text=True,
         timeout=300,
-        env={"PATH": "/usr/bin:/bin", "BALLWALK_CACHE": "off", **extra_env},
+        env={
+            "PATH": "/usr/bin:/bin",
+            "BALLWALK_CACHE": "off",
+            "PYTHONPATH": os.environ.get("PYTHONPATH", ""),
+            **extra_env,
+        },
     )
     assert out.returncode == 0, out.stderr
     return out.stdout.strip()
