@@ -13,11 +13,13 @@ def _series(steps: list[dict[str, Any]], key: str) -> list[float | None]:
     return [s.get(key) for s in steps]
 
 
-def _note_short(run: dict[str, Any]) -> str:
-    """'label: MuJoCo fall after 1 step(s) (why), no curve' for a run too short to draw."""
+def _note_short(run: dict[str, Any], why: bool = True) -> str:
+    """'label: MuJoCo fall after 1 step(s) (why), no curve' for a run too short to draw
+    (``why``: with the run's message; the legend leaves it out, the data and notes keep it)."""
     mj = run["mujoco"]
-    why = f" ({mj['message']})" if mj.get("message") else ""
-    return f"{run['label']}: MuJoCo {mj['status']} after {len(mj['steps'])} step(s){why}, no curve"
+    reason = f" ({mj['message']})" if why and mj.get("message") else ""
+    n = len(mj["steps"])
+    return f"{run['label']}: MuJoCo {mj['status']} after {n} step(s){reason}, no curve"
 
 
 def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
@@ -30,7 +32,9 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     for swing in sorted({r["swing"] for r in runs}):
         sel = [r for r in runs if r["swing"] == swing]
         walked = [r for r in sel if len(r["mujoco"]["steps"]) >= 2]
-        short = [_note_short(r) for r in sel if len(r["mujoco"]["steps"]) < 2]
+        too_short = [r for r in sel if len(r["mujoco"]["steps"]) < 2]
+        short = [_note_short(r) for r in too_short]
+        in_legend = [_note_short(r, why=False) for r in too_short]
         title = f"ball walker, {swing} swing"
         if not walked:
             data = {"runs": [r["label"] for r in sel], "short": short}
@@ -58,7 +62,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
                 "mujoco_roll": _series(mj, "roll"),
                 "linear_roll": _series(lin, "roll"),
             }
-        for text in short:
+        for text in in_legend:
             ax.plot([], [], " ", label=text)
         ax.set_xlabel("step k (-)")
         ax.set_ylabel("cylinder roll per step (rad)")
@@ -79,7 +83,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
                 label=r["label"],
             )
             data[r["label"]] = {"post_impact_error": err}
-        for text in short:
+        for text in in_legend:
             ax.plot([], [], " ", label=text)
         ax.set_xlabel("step k (-)")
         ax.set_ylabel("max |x+ - x0*| (rad, rad/s)")
