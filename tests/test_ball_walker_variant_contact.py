@@ -29,10 +29,15 @@ NO_REALIZABLE_GAIT = (
     "ms, sole friction rows violated for 6 ms (LQR ankle torque -489 N m at x0), and it uses "
     "theta1 in [-0.290, 0.390] of the sole's [-0.3, 0.4] (margin 0.01 < 0.03 rad). Started "
     "there, (33) with realizability (N >= 100 N, |T| <= 0.8 mu N) and the 0.03 rad margin "
-    "stalls at E = 1.36e-4 (Gauss-Newton, 60 iterations); so the run is NO_GAIT. A longer "
-    "sole (heel 0.20, toe 0.25 m) from the same start reaches E = 2.0e-5 (max_iter; sole "
-    "friction at 0.8 mu, the toe margin and the F0/F1 cones active; N >= 161 N). Not run: "
-    "planning takes tens of minutes on the shared 2 cores"
+    "stalls at E = 1.36e-4 with N >= 386 N, sole friction 0.80 mu at t = 0 (the contact lands "
+    "at theta0 + theta1 = -0.50 rad), both margined sole limits and the impact cones F0, F1 "
+    "active. None of the levers moves that stall: the normal-force margin 0 N instead of 100 N "
+    "(E 1.36e-4, as with 100 N), friction use 1.0 instead of 0.8 (E 1.36e-4), the sole "
+    "lengthened to heel 0.20 / toe 0.25 m from the stall (E 1.36e-4, stationary); heel 0.25 / "
+    "toe 0.30 m from the exact unconstrained gait ends at E = 2.33e-5 after 100 iterations "
+    "with the sole no longer binding (CoP margin 0.126 rad), N >= 141 N, sole friction "
+    "0.78 mu, cone F1- active, and stays there with friction use 1.0 (E 2.32e-5). So the run "
+    "is NO_GAIT. Not run: planning the variant takes tens of minutes on the shared 2 cores"
 )
 
 
