@@ -36,8 +36,10 @@ NO_REALIZABLE_GAIT = (
     "lengthened to heel 0.20 / toe 0.25 m from the stall (E 1.36e-4, stationary); heel 0.25 / "
     "toe 0.30 m from the exact unconstrained gait ends at E = 2.33e-5 after 100 iterations "
     "with the sole no longer binding (CoP margin 0.126 rad), N >= 141 N, sole friction "
-    "0.78 mu, cone F1- active, and stays there with friction use 1.0 (E 2.32e-5). So the run "
-    "is NO_GAIT. Not run: planning the variant takes tens of minutes on the shared 2 cores"
+    "0.78 mu, cone F1- active, and stays there with friction use 1.0 (E 2.32e-5); from there "
+    "a 2 kg swing foot (I1 0.025) ends at E 1.30e-4 (impact cones active) and T = 0.4 s at "
+    "E 1.21e-3 (24 iterations, < 1 % per iteration). So the run is NO_GAIT. Not run: planning the "
+    "variant takes tens of minutes on the shared 2 cores"
 )
 
 
