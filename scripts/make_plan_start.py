@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plan-box", default="sole")
     ap.add_argument("--plan-rate-box", type=float, default=6.0)
     ap.add_argument("--sole-margin", type=float, default=0.03)
-    ap.add_argument("--maxiter", type=int, default=200, help="Gauss-Newton iterations/stage")
+    ap.add_argument("--maxiter", type=int, default=200, help="Gauss-Newton iterations per stage")
     a = ap.parse_args(argv)
     p_var = BallWalkerParams.from_model(load_plant(MODEL, PARAMETERS, {}, a.variant).model)
     base = load_controller_spec()
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         g = dataclasses.replace(
             base.gait,
             realizable=realizable,
-            maxiter=a.maxiter,
+            maxiter=a.maxiter if realizable else base.gait.maxiter,
             **{OPTION_KEYS[k]: v for k, v in options.items() if k in OPTION_KEYS},
         )
         spec = dataclasses.replace(base, gait=g)
