@@ -7,7 +7,8 @@ constraints, CoP margin achieved, realizability, x0, qc-).
 
 OUT: folder for the x0 files (OUT/x_NAME.npy). FROM: a NAME solved before (its x0 is the warm
 start); 'uncon' (the default) is the exact UNCONSTRAINED long-sole gait, solved first from the
-4-digit x0 of tests/test_ball_walker_contact_forces.py (E ~1e-23). Keys: walker parameters
+4-digit x0 of tests/test_ball_walker_contact_forces.py with the 0.01 rad margin it
+uses (E ~1e-23). Keys: walker parameters
 (l_heel, l_toe, m1, I1, ... replacing the long-sole variant's) and the options nmin
 (gait.normal_force_min, N), fu (gait.friction_use), margin (--sole-margin, rad), T (s), speed
 (rad/s), maxiter (Gauss-Newton iterations). x0 box 'sole', rates +-6 rad/s, bounded qc-.
@@ -30,6 +31,7 @@ from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalker
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
 UNCON_START = np.array([-0.215, -0.2875, 0.623, -0.0103, 0.2575, -4.043, 3.970, -0.539])
+UNCON_MARGIN = 0.01  # rad: the exact unconstrained gait uses the sole to 0.01 rad of both limits
 OPTIONS = {"nmin", "fu", "margin", "T", "speed", "maxiter"}
 
 
@@ -64,7 +66,7 @@ def main(argv: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     uncon = out / "x_uncon.npy"
     if not uncon.is_file():
-        o = problem({}, False).solve_from(UNCON_START)
+        o = problem({"margin": UNCON_MARGIN}, False).solve_from(UNCON_START)
         print(f"uncon: E {o.cost:.3g} exact {o.exact}", file=sys.stderr)
         np.save(uncon, o.x0)
     prob = problem(kv, True)
