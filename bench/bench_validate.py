@@ -2,8 +2,9 @@
 
 Runs the command in a subprocess (cold interpreter, as a user runs it) into a temporary folder and
 prints the total wall time and each walker's, read from summary.json, as ratios to the budget
-(QUICK_BUDGET_S) and to each walker's share (QUICK_SHARE_S). Report `uptime` beside the figure:
-on a shared 2-core machine the load changes it.
+(QUICK_BUDGET_S) and to each walker's share (QUICK_SHARE_S), and the run's CPU time (user + sys),
+which the load hardly changes. Report `uptime` beside the figure: on a shared 2-core machine
+the load changes the wall time.
 
     python bench/bench_validate.py [--full]
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -32,8 +34,11 @@ def main() -> int:
         if not args.full:
             cmd.append("--quick")
         t0 = time.perf_counter()
+        cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         proc = subprocess.run(cmd, capture_output=True, text=True, env=os.environ.copy())
         wall = time.perf_counter() - t0
+        cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
         if proc.returncode != 0:
             print(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "failed")
             return 1
@@ -44,6 +49,10 @@ def main() -> int:
         f"validate --{label}: {wall:.1f} s wall, "
         f"{wall / QUICK_BUDGET_S:.2f} of the {QUICK_BUDGET_S:.0f} s budget"
     )
+    # CPU seconds of the validate process (user + sys, its children included): on a shared
+    # machine the wall time grows with the load, the CPU time hardly; a mostly one-threaded
+    # run needs about this much wall time on an idle machine
+    print(f"  cpu {cpu:.1f} s (user + sys), {cpu / QUICK_BUDGET_S:.2f} of the budget")
     for walker in summary.get("walkers", []):
         w = float(walker.get("validate_s") or 0.0) + float(walker.get("video_s") or 0.0)
         name = f"{walker.get('walker')} ({walker.get('variant')})"
