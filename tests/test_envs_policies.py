@@ -30,7 +30,8 @@ def _env_log(walker: str, task: str, steps: int) -> tuple[str, list[dict], dict]
         action = policy(ts)
         spec.validate(action)  # the testbed's own commands lie inside the bounded spec
         ts = env.step(action)
-    return env.task.status, env.physics.monitor.records, dict(env.task.episode_scenario.params)
+    details = [r.details() for r in env.physics.monitor.records]
+    return env.task.status, details, dict(env.task.episode_scenario.params)
 
 
 def _native_log(
@@ -41,7 +42,8 @@ def _native_log(
         walker, steps=steps, seed=3, push=cfg.push, noise_sigma=cfg.noise_sigma, params=params or {}
     )
     res = get(walker).run_scenario(scenario)
-    return res.status, res.summary["details"] if walker == "rimless-wheel" else res.steps
+    steps = [r.to_json() for r in res.steps]
+    return res.status, res.summary["details"] if walker == "rimless-wheel" else steps
 
 
 def _same(a, b) -> bool:
@@ -109,5 +111,5 @@ def test_coarser_control_timestep_breaks_the_impact_lock():
         ts = env.step(policy(ts))
     _, native = _native_log("rimless-wheel", "walk", 1)
     mine = env.physics.monitor.records[0]
-    assert abs(mine["t_impact"] - native[0]["t_impact"]) < 1e-4  # the stance itself agrees
-    assert -0.12 < mine["vplus"] - native[0]["vplus"] < -0.08
+    assert abs(mine.t_impact - native[0]["t_impact"]) < 1e-4  # the stance itself agrees
+    assert -0.12 < mine.vplus - native[0]["vplus"] < -0.08

@@ -50,9 +50,10 @@ class EnvSection:
         start = {name: float(v) for name, v in zip(STATE_NAMES, dx) if v != 0.0}
         env = envs.load(WALKER, seed=self.seed, steps=1, init_perturbation=start)
         result = run_episode(env, self.factory())
-        if not (result.ok and result.steps and result.steps[0].get("x_plus") is not None):
+        first = result.steps[0].record.record if result.steps else None  # EpisodeStep(PlantStep)
+        if not (result.ok and first is not None and first.x_plus is not None):
             return np.full(8, np.nan)
-        return np.asarray(result.steps[0]["x_plus"], dtype=float)
+        return np.asarray(first.x_plus, dtype=float)
 
 
 def policy_floquet(

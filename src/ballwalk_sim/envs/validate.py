@@ -79,7 +79,7 @@ class Measured:
 
 
 def _vminus(result: RolloutResult) -> list[float]:
-    return [float(r["vminus"]) for r in result.steps]
+    return [float(r.record.vminus) for r in result.steps]
 
 
 def _episode(
@@ -104,8 +104,8 @@ def qbar_fd(walker: str, factory, seed: int = 0) -> tuple[float | None, float | 
         res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
         if not (res.ok and res.steps):
             return None, None
-        vm.append(float(res.steps[0]["vminus"]))
-        vp.append(float(res.steps[0]["vplus"]))
+        vm.append(float(res.steps[0].record.vminus))
+        vp.append(float(res.steps[0].record.vplus))
     return (vm[0] - vm[1]) / (2 * FD_DELTA), (vp[0] - vp[1]) / (2 * FD_DELTA)
 
 

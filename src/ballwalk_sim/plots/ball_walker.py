@@ -57,9 +57,9 @@ def walk_figure(result, path: Path, title: str) -> Path:
     second step gets a note (its status and where it ended) instead of empty axes."""
     steps = result.steps
     k = np.arange(len(steps))
-    roll = np.array([s["roll"] for s in steps])
-    lo = np.array([s["theta1_min"] for s in steps])
-    hi = np.array([s["theta1_max"] for s in steps])
+    roll = np.array([s.roll for s in steps])
+    lo = np.array([s.theta1_min for s in steps])
+    hi = np.array([s.theta1_max for s in steps])
     data = {"roll": roll, "theta1_min": lo, "theta1_max": hi, "status": result.status}
     if len(steps) < 2:
         message = getattr(result, "message", "") or ""
