@@ -84,7 +84,8 @@ def test_one_style_for_every_figure():
 
 
 def _walk(n: int, status: str = "ok"):
-    steps = [{"roll": 0.1, "theta1_min": -0.1, "theta1_max": 0.12} for _ in range(n)]
+    # the step records' fields walk_figure reads (sim/ball_walker_record.StepRecord)
+    steps = [SimpleNamespace(roll=0.1, theta1_min=-0.1, theta1_max=0.12) for _ in range(n)]
     return SimpleNamespace(
         steps=steps,
         status=status,
