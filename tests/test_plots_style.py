@@ -16,6 +16,7 @@ from ballwalk_sim.plots.ball_walker import fig4_cost, fig5_energy, walk_figure
 from ballwalk_sim.plots.ball_walker_mujoco import plot_runs
 from ballwalk_sim.plots.biped import plot_fig8
 from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
+from ballwalk_sim.theory.ball_walker.linear_walk import LinearStepRecord
 
 
 @pytest.fixture
@@ -84,7 +85,7 @@ def test_one_style_for_every_figure():
 
 
 def _walk(n: int, status: str = "ok"):
-    steps = [{"roll": 0.1, "theta1_min": -0.1, "theta1_max": 0.12} for _ in range(n)]
+    steps = [LinearStepRecord(0.1, np.zeros(8), -0.1, 0.12) for _ in range(n)]
     return SimpleNamespace(
         steps=steps,
         status=status,
