@@ -264,7 +264,7 @@ def test_ball_walker_linear_prediction_against_mujoco():
     plant = module.make_plant(scenario)
     r0, T = plant.param("r0"), 0.5
     ends = module.prediction(scenario, "linear", np.array([0.0, T, 2 * T]))
-    rolls = np.concatenate([[0.0], np.cumsum([s["roll"] for s in walk.steps])])
+    rolls = np.concatenate([[0.0], np.cumsum([s.roll for s in walk.steps])])
     x_world = ends.trace.qpos[:, 0] + plant.model.body("cylinder").pos[0]
     np.testing.assert_allclose(x_world, r0 * rolls, atol=1e-9)
     np.testing.assert_allclose(ends.trace.qpos[:, 2], rolls, atol=1e-9)
