@@ -183,13 +183,14 @@ def test_param_shift_resamples_within_its_ranges():
     assert all(lo <= m <= hi for m in seen) and len(set(seen)) == 3
 
 
-def test_a_frame_renders_headless():
+@pytest.mark.parametrize("walker", ["biped", "ball-walker"])
+def test_a_frame_renders_headless(walker):
     """physics.render through the backend glselect chose (EGL or OSMesa)."""
     from ballwalk_sim import glselect
 
     if glselect.chosen_backend() is None:
         pytest.skip(glselect.HOW_TO_GET_ONE)
-    env = envs.load("biped")
+    env = envs.load(walker)
     env.reset()
     image = env.physics.render(height=60, width=80)
     assert image.shape == (60, 80, 3) and image.dtype == np.uint8
