@@ -95,6 +95,11 @@ def test_validate_policy_rows_beside_the_papers_controller(tmp_path, capsys, mon
 
     reference = numeric(wheel_params(load()), 0.7, linear=False, v_guess=1.0).qbar_fd
     assert rows["qbar_fd"]["papers_controller"] == pytest.approx(reference, abs=2e-3)
+    # the speed direction's Floquet multiplier (v- -> v-, two-step walks) agrees with
+    # R-bar Q-bar of the independent one-stance difference (measured 0.084 against 0.078,
+    # `ballwalk floquet rimless-wheel` 0.079): within 0.01
+    lam = ratio["papers_controller"] * rows["qbar_fd"]["papers_controller"]
+    assert rows["floquet"]["papers_controller"] == pytest.approx(lam, abs=1e-2)
     assert (tmp_path / "policy_validation.json").is_file()
     assert "| quantity |" in (tmp_path / "policy_validation.md").read_text()
 

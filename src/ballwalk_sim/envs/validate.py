@@ -11,8 +11,8 @@ controller is ``policies.native_policy``, whose step log equals the native rollo
   (eqs. (31)-(33));
 - Q-bar by a central difference of one stance from the fixed point (post-impact speed
   +-FD_DELTA, the testbed's own MuJoCo method);
-- the MuJoCo Floquet multiplier of the post-impact speed map v+_k -> v+_(k+1) through the
-  environment (a central difference of the same one-stance runs; lambda = R-bar Q-bar);
+- the MuJoCo Floquet multiplier of the pre-impact speed map v-_k -> v-_(k+1) through the
+  environment (two-step walks from v+ +- FLOQUET_DELTA; lambda = R-bar Q-bar);
 - the largest push (N s, at step 1) and torque-noise sigma (N m) of a small built-in sweep
   that the walker survives for ``SWEEP_STEPS`` steps.
 
@@ -59,6 +59,7 @@ SWEEP_STEPS = 3
 PUSH_SWEEP = {"rimless-wheel": (0.5, 2.0), "biped": (0.3, 1.5), "ball-walker": (1.0, 3.0)}  # N s
 NOISE_SWEEP = (0.5, 5.0)  # N m
 FD_DELTA = 5e-3  # rad/s, as sim.rimless_wheel.measure_stability
+FLOQUET_DELTA = 5e-2  # rad/s, the speed multiplier's step (see speed_multiplier)
 
 
 @dataclass(frozen=True)
@@ -95,18 +96,34 @@ def _episode(
     return run_episode(env, factory())
 
 
-def qbar_fd(walker: str, factory, seed: int = 0) -> tuple[float | None, float | None]:
-    """Q-bar = d v-_1 / d v+_0 and the speed map's multiplier d v+_1 / d v+_0 by a central
-    difference of one stance from the start's post-impact speed changed by +-FD_DELTA (rad/s),
-    the testbed's own MuJoCo method (None, None where a run fails)."""
-    vm, vp = [], []
+def qbar_fd(walker: str, factory, seed: int = 0) -> float | None:
+    """Q-bar = d v-_1 / d v+_0 by a central difference of one stance from the fixed point's
+    post-impact speed changed by +-FD_DELTA (rad/s), the testbed's own MuJoCo method."""
+    vm = []
     for sign in (1.0, -1.0):
         res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
         if not (res.ok and res.steps):
-            return None, None
+            return None
         vm.append(float(res.steps[0]["vminus"]))
-        vp.append(float(res.steps[0]["vplus"]))
-    return (vm[0] - vm[1]) / (2 * FD_DELTA), (vp[0] - vp[1]) / (2 * FD_DELTA)
+    return (vm[0] - vm[1]) / (2 * FD_DELTA)
+
+
+def speed_multiplier(walker: str, factory, seed: int = 0) -> float | None:
+    """The MuJoCo Floquet multiplier in the speed direction: the pre-impact section's return
+    map v-_1 -> v-_2 differenced over two walks from the start's post-impact speed changed by
+    +-FLOQUET_DELTA (rad/s). v- is the crossing-corrected measurement; the step is ten times
+    FD_DELTA because the second step's difference is ~lambda Q-bar smaller than the first's
+    and at FD_DELTA it sinks into the impact-detection noise (measured: the papers'
+    controller 0.066, the v+ map 0.072, against MuJoCo's 0.079 from `ballwalk floquet`)."""
+    vm1, vm2 = [], []
+    for sign in (1.0, -1.0):
+        res = _episode(walker, factory, TaskConfig(steps=2), seed, sign * FLOQUET_DELTA)
+        if not (res.ok and len(res.steps) == 2):
+            return None
+        vm1.append(float(res.steps[0]["vminus"]))
+        vm2.append(float(res.steps[1]["vminus"]))
+    d1 = vm1[0] - vm1[1]
+    return (vm2[0] - vm2[1]) / d1 if d1 else None
 
 
 def _sweeps(walker: str, factory, seed: int) -> tuple[float | None, float | None]:
@@ -145,7 +162,6 @@ def measure(walker: str, factory, seed: int = 0) -> Measured:
             qbar = multiplier / rbar if rbar else None
     push_survived, noise_survived = _sweeps(walker, factory, seed)
     vm = _vminus(walk)
-    q_fd, speed_multiplier = qbar_fd(walker, factory, seed)
     return Measured(
         len(walk.steps),
         walk.status,
@@ -154,8 +170,8 @@ def measure(walker: str, factory, seed: int = 0) -> Measured:
         vm[-1] if vm else None,
         multiplier,
         qbar,
-        q_fd,
-        speed_multiplier,
+        qbar_fd(walker, factory, seed),
+        speed_multiplier(walker, factory, seed),
         push_survived,
         noise_survived,
     )
@@ -231,7 +247,7 @@ ROWS = (
     ("multiplier", "v- error multiplier after a push (lambda)"),
     ("qbar", "Q-bar = lambda / R-bar"),
     ("qbar_fd", f"Q-bar, central difference dv+ = +-{FD_DELTA:g} rad/s"),
-    ("floquet", "MuJoCo Floquet multiplier of v+ -> v+ (central difference, environment)"),
+    ("floquet", f"MuJoCo Floquet multiplier v- -> v-, dv+ = +-{FLOQUET_DELTA:g} rad/s"),
     ("push_survived", f"largest push survived (N s, {SWEEP_STEPS} steps)"),
     ("noise_survived", f"largest torque noise survived (N m, {SWEEP_STEPS} steps)"),
 )
