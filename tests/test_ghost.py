@@ -29,18 +29,6 @@ from ballwalk_sim.sim.scenario import Scenario
 BARE = render.RenderOptions(160, 120, 10.0, caption=False, hold_s=0.0, markers=None)
 
 
-@pytest.fixture
-def toy_registry(monkeypatch):
-    monkeypatch.setattr(walkers, "available", lambda: {report_toy.NAME: report_toy})
-    return report_toy
-
-
-@pytest.fixture(scope="module")
-def toy_run():
-    scenario = Scenario(walker=report_toy.NAME, steps=2)
-    return scenario, report_toy.run_scenario(scenario, record_trace=True)
-
-
 def project(scene, point: np.ndarray, width: int, height: int) -> np.ndarray:
     """Pixel (column, row) of a world point through the scene's (left) GL camera."""
     cam = scene.camera[0]
@@ -281,3 +269,14 @@ def test_ball_walker_linear_prediction_against_mujoco():
     np.testing.assert_allclose(x_world, r0 * rolls, atol=1e-9)
     np.testing.assert_allclose(ends.trace.qpos[:, 2], rolls, atol=1e-9)
     assert pred.hidden(0) == ("foot_b",) and pred.hidden(1) == ("foot_a",)
+
+
+def test_caption_says_what_the_prediction_leaves_out(toy_run):
+    from ballwalk_sim.sim.scenario import parse_push
+
+    scenario, _ = toy_run
+    t = np.linspace(0.0, 0.5, 6)
+    assert render.predict(report_toy, scenario, "linear", t).label == "linear pendulum model"
+    noisy = scenario.with_(noise_sigma=0.1, push=parse_push("0:0.5"))
+    label = render.predict(report_toy, noisy, "linear", t).label
+    assert label == "linear pendulum model; noise and push not modelled"

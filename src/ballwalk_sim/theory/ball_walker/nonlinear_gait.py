@@ -38,6 +38,7 @@ from ballwalk_sim.theory.ball_walker.nonlinear_flow import StepFlow, complex_ste
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
+FLOW_CACHE = 6  # nonlinear steps kept per problem (by x0)
 SUBSTEPS = 1  # RK4 steps per control period (1 ms): end-state error ~7e-8 vs 8 substeps
 
 
@@ -65,8 +66,7 @@ class NonlinearGaitProblem(GaitProblem):
         self.period = float(spec.walk.control_period)
         self.lm = linear_model(p)
         self.substeps = int(substeps)
-        self._flow_key: bytes | None = None
-        self._flow: StepFlow | None = None
+        self._flows: dict[bytes, StepFlow] = {}  # the last FLOW_CACHE steps, by x0
         # homotopy parameter s: the step is (1 - s) linear + s nonlinear (1 = nonlinear model)
         self.blend = float(blend)
         n = round(T / self.period)
@@ -80,19 +80,22 @@ class NonlinearGaitProblem(GaitProblem):
     def set_blend(self, s: float) -> None:
         """Homotopy parameter s in [0, 1] (1 = the nonlinear model); clears the caches."""
         self.blend = float(s)
-        self._flow_key = None
+        self._flows = {}
         self._cache_key = None
         self._force_key = None
 
     # -- the nonlinear step -----------------------------------------------------------------
     def flow(self, x0: np.ndarray, deriv: bool = False) -> StepFlow:
-        """The nonlinear step from x0 (cached for the last x0; derivatives on request)."""
+        """The nonlinear step from x0 with its x0-derivatives (``deriv`` is accepted for the
+        callers' intent: the complex-step batch costs about what one real step costs, 0.3 s,
+        so every step is computed with derivatives and the last FLOW_CACHE are kept: the
+        Gauss-Newton line search returns to its base point and trial points repeatedly)."""
         x0 = np.asarray(x0, float)
         key = x0.tobytes()
-        f = self._flow
-        if key == self._flow_key and f is not None and (not deriv or np.isfinite(f.dxf[0, 0])):
+        f = self._flows.get(key)
+        if f is not None:
             return f
-        f = step_flow(self.p, self.K, x0, self.T, self.period, self.substeps, deriv)
+        f = step_flow(self.p, self.K, x0, self.T, self.period, self.substeps, True)
         s = self.blend
         if s != 1.0:
             X = f.traj[0]
@@ -104,7 +107,9 @@ class NonlinearGaitProblem(GaitProblem):
                 (1 - s) * self._theta1_lin + s * f.dtheta1,
                 (1 - s) * np.einsum("kij,bj->kbi", self.Phi_k, X) + s * f.traj,
             )
-        self._flow, self._flow_key = f, key
+        if len(self._flows) >= FLOW_CACHE:
+            self._flows.pop(next(iter(self._flows)))
+        self._flows[key] = f
         return f
 
     def end_state(self, x0: np.ndarray) -> np.ndarray:
@@ -180,6 +185,11 @@ class NonlinearGaitProblem(GaitProblem):
         dth = self.flow(x0, deriv=True).dtheta1
         return ineq_jacobian(pc, z, self.D, self.force_rows(x0, deriv=True)[1], dth)
 
+    def solve_warm(self, x: np.ndarray, start: int = -1) -> Optimum:
+        """One local solve of the problem as configured (realizability included when on)
+        from x used as given (a warm start from a neighbouring problem's optimum)."""
+        return self._solve_from(x, start, project=False)
+
     def project_start(self, x: np.ndarray) -> np.ndarray:
         """Starts are used as given (clipped to the box): the linear optima, or random draws
         (the linear projection's sole and speed rows do not hold for the nonlinear step)."""
@@ -232,11 +242,14 @@ def plan_gait_nonlinear(
     box: str = "auto",
     rate_box: float | None = None,
     sole_margin: float = SOLE_MARGIN,
+    continuation: bool = True,
 ) -> GaitPlan:
     """Solve (33) on the nonlinear model by continuation (``continue_to_nonlinear``) from each
-    given exact linear optimum. Single process. stats: plan_model, box, rate_box, sole_margin,
-    the largest blend with an exact gait per start (homotopy_s_exact), the sole margin the
-    best gait achieves (sole_margin_achieved, rad) and its realizability."""
+    given exact linear optimum (``continuation`` False: one solve on the nonlinear model from
+    each given start, a committed warm start of ``plan_starts``). Single process. stats:
+    plan_model, box, rate_box, sole_margin, the largest blend with an exact gait per start
+    (homotopy_s_exact; 1.0 for a direct solve), the sole margin the best gait achieves
+    (sole_margin_achieved, rad) and its realizability."""
     t0 = time.perf_counter()
     problem = NonlinearGaitProblem(
         p,
@@ -248,7 +261,10 @@ def plan_gait_nonlinear(
         rate_box=rate_box,
         sole_margin=sole_margin,
     )
-    runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
+    if continuation:
+        runs = [continue_to_nonlinear(problem, x, i) for i, x in enumerate(starts_x0)]
+    else:
+        runs = [(problem.solve_warm(x, i), 1.0) for i, x in enumerate(starts_x0)]
     optima: list[Optimum] = [o for o, _ in runs]
     stats = {
         **plan_statistics(optima),
@@ -257,6 +273,7 @@ def plan_gait_nonlinear(
         "rate_box": rate_box,
         "sole_margin": sole_margin,
         "homotopy_s_exact": [s for _, s in runs],
+        "start": "continuation" if continuation else "committed warm start",
     }
     best_cost = min((o.cost for o in optima), default=np.inf)
     no_gait = (
@@ -361,3 +378,36 @@ def get_nonlinear_plan(
         return plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box, sole_margin)
 
     return pc.cached(key, compute)
+
+
+def committed_start_plan(
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+    speed: float,
+    step_time: float,
+    bounded: bool,
+    box: str = "auto",
+    rate_box: float | None = None,
+    sole_margin: float = SOLE_MARGIN,
+) -> GaitPlan | None:
+    """The nonlinear plan solved from the committed warm start for exactly these inputs
+    (``plan_starts``; cached like every plan), or None when no start was committed for them."""
+    import hashlib
+
+    from ballwalk_sim.theory.ball_walker import plan_cache as pc
+    from ballwalk_sim.theory.ball_walker.plan_starts import PlanInputs, find_start
+
+    if not spec.gait.realizable:
+        return None
+    inputs = PlanInputs.of(p, spec, speed, step_time, bounded, box, rate_box, sole_margin)
+    x = find_start(inputs)
+    if x is None:
+        return None
+    text = repr((pc.CACHE_VERSION, "nonlinear-start-1", SUBSTEPS, repr(spec), inputs, x.tolist()))
+    key = "nls-" + hashlib.sha256(text.encode()).hexdigest()[:20]
+    return pc.cached(
+        key,
+        lambda: plan_gait_nonlinear(
+            p, spec, speed, step_time, [x], bounded, box, rate_box, sole_margin, False
+        ),
+    )
