@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -64,6 +65,23 @@ ACTION_SIZE = CTRL + 9
 QC_BOUND = 1000.0
 # controller-side keys of the native step record (the reset's status, time and prediction)
 CONTROLLER_KEYS = ("reset_status", "reset_wall_s", "x_plus_reset_prediction")
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """One step of a ball-walker episode: the native run's record of it (the touchdown the
+    policy commanded in its impact). ``details`` is its JSON step less the touchdown
+    planner's keys (``CONTROLLER_KEYS``: the policy's, not the plant's)."""
+
+    record: StepRecord
+
+    ratio = math.nan  # the ball walker has no scalar impact ratio
+
+    def details(self) -> dict[str, Any]:
+        out = self.record.to_json()
+        for key in CONTROLLER_KEYS:
+            out.pop(key, None)
+        return out
 
 
 class BallWalkerPhysics(WalkerPhysics):
@@ -106,7 +124,7 @@ class BallWalkerMonitor:
     def __init__(self, run: BallWalkerRun, target_steps: int) -> None:
         self.run = run
         self.target_steps = target_steps
-        self.records: list[dict[str, Any]] = []
+        self.records: list[PlantStep] = []
         self.status, self.message = OK, ""
         self.done = False
         self.impact_due = False
@@ -168,10 +186,7 @@ class BallWalkerMonitor:
         imp, err = run.impact(rec.x_minus, self.touchdown[:4], self.touchdown[4:])
         rec.impact = collision_record(imp, "policy", 0.0)
         end = run.close_step(rec, err, self.phi0, self.t0)
-        record = rec.to_json()
-        for key in CONTROLLER_KEYS:
-            record.pop(key, None)
-        self.records.append(record)
+        self.records.append(PlantStep(rec))
         if self._fail(end):
             return
         if len(self.records) >= self.target_steps:
@@ -321,11 +336,11 @@ class Kit:
         h = float(d.xipos[lay.torso][2] - d.xpos[lay.cylinder][2])
         return h / getattr(self, "_upright", 1.0)
 
-    def episode_summary(self, records: list[dict[str, Any]]) -> dict[str, Any]:
+    def episode_summary(self, records: list[PlantStep]) -> dict[str, Any]:
         """Mean rolling speed (rad/s, over the finished steps) and post-impact errors."""
-        roll = sum(r["roll"] for r in records)
-        duration = sum(r["duration"] for r in records)
-        errs = [r["x_plus_error"] for r in records if r.get("x_plus_error") is not None]
+        roll = sum(r.record.roll for r in records)
+        duration = sum(r.record.duration for r in records)
+        errs = [r.record.x_plus_error for r in records if r.record.x_plus_error is not None]
         return {
             "mean_speed": roll / duration if duration > 0 else None,
             "post_impact_error_max": max(errs) if errs else None,

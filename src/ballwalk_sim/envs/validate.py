@@ -80,7 +80,7 @@ class Measured:
 
 
 def _vminus(result: RolloutResult) -> list[float]:
-    return [float(r["vminus"]) for r in result.steps]
+    return [float(r.record.vminus) for r in result.steps]
 
 
 def _episode(
@@ -104,7 +104,7 @@ def qbar_fd(walker: str, factory, seed: int = 0) -> float | None:
         res = _episode(walker, factory, TaskConfig(steps=1), seed, sign * FD_DELTA)
         if not (res.ok and res.steps):
             return None
-        vm.append(float(res.steps[0]["vminus"]))
+        vm.append(float(res.steps[0].record.vminus))
     return (vm[0] - vm[1]) / (2 * FD_DELTA)
 
 
@@ -120,8 +120,8 @@ def speed_multiplier(walker: str, factory, seed: int = 0) -> float | None:
         res = _episode(walker, factory, TaskConfig(steps=2), seed, sign * FLOQUET_DELTA)
         if not (res.ok and len(res.steps) == 2):
             return None
-        vm1.append(float(res.steps[0]["vminus"]))
-        vm2.append(float(res.steps[1]["vminus"]))
+        vm1.append(float(res.steps[0].record.vminus))
+        vm2.append(float(res.steps[1].record.vminus))
     d1 = vm1[0] - vm1[1]
     return (vm2[0] - vm2[1]) / d1 if d1 else None
 

@@ -29,7 +29,7 @@ from ballwalk_sim.theory.ball_walker.dynamics import com_position, linear_model
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import inverse_kinematics, swing_reset
-from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 WALKER = "ball-walker"
 
@@ -84,7 +84,7 @@ def walk_linear(
     step's initial state, 8-vector in rad, m, rad/s, m/s); never raises for a fall.
     ``trajectory``: (step, state) is appended there at every control instant of every step,
     the step's initial state first (a video draws the walk from it)."""
-    spec = spec or plan.spec or BallWalkerSpec()
+    spec = spec or plan.spec or load_controller_spec()
     h = float(control_period or spec.walk.control_period)
     bounded = plan.bounded if bounded is None else bounded
     if plan is None or plan.best is None:
@@ -175,7 +175,7 @@ def walk_linear(
         "sole_use": float(max(t1max / hi1, t1min / lo1)) if n_done else np.nan,
         "plan_x0": plan.best.x0,
     }
-    return RolloutResult(WALKER, status, message, [r.to_json() for r in records], summary)
+    return RolloutResult(WALKER, status, message, records, summary)
 
 
 def touchdown_impact(
