@@ -265,6 +265,21 @@ def test_report_in_headless_chromium(quick_report, tmp_path):
     assert failed == ["missing.mp4", "missing.png"], planted.failed_requests
 
 
+def test_browser_check_errors_are_one_line(tmp_path):
+    """No Chromium, or no report: a BrowserError naming it; the script exits 2, one line."""
+    from ballwalk_sim import report_browser
+
+    with pytest.raises(report_browser.BrowserError, match="no Chromium at /nonexistent"):
+        report_browser.Chromium("/nonexistent/chromium")
+    with pytest.raises(report_browser.BrowserError, match="no report at"):
+        report_browser.check_report(tmp_path)
+    script = Path(__file__).parents[1] / "scripts" / "check_report_in_chromium.py"
+    done = subprocess.run(
+        [sys.executable, str(script), str(tmp_path)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "no report at" in done.stderr
+
+
 def test_generic_plot_helpers(tmp_path):
     from ballwalk_sim import plots
 
