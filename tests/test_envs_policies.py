@@ -113,3 +113,26 @@ def test_coarser_control_timestep_breaks_the_impact_lock():
     mine = env.physics.monitor.records[0]
     assert abs(mine.t_impact - native[0]["t_impact"]) < 1e-4  # the stance itself agrees
     assert -0.12 < mine.vplus - native[0]["vplus"] < -0.08
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("control_timestep", [0.0002, 0.002])
+def test_ball_walker_other_control_timestep_differs_by_the_hold(control_timestep):
+    """Measured: at a control timestep other than the LQR's 1 ms period the command is held
+    for another time (a different zero-order hold of u = -K x), so the logs part, by little:
+    over two steps the pre-impact state within 1.3e-3 and the post-impact state within
+    3.2e-4 (rad, m, rad/s, m/s; max over the 8 coordinates) of the native rollout's, the
+    roll within 1e-5 rad. Bounds asserted with ~1.5x margin."""
+    env = envs.load("ball-walker", seed=3, steps=2, control_timestep=control_timestep)
+    policy = policies.native_policy("ball-walker")
+    ts = env.reset()
+    while not ts.last():
+        ts = env.step(policy(ts))
+    native = get("ball-walker").run_scenario(Scenario("ball-walker", steps=2, seed=3))
+    assert env.task.status == native.status == "ok"
+    for step, theirs in zip(env.physics.monitor.records, native.steps):
+        mine = step.record
+        dx_minus = np.max(np.abs(mine.x_minus - theirs.x_minus))
+        assert 1e-5 < dx_minus < 2e-3
+        assert np.max(np.abs(mine.x_plus - theirs.x_plus)) < 5e-4
+        assert abs(mine.roll - theirs.roll) < 1.5e-5
