@@ -38,8 +38,11 @@ NO_REALIZABLE_GAIT = (
     "with the sole no longer binding (CoP margin 0.126 rad), N >= 141 N, sole friction "
     "0.78 mu, cone F1- active, and stays there with friction use 1.0 (E 2.32e-5); from there "
     "a 2 kg swing foot (I1 0.025) ends at E 1.30e-4 (impact cones active) and T = 0.4 s at "
-    "E 1.21e-3 (24 iterations, < 1 % per iteration). So the run is NO_GAIT. Not run: planning the "
-    "variant takes tens of minutes on the shared 2 cores"
+    "E 1.21e-3 (24 iterations, < 1 % per iteration). All of heel 0.25 / toe 0.30 m, 0 N and "
+    "friction use 1.0 together: E 8.6e-5 with the realizability rows slack (N >= 87 N, sole "
+    "friction 0.70 mu, CoP margin 0.161 rad) and only the impact cones F0, F1 active (both "
+    "faces: an impulse-free touchdown). So the run is NO_GAIT. Not run: planning the "
+    "variant (linear multistart, widened starts, continuation) takes minutes on 2 cores"
 )
 
 
