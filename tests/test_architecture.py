@@ -33,6 +33,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.variants",  # named model variants, applied by plant.load_plant
             # data passed between all layers (scenario, result types) and TOML loading
             "ballwalk_sim.sim.scenario",
+            "ballwalk_sim.sim.asano_options",
             "ballwalk_sim.sim.result",
             "ballwalk_sim.control.spec",
         ),

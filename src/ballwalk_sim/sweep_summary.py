@@ -23,6 +23,7 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.params import rimless_wheel as rw
 from ballwalk_sim.plots import new_figure, save_figure, subplots
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.theory.rimless_wheel import analytic
 
@@ -108,14 +109,14 @@ def predicted_qbar(scenario: dict[str, Any]) -> float | None:
     if scenario.get("walker") != "rimless-wheel" or scenario.get("options", {}).get("passive"):
         return None
 
-    options = scenario.get("options", {})
+    options = AsanoOptions.from_mapping(scenario.get("options", {}))
     try:
         spec = load_controller_spec(
-            scenario.get("controller"), scenario.get("controller_overrides"), options.get("tset")
+            scenario.get("controller"), scenario.get("controller_overrides"), options.tset
         )
     except BallwalkError:
         return None
-    return _rimless_qbar(options.get("model"), spec.tset)
+    return _rimless_qbar(options.model, spec.tset)
 
 
 _QBAR_CACHE: dict[tuple[Any, float], float | None] = {}

@@ -11,6 +11,7 @@ from ballwalk_sim.analysis.floquet import FloquetResult, floquet, linear_map_mul
 from ballwalk_sim.control.semicircular_biped import load_controller_spec
 from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.params.semicircular_biped import load, params_from_model
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.semicircular_biped import perturb_section
 from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
 from ballwalk_sim.theory import compass_gait as cg
@@ -35,16 +36,16 @@ class BipedSection:
     """
 
     def __init__(self, scenario, settle_steps: int = 6) -> None:
-        opts = scenario.options
-        self.passive = bool(opts.get("passive", False))
+        opts = AsanoOptions.of(scenario)
+        self.passive = opts.passive
         overrides = dict(scenario.controller_overrides)
-        if opts.get("tset") is not None:
-            overrides["tset"] = float(opts["tset"])
+        if opts.tset is not None:
+            overrides["tset"] = opts.tset
         if self.passive:
             overrides["passive"] = True
         self.spec = load_controller_spec(scenario.controller, overrides)
-        nominal = load(None, opts.get("model"))
-        plant = load(scenario.params, opts.get("model")) if scenario.params else nominal
+        nominal = load(None, opts.model)
+        plant = load(scenario.params, opts.model) if scenario.params else nominal
         self.p_nom = params_from_model(nominal.model)
         self.p_true = params_from_model(plant.model)
         self.sim = build_sim(plant, self.spec, nominal=nominal, passive=self.passive)

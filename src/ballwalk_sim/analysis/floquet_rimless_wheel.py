@@ -16,6 +16,7 @@ from ballwalk_sim.analysis.floquet import FloquetResult, floquet
 from ballwalk_sim.control.rimless_wheel import ControllerState, load_controller_spec
 from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.params.rimless_wheel import load, make_plant, wheel_params
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
 from ballwalk_sim.theory.rimless_wheel import analytic
 from ballwalk_sim.theory.rimless_wheel_reference import numeric, start_speed
@@ -79,11 +80,11 @@ class RimlessWheelSection:
 
     def __init__(self, scenario, theta_s: float | None = None, settle_steps: int = 3) -> None:
 
-        opts = scenario.options
+        opts = AsanoOptions.of(scenario)
         self.spec = load_controller_spec(
-            scenario.controller, scenario.controller_overrides, opts.get("tset")
+            scenario.controller, scenario.controller_overrides, opts.tset
         )
-        self.nominal = load(None, opts.get("model"), False)
+        self.nominal = load(None, opts.model, False)
         self.plant = make_plant(scenario) if scenario.params else self.nominal
         self.sim = build_sim(
             self.plant, self.spec, nominal=self.nominal if scenario.params else None

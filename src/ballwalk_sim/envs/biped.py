@@ -28,6 +28,7 @@ from ballwalk_sim.envs.common import (
     physics_from_plant,
 )
 from ballwalk_sim.params.semicircular_biped import load, params_from_model
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.scenario import Push, Scenario
 from ballwalk_sim.sim.semicircular_biped import BipedSim
 from ballwalk_sim.sim.semicircular_biped_record import ImpactRecord
@@ -138,10 +139,11 @@ class Kit:
         """Just after an impact at the nonlinear reference's fixed point of the nominal model
         (``walkers.semicircular_biped.run_scenario``'s start)."""
         overrides = dict(scenario.controller_overrides)
-        if scenario.options.get("tset") is not None:
-            overrides["tset"] = float(scenario.options["tset"])
+        opts = AsanoOptions.of(scenario)
+        if opts.tset is not None:
+            overrides["tset"] = opts.tset
         spec = load_controller_spec(scenario.controller, overrides)
-        p_nom = params_from_model(load(None, scenario.options.get("model")).model)
+        p_nom = params_from_model(load(None, opts.model).model)
         p_true = params_from_model(physics.mj_model)
         v0 = start_vminus(p_nom, spec.tset)
         clock = BipedOutputFollowing(spec, p_nom.alpha)

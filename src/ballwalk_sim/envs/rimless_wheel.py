@@ -30,6 +30,7 @@ from ballwalk_sim.envs.common import (
     physics_from_plant,
 )
 from ballwalk_sim.params import rimless_wheel as rwp
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.events import active_contacts, contact_info, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP
 from ballwalk_sim.sim.rimless_wheel import SimConfig, WheelSim
@@ -232,9 +233,9 @@ class Kit:
         from dataclasses import replace
 
         spec = load_controller_spec(
-            scenario.controller, scenario.controller_overrides, scenario.options.get("tset")
+            scenario.controller, scenario.controller_overrides, AsanoOptions.of(scenario).tset
         )
-        nominal = rwp.load(None, scenario.options.get("model"))
+        nominal = rwp.load(None, AsanoOptions.of(scenario).model)
         p_start = replace(rwp.wheel_params(nominal), slope=rwp.wheel_params(physics.mj_model).slope)
         vplus = start_speed(p_start, spec.tset)
         vplus += float(scenario.init_perturbation.get("dv_plus", 0.0))

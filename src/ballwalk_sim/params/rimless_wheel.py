@@ -16,6 +16,7 @@ import numpy as np
 from ballwalk_sim import plant as P
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import Parameter, Plant, load_plant, parameter
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.rimless_wheel import WheelParams
 
@@ -135,9 +136,8 @@ def load(
 
 def make_plant(scenario: Scenario) -> Plant:
     """The plant a scenario runs on (plant-only overrides applied)."""
-    return load(
-        scenario.params, scenario.options.get("model"), bool(scenario.options.get("passive", False))
-    )
+    opts = AsanoOptions.of(scenario)
+    return load(scenario.params, opts.model, opts.passive)
 
 
 def wheel_params(plant_or_model: Plant | mujoco.MjModel) -> WheelParams:

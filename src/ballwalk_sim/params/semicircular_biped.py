@@ -22,6 +22,7 @@ from ballwalk_sim.plant import (
     slope,
     timestep,
 )
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.semicircular_biped import BipedParams
 
@@ -182,4 +183,4 @@ def load(overrides: dict[str, float] | None = None, model: str | None = None) ->
 
 def make_plant(scenario: Scenario) -> Plant:
     """The plant a scenario runs on (plant-only overrides applied)."""
-    return load(scenario.params, scenario.options.get("model"))
+    return load(scenario.params, AsanoOptions.of(scenario).model)

@@ -21,6 +21,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.control.rimless_wheel import probe_torque_range
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.result import ERROR, OK, RolloutResult
 from ballwalk_sim.sim.rimless_wheel_record import RimlessImpact, impact_from_pending, summarize
 from ballwalk_sim.sim.rimless_wheel_rollout import build_sim
@@ -51,12 +52,12 @@ class RimlessWheelVector:
         self.rw = rw
         self.scenarios = list(scenarios)
         n = self.n = len(scenarios)
-        passive = {bool(s.options.get("passive", False)) for s in scenarios}
+        passive = {AsanoOptions.of(s).passive for s in scenarios}
         if len(passive) > 1:
             raise ValueError("passive and actuated wheels cannot share a batch")
         self.passive = passive.pop()
         specs = [
-            load_controller_spec(s.controller, s.controller_overrides, s.options.get("tset"))
+            load_controller_spec(s.controller, s.controller_overrides, AsanoOptions.of(s).tset)
             for s in scenarios
         ]
         self.specs = specs
@@ -64,10 +65,10 @@ class RimlessWheelVector:
         # the plant (perturbed where params are given), the start speed of the nominal model
         nominal: dict[str, Any] = {}
         for s in scenarios:
-            key = json.dumps(s.options.get("model"))
+            key = json.dumps(AsanoOptions.of(s).model)
             if key not in nominal:
-                nominal[key] = rw.load(None, s.options.get("model"), self.passive)
-        self.nominal_plants = [nominal[json.dumps(s.options.get("model"))] for s in scenarios]
+                nominal[key] = rw.load(None, AsanoOptions.of(s).model, self.passive)
+        self.nominal_plants = [nominal[json.dumps(AsanoOptions.of(s).model)] for s in scenarios]
         plants = [
             rw.make_plant(s) if s.params else nom for s, nom in zip(scenarios, self.nominal_plants)
         ]

@@ -50,6 +50,7 @@ from ballwalk_sim.params.rimless_wheel import (
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.rimless_wheel import plot_fig4, plot_fig5
 from ballwalk_sim.sim import rimless_wheel_rollout as sim_rollout
+from ballwalk_sim.sim.asano_options import OPTION_TYPES, AsanoOptions
 from ballwalk_sim.sim.prediction import Prediction, output_following_phase
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.rimless_wheel_prediction import wheel_prediction
@@ -79,7 +80,7 @@ __all__ = [  # the walker's members (walkers.protocol.ComposedWalker)
 
 
 # Scenario options, init_perturbation names (checked by ballwalk_sim.scenario_check)
-OPTIONS: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+OPTIONS = OPTION_TYPES
 INIT_PERTURBATION = ("dv_plus",)
 
 
@@ -88,20 +89,21 @@ INIT_PERTURBATION = ("dv_plus",)
 
 def nominal_plant(scenario: Scenario) -> Plant:
     """The controller's model: the unmodified MJCF (torso welded when passive)."""
-    return load(None, scenario.options.get("model"), bool(scenario.options.get("passive", False)))
+    opts = AsanoOptions.of(scenario)
+    return load(None, opts.model, opts.passive)
 
 
 def controller_spec(scenario: Scenario) -> OutputFollowingSpec:
     """The controller spec of a scenario (file, dotted overrides, option ``tset``)."""
     return load_controller_spec(
-        scenario.controller, scenario.controller_overrides, scenario.options.get("tset")
+        scenario.controller, scenario.controller_overrides, AsanoOptions.of(scenario).tset
     )
 
 
 def make_controller(scenario: Scenario, nominal: Plant, plant: Plant) -> OutputFollowingController:
     """The output-following controller of the scenario's controller TOML (T_set from the
     ``tset`` option), probing the nominal model when the plant is perturbed."""
-    passive = bool(scenario.options.get("passive", False))
+    passive = AsanoOptions.of(scenario).passive
     return sim_rollout.make_controller(
         plant,
         controller_spec(scenario),
@@ -167,7 +169,7 @@ def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
 
 def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
     """(step, s since the last impact) -> the phase the caption shows."""
-    if scenario.options.get("passive", False):
+    if AsanoOptions.of(scenario).passive:
         return lambda step, t: "passive stance (torso welded, u = 0)"
     return output_following_phase(controller_spec(scenario).tset, "torso")
 

@@ -47,6 +47,7 @@ from ballwalk_sim.params.semicircular_biped import (
 from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.biped import plot_fig7, plot_fig8
 from ballwalk_sim.sim import semicircular_biped_rollout as sim_rollout
+from ballwalk_sim.sim.asano_options import OPTION_TYPES, AsanoOptions
 from ballwalk_sim.sim.prediction import Prediction, output_following_phase
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
@@ -79,7 +80,7 @@ __all__ = [  # the walker's members (walkers.protocol.ComposedWalker)
 
 
 # Scenario options, init_perturbation names (checked by ballwalk_sim.scenario_check)
-OPTIONS: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+OPTIONS = OPTION_TYPES
 INIT_PERTURBATION = ("dv_plus",)
 
 
@@ -88,16 +89,16 @@ INIT_PERTURBATION = ("dv_plus",)
 
 def nominal_plant(scenario: Scenario) -> Plant:
     """The controller's model: the unmodified MJCF."""
-    return load(None, scenario.options.get("model"))
+    return load(None, AsanoOptions.of(scenario).model)
 
 
 def controller_spec(scenario: Scenario):
     """The scenario's controller TOML with its ``tset`` and ``passive`` options applied."""
-    opts = scenario.options
+    opts = AsanoOptions.of(scenario)
     overrides = dict(scenario.controller_overrides)
-    if opts.get("tset") is not None:
-        overrides["tset"] = float(opts["tset"])
-    if opts.get("passive", False):
+    if opts.tset is not None:
+        overrides["tset"] = opts.tset
+    if opts.passive:
         overrides["passive"] = True
     return load_controller_spec(scenario.controller, overrides)
 
@@ -116,7 +117,7 @@ def plan(
     without a gait."""
     dv = float(scenario.init_perturbation.get("dv_plus", 0.0))
     p_true = params_from_model(plant.model)
-    if bool(scenario.options.get("passive", False)):
+    if AsanoOptions.of(scenario).passive:
         z0 = passive_start(p_true)
         return BipedStart(z0[1] + dv, (-z0[0], z0[0]), z0[2])
     v0 = start_vminus(params_from_model(nominal.model), controller.spec.tset)
@@ -136,7 +137,7 @@ def rollout(
         controller,
         plan,
         scenario.steps,
-        passive=bool(scenario.options.get("passive", False)),
+        passive=AsanoOptions.of(scenario).passive,
         noise_sigma=scenario.noise_sigma,
         seed=scenario.seed,
         push=scenario.push,
@@ -165,7 +166,7 @@ def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResul
 def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
     """The video's ghost: the ``kind`` ('linear' (40) | 'nonlinear' (36)) model of the same
     gait from the rollout's planned v+, on the nominal parameters, sampled at ``times`` (s)."""
-    if scenario.options.get("passive", False):
+    if AsanoOptions.of(scenario).passive:
         raise BallwalkError("no ghost for the passive biped: the theory models the controlled gait")
     nominal, plant, controller, start = _parts(scenario)
     return biped_prediction(
@@ -181,7 +182,7 @@ def prediction(scenario: Scenario, kind: str, times: np.ndarray) -> Prediction:
 
 def video_phase(scenario: Scenario) -> Callable[[int, float], str]:
     """(step, s since the last impact) -> the phase the caption shows."""
-    if scenario.options.get("passive", False):
+    if AsanoOptions.of(scenario).passive:
         return lambda step, t: f"passive stance on leg {1 + step % 2}"
     return output_following_phase(controller_spec(scenario).tset, "hip", legs=2)
 
