@@ -11,7 +11,9 @@ start); 'uncon' (the default) is the exact UNCONSTRAINED long-sole gait, solved 
 uses (E ~1e-23). Keys: walker parameters
 (l_heel, l_toe, m1, I1, ... replacing the long-sole variant's) and the options nmin
 (gait.normal_force_min, N), fu (gait.friction_use), margin (--sole-margin, rad), T (s), speed
-(rad/s), maxiter (Gauss-Newton iterations). x0 box 'sole', rates +-6 rad/s, bounded qc-.
+(rad/s), maxiter (Gauss-Newton iterations), and the qc-/impulse bounds v_max, approach_max,
+rate_max, ldot_max, impulse_max (controllers/ball_walker_lqr.toml [bounds]). x0 box 'sole',
+rates +-6 rad/s, bounded qc-.
 Runs measured this way (2 shared cores, 4-10 min each): README, ball walker, long-sole stall.
 """
 
@@ -32,7 +34,8 @@ from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
 UNCON_START = np.array([-0.215, -0.2875, 0.623, -0.0103, 0.2575, -4.043, 3.970, -0.539])
 UNCON_MARGIN = 0.01  # rad: the exact unconstrained gait uses the sole to 0.01 rad of both limits
-OPTIONS = {"nmin", "fu", "margin", "T", "speed", "maxiter"}
+BOUNDS = {"v_max", "approach_max", "rate_max", "ldot_max", "impulse_max"}  # spec [bounds]
+OPTIONS = {"nmin", "fu", "margin", "T", "speed", "maxiter", *BOUNDS}
 
 
 def problem(kv: dict[str, float], realizable: bool) -> NonlinearGaitProblem:
@@ -46,9 +49,10 @@ def problem(kv: dict[str, float], realizable: bool) -> NonlinearGaitProblem:
         friction_use=kv.get("fu", spec.gait.friction_use),
         maxiter=int(kv.get("maxiter", spec.gait.maxiter)),
     )
+    bounds = dataclasses.replace(spec.bounds, **{k: v for k, v in kv.items() if k in BOUNDS})
     return NonlinearGaitProblem(
         p,
-        dataclasses.replace(spec, gait=gait),
+        dataclasses.replace(spec, gait=gait, bounds=bounds),
         kv.get("speed", 0.2),
         kv.get("T", 0.5),
         True,

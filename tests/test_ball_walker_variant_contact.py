@@ -41,7 +41,8 @@ NO_REALIZABLE_GAIT = (
     "E 1.21e-3 (24 iterations, < 1 % per iteration). All of heel 0.25 / toe 0.30 m, 0 N and "
     "friction use 1.0 together: E 8.6e-5 with the realizability rows slack (N >= 87 N, sole "
     "friction 0.70 mu, CoP margin 0.161 rad) and only the impact cones F0, F1 active (both "
-    "faces: an impulse-free touchdown). So the run is NO_GAIT. Not run: planning the "
+    "faces: an impulse-free touchdown). Wider qc- bounds (v_max 3 m/s, rate_max 30 rad/s): "
+    "the same stall (E 1.36e-4, same x0). So the run is NO_GAIT. Not run: planning the "
     "variant (linear multistart, widened starts, continuation) takes minutes on 2 cores"
 )
 
