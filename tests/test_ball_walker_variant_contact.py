@@ -42,7 +42,12 @@ NO_REALIZABLE_GAIT = (
     "friction use 1.0 together: E 8.6e-5 with the realizability rows slack (N >= 87 N, sole "
     "friction 0.70 mu, CoP margin 0.161 rad) and only the impact cones F0, F1 active (both "
     "faces: an impulse-free touchdown). Wider qc- bounds (v_max 3 m/s, rate_max 30 rad/s): "
-    "the same stall (E 1.36e-4, same x0). So the run is NO_GAIT. Not run: planning the "
+    "the same stall (E 1.36e-4, same x0). Walking those near-gaits anyway (scripts/"
+    "walk_near_gait.py, 20 steps asked) ends by step 1 in every mode: contact swing with the "
+    "nonlinear reset lands at t = 0.510 s, then the next reset QP is infeasible (0.514 s); "
+    "with the linear reset the swing foot does not touch down by 0.750 s; Section V at the "
+    "near-gait's own x0 returns x+ 5.9-6.5 rad/s off (nonlinear reset; on the exact gait: "
+    "1.6e-3). So the run is NO_GAIT. Not run: planning the "
     "variant (linear multistart, widened starts, continuation) takes minutes on 2 cores"
 )
 

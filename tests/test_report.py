@@ -307,6 +307,7 @@ SCRIPTS = [
         "reproduce_zheng_yamane",
         "make_readme_figures",
         "check_report_in_chromium",
+        "walk_near_gait",
     )
 ]
 
