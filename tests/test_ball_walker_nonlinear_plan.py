@@ -179,3 +179,22 @@ def test_a_longer_sole_admits_an_exact_nonlinear_gait(model):
     th1 = prob.theta1_path(o.x0)
     assert lo <= th1.min() and th1.max() <= hi
     assert np.max(np.abs(o.qc_minus)) < 6.0
+    # an exact gait is a fixed point of the Section V reset linearized about its own orbit
+    # (--reset-model nonlinear): from x0* at t = 0 it returns x+ = x0* and the plan's qc-
+    # (measured 1.6e-3 rad/s, 1.5e-3); the paper's Phi(T) reset does not (4.0 rad/s off). On
+    # the realizable near-gaits (E 1.36e-4, 8.6e-5) the nonlinear reset's x+ is 5.9-6.5
+    # rad/s off (README, long-sole finding; scripts/walk_near_gait.py --reset-check)
+    from ballwalk_sim.theory.ball_walker.gait import GaitPlan
+    from ballwalk_sim.theory.ball_walker.reset import StepPredictor, swing_reset
+
+    plan = GaitPlan([o], o, 1.0, 0.0, 0.5, 0.2, True, p, spec)
+    nonlinear = StepPredictor.nonlinear(p, prob.K, 0.5, o.x0, spec.walk.control_period)
+    errors = {}
+    for name, pred in (("linear", StepPredictor.linear(p, prob.K, 0.5)), ("nonlinear", nonlinear)):
+        rr = swing_reset(p, o.x0, 0.0, plan, prob.K, spec, o.x0, None, pred)
+        assert rr.status == "ok"
+        errors[name] = float(np.max(np.abs(rr.predicted_x_plus - o.x0)))
+        if name == "nonlinear":
+            assert np.max(np.abs(rr.qc_minus - o.qc_minus)) < 1e-2
+    print("reset at x0*: max |x+ - x0*|", errors)
+    assert errors["nonlinear"] < 1e-2 and errors["linear"] > 1.0
