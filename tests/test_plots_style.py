@@ -77,6 +77,20 @@ def test_problems_name_what_does_not_read():
     plots.plt.close(fig)
 
 
+def test_inner_panel_of_a_shared_axis_needs_no_unit():
+    """The upper panel of a sharex pair shows no x tick labels: its unit is the lower panel's.
+    An unlabelled axis that does show ticks still needs one."""
+    fig, (top, bottom) = plots.subplots(2, 1, sharex=True)
+    for ax in (top, bottom):
+        ax.plot([0, 1, 2], [1, 2, 3])
+        ax.set_ylabel("rate (-)")
+    bottom.set_xlabel("sigma (N m)")
+    assert style.problems(fig) == []
+    bottom.set_xlabel("")
+    assert style.problems(fig) == ["rate (-): x axis '' has no unit in (...) or [...]"]
+    plots.plt.close(fig)
+
+
 def test_one_style_for_every_figure():
     assert plots.matplotlib.rcParams["axes.formatter.useoffset"] is False
     fig, ax = plots.new_figure()

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +22,13 @@ import sweep_toy  # noqa: E402
 
 from ballwalk_sim.errors import BallwalkError  # noqa: E402
 from ballwalk_sim.jsonio import dumps  # noqa: E402
+from ballwalk_sim.plots.style import FigureWarning  # noqa: E402
 from ballwalk_sim.sim import batch as batch_mod  # noqa: E402
 from ballwalk_sim.sim.scenario import Push, Scenario  # noqa: E402
 from ballwalk_sim.sweep import read_record, run_sweep  # noqa: E402
 from ballwalk_sim.sweep_records import run_batch  # noqa: E402
 from ballwalk_sim.sweep_spec import load_sweep_spec, parse_sweep_spec  # noqa: E402
+from ballwalk_sim.sweep_summary import axis_label, write_plots  # noqa: E402
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -410,3 +413,36 @@ def test_replay_one_case_reproduces_its_result_file(tmp_path, capsys):
     assert replay["status"] == rec["status"]
     assert dumps(replay["steps"]) == dumps(rec["steps"])
     assert main(["sweep", str(path), "--replay", "zz"]) == 2  # no such case: one-line error
+
+
+def test_sweep_axes_carry_units():
+    """Each axis of the shipped specs is labelled with its SI unit (walker parameters from the
+    walker's table), so the sweep figures raise no FigureWarning for a missing unit."""
+    assert axis_label("ball-walker", {"name": "m2", "path": "params.m2"}) == "m2 (kg)"
+    assert axis_label("ball-walker", {"name": "sigma", "path": "noise_sigma"}) == "sigma (N m)"
+    assert axis_label("biped", {"name": "push.impulse", "path": "push.impulse"}) == (
+        "push.impulse (N s)"
+    )
+    rel = {"name": "m2", "path": "params.m2", "relative": True}
+    assert axis_label("ball-walker", rel) == "m2 (x nominal)"
+    assert axis_label("toy", {"name": "q0", "path": "init_perturbation.q0"}) == "q0"
+
+
+def test_rimless_sweep_figures_have_units(tmp_path):
+    manifest = {
+        "name": "basin",
+        "walker": "rimless-wheel",
+        "axes": [
+            {"name": "tset", "path": "options.tset"},
+            {"name": "dv", "path": "init_perturbation.dv_plus"},
+        ],
+    }
+    rows = [
+        {"tset": t, "dv": dv, "success": dv < 0.2, "steps_survived": 10 if dv < 0.2 else 3}
+        for t in (0.6, 0.7)
+        for dv in (0.0, 0.1, 0.3)
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FigureWarning)
+        files = write_plots(tmp_path, manifest, rows)
+    assert {p.name for p in files} >= {"success_vs_tset.png", "map_tset_x_dv.png"}

@@ -26,6 +26,7 @@ from ballwalk_sim.plots import new_figure, save_figure, subplots
 from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.theory.rimless_wheel import analytic
+from ballwalk_sim.walkers import REGISTRY
 
 Record = dict[str, Any]
 
@@ -231,6 +232,33 @@ def _write_parquet(path: Path, rows: list[dict[str, Any]], columns: list[str]) -
     return path
 
 
+# SI units of the scenario fields a sweep axis can set (plant parameters: the walker's table)
+_FIELD_UNITS = {
+    "noise_sigma": "N m",
+    "push.impulse": "N s",
+    "push.step": "-",
+    "steps": "-",
+    "seed": "-",
+    "options.tset": "s",
+    "options.speed": "rad/s",
+    "options.step_time": "s",
+    "init_perturbation.dv_plus": "rad/s",
+}
+
+
+def axis_label(walker: str, axis: dict[str, Any]) -> str:
+    """The axis name with its unit, e.g. 'm2 (kg)'; a relative axis is a factor of the
+    nominal value; a path whose unit the testbed does not know keeps its bare name."""
+    name, path = axis["name"], axis.get("path", axis["name"])
+    if axis.get("relative"):
+        return f"{name} (x nominal)"
+    unit = _FIELD_UNITS.get(path)
+    if unit is None and path.startswith("params.") and walker in REGISTRY:
+        param = REGISTRY[walker].PARAMETERS.get(path.removeprefix("params."))
+        unit = param.unit if param is not None else None
+    return f"{name} ({unit})" if unit else name
+
+
 def _numeric_axis(values: list[Any]) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
 
@@ -242,6 +270,7 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
     plots_dir = Path(out_dir) / "plots"
     files = []
     axes = [a["name"] for a in manifest["axes"]]
+    labels = {a["name"]: axis_label(manifest.get("walker", ""), a) for a in manifest["axes"]}
     title = manifest["name"]
     for name in axes:
         values = list(dict.fromkeys(r[name] for r in rows))
@@ -262,7 +291,7 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
         ax2.plot(xs, mean_steps, "o-", label="mean")
         ax2.fill_between(xs, min_steps, max_steps, alpha=0.25, label="min-max")
         ax2.set_ylabel("steps survived (-)")
-        ax2.set_xlabel(name)
+        ax2.set_xlabel(labels[name])
         ax2.legend()
         if not _numeric_axis(values):
             ax2.set_xticks(xs, [str(v) for v in values])
@@ -282,9 +311,7 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
         )
     numeric = [n for n in axes if _numeric_axis([r[n] for r in rows])]
     if len(numeric) >= 2:
-        files.append(
-            _success_map(plots_dir, title, rows, numeric[0], numeric[1], new_figure, save_figure)
-        )
+        files.append(_success_map(plots_dir, title, rows, numeric[0], numeric[1], labels))
     pairs = [
         (r["qbar_predicted"], r["qbar_measured"], r)
         for r in rows
@@ -332,8 +359,7 @@ def _success_map(
     rows: list[dict[str, Any]],
     xname: str,
     yname: str,
-    new_figure,
-    save_figure,
+    labels: dict[str, str],
 ) -> Path:
     """Success rate over two axes (averaged over seeds and other axes): basin of attraction."""
     xs = sorted(set(r[xname] for r in rows))
@@ -348,8 +374,8 @@ def _success_map(
     ax.grid(False)
     im = ax.pcolormesh(_edges(xs), _edges(ys), grid, vmin=0, vmax=1, cmap="viridis", shading="flat")
     fig.colorbar(im, ax=ax, label="success rate (-)")
-    ax.set_xlabel(xname)
-    ax.set_ylabel(yname)
+    ax.set_xlabel(labels[xname])
+    ax.set_ylabel(labels[yname])
     ax.set_title(f"{title}: basin of attraction")
     return save_figure(
         fig,

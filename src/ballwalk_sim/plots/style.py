@@ -52,6 +52,12 @@ def _categorical(axis) -> bool:
     return isinstance(axis.get_major_formatter(), FixedFormatter | FuncFormatter | NullFormatter)
 
 
+def _unlabelled_ticks(axis) -> bool:
+    """No tick label shows (the inner panel of a shared axis): the scale, and its unit, are
+    read from the panel that shows them."""
+    return not any(t.get_visible() and t.get_text() for t in axis.get_ticklabels())
+
+
 def _points(ax) -> int:
     """How many finite data points the axes draws (the most any one artist draws); reference
     lines (axhline/axvline: not in data coordinates) do not count."""
@@ -92,7 +98,7 @@ def problems(fig, draw: bool = True) -> list[str]:
         if hasattr(ax, "zaxis"):
             axes.append(("z", ax.zaxis, ax.get_zlabel()))
         for which, axis, label in axes:
-            if _categorical(axis):
+            if _categorical(axis) or (not label and _unlabelled_ticks(axis)):
                 continue
             if not _has_unit(label):
                 out.append(f"{name}: {which} axis '{label}' has no unit in (...) or [...]")
