@@ -352,7 +352,7 @@ def get_nonlinear_plan(
     text = repr(
         (
             pc.CACHE_VERSION,
-            "nonlinear-3",
+            "nonlinear-4",  # 4: this session's plan speed-ups moved the stalls in the last digits
             sole_margin,
             SUBSTEPS,
             HOMOTOPY_DS,
