@@ -15,7 +15,8 @@ from ballwalk_sim.walkers import rimless_wheel, semicircular_biped
 
 
 def test_declared_option_types_are_the_dataclass_fields():
-    assert set(OPTION_TYPES) == {f.name for f in dataclasses.fields(AsanoOptions)}
+    assert list(OPTION_TYPES) == [f.name for f in dataclasses.fields(AsanoOptions)]
+    assert OPTION_TYPES == {"tset": float, "passive": bool, "model": str}
     assert rimless_wheel.OPTIONS is OPTION_TYPES
     assert semicircular_biped.OPTIONS is OPTION_TYPES
 

@@ -4,7 +4,7 @@ typed: one parse of ``Scenario.options`` instead of string lookups at every use.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, get_args, get_type_hints
 
 from ballwalk_sim.sim.scenario import Scenario
 
@@ -38,5 +38,13 @@ class AsanoOptions:
         return cls.from_mapping(scenario.options)
 
 
+def _given_type(hint: Any) -> type:
+    """The type of a given (not None) value of a field typed ``X`` or ``X | None``."""
+    args = [a for a in get_args(hint) if a is not type(None)]
+    return args[0] if args else hint
+
+
 # The walkers' OPTIONS (name -> type of a given value), as scenario_check reads them
-OPTION_TYPES: dict[str, type] = {"tset": float, "passive": bool, "model": str}
+OPTION_TYPES: dict[str, type] = {
+    name: _given_type(hint) for name, hint in get_type_hints(AsanoOptions).items()
+}

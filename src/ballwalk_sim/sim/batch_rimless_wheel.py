@@ -10,7 +10,6 @@ scenario's step log and summary are bit-identical to ``run_scenario``'s
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -52,23 +51,23 @@ class RimlessWheelVector:
         self.rw = rw
         self.scenarios = list(scenarios)
         n = self.n = len(scenarios)
-        passive = {AsanoOptions.of(s).passive for s in scenarios}
+        options = [AsanoOptions.of(s) for s in scenarios]
+        passive = {o.passive for o in options}
         if len(passive) > 1:
             raise ValueError("passive and actuated wheels cannot share a batch")
         self.passive = passive.pop()
         specs = [
-            load_controller_spec(s.controller, s.controller_overrides, AsanoOptions.of(s).tset)
-            for s in scenarios
+            load_controller_spec(s.controller, s.controller_overrides, o.tset)
+            for s, o in zip(scenarios, options)
         ]
         self.specs = specs
         # as walkers.rimless_wheel.run_scenario: the nominal plant (the controller's model),
         # the plant (perturbed where params are given), the start speed of the nominal model
-        nominal: dict[str, Any] = {}
-        for s in scenarios:
-            key = json.dumps(AsanoOptions.of(s).model)
-            if key not in nominal:
-                nominal[key] = rw.load(None, AsanoOptions.of(s).model, self.passive)
-        self.nominal_plants = [nominal[json.dumps(AsanoOptions.of(s).model)] for s in scenarios]
+        nominal: dict[str | None, Any] = {}
+        for o in options:
+            if o.model not in nominal:
+                nominal[o.model] = rw.load(None, o.model, self.passive)
+        self.nominal_plants = [nominal[o.model] for o in options]
         plants = [
             rw.make_plant(s) if s.params else nom for s, nom in zip(scenarios, self.nominal_plants)
         ]
