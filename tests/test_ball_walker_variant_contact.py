@@ -48,7 +48,11 @@ NO_REALIZABLE_GAIT = (
     "with the linear reset the swing foot does not touch down by 0.750 s; Section V at the "
     "near-gait's own x0 returns x+ 5.9-6.5 rad/s off (nonlinear reset; on the exact gait: "
     "1.6e-3). So the run is NO_GAIT. Not run: planning the "
-    "variant (linear multistart, widened starts, continuation) takes minutes on 2 cores"
+    "variant (linear multistart, widened starts, continuation) takes minutes on 2 cores. The "
+    "MuJoCo step map itself (test_ball_walker_step_map.py): near the 0.2 rad/s near-gait a "
+    "1e-8 start change moves x+ by 5.8e-5..4.4e-3 and least squares on F(s) - s and the speed "
+    "stalls at |r| 0.38; its only stable gait found (|mu| <= 0.58, 100 steps, reset off) rolls "
+    "at 0.0117 rad/s and no touchdown lever or T moves it above 0.03 rad/s"
 )
 
 
