@@ -27,11 +27,13 @@ import math
 import time
 
 import mujoco
+import numpy as np
 
 from ballwalk_sim.cli_common import parse_range
-from ballwalk_sim.control.semicircular_biped import load_controller_spec
+from ballwalk_sim.control.semicircular_biped import HIP_DOF, load_controller_spec
 from ballwalk_sim.params import semicircular_biped as BP
 from ballwalk_sim.params.semicircular_biped import params_from_model
+from ballwalk_sim.sim import semicircular_biped as BSIM
 from ballwalk_sim.sim import semicircular_biped_rollout as BS
 from ballwalk_sim.theory import semicircular_biped as sb
 from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
@@ -80,58 +82,197 @@ def main() -> None:
     )
     print(f"nonlinear numeric sweep    {t_n * 1e3:9.2f} ms")
 
-    n = args.physics_steps
+    mujoco_loop(args.physics_steps, args.repeat)
+
+
+QUADRATIC = int(mujoco.mjtConstraintState.mjCNSTRSTATE_QUADRATIC)
+VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+
+
+class HessianGain:
+    """One probe at u = 0 and the Newton solver's exact sensitivity d qacc / d u = H^-1 b,
+    H = M + J' D J (every constraint row in the quadratic zone: an elliptic contact in its
+    bottom zone; otherwise the second probe), b = e_hip, by MuJoCo's dense kernels."""
+
+    def __init__(self, ctl, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        self.ctl, self.m, self.d = ctl, m, d
+        self.ctrl, self.qacc = memoryview(d.ctrl), memoryview(d.qacc)
+        nv = m.nv
+        self.H, self.JDJ, self.x = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv)
+        self.b = np.zeros(nv)
+        self.b[HIP_DOF] = 1.0
+        self.fallbacks = 0
+
+    def act(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        s, target = self.ctl.commanded_acceleration(d)
+        ctrl, qacc = self.ctrl, self.qacc
+        ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(m, d, VEL, 1)
+        a0 = s * qacc[HIP_DOF]
+        nefc = d.nefc
+        if d.efc_state.tolist().count(QUADRATIC) == nefc:
+            H = self.H
+            mujoco.mj_fullM(m, d, H)
+            if nefc:
+                mujoco.mju_sqrMatTD(self.JDJ, d.efc_J.reshape(nefc, m.nv), d.efc_D)
+                H += self.JDJ
+            mujoco.mju_cholFactor(H, 0.0)
+            mujoco.mju_cholSolve(self.x, H, self.b)
+            gain = s * float(self.x[HIP_DOF])
+        else:
+            self.fallbacks += 1
+            ctrl[0] = 1.0
+            mujoco.mj_forwardSkip(m, d, VEL, 1)
+            gain = s * qacc[HIP_DOF] - a0
+        ctrl[0] = (target - a0) / gain
+
+
+class AffineStep:
+    """Two probes (u = 0, 1), then the step at the torque u without a third solve: qacc,
+    qfrc_constraint and the actuator force moved along the probes' line, ``mj_implicit``
+    (replaces ``mj_step2``; exact while the constraint rows stay in one zone)."""
+
+    def __init__(self, ctl, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        self.ctl = ctl
+        self.ctrl, self.qacc_mv = memoryview(d.ctrl), memoryview(d.qacc)
+        self.qacc, self.qfc = d.qacc, d.qfrc_constraint
+        self.smooth, self.actuator = memoryview(d.qfrc_smooth), memoryview(d.qfrc_actuator)
+        self.force = memoryview(d.actuator_force)
+        self.acc0, self.frc0, self.diff = np.zeros(m.nv), np.zeros(m.nv), np.zeros(m.nv)
+        self.u = 0.0
+
+    def act(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        s, target = self.ctl.commanded_acceleration(d)
+        ctrl, qacc = self.ctrl, self.qacc_mv
+        ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(m, d, VEL, 1)
+        a0 = s * qacc[HIP_DOF]
+        mujoco.mju_copy(self.acc0, self.qacc)
+        mujoco.mju_copy(self.frc0, self.qfc)
+        ctrl[0] = 1.0
+        mujoco.mj_forwardSkip(m, d, VEL, 1)
+        self.u = (target - a0) / (s * qacc[HIP_DOF] - a0)
+
+    def step2(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        u = self.u
+        du = u - 1.0
+        mujoco.mju_sub(self.diff, self.qacc, self.acc0)
+        mujoco.mju_addToScl(self.qacc, self.diff, du)
+        mujoco.mju_sub(self.diff, self.qfc, self.frc0)
+        mujoco.mju_addToScl(self.qfc, self.diff, du)
+        self.smooth[HIP_DOF] += du
+        self.actuator[HIP_DOF] = self.force[0] = self.ctrl[0] = u
+        mujoco.mj_implicit(m, d)
+
+
+def mujoco_loop(n: int, repeat: int) -> None:
+    """Part 2: the closed loop against raw mj_step, where its time goes, and the computed
+    torque's affine dependence three exact ways, each in the full closed loop (item 3 of
+    issue 15)."""
+    p = params_from_model(BP.load().model)
     plant = BP.load()
     spec = load_controller_spec(None, {"tset": 0.7})
     sim = BS.build_sim(plant, spec)
-    v0 = BT.start_vminus(p, 0.7)
+    v0 = sb.xi1_impulse(p) * BT.start_vminus(p, 0.7)
+    m, d, ctl = sim.m, sim.d, sim.ctrl
+    step1, step2, fwd = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_forwardSkip
+    ctrl, qacc = memoryview(d.ctrl), memoryview(d.qacc)
+    ctl.act(m, d)  # binds the controller's views to d
+    hessian, affine = HessianGain(ctl, m, d), AffineStep(ctl, m, d)
+    probes_act = ctl.act
 
-    def controlled() -> None:
-        sim.start(sb.xi1_impulse(p) * v0)
+    def controlled(act=probes_act, second=step2) -> np.ndarray:
+        """The closed loop (events, controller, records); ``act``/``second``: the torque's
+        evaluation and the call that finishes the step. Returns the end state."""
+        sim.start(v0)
+        ctl.act, BSIM._STEP2 = act, second
+        try:
+            for _ in range(n):
+                sim.step_physics()
+        finally:
+            del ctl.act
+            BSIM._STEP2 = step2
+        return np.concatenate([d.qpos, d.qvel])
+
+    def controller_only() -> None:
+        """mj_step1, the controller (its two probes included), mj_step2: no events."""
+        sim.start(v0)
         for _ in range(n):
-            sim.step_physics()
+            step1(m, d)
+            probes_act(m, d)
+            step2(m, d)
 
     raw_model = BP.load().model
     raw_data = mujoco.MjData(raw_model)
 
     def raw() -> None:
-        sim.start(sb.xi1_impulse(p) * v0)
+        sim.start(v0)
         raw_data.qpos[:] = sim.d.qpos
         raw_data.qvel[:] = sim.d.qvel
         for _ in range(n):
             mujoco.mj_step(raw_model, raw_data)
 
-    def calls_only() -> None:
+    def calls_only(extra: bool = False) -> None:
         """The controlled loop's MuJoCo calls alone: mj_step1, the two probes, mj_step2 (the
-        torque from the probes holds the hip angle; no events, no Python controller)."""
-        sim.start(sb.xi1_impulse(p) * v0)
-        m, d = sim.m, sim.d
-        ctrl, qacc, vel = d.ctrl, d.qacc, mujoco.mjtStage.mjSTAGE_VEL
-        step1, step2, fwd = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_forwardSkip
+        torque from the probes holds the hip angle; no events, no Python controller);
+        ``extra``: a third probe (its cost)."""
+        sim.start(v0)
         for _ in range(n):
             step1(m, d)
             ctrl[0] = 0.0
-            fwd(m, d, vel, 0)
+            fwd(m, d, VEL, 1)
             a0 = qacc[3]
             ctrl[0] = 1.0
-            fwd(m, d, vel, 0)
+            fwd(m, d, VEL, 1)
+            if extra:
+                fwd(m, d, VEL, 1)
             ctrl[0] = -a0 / (qacc[3] - a0)
             step2(m, d)
 
-    t_c = best(controlled, args.repeat)
-    t_r = best(raw, args.repeat)
-    t_m = best(calls_only, args.repeat)
-    print(f"MuJoCo with controller     {n / t_c:9.0f} steps/s")
-    print(f"MuJoCo raw mj_step         {n / t_r:9.0f} steps/s")
+    ref = controlled()
+    dev_h = float(np.abs(controlled(hessian.act) - ref).max())
+    dev_a = float(np.abs(controlled(affine.act, affine.step2) - ref).max())
+    fallback_share = hessian.fallbacks / n
+    fns = {
+        "controlled": controlled,
+        "controller_only": controller_only,
+        "raw": raw,
+        "calls": calls_only,
+        "calls_extra_probe": lambda: calls_only(True),
+        "hessian": lambda: controlled(hessian.act),
+        "affine": lambda: controlled(affine.act, affine.step2),
+    }
+    t = dict.fromkeys(fns, math.inf)
+    for _ in range(repeat):  # interleaved: the machine's load hits every variant alike
+        for name, fn in fns.items():
+            t[name] = min(t[name], best(fn, 1) / n * 1e6)  # us per physics step
+    probe = t["calls_extra_probe"] - t["calls"]
+    print(f"load average {os.getloadavg()[0]:.2f} (2 cores shared); {n} physics steps")
+    print(f"MuJoCo with controller     {1e6 / t['controlled']:9.0f} steps/s")
+    print(f"MuJoCo raw mj_step         {1e6 / t['raw']:9.0f} steps/s")
     print(
-        f"MuJoCo calls alone         {n / t_m:9.0f} steps/s   (mj_step1 + two probes + "
-        f"mj_step2: ratio {t_r / t_m:.3f} is this algorithm's ceiling)"
+        f"MuJoCo calls alone         {1e6 / t['calls']:9.0f} steps/s   (mj_step1 + two probes"
+        f" + mj_step2: ratio {t['raw'] / t['calls']:.3f} is this algorithm's ceiling)"
     )
     print(
-        f"time per step: controlled {t_c / n * 1e6:.1f} us = MuJoCo calls {t_m / n * 1e6:.1f} us "
-        f"+ Python {(t_c - t_m) / n * 1e6:.1f} us; raw mj_step {t_r / n * 1e6:.1f} us"
+        f"time per step: controlled {t['controlled']:.1f} us = MuJoCo calls {t['calls']:.1f} us"
+        f" (of which one probe {probe:.1f} us) + controller Python "
+        f"{t['controller_only'] - t['calls']:.1f} us + events and loop "
+        f"{t['controlled'] - t['controller_only']:.1f} us; raw mj_step {t['raw']:.1f} us"
     )
-    print(f"throughput ratio controlled/raw {t_r / t_c:.3f}")
+    print(f"throughput ratio controlled/raw {t['raw'] / t['controlled']:.3f}")
+    print("the torque's affine dependence three exact ways, each in the full closed loop:")
+    rows = (
+        ("two probes + mj_step2 (the controller's)", "controlled", 0.0),
+        ("one probe + Hessian gain + mj_step2", "hessian", dev_h),
+        ("two probes + affine step + mj_implicit", "affine", dev_a),
+    )
+    for label, key, err in rows:
+        print(
+            f"  {label:41s} {t[key]:6.2f} us/step  ratio to raw {t['raw'] / t[key]:.3f}  "
+            f"end state vs the controller's {err:.1e}"
+        )
+    print(f"  (Hessian gain: {fallback_share:.1%} of the steps had a row off the quadratic zone)")
 
 
 if __name__ == "__main__":

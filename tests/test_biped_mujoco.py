@@ -225,3 +225,68 @@ def test_perturbed_plant_controller_probes_the_nominal_model() -> None:
     u_nominal, u_plant = torque_on(BP.load()), torque_on(BP.load({"hip_mass": 12.0}))
     assert u == pytest.approx(u_nominal, rel=1e-9, abs=1e-9)
     assert abs(u - u_plant) > 1e-3 * abs(u_plant)  # the model error is felt
+
+
+def _walking_sim():
+    """A BipedSim of the nominal plant at the T_set = 0.7 s gait's post-impact state."""
+    from ballwalk_sim.control.semicircular_biped import load_controller_spec
+    from ballwalk_sim.sim.semicircular_biped_rollout import build_sim
+    from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
+
+    plant = BP.load()
+    p = params_from_model(plant.model)
+    sim = build_sim(plant, load_controller_spec())
+    sim.start(sb.xi1_impulse(p) * start_vminus(p, 0.7))
+    return sim
+
+
+def test_computed_torque_gives_the_commanded_hip_acceleration_through_impacts() -> None:
+    """Exact output following: at the torque the controller returns (two probes; the
+    acceleration is affine in the torque at a fixed contact set), MuJoCo's own forward
+    dynamics gives the hip angle the commanded acceleration yddot_d + kp e + kd edot to 1e-8
+    rad/s^2 at every physics step of two steps, the touch-downs and their ~1000 N m locking
+    transients included (measured: 1.6e-9 at the impact, ~1e-13 in stance)."""
+    from ballwalk_sim.control.semicircular_biped import HIP_DOF
+
+    sim = _walking_sim()
+    ctl, act = sim.ctrl, sim.ctrl.act
+    worst, peak = [0.0], [0.0]
+
+    def checked(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        out = act(model, data)
+        s, target = ctl.commanded_acceleration(data)
+        mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 1)  # at ctrl = u
+        worst[0] = max(worst[0], abs(s * data.qacc[HIP_DOF] - target) / max(1.0, abs(target)))
+        peak[0] = max(peak[0], abs(float(data.ctrl[0])))
+        return out
+
+    ctl.act = checked  # the check's solve leaves the step's own (mj_step2) unchanged
+    assert len(sim.run(2)) == 2 and sim.status == "ok"
+    assert peak[0] > 500.0  # the impacts' locking torque was part of the check
+    assert worst[0] < 1e-8
+
+
+def test_stance_contact_samples_equal_the_generic_contact_motion() -> None:
+    """BipedSim's slip and penetration samples (one contact-list view, a preallocated
+    Jacobian) are events.contact_motion's numbers, bit for bit, along a stance."""
+    from ballwalk_sim.sim.events import active_contacts, contact_motion
+
+    sim = _walking_sim()
+    m, d = sim.m, sim.d
+    checked = 0
+    for k in range(3000):
+        sim.step_physics()
+        if k % 97:
+            continue
+        mujoco.mj_step1(m, d)  # the state the loop samples (after mj_step1)
+        foot = sim.foot[sim.ctrl.stance]
+        rows = active_contacts(m, d, np.array([foot]), sim.floor).get(foot, [])
+        slips = [contact_motion(m, d, r, foot)[5] for r in rows]
+        pens = [-contact_motion(m, d, r, foot)[1] for r in rows]
+        sim.slip = sim.pen = -1.0
+        sim._sample_stance_contact()
+        if rows:
+            checked += 1
+            assert (sim.slip, sim.pen) == (max(slips), max(pens))
+        mujoco.mj_step2(m, d)
+    assert checked > 20

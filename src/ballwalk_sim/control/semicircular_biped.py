@@ -23,9 +23,12 @@ import numpy as np
 from ballwalk_sim.control.base import at_measured_state
 from ballwalk_sim.control.spec import load_spec
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.theory.semicircular_biped import y_desired, yd_desired, ydd_desired
+from ballwalk_sim.theory.semicircular_biped import desired_output
 
 HIP_DOF = 3  # qvel index of the hip joint
+_FORWARD_SKIP = mujoco.mj_forwardSkip
+# the probes' skip stage as a plain int (the enum's conversion costs ~0.4 us per call)
+_VEL_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 DEFAULT_SPEC = "semicircular_biped_output_following"
 
 
@@ -57,6 +60,13 @@ def load_controller_spec(
 ) -> OutputFollowingSpec:
     """Load the TOML spec (bundled by default) with dotted overrides."""
     return load_spec(OutputFollowingSpec, name_or_path or DEFAULT_SPEC, overrides)
+
+
+def computed_torque(target: float, a0: float, a1: float, probe: float) -> float:
+    """Torque u (N m) for which the output's acceleration, affine in u with a0 at u = 0 and a1
+    at u = probe (rad/s^2), equals ``target``; 0 when the probes show no slope."""
+    gain = (a1 - a0) / probe
+    return (target - a0) / gain if gain != 0 else 0.0
 
 
 class BipedOutputFollowing:
@@ -103,12 +113,24 @@ class BipedOutputFollowing:
 
     def _bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Cache views into ``data`` and the spec's numbers (hot path: every MjData attribute
-        access builds a new view)."""
+        access builds a new view; a memoryview reads and writes one element of a fixed-size
+        MjData array as a Python float, several times faster than numpy indexing)."""
         self._model, self._data = model, data
-        self._qpos, self._qvel, self._qacc, self._ctrl = data.qpos, data.qvel, data.qacc, data.ctrl
+        self._ctrl = data.ctrl
+        self._qpos, self._qvel = memoryview(data.qpos), memoryview(data.qvel)
+        self._qacc, self._ctrl_mv = memoryview(data.qacc), memoryview(data.ctrl)
         sp = self.spec
         self._T, self._kp, self._kd, self._probe = sp.tset, sp.kp, sp.kd, sp.probe
-        self._vel = mujoco.mjtStage.mjSTAGE_VEL
+
+    def commanded_acceleration(self, data: mujoco.MjData) -> tuple[float, float]:
+        """(sigma, target): the stance sign and the hip angle's commanded acceleration
+        yddot_d + kp (y_d - y) + kd (ydot_d - ydot) (rad/s^2) at the current state; sets
+        ``last_error`` = y_d - y (rad). ``data`` must be the bound one (``act`` binds it)."""
+        s = 1.0 if self.stance == 0 else -1.0
+        y_d, yd_dot, yd_ddot = desired_output(self.alpha, self._T, data.time - self.t0)
+        e = y_d - s * self._qpos[HIP_DOF]
+        self.last_error = e
+        return s, yd_ddot + self._kp * e + self._kd * (yd_dot - s * self._qvel[HIP_DOF])
 
     def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """Hip torque command (N m on the MJCF hip joint). Call after mj_step1 (positions,
@@ -116,28 +138,21 @@ class BipedOutputFollowing:
         (the returned array is ``data.ctrl``)."""
         if data is not self._data or model is not self._model:
             self._bind(model, data)
-        ctrl = self._ctrl
+        ctrl = self._ctrl_mv
         if self.spec.passive:
             ctrl[0] = 0.0
-            return ctrl
-        t = data.time - self.t0
-        T, alpha = self._T, self.alpha
-        s = 1.0 if self.stance == 0 else -1.0
-        e = y_desired(alpha, T, t) - s * float(self._qpos[HIP_DOF])
-        ed = yd_desired(alpha, T, t) - s * float(self._qvel[HIP_DOF])
-        self.last_error = e
-        target = ydd_desired(alpha, T, t) + self._kp * e + self._kd * ed
-        qacc, vel, pm, pd, pctrl = self._qacc, self._vel, model, data, ctrl
+            return self._ctrl
+        s, target = self.commanded_acceleration(data)
+        qacc, pm, pd, pctrl, fwd, vel = self._qacc, model, data, ctrl, _FORWARD_SKIP, _VEL_STAGE
         if self.nominal is not None:  # the nominal model at the measured state and contacts
             pm, pd = self.nominal, self.nominal_data
             pm.geom_contype[:] = model.geom_contype  # the sim switches the swing foot's contact
             at_measured_state(data, pm, pd)
-            qacc, pctrl = pd.qacc, pd.ctrl
+            qacc, pctrl = memoryview(pd.qacc), memoryview(pd.ctrl)
         pctrl[0] = 0.0
-        mujoco.mj_forwardSkip(pm, pd, vel, 0)
-        a0 = s * float(qacc[HIP_DOF])
+        fwd(pm, pd, vel, 1)  # sensors skipped: mj_step2 computes them at the torque applied
+        a0 = s * qacc[HIP_DOF]
         pctrl[0] = self._probe
-        mujoco.mj_forwardSkip(pm, pd, vel, 0)
-        gain = (s * float(qacc[HIP_DOF]) - a0) / self._probe
-        ctrl[0] = (target - a0) / gain if gain != 0 else 0.0
-        return ctrl
+        fwd(pm, pd, vel, 1)
+        ctrl[0] = computed_torque(target, a0, s * qacc[HIP_DOF], self._probe)
+        return self._ctrl

@@ -186,6 +186,4 @@ class Kit:
 
 def bind_data(sim: BipedSim, data: mujoco.MjData) -> None:
     """Point a BipedSim (and its cached views) at another MjData of the same model."""
-    sim.d = data
-    sim._qvel, sim._ctrl, sim._geom_xpos = data.qvel, data.ctrl, data.geom_xpos
-    sim._xfrc = data.xfrc_applied
+    sim.bind_data(data)

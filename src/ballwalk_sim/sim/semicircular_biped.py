@@ -40,6 +40,7 @@ SLIP_LIMIT = 0.05  # m/s stance-foot slip speed counted as slipping
 SLIP_CHECK_EVERY = 10  # physics steps between slip/penetration samples
 CONTACT_PREFILTER = 1e-3  # m: swing-foot height above the floor below which contacts are read
 NOISE_BLOCK = 256  # torque-noise draws per generator call (the values do not depend on it)
+_STEP1, _STEP2 = mujoco.mj_step1, mujoco.mj_step2
 
 
 class _NormalStream:
@@ -107,28 +108,40 @@ class BipedSim:
         self.n_impacts = 0
         self.status = OK
         self.message = ""
-        # hot-loop views (each MjData attribute access builds a new view) and the floor plane
-        # (static): the swing foot's contact is looked up only once its sphere is within
-        # CONTACT_PREFILTER of the plane (MuJoCo's own test decides)
-        d = self.d
-        self._qvel, self._ctrl, self._geom_xpos = d.qvel, d.ctrl, d.geom_xpos
-        self._xfrc = d.xfrc_applied
+        # the floor plane (static): the swing foot's contact is looked up only once its
+        # sphere is within CONTACT_PREFILTER of the plane (MuJoCo's own test decides)
+        self.bind_data(self.d)
+        self.foot_body = [int(model.geom_bodyid[g]) for g in self.foot]
+        self._jacp = np.zeros((3, model.nv))
         floor = int(self.floor[0])
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, model.geom_quat[floor])
         self._floor_normal = rot.reshape(3, 3)[:, 2].copy()  # a plane's normal is its local z
         self._floor_offset = float(self._floor_normal @ model.geom_pos[floor])
-        static = (
-            model.geom_bodyid[floor] == 0 and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE
-        )
+        self._floor_on_world = bool(model.geom_bodyid[floor] == 0)
+        static = self._floor_on_world and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE
         self._foot_reach = [
             float(model.geom_size[g][0] + model.geom_margin[g] + model.geom_margin[floor])
             if static
             else -math.inf  # not a static plane: always ask MuJoCo's contact list
             for g in self.foot
         ]
+        self._floor_normal_f = tuple(self._floor_normal.tolist())
         self._noise = _NormalStream(self.rng)
+        self._noisy = self.noise_sigma > 0
+        self._active = not passive
+        self._tset = controller.spec.tset
         self._reset_counters()
+
+    def bind_data(self, data: mujoco.MjData) -> None:
+        """Step ``data`` (an MjData of this model) from now on, with the hot loop's cached
+        views into it (each MjData attribute access builds a new view; a memoryview reads or
+        writes one element of a fixed-size MjData array as a Python float, faster than numpy)."""
+        self.d = data
+        self._qvel, self._ctrl, self._geom_xpos = data.qvel, data.ctrl, data.geom_xpos
+        self._xfrc = data.xfrc_applied
+        self._ctrl_mv = memoryview(data.ctrl)
+        self._geom_xpos_mv = memoryview(data.geom_xpos).cast("B").cast("d")
 
     # -- state ----------------------------------------------------------------------------
     def _reset_counters(self) -> None:
@@ -246,6 +259,9 @@ class BipedSim:
 
     # -- loop -----------------------------------------------------------------------------
     def _enable_rule(self, t_phase: float) -> bool:
+        """The swing foot's collision switch-on rule (see the MJCF): after T_set under output
+        following; for passive walking once the swing foot is ahead of the hip and above the
+        floor."""
         if not self.passive:
             return t_phase >= self.ctrl.spec.tset
         th_st, th_sw = self.stance_angles()
@@ -261,9 +277,9 @@ class BipedSim:
     def _swing_touches(self, swing: int) -> int | None:
         """Contact row of the swing foot on the floor (None if none): MuJoCo's contact list,
         read only when the foot sphere is within CONTACT_PREFILTER of the floor plane."""
-        x = self._geom_xpos[swing]
-        n = self._floor_normal
-        height = n[0] * x[0] + n[1] * x[1] + n[2] * x[2] - self._floor_offset
+        x, i = self._geom_xpos_mv, 3 * swing
+        n0, n1, n2 = self._floor_normal_f
+        height = (n0 * x[i] + n1 * x[i + 1] + n2 * x[i + 2]) - self._floor_offset
         if height - self._foot_reach[self.ctrl.stance ^ 1] > CONTACT_PREFILTER:
             return None
         rows = active_contacts(self.m, self.d, np.array([swing]), self.floor).get(swing)
@@ -272,18 +288,18 @@ class BipedSim:
     def step_physics(self) -> ImpactRecord | None:
         """One physics step; returns a finished impact record when one completes."""
         m, d, ctrl = self.m, self.d, self.ctrl
-        mujoco.mj_step1(m, d)
+        _STEP1(m, d)
         done = self.events()
         ctrl.act(m, d)
         err = abs(ctrl.last_error)
         if err > self.track:
             self.track = err
-        if self.noise_sigma > 0:
-            self._ctrl[0] += self.noise_sigma * self._noise.next()
+        if self._noisy:
+            self._ctrl_mv[0] += self.noise_sigma * self._noise.next()
         countdown = self.push_countdown
         if countdown == 0:
             self._xfrc[self.hip_body, 0] = self.push.impulse / self.dt
-        mujoco.mj_step2(m, d)
+        _STEP2(m, d)
         if countdown >= 0:
             if countdown == 0:
                 self._xfrc[self.hip_body, :] = 0.0
@@ -297,8 +313,8 @@ class BipedSim:
         """The event logic on the current (``mj_step1``) state, before the controller acts:
         post-impact samples and the finished record (returned), the swing foot's collision
         rule and touch-down, stance-foot slip and penetration samples."""
-        m, d, ctrl = self.m, self.d, self.ctrl
-        t = d.time
+        ctrl = self.ctrl
+        t = self.d.time
         done: ImpactRecord | None = None
         pend = self.pending
         if pend is not None:
@@ -309,7 +325,9 @@ class BipedSim:
                 done = self._finish(pend)
                 self.pending = pend = None
         if not self.swing_enabled:
-            if pend is None and self._enable_rule(t - ctrl.t0):
+            if pend is None and (
+                t - ctrl.t0 >= self._tset if self._active else self._enable_rule(t - ctrl.t0)
+            ):
                 self._set_contype(ctrl.stance, True)
         else:
             swing = self.foot[1 - ctrl.stance]
@@ -317,12 +335,35 @@ class BipedSim:
             if row is not None:
                 self._touchdown(row, swing)
         if self.k % SLIP_CHECK_EVERY == 0 and self.pending is None:
-            foot = self.foot[ctrl.stance]
+            self._sample_stance_contact()
+        return done
+
+    def _sample_stance_contact(self) -> None:
+        """Stance-foot slip speed and penetration of its floor contacts (the maxima since the
+        last impact): ``events.contact_motion``'s numbers, read with one contact-list view and
+        a preallocated Jacobian (the floor is the world body's: it does not move)."""
+        m, d = self.m, self.d
+        if d.ncon == 0:
+            return
+        foot, floor = self.foot[self.ctrl.stance], int(self.floor[0])
+        if not self._floor_on_world:
             for row in active_contacts(m, d, np.array([foot]), self.floor).get(foot, ()):
                 _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
                 self.slip = max(self.slip, slip)
                 self.pen = max(self.pen, -dist)
-        return done
+            return
+        con = d.contact
+        for row, (g1, g2) in enumerate(con.geom.tolist()):
+            if (g1, g2) != (foot, floor) and (g1, g2) != (floor, foot):
+                continue
+            normal = (1.0 if g2 == foot else -1.0) * con.frame[row, :3]
+            mujoco.mj_jac(m, d, self._jacp, None, con.pos[row], self.foot_body[self.ctrl.stance])
+            v_rel = self._jacp @ self._qvel
+            vn = float(normal @ v_rel)
+            tangential = v_rel - vn * normal
+            slip = math.sqrt(tangential.dot(tangential))
+            self.slip = max(self.slip, slip)
+            self.pen = max(self.pen, -float(con.dist[row]))
 
     def _touchdown(self, row: int, swing: int) -> None:
         m, d = self.m, self.d

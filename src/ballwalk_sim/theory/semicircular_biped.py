@@ -379,27 +379,33 @@ def u_linear(p: BipedParams, t: float, tset: float, th: np.ndarray) -> float:
 # --- desired output (41) -------------------------------------------------------------------
 
 
-def y_desired(alpha: float, tset: float, t: float) -> float:
-    """y_d(t) of (41) (rad): -2 alpha -> 2 alpha, the quintic with zero end rates and
-    accelerations (numerics.quintic_zero_accel(-2 alpha, 0, 2 alpha, 0) in tau = t / T_set)
-    written out for the controller's inner loop; tests/test_biped_theory.py checks the two."""
+def desired_output(alpha: float, tset: float, t: float) -> tuple[float, float, float]:
+    """(y_d, dy_d/dt, d^2 y_d/dt^2) of (41) at t (s since the impact; rad, rad/s, rad/s^2):
+    -2 alpha -> 2 alpha, the quintic with zero end rates and accelerations
+    (numerics.quintic_zero_accel(-2 alpha, 0, 2 alpha, 0) in tau = t / T_set) written out for
+    the controller's inner loop (one call per physics step); tests/test_biped_theory.py checks
+    it against the quintic."""
     if t >= tset:
-        return 2 * alpha
-    tau = max(t, 0.0) / tset
-    return -2 * alpha + 4 * alpha * tau**3 * (10 - 15 * tau + 6 * tau**2)
+        return 2 * alpha, 0.0, 0.0
+    if t <= 0:
+        return -2 * alpha, 0.0, 0.0
+    tau = t / tset
+    y = -2 * alpha + 4 * alpha * tau**3 * (10 - 15 * tau + 6 * tau**2)
+    yd = 4 * alpha * 30 * tau**2 * (1 - tau) ** 2 / tset
+    ydd = 4 * alpha * 60 * tau * (1 - tau) * (1 - 2 * tau) / tset**2
+    return y, yd, ydd
+
+
+def y_desired(alpha: float, tset: float, t: float) -> float:
+    """y_d(t) of (41) (rad)."""
+    return desired_output(alpha, tset, t)[0]
 
 
 def yd_desired(alpha: float, tset: float, t: float) -> float:
     """dy_d/dt (rad/s)."""
-    if t >= tset or t <= 0:
-        return 0.0
-    tau = t / tset
-    return 4 * alpha * 30 * tau**2 * (1 - tau) ** 2 / tset
+    return desired_output(alpha, tset, t)[1]
 
 
 def ydd_desired(alpha: float, tset: float, t: float) -> float:
     """d^2 y_d/dt^2 (rad/s^2)."""
-    if t >= tset or t <= 0:
-        return 0.0
-    tau = t / tset
-    return 4 * alpha * 60 * tau * (1 - tau) * (1 - 2 * tau) / tset**2
+    return desired_output(alpha, tset, t)[2]
