@@ -11,6 +11,15 @@ per second (one step = one mj_step of one simulation):
 
     python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
 
+The ball walker runs its sweeps' walking configuration (kinematic swing, the paper-literal plan,
+speed correction) for 5000 lockstep steps (two steps of T = 0.5 s: two support exchanges with
+the Section V reset per row); its raw rollout holds the start's LQR command (the static
+support force included), so that the raw physics stands where the closed loop walks; its
+single path is ``BallWalkerRun.run`` timed alone (the summary's physics_steps and wall_s,
+without the setup). Its "loop shares" line splits the loop beside Batch.step: the forward
+stages the steps did not compute, the per-row contact samples, the support exchanges (the
+Section V resets among them) and the other Python (observer, LQR, checks, the engine).
+
 A controller that evaluates MuJoCo's forward dynamics itself (the rimless wheel's two
 forward probes whenever it recomputes the torque) costs physics time that raw open-loop
 stepping does not spend; the script prints the share of the loop spent inside MuJoCo and the
@@ -18,6 +27,11 @@ ratio with the probes' time taken out, i.e. the overhead of the batching machine
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: avoid thread contention
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import time
@@ -31,7 +45,15 @@ from ballwalk_sim import walkers
 from ballwalk_sim.sim import batch as batch_mod
 from ballwalk_sim.sim.scenario import Scenario
 
-SCENARIO_OPTIONS = {"rimless-wheel": {"tset": 0.7}, "biped": {"tset": 0.7}}
+SCENARIO_OPTIONS = {
+    "rimless-wheel": {"tset": 0.7},
+    "biped": {"tset": 0.7},
+    # the walking configuration of scripts/sweeps/ball_walker_*.toml
+    "ball-walker": {"swing": "kinematic", "bounded": False, "speed_correction": True},
+}
+# lockstep physics steps per walker unless --steps: the ball walker's 5000 are two steps of
+# T = 0.5 s (two support exchanges with the Section V reset, as often as in its sweeps)
+DEFAULT_STEPS = {"ball-walker": 5000}
 
 
 def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
@@ -43,24 +65,44 @@ def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
 
 
 def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, float]:
-    """Lockstep closed loop for ``iters`` physics steps; throughput of the loop (no setup)."""
+    """Lockstep closed loop for ``iters`` physics steps; throughput of the loop (no setup),
+    and the walker's own ``timings`` (s) where it keeps them."""
     stats: dict[str, float] = {}
+    made = []
+
+    def factory(group):
+        made.append(batch_mod.BATCH_WALKERS[scenarios[0].walker](group))
+        return made[-1]
+
     batch_mod.run_lockstep(
-        scenarios,
-        batch_mod.BATCH_WALKERS[scenarios[0].walker],
-        nthread=nthread,
-        max_physics_steps=iters,
-        stats=stats,
+        scenarios, factory, nthread=nthread, max_physics_steps=iters, stats=stats
     )
     stats["rate"] = stats["physics_steps"] / stats["loop_s"]
+    stats.update(getattr(made[0], "timings", {}))
     return stats
 
 
+def held_ctrl(walker: Any, batch: mujoco.batch.Batch, nu: int) -> np.ndarray:
+    """The open-loop control of the raw rollout: the walker's first command of row 0 where it
+    commands every row per control period (the ball walker: the LQR torque and the static
+    support force, so the raw rollout stands where the closed loop walks), else zeros."""
+    if getattr(walker, "walker_periods", False) or not hasattr(walker, "control_every"):
+        return np.zeros(nu)
+    return np.asarray(walker.control(batch, np.array([0])), dtype=float)[0]
+
+
 def raw_rollout(
-    model: mujoco.MjModel, n: int, nthread: int, iters: int, state0: np.ndarray
+    model: mujoco.MjModel,
+    n: int,
+    nthread: int,
+    iters: int,
+    state0: np.ndarray,
+    ctrl: np.ndarray | None = None,
 ) -> float:
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     control = np.zeros((n, iters, model.nu))
+    if ctrl is not None:
+        control[:] = ctrl
     initial = np.tile(state0, (n, 1))
     rollout.rollout(model, datas, initial, control[:, :10])  # warm up the pool
     t0 = time.perf_counter()
@@ -99,6 +141,12 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
         t0 = time.perf_counter()
         res = module.run_scenario(s)
         dt = time.perf_counter() - t0
+        if "physics_steps" in res.summary:
+            # the summary's count; its wall_s (a timing key) times the run loop alone where
+            # the walker keeps it (the ball walker: BallWalkerRun.run, without the setup)
+            steps += res.summary["physics_steps"]
+            wall += res.timing_json()["summary"].get("wall_s", dt)
+            continue
         last = res.steps[-1].to_json() if res.steps else {}
         if res.status != "ok" or "t_impact" not in last:
             continue  # a failed run's length is unknown here: leave it out
@@ -111,7 +159,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--steps", type=int, default=4000, help="lockstep physics steps")
+    ap.add_argument("--steps", type=int, default=None, help="lockstep physics steps (4000)")
     ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
     ap.add_argument("--walker", default=None)
     ap.add_argument("--rounds", type=int, default=3, help="interleaved repetitions (best kept)")
@@ -127,21 +175,24 @@ def main() -> None:
             rate = "n/a (its runs did not finish)" if single != single else f"{single:.0f} steps/s"
             print(f"{name}: no lockstep batched path; single-rollout path {rate}")
             continue
+        iters = args.steps or DEFAULT_STEPS.get(name, 4000)
         scen = scenarios_for(name, args.batch, steps=10_000)
         walker = batch_mod.BATCH_WALKERS[name](scen[:1])
         model = walker.models[0]
         b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
+        b.set_models([model])
         walker.initialize(b)
+        ctrl0 = held_ctrl(walker, b, model.nu)
         state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         # interleaved rounds, best of each: the machine is shared, load comes and goes
         best: dict[str, Any] = {"closed": None, "raw": 0.0, "single": 0.0}
         for _ in range(args.rounds):
-            st = closed_loop(scen, args.threads, args.steps)
+            st = closed_loop(scen, args.threads, iters)
             if best["closed"] is None or st["rate"] > best["closed"]["rate"]:
                 best["closed"] = st
             best["raw"] = max(
-                best["raw"], raw_rollout(model, args.batch, args.threads, args.steps, state0)
+                best["raw"], raw_rollout(model, args.batch, args.threads, iters, state0, ctrl0)
             )
             best["single"] = max(
                 best["single"], single_path(scenarios_for(name, args.single, steps=3), 3.0)
@@ -150,7 +201,7 @@ def main() -> None:
         closed = st["rate"]
         loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
         print(
-            f"{name}: batch {args.batch}, {args.threads} thread(s), {args.steps} steps, "
+            f"{name}: batch {args.batch}, {args.threads} thread(s), {iters} steps, "
             f"best of {args.rounds} interleaved rounds"
         )
         print(f"  closed-loop lockstep   {closed:12.0f} steps/s")
@@ -166,6 +217,11 @@ def main() -> None:
             "(closed/raw with the probes' physics time taken out)"
         )
         print(f"  speed-up vs single     {closed / single:12.2f}x")
+        if "exchange_s" in st:  # the walker's own timings: where the rest of the loop goes
+            parts = ("forward_s", "contacts_s", "exchange_s")
+            rest = loop - step_s - sum(st[k] for k in parts)
+            shares = ", ".join(f"{k[:-2]} {st[k] / loop:.3f}" for k in (*parts, "reset_s"))
+            print(f"  loop shares            {shares}, other Python {rest / loop:.3f}")
 
 
 if __name__ == "__main__":

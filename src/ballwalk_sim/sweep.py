@@ -248,11 +248,10 @@ def run_sweep(
 
     walkers.get(spec.base.walker)  # unknown walker: one-line error before any work
     if engine == "batch":
-        if not batch_mod.supports(spec.base.walker):
-            raise BallwalkError(
-                f"walker '{spec.base.walker}' has no lockstep batched path "
-                "(use --engine auto or single)"
-            )
+        for c in cases:
+            why = batch_mod.unsupported(c.scenario)
+            if why is not None:
+                raise BallwalkError(f"{why} (use --engine auto or single)")
     if executor == "ray":  # no Ray, or an unreachable cluster: one line before the folder exists
         import_ray()
         address = ray_address or os.environ.get("RAY_ADDRESS")

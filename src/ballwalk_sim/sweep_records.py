@@ -78,9 +78,10 @@ def run_batch(
 ) -> list[Record]:
     """Run a batch of scenarios (worker entry point; plain dicts in, records out).
 
-    engine: 'auto' (lockstep batched MuJoCo for >= BATCH_MIN cases of a walker that has a
-    lockstep path, else one by one), 'batch' (lockstep for any number; a walker without one
-    is an error record) or 'single'. threads: MuJoCo batch threads of the lockstep path.
+    engine: 'auto' (lockstep batched MuJoCo for >= BATCH_MIN cases of a walker that its
+    lockstep path runs, the others one by one), 'batch' (lockstep for any number; a case
+    without a lockstep path is an error record) or 'single'. threads: MuJoCo batch threads
+    of the lockstep path.
     """
     scenarios = [Scenario.from_dict(d) for d in scenario_dicts]
     if engine == "single" or not scenarios:
@@ -89,15 +90,18 @@ def run_batch(
     by_walker: dict[str, list[Scenario]] = {}
     for s in scenarios:
         by_walker.setdefault(s.walker, []).append(s)
-    for walker, group in by_walker.items():
-        if batch_mod.supports(walker) and (engine == "batch" or len(group) >= BATCH_MIN):
-            for rec in run_records(group, nthread=threads):
+    for group in by_walker.values():
+        why = {s.key(): batch_mod.unsupported(s) for s in group}
+        fits = [s for s in group if why[s.key()] is None]
+        if fits and (engine == "batch" or len(fits) >= BATCH_MIN):
+            for rec in run_records(fits, nthread=threads):
                 out[rec["key"]] = rec
-        elif engine == "batch":
-            for s in group:
-                out[s.key()] = error_record(s, ERROR, f"no batched path for walker '{walker}'")
-        else:
-            for s in group:
+        for s in group:
+            if s.key() in out:
+                continue
+            if engine == "batch":
+                out[s.key()] = error_record(s, ERROR, f"no batched path: {why[s.key()]}")
+            else:
                 out[s.key()] = run_case(s)
     return [out[s.key()] for s in scenarios]
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -145,10 +146,9 @@ class BallWalkerRun:
                 d.eq_active[self.swing_eq[(sw, j)]] = 1
         d.ctrl[:] = 0.0
 
-    def _swing_targets(self, tau: float) -> None:
-        """Kinematic swing leg: joint targets blended from lift-off to touchdown, with a lift."""
-        if self.opts.swing != "kinematic":
-            return
+    def swing_joint_targets(self, tau: float) -> np.ndarray:
+        """Kinematic swing leg at step fraction tau: joint targets (hip, slide, ankle) blended
+        from lift-off to touchdown, with a lift."""
         s = 0.5 - 0.5 * math.cos(math.pi * min(max(tau, 0.0), 1.0))
         q = (1.0 - s) * self.swing_from + s * self.swing_to
         q[1] -= (
@@ -156,11 +156,22 @@ class BallWalkerRun:
             * math.sin(math.pi * min(max(tau, 0.0), 1.0))
             * self.lay.legs[1 - self.stance].leg_sign
         )
+        return q
+
+    def swing_equalities(self) -> tuple[int, int, int]:
+        """The equality ids whose eq_data[:, 0] hold the swing leg's targets (hip, slide,
+        ankle) in kinematic mode."""
         sw = 1 - self.stance
+        return self.act.lock_hip[sw], self.swing_eq[(sw, "leg")], self.swing_eq[(sw, "ankle")]
+
+    def _swing_targets(self, tau: float) -> None:
+        """Kinematic swing leg: write the joint targets to the model's equalities."""
+        if self.opts.swing != "kinematic":
+            return
+        q = self.swing_joint_targets(tau)
         m = self.m
-        m.eq_data[self.act.lock_hip[sw], 0] = q[0]
-        m.eq_data[self.swing_eq[(sw, "leg")], 0] = q[1]
-        m.eq_data[self.swing_eq[(sw, "ankle")], 0] = q[2]
+        for eq, v in zip(self.swing_equalities(), q):
+            m.eq_data[eq, 0] = v
 
     def _nominal_touchdown_joints(self, x_start: np.ndarray) -> np.ndarray:
         """Swing joints (hip, slide, ankle) at the planned touchdown (plan x0 on the predicted
@@ -445,6 +456,27 @@ class BallWalkerRun:
             )
         return None
 
+    def start_step(self, i: int, x_start: np.ndarray) -> StepStart:
+        """What step i's record needs from its start (measured start state ``x_start``)."""
+        c0, phi0 = self.cylinder_state()
+        t0 = float(self.d.time)
+        self.t_step_start = t0
+        return StepStart(i, self.stance, x_start, c0, phi0, t0)
+
+    def finish_step(
+        self, st: StepStart, sp: SwingPlan | None = None
+    ) -> tuple[StepRecord, tuple[str, str] | None]:
+        """After step ``st.step``'s single support: its record, the support exchange (contact
+        swing: MuJoCo's impact under the swing plan ``sp``; kinematic: ``exchange_kinematic``)
+        and ``close_step``'s end of the run (or None)."""
+        rec, roll_stance = self.stance_record(st.step, st.stance, st.x_start, st.c0, st.phi0)
+        self.touchdown.note_roll(roll_stance, rec.roll_prediction)
+        if sp is not None:
+            rec.impact, err = self.contact.exchange(rec.x_minus, sp), None
+        else:
+            rec.impact, err = self.exchange_kinematic(rec.x_minus, st.x_start)
+        return rec, self.close_step(rec, err, st.phi0, st.t0)
+
     def run(self) -> RolloutResult:
         """Walk ``opts.steps`` steps; never raises for a physical failure (status instead)."""
         wall0 = time.perf_counter()
@@ -452,13 +484,10 @@ class BallWalkerRun:
         x_start = self.begin()
         steps: list[StepRecord] = []
         status, message = OK, ""
-        total_roll = total_time = 0.0
         contact = opts.swing == "contact"
         for i in range(opts.steps):
-            c0, phi0 = self.cylinder_state()
-            t0 = float(self.d.time)
-            self.t_step_start = t0
-            stance = self.stance
+            st = self.start_step(i, x_start)
+            sp = None
             if contact:
                 sp = self.contact.plan_swing(x_start)
                 if sp.error is not None:
@@ -471,21 +500,25 @@ class BallWalkerRun:
                 status, message = fail
                 self._partial = (self.monitor.theta1_min, self.monitor.theta1_max)
                 break
-            rec, roll_stance = self.stance_record(i, stance, x_start, c0, phi0)
-            self.touchdown.note_roll(roll_stance, rec.roll_prediction)
-            if contact:
-                rec.impact, err = self.contact.exchange(rec.x_minus, sp), None
-            else:
-                rec.impact, err = self.exchange_kinematic(rec.x_minus, x_start)
-            end = self.close_step(rec, err, phi0, t0)
-            total_roll += rec.roll
-            total_time += rec.duration
+            rec, end = self.finish_step(st, sp)
             steps.append(rec)
             if end is not None:
                 status, message = end
                 break
             x_start = rec.x_plus
-        wall = time.perf_counter() - wall0
+        result = self.result(steps, status, message, time.perf_counter() - wall0)
+        if self.recorder is not None:
+            result.trace = self.recorder.trace()
+        return result
+
+    def result(
+        self, steps: list[StepRecord], status: str, message: str, wall: float
+    ) -> RolloutResult:
+        """The rollout's result from its completed steps, at the run's current time."""
+        total_roll = total_time = 0.0
+        for rec in steps:
+            total_roll += rec.roll
+            total_time += rec.duration
         totals = RunTotals(
             roll=total_roll,
             duration=total_time,
@@ -495,11 +528,23 @@ class BallWalkerRun:
             control_period=self.period,
             timestep=self.dt,
         )
-        summary = summarize(steps, totals, opts, self.th.p_plant, self.plant.overrides, self.th.x0)
-        result = RolloutResult(WALKER, status, message, steps, summary)
-        if self.recorder is not None:
-            result.trace = self.recorder.trace()
-        return result
+        summary = summarize(
+            steps, totals, self.opts, self.th.p_plant, self.plant.overrides, self.th.x0
+        )
+        return RolloutResult(WALKER, status, message, steps, summary)
+
+
+@dataclass(frozen=True)
+class StepStart:
+    """A step's start: its index, stance leg, measured start state, cylinder centre (x, z) and
+    rotation (rad), and time (s)."""
+
+    step: int
+    stance: int
+    x_start: np.ndarray
+    c0: np.ndarray
+    phi0: float
+    t0: float
 
 
 def collision_record(

@@ -147,19 +147,28 @@ def linear_prediction(scenario: Scenario) -> RolloutResult:
     return run_linear(setup_for(scenario))
 
 
+def no_gait_result(setup: Setup) -> RolloutResult | None:
+    """The MuJoCo rollout's result when the plan has no cyclic gait to start from, else None."""
+    opts, theory = setup.options, setup.theory
+    if theory.x0 is not None:
+        return None
+    msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
+    summary = {
+        "sim": "mujoco",
+        "variant": opts.variant,
+        "swing": opts.swing,
+        "plan_model": opts.plan_model,
+    }
+    return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
+
+
 def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     """The setup's MuJoCo rollout. Physical failures are statuses; bad input raises
     BallwalkError."""
     opts, theory = setup.options, setup.theory
-    if theory.x0 is None:
-        msg = getattr(theory.plan, "message", "") or "no exact cyclic gait"
-        summary = {
-            "sim": "mujoco",
-            "variant": opts.variant,
-            "swing": opts.swing,
-            "plan_model": opts.plan_model,
-        }
-        return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
+    no_gait = no_gait_result(setup)
+    if no_gait is not None:
+        return no_gait
     if opts.swing == "contact" and not opts.bounded and not opts.reset_bounded:
         raise BallwalkError(
             "--swing contact needs the bounded plan (the unbounded optimum's swing velocity "

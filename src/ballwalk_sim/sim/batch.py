@@ -13,18 +13,21 @@ on the batch it runs in: ``run_single(s)`` (a batch of one) and ``run_batch([..,
 give bit-identical logs, in any process, under any executor.
 
 The walker hook (``VectorWalker``) a walker provides for this path: a factory in the static
-table ``BATCH_WALKERS`` (the rimless wheel's is sim/batch_rimless_wheel.py), or one added with
-``register`` (plug-ins, tests). The same numbers as the walker's own single path
-need the same operations: the most robust form is a walker whose ``run_scenario`` is
-``run_single`` (one loop for both paths); a hand-written mirror must be kept in step with the
-walker's loop (its bit-identity test says when it is not).
+table ``BATCH_WALKERS`` (the rimless wheel's is sim/batch_rimless_wheel.py, the ball walker's
+sim/batch_ball_walker.py), or one added with ``register`` (plug-ins, tests); a path that runs
+only some of a walker's scenarios says why the others cannot in ``BATCH_LIMITS``. The same
+numbers as the walker's own single path need the same operations: the most robust form is a
+walker whose ``run_scenario`` is ``run_single`` (one loop for both paths); a hand-written
+mirror must be kept in step with the walker's loop (its bit-identity test says when it is
+not).
 
     factory(scenarios) -> VectorWalker        registered in BATCH_WALKERS[walker name]
     .models: list[MjModel]                    the plant each scenario runs on
     .noise_mask: (nu,) float                  which actuators get torque noise (1) or not (0)
     .push_body: int                           body id the push impulse acts on
     .step_stage: int (optional)               Batch.step stage (mjSTAGE_VEL: derived fields
-                                              describe the new state, as after mj_step1)
+                                              describe the new state, as after mj_step1);
+                                              read before every step (a walker may change it)
     .control_every: int                       physics steps per control period, or
     .walker_periods = True                    control() is called every physics step and
                                               returns (rows, ctrl of those rows): the rows
@@ -53,7 +56,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.sim import batch_rimless_wheel
+from ballwalk_sim.sim import batch_ball_walker, batch_rimless_wheel
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
@@ -85,7 +88,15 @@ class VectorWalker(Protocol):
 Factory = Callable[[Sequence[Scenario]], VectorWalker]
 # the walkers with a lockstep path: walker name -> factory (a static table; tests and plug-ins
 # add theirs with ``register``)
-BATCH_WALKERS: dict[str, Factory] = {"rimless-wheel": batch_rimless_wheel.vector_walker}
+BATCH_WALKERS: dict[str, Factory] = {
+    "rimless-wheel": batch_rimless_wheel.vector_walker,
+    "ball-walker": batch_ball_walker.vector_walker,
+}
+# walkers whose lockstep path runs only some of their scenarios: name -> why a scenario cannot
+# run on it (None: it can)
+BATCH_LIMITS: dict[str, Callable[[Scenario], str | None]] = {
+    "ball-walker": batch_ball_walker.unsupported
+}
 
 
 def register(walker: str, factory: Factory) -> None:
@@ -96,6 +107,14 @@ def register(walker: str, factory: Factory) -> None:
 def supports(walker: str) -> bool:
     """Whether ``walker`` has a lockstep batched path."""
     return walker in BATCH_WALKERS
+
+
+def unsupported(scenario: Scenario) -> str | None:
+    """Why ``scenario`` cannot run on the lockstep path (None: it can)."""
+    if not supports(scenario.walker):
+        return f"walker '{scenario.walker}' has no lockstep batched path"
+    limit = BATCH_LIMITS.get(scenario.walker)
+    return None if limit is None else limit(scenario)
 
 
 class _Noise:
@@ -165,7 +184,6 @@ def run_lockstep(
     body = int(walker.push_body)
     every = max(1, int(getattr(walker, "control_every", 1)))
     walker_periods = bool(getattr(walker, "walker_periods", False))
-    stage = int(getattr(walker, "step_stage", 0))  # e.g. mjSTAGE_VEL: fields of the new state
     alive = ~np.asarray(getattr(walker, "initially_done", np.zeros(n, dtype=bool)), dtype=bool)
     k = 0
     row_steps = 0
@@ -184,6 +202,7 @@ def run_lockstep(
             fire = fire[walker.step_count(fire) >= push_step[fire]]
             xfrc[fire, body, 0] = push_force[fire]
             pushed[fire] = True
+        stage = int(getattr(walker, "step_stage", 0))  # e.g. mjSTAGE_VEL: fields of the new state
         t_step = time.perf_counter()
         try:
             batch.step(None if ids.size == n else ids, stage=stage)
