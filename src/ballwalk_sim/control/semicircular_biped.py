@@ -23,10 +23,41 @@ import numpy as np
 from ballwalk_sim.control.base import at_measured_state
 from ballwalk_sim.control.spec import load_spec
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.theory.semicircular_biped import y_desired, yd_desired, ydd_desired
 
 HIP_DOF = 3  # qvel index of the hip joint
 DEFAULT_SPEC = "semicircular_biped_output_following"
+
+
+# --- the control law, for one state (floats) or a batch of them (numpy arrays) ----------------
+# Only + - * / on float64: Python floats and numpy arrays give the same bits, so the single path
+# (BipedOutputFollowing.act) and the lockstep batch (sim/batch_semicircular_biped.py) call the
+# same functions and agree bit for bit (a power would not: numpy's may differ from libm's).
+
+
+def desired_output(alpha, tset, tau):
+    """(y_d, ydot_d, yddot_d) of (41) (rad, rad/s, rad/s^2) at tau = t / T_set clamped to
+    [0, 1] by the caller (t: s since the impact): the quintic -2 alpha -> 2 alpha with zero end
+    rates and accelerations, exact at both ends (theory.semicircular_biped.y_desired and its
+    derivatives; tests/test_biped_mujoco.py checks the two)."""
+    tau2 = tau * tau
+    rest = 1 - tau
+    y = -2 * alpha + 4 * alpha * (tau2 * tau) * (10 - 15 * tau + 6 * tau2)
+    yd = 4 * alpha * 30 * tau2 * (rest * rest) / tset
+    ydd = 4 * alpha * 60 * tau * rest * (1 - 2 * tau) / (tset * tset)
+    return y, yd, ydd
+
+
+def hip_acceleration_target(desired, y, ydot, kp, kd):
+    """(e, target): the tracking error y_d - y (rad) and the hip angle's commanded
+    acceleration yddot_d + kp e + kd (ydot_d - ydot) (rad/s^2)."""
+    y_d, yd_d, ydd_d = desired
+    e = y_d - y
+    return e, ydd_d + kp * e + kd * (yd_d - ydot)
+
+
+def probe_gain(a0, a_probe, probe):
+    """d(hip acceleration)/d(torque) (1/(kg m^2)) from the probes at 0 and ``probe`` N m."""
+    return (a_probe - a0) / probe
 
 
 @dataclass(frozen=True)
@@ -120,13 +151,17 @@ class BipedOutputFollowing:
         if self.spec.passive:
             ctrl[0] = 0.0
             return ctrl
-        t = data.time - self.t0
-        T, alpha = self._T, self.alpha
+        T = self._T
         s = 1.0 if self.stance == 0 else -1.0
-        e = y_desired(alpha, T, t) - s * float(self._qpos[HIP_DOF])
-        ed = yd_desired(alpha, T, t) - s * float(self._qvel[HIP_DOF])
+        tau = min(max(data.time - self.t0, 0.0) / T, 1.0)
+        e, target = hip_acceleration_target(
+            desired_output(self.alpha, T, tau),
+            s * float(self._qpos[HIP_DOF]),
+            s * float(self._qvel[HIP_DOF]),
+            self._kp,
+            self._kd,
+        )
         self.last_error = e
-        target = ydd_desired(alpha, T, t) + self._kp * e + self._kd * ed
         qacc, vel, pm, pd, pctrl = self._qacc, self._vel, model, data, ctrl
         if self.nominal is not None:  # the nominal model at the measured state and contacts
             pm, pd = self.nominal, self.nominal_data
@@ -138,6 +173,6 @@ class BipedOutputFollowing:
         a0 = s * float(qacc[HIP_DOF])
         pctrl[0] = self._probe
         mujoco.mj_forwardSkip(pm, pd, vel, 0)
-        gain = (s * float(qacc[HIP_DOF]) - a0) / self._probe
+        gain = probe_gain(a0, s * float(qacc[HIP_DOF]), self._probe)
         ctrl[0] = (target - a0) / gain if gain != 0 else 0.0
         return ctrl

@@ -53,7 +53,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.sim import batch_rimless_wheel
+from ballwalk_sim.sim import batch_rimless_wheel, batch_semicircular_biped
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
@@ -85,7 +85,10 @@ class VectorWalker(Protocol):
 Factory = Callable[[Sequence[Scenario]], VectorWalker]
 # the walkers with a lockstep path: walker name -> factory (a static table; tests and plug-ins
 # add theirs with ``register``)
-BATCH_WALKERS: dict[str, Factory] = {"rimless-wheel": batch_rimless_wheel.vector_walker}
+BATCH_WALKERS: dict[str, Factory] = {
+    "rimless-wheel": batch_rimless_wheel.vector_walker,
+    "biped": batch_semicircular_biped.vector_walker,
+}
 
 
 def register(walker: str, factory: Factory) -> None:

@@ -8,12 +8,18 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing, OutputFollowingSpec
-from ballwalk_sim.params.semicircular_biped import params_from_model
+from ballwalk_sim.control.semicircular_biped import (
+    BipedOutputFollowing,
+    OutputFollowingSpec,
+    load_controller_spec,
+)
+from ballwalk_sim.params.semicircular_biped import load, make_plant, params_from_model
 from ballwalk_sim.plant import Plant
+from ballwalk_sim.sim.asano_options import AsanoOptions
 from ballwalk_sim.sim.result import RolloutResult, TraceRecorder
-from ballwalk_sim.sim.scenario import Push
+from ballwalk_sim.sim.scenario import Push, Scenario
 from ballwalk_sim.sim.semicircular_biped import BipedSim
+from ballwalk_sim.sim.semicircular_biped_record import ImpactRecord
 
 WALKER = "biped"
 
@@ -37,6 +43,61 @@ def make_controller(
     if spec.passive:
         probe = None
     return BipedOutputFollowing(spec, params_from_model((nominal or plant).model).alpha, probe)
+
+
+# --- a scenario's parts (the walker plug-in's members; also the lockstep batch's setup) ---------
+
+
+def nominal_plant(scenario: Scenario) -> Plant:
+    """The controller's model: the unmodified MJCF."""
+    return load(None, AsanoOptions.of(scenario).model)
+
+
+def controller_spec(scenario: Scenario) -> OutputFollowingSpec:
+    """The scenario's controller TOML with its ``tset`` and ``passive`` options applied."""
+    opts = AsanoOptions.of(scenario)
+    overrides = dict(scenario.controller_overrides)
+    if opts.tset is not None:
+        overrides["tset"] = opts.tset
+    if opts.passive:
+        overrides["passive"] = True
+    return load_controller_spec(scenario.controller, overrides)
+
+
+def scenario_controller(scenario: Scenario, nominal: Plant, plant: Plant) -> BipedOutputFollowing:
+    """The output-following controller of the scenario's TOML, with the nominal alpha."""
+    return make_controller(plant, controller_spec(scenario), nominal=nominal)
+
+
+def plan(
+    scenario: Scenario, nominal: Plant, plant: Plant, controller: BipedOutputFollowing
+) -> BipedStart:
+    """Where the rollout starts just after an impact: the nonlinear reference's limit cycle
+    of the nominal model (xi1 of the plant), or the passive compass gait of the plant;
+    ``init_perturbation['dv_plus']`` (rad/s) is added to the stance rate. NoGaitError
+    without a gait."""
+    from ballwalk_sim.theory.compass_gait import passive_start
+    from ballwalk_sim.theory.semicircular_biped import xi1_impulse
+    from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
+
+    dv = float(scenario.init_perturbation.get("dv_plus", 0.0))
+    p_true = params_from_model(plant.model)
+    if AsanoOptions.of(scenario).passive:
+        z0 = passive_start(p_true)
+        return BipedStart(z0[1] + dv, (-z0[0], z0[0]), z0[2])
+    v0 = start_vminus(params_from_model(nominal.model), controller.spec.tset)
+    return BipedStart(xi1_impulse(p_true) * v0 + dv)
+
+
+def scenario_parts(scenario: Scenario) -> tuple[Plant, Plant, BipedOutputFollowing, BipedStart]:
+    """Nominal and (perturbed) plant, controller and planned start (NoGaitError: none)."""
+    nominal = nominal_plant(scenario)
+    plant = make_plant(scenario) if scenario.params else nominal
+    controller = scenario_controller(scenario, nominal, plant)
+    return nominal, plant, controller, plan(scenario, nominal, plant, controller)
+
+
+# --- the run -------------------------------------------------------------------------------
 
 
 def build_sim(
@@ -78,28 +139,24 @@ def biped_sim(
     )
 
 
-def rollout(
-    plant: Plant,
-    controller: BipedOutputFollowing,
-    start: BipedStart,
-    steps: int,
-    *,
-    passive: bool = False,
-    noise_sigma: float = 0.0,
-    seed: int = 0,
-    push: Push | None = None,
-    record_trace: bool = False,
-) -> RolloutResult:
-    """Run ``steps`` impacts from ``start``. JSON steps ``{t_impact, theta_plus,
-    thetadot_plus}`` (angles from the true vertical): the steps are the ImpactRecords, each
-    with the plant's slope."""
-    trace = TraceRecorder() if record_trace else None
-    sim = biped_sim(plant, controller, passive, noise_sigma, seed, push, trace)
+def start_sim(sim: BipedSim, start: BipedStart) -> None:
+    """Put ``sim`` at the planned start, just after an impact."""
     if start.theta is None:
         sim.start(start.stance_rate)
     else:
         sim.start(start.stance_rate, theta=start.theta, swing_rate=start.swing_rate)
-    recs = sim.run(steps)
+
+
+def rollout_result(
+    sim: BipedSim,
+    recs: list[ImpactRecord],
+    plant: Plant,
+    controller: BipedOutputFollowing,
+    passive: bool,
+    trace: TraceRecorder | None = None,
+) -> RolloutResult:
+    """The rollout JSON of a finished run (``sim``'s status and physics steps, the records
+    ``recs``, each with the plant's slope); shared by ``rollout`` and the lockstep batch."""
     half = recs[len(recs) // 2 :]
     summary = {
         "period": float(np.mean([r.step_time for r in half])) if half else None,
@@ -120,3 +177,25 @@ def rollout(
         summary,
         trace.trace() if trace else None,
     )
+
+
+def rollout(
+    plant: Plant,
+    controller: BipedOutputFollowing,
+    start: BipedStart,
+    steps: int,
+    *,
+    passive: bool = False,
+    noise_sigma: float = 0.0,
+    seed: int = 0,
+    push: Push | None = None,
+    record_trace: bool = False,
+) -> RolloutResult:
+    """Run ``steps`` impacts from ``start``. JSON steps ``{t_impact, theta_plus,
+    thetadot_plus}`` (angles from the true vertical): the steps are the ImpactRecords, each
+    with the plant's slope."""
+    trace = TraceRecorder() if record_trace else None
+    sim = biped_sim(plant, controller, passive, noise_sigma, seed, push, trace)
+    start_sim(sim, start)
+    recs = sim.run(steps)
+    return rollout_result(sim, recs, plant, controller, passive, trace)

@@ -33,7 +33,7 @@ from ballwalk_sim.cli_common import (
     stability_rows,
     tset_rollout_scenario,
 )
-from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing, load_controller_spec
+from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
 from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.formatting import MISSING
 from ballwalk_sim.jsonio import write_json_atomic
@@ -54,9 +54,6 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.sim.semicircular_biped_prediction import biped_prediction
 from ballwalk_sim.sim.semicircular_biped_rollout import BipedStart
 from ballwalk_sim.theory import semicircular_biped as sb
-from ballwalk_sim.theory.compass_gait import passive_start
-from ballwalk_sim.theory.semicircular_biped import xi1_impulse
-from ballwalk_sim.theory.semicircular_biped_reference import start_vminus
 
 NAME = "biped"
 TRACK_BODY = "leg1"  # its frame is the hip
@@ -87,41 +84,11 @@ INIT_PERTURBATION = ("dv_plus",)
 # --- the parts of a rollout (walkers.protocol.ComposedWalker) ----------------------------------
 
 
-def nominal_plant(scenario: Scenario) -> Plant:
-    """The controller's model: the unmodified MJCF."""
-    return load(None, AsanoOptions.of(scenario).model)
-
-
-def controller_spec(scenario: Scenario):
-    """The scenario's controller TOML with its ``tset`` and ``passive`` options applied."""
-    opts = AsanoOptions.of(scenario)
-    overrides = dict(scenario.controller_overrides)
-    if opts.tset is not None:
-        overrides["tset"] = opts.tset
-    if opts.passive:
-        overrides["passive"] = True
-    return load_controller_spec(scenario.controller, overrides)
-
-
-def make_controller(scenario: Scenario, nominal: Plant, plant: Plant) -> BipedOutputFollowing:
-    """The output-following controller of the scenario's TOML, with the nominal alpha."""
-    return sim_rollout.make_controller(plant, controller_spec(scenario), nominal=nominal)
-
-
-def plan(
-    scenario: Scenario, nominal: Plant, plant: Plant, controller: BipedOutputFollowing
-) -> BipedStart:
-    """Where the rollout starts just after an impact: the nonlinear reference's limit cycle
-    of the nominal model (xi1 of the plant), or the passive compass gait of the plant;
-    ``init_perturbation['dv_plus']`` (rad/s) is added to the stance rate. NoGaitError
-    without a gait."""
-    dv = float(scenario.init_perturbation.get("dv_plus", 0.0))
-    p_true = params_from_model(plant.model)
-    if AsanoOptions.of(scenario).passive:
-        z0 = passive_start(p_true)
-        return BipedStart(z0[1] + dv, (-z0[0], z0[0]), z0[2])
-    v0 = start_vminus(params_from_model(nominal.model), controller.spec.tset)
-    return BipedStart(xi1_impulse(p_true) * v0 + dv)
+# the setup lives in sim/semicircular_biped_rollout.py, shared with the lockstep batch
+nominal_plant = sim_rollout.nominal_plant
+controller_spec = sim_rollout.controller_spec
+make_controller = sim_rollout.scenario_controller
+plan = sim_rollout.plan
 
 
 def rollout(
@@ -145,12 +112,7 @@ def rollout(
     )
 
 
-def _parts(scenario: Scenario) -> tuple[Plant, Plant, BipedOutputFollowing, BipedStart]:
-    """Nominal and (perturbed) plant, controller and planned start (NoGaitError: none)."""
-    nominal = nominal_plant(scenario)
-    plant = make_plant(scenario) if scenario.params else nominal
-    controller = make_controller(scenario, nominal, plant)
-    return nominal, plant, controller, plan(scenario, nominal, plant, controller)
+_parts = sim_rollout.scenario_parts
 
 
 def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
