@@ -111,6 +111,7 @@ class SemicircularBipedVector:
             self.nominal_batch.set_models(nominal_models)
         # the event logic's constants (BipedSim's, per row)
         self.sim_passive = np.array([sim.passive for sim in self.sims])
+        self.any_passive = bool(self.sim_passive.any())
         self.feet = np.array(self.sims[0].foot)
         self.foot_size = np.array([[sim.m.geom_size[f][0] for f in sim.foot] for sim in self.sims])
         self.floor_normal = np.array([sim._floor_normal for sim in self.sims])
@@ -125,7 +126,9 @@ class SemicircularBipedVector:
         self.track = np.zeros(n)
         self.records: list[list[ImpactRecord]] = [[] for _ in range(n)]
         self.got = np.zeros(n, dtype=bool)  # a record finished in this step's events
+        self.count = np.zeros(n, dtype=int)  # records so far
         self.stance = np.zeros(n, dtype=int)
+        self.sign = np.ones(n)  # y = sign * hip angle: +1 with leg1 in stance
         self.t0 = np.zeros(n)
         self.swing_on = np.zeros(n, dtype=bool)
         self.pend = np.zeros(n, dtype=bool)
@@ -171,49 +174,59 @@ class SemicircularBipedVector:
         act = ids[~self.spec_passive[ids]]
         if act.size == 0:
             return u
-        qpos, qvel = self._b["qpos"][act], self._b["qvel"][act]
-        sign = np.where(self.stance[act] == 0, 1.0, -1.0)
-        T = self.tset[act]
-        tau = np.minimum(np.maximum(self._b["time"][act] - self.t0[act], 0.0) / T, 1.0)
+        # all rows live and active (the common case): slices instead of gathers
+        rows = slice(None) if act.size == self.n else act
+        sign = self.sign[rows]
+        T = self.tset[rows]
+        tau = np.minimum(np.maximum(self._b["time"][rows] - self.t0[rows], 0.0) / T, 1.0)
         e, target = hip_acceleration_target(
-            desired_output(self.alpha[act], T, tau),
-            sign * qpos[:, HIP_DOF],
-            sign * qvel[:, HIP_DOF],
-            self.kp[act],
-            self.kd[act],
+            desired_output(self.alpha[rows], T, tau),
+            sign * self._b["qpos"][rows, HIP_DOF],
+            sign * self._b["qvel"][rows, HIP_DOF],
+            self.kp[rows],
+            self.kd[rows],
         )
-        a0, a1 = self._probes(act, sign)
-        gain = probe_gain(a0, a1, self.probe[act])
+        a0, a1 = self._probes(act, rows, sign)
+        gain = probe_gain(a0, a1, self.probe[rows])
         with np.errstate(divide="ignore", invalid="ignore"):
-            tau_hip = np.where(gain != 0, (target - a0) / gain, 0.0)
-        u[~self.spec_passive[ids], 0] = tau_hip
+            torque = np.where(gain != 0, (target - a0) / gain, 0.0)
+        u[~self.spec_passive[ids], 0] = torque
         # BipedSim.step_physics: the stance's tracking error is the largest |y_d - y| seen
         err = np.abs(e)
-        self.track[act] = np.where(err > self.track[act], err, self.track[act])
+        track = self.track[rows]
+        self.track[rows] = np.where(err > track, err, track)
         return u
 
-    def _probes(self, rows: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Signed hip accelerations at torque 0 and ``probe``: two forward passes, on the
-        plant's own rows or, for a perturbed plant, on its nominal model's row."""
+    def _probes(
+        self, act: np.ndarray, rows: np.ndarray | slice, sign: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Signed hip accelerations at torque 0 and ``probe`` of the rows ``act`` (``rows``:
+        the same as an index): two forward passes, on the plant's own rows or, for a perturbed
+        plant, on its nominal model's row at the measured state."""
         t0 = time.perf_counter()
-        a0 = np.empty(rows.size)
-        a1 = np.empty(rows.size)
-        own = ~self.use_nominal[rows]
-        for sel, b in ((own, self.batch), (~own, self.nominal_batch)):
-            r = rows[sel]
-            if r.size == 0:
+        if not self.use_nominal.any():
+            parts = [(rows, slice(None), self.batch, self._b)]
+        else:
+            own = ~self.use_nominal[act]
+            parts = [
+                (act[own], own, self.batch, self._b),
+                (act[~own], ~own, self.nominal_batch, self._nb),
+            ]
+        a0 = np.empty(act.size)
+        a1 = np.empty(act.size)
+        for r, sel, b, bound in parts:
+            ids = None if isinstance(r, slice) else r.astype(np.int32)
+            if ids is not None and ids.size == 0:
                 continue
-            bound = self._b
             if b is not self.batch:
-                bound = self._nb
                 for name in ("qpos", "qvel", "time"):
                     bound[name][r] = self._b[name][r]
             ctrl, qacc = bound["ctrl"], bound["qacc"]
             ctrl[r, 0] = 0.0
-            b.forward(r)
+            b.forward(ids)
             a0[sel] = sign[sel] * qacc[r, HIP_DOF]
             ctrl[r, 0] = self.probe[r]
-            b.forward(r)
+            b.forward(ids)
             a1[sel] = sign[sel] * qacc[r, HIP_DOF]
         self.probe_s += time.perf_counter() - t0
         return a0, a1
@@ -236,7 +249,7 @@ class SemicircularBipedVector:
         self.countdown[ids] = np.where(cd >= 0, cd - 1, cd)
         got = self.got[ids]
         self.got[ids] = False
-        done = got & (np.array([len(self.records[i]) for i in ids]) >= self.steps[ids])
+        done = got & (self.count[ids] >= self.steps[ids])
         if self.k % CHECK_EVERY == 0:
             done |= ~got & self._failed(batch, ids, got)
         rest = ids[~done]
@@ -264,42 +277,40 @@ class SemicircularBipedVector:
         return out
 
     def _events(self, batch: mjbatch.Batch, ids: np.ndarray) -> None:
-        """BipedSim.events on the rows ``ids`` whose events can act in this state."""
-        t = self._b["time"][ids]
-        stance = self.stance[ids]
-        swing = 1 - stance
-        on = self.swing_on[ids]
-        need = self.pend[ids].copy()
+        """BipedSim.events on the rows ``ids`` whose events can act in this state: every row
+        when its stance foot's slip is sampled, else the rows with an impact record pending,
+        those whose swing foot's collision switches on (BipedSim._enable_rule, written as it
+        is there) and those whose swing foot is within the contact prefilter of the floor
+        (BipedSim._swing_touches)."""
         if self.k % biped.SLIP_CHECK_EVERY == 0:
-            need[:] = True
-        # the swing foot's collision rule (BipedSim._enable_rule), written as it is there
-        off = ~on & ~need
-        if off.any():
-            phase = t - self.t0[ids]
-            passive = self.sim_passive[ids]
-            rule = ~passive & (phase >= self.tset[ids])
-            if (off & passive).any():
-                qpos = self._b["qpos"][ids]
-                t1 = qpos[:, 2]
-                t2 = t1 - qpos[:, 3]
-                th_st = np.where(stance == 0, t1, t2)
-                th_sw = np.where(stance == 0, t2, t1)
-                foot = self.feet[swing]
-                bottom = self._b["geom_xpos"][ids, foot, 2] - self.foot_size[ids, swing]
-                early = (phase < 0.05) | (th_sw >= 0.0) | (th_st <= 0.0)
-                rule |= passive & ~early & (bottom > 0.0)
-            need |= off & rule
-        # the swing foot near the floor (BipedSim._swing_touches' prefilter)
-        near = on & ~need
-        if near.any():
-            x = self._b["geom_xpos"][ids, self.feet[swing]]  # (k, 3)
-            nrm = self.floor_normal[ids]
-            height = nrm[:, 0] * x[:, 0] + nrm[:, 1] * x[:, 1] + nrm[:, 2] * x[:, 2]
-            height = height - self.floor_offset[ids]
-            far = height - self.foot_reach[ids, swing] > biped.CONTACT_PREFILTER
-            need |= near & ~far
-        for i in ids[need]:
-            self._scalar_events(batch, int(i))
+            for i in ids.tolist():
+                self._scalar_events(batch, i)
+            return
+        rows = slice(None) if ids.size == self.n else ids
+        stance = self.stance[rows]
+        swing = 1 - stance
+        on = self.swing_on[rows]
+        passive = self.sim_passive[rows]
+        phase = self._b["time"][rows] - self.t0[rows]
+        rule = ~passive & (phase >= self.tset[rows])
+        if self.any_passive:
+            qpos = self._b["qpos"][rows]
+            t1 = qpos[:, 2]
+            t2 = t1 - qpos[:, 3]
+            th_st = np.where(stance == 0, t1, t2)
+            th_sw = np.where(stance == 0, t2, t1)
+            foot = self.feet[swing]
+            bottom = self._b["geom_xpos"][ids, foot, 2] - self.foot_size[ids, swing]
+            early = (phase < 0.05) | (th_sw >= 0.0) | (th_st <= 0.0)
+            rule |= passive & ~early & (bottom > 0.0)
+        x = self._b["geom_xpos"][ids, self.feet[swing]]  # (k, 3) swing-foot centres
+        nrm = self.floor_normal[rows]
+        height = nrm[:, 0] * x[:, 0] + nrm[:, 1] * x[:, 1] + nrm[:, 2] * x[:, 2]
+        height = height - self.floor_offset[rows]
+        far = height - self.foot_reach[ids, swing] > biped.CONTACT_PREFILTER
+        need = self.pend[rows] | np.where(on, ~far, rule)
+        for i in ids[need].tolist():
+            self._scalar_events(batch, i)
 
     def _scalar_events(self, batch: mjbatch.Batch, i: int) -> None:
         """The walker's own BipedSim.events on row i (materialized), its state read back."""
@@ -308,12 +319,12 @@ class SemicircularBipedVector:
         sim.k = self.k
         sim.track = float(self.track[i])
         sim.push_countdown = int(self.countdown[i])
-        t_det = sim.t_det
-        contype = sim.m.geom_contype.copy()
+        t_det, was_on = sim.t_det, sim.swing_enabled
         rec = sim.events()
         self.track[i] = sim.track
         if rec is not None:
             self.records[i].append(rec)
+            self.count[i] += 1
             self.got[i] = True
         self._pull(i)
         if self.use_nominal[i]:
@@ -322,16 +333,17 @@ class SemicircularBipedVector:
             # a touch-down: its mj_forward re-ran collision without the old stance foot;
             # the row's next step continues from that state
             batch.forward(np.array([i]), stage=mujoco.mjtStage.mjSTAGE_VEL)
-        elif not np.array_equal(contype, sim.m.geom_contype):
+        elif sim.swing_enabled and not was_on:
             # the swing foot's collision switched on: BipedSim's probes and mj_step2 still use
             # the contacts mj_step1 found, so the batch's probes (which re-run collision) see
             # the old contact types; the new ones are set after them (``control``)
             self.deferred[i] = sim.m.geom_contype.copy()
-            sim.m.geom_contype[:] = contype
+            sim.m.geom_contype[self.feet[1 - sim.ctrl.stance]] = 0
 
     def _pull(self, i: int) -> None:
         sim = self.sims[i]
         self.stance[i] = sim.ctrl.stance
+        self.sign[i] = 1.0 if sim.ctrl.stance == 0 else -1.0
         self.t0[i] = sim.ctrl.t0
         self.swing_on[i] = sim.swing_enabled
         self.pend[i] = sim.pending is not None
