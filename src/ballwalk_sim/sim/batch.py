@@ -56,7 +56,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.sim import batch_ball_walker, batch_rimless_wheel
+from ballwalk_sim.sim import batch_ball_walker, batch_rimless_wheel, batch_semicircular_biped
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 
@@ -90,6 +90,7 @@ Factory = Callable[[Sequence[Scenario]], VectorWalker]
 # add theirs with ``register``)
 BATCH_WALKERS: dict[str, Factory] = {
     "rimless-wheel": batch_rimless_wheel.vector_walker,
+    "biped": batch_semicircular_biped.vector_walker,
     "ball-walker": batch_ball_walker.vector_walker,
 }
 # walkers whose lockstep path runs only some of their scenarios: name -> why a scenario cannot
