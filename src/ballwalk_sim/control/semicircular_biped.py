@@ -23,13 +23,44 @@ import numpy as np
 from ballwalk_sim.control.base import at_measured_state
 from ballwalk_sim.control.spec import load_spec
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.theory.semicircular_biped import desired_output
 
 HIP_DOF = 3  # qvel index of the hip joint
 _FORWARD_SKIP = mujoco.mj_forwardSkip
 # the probes' skip stage as a plain int (the enum's conversion costs ~0.4 us per call)
 _VEL_STAGE = int(mujoco.mjtStage.mjSTAGE_VEL)
 DEFAULT_SPEC = "semicircular_biped_output_following"
+
+
+# --- the control law, for one state (floats) or a batch of them (numpy arrays) ----------------
+# Only + - * / on float64: Python floats and numpy arrays give the same bits, so the single path
+# (BipedOutputFollowing.act) and the lockstep batch (sim/batch_semicircular_biped.py) call the
+# same functions and agree bit for bit (a power would not: numpy's may differ from libm's).
+
+
+def desired_output(alpha, tset, tau):
+    """(y_d, ydot_d, yddot_d) of (41) (rad, rad/s, rad/s^2) at tau = t / T_set clamped to
+    [0, 1] by the caller (t: s since the impact): the quintic -2 alpha -> 2 alpha with zero end
+    rates and accelerations, exact at both ends (theory.semicircular_biped.y_desired and its
+    derivatives; tests/test_biped_mujoco.py checks the two)."""
+    tau2 = tau * tau
+    rest = 1 - tau
+    y = -2 * alpha + 4 * alpha * (tau2 * tau) * (10 - 15 * tau + 6 * tau2)
+    yd = 4 * alpha * 30 * tau2 * (rest * rest) / tset
+    ydd = 4 * alpha * 60 * tau * rest * (1 - 2 * tau) / (tset * tset)
+    return y, yd, ydd
+
+
+def hip_acceleration_target(desired, y, ydot, kp, kd):
+    """(e, target): the tracking error y_d - y (rad) and the hip angle's commanded
+    acceleration yddot_d + kp e + kd (ydot_d - ydot) (rad/s^2)."""
+    y_d, yd_d, ydd_d = desired
+    e = y_d - y
+    return e, ydd_d + kp * e + kd * (yd_d - ydot)
+
+
+def probe_gain(a0, a_probe, probe):
+    """d(hip acceleration)/d(torque) (1/(kg m^2)) from the probes at 0 and ``probe`` N m."""
+    return (a_probe - a0) / probe
 
 
 @dataclass(frozen=True)
@@ -60,13 +91,6 @@ def load_controller_spec(
 ) -> OutputFollowingSpec:
     """Load the TOML spec (bundled by default) with dotted overrides."""
     return load_spec(OutputFollowingSpec, name_or_path or DEFAULT_SPEC, overrides)
-
-
-def computed_torque(target: float, a0: float, a1: float, probe: float) -> float:
-    """Torque u (N m) for which the output's acceleration, affine in u with a0 at u = 0 and a1
-    at u = probe (rad/s^2), equals ``target``; 0 when the probes show no slope."""
-    gain = (a1 - a0) / probe
-    return (target - a0) / gain if gain != 0 else 0.0
 
 
 class BipedOutputFollowing:
@@ -124,13 +148,20 @@ class BipedOutputFollowing:
 
     def commanded_acceleration(self, data: mujoco.MjData) -> tuple[float, float]:
         """(sigma, target): the stance sign and the hip angle's commanded acceleration
-        yddot_d + kp (y_d - y) + kd (ydot_d - ydot) (rad/s^2) at the current state; sets
-        ``last_error`` = y_d - y (rad). ``data`` must be the bound one (``act`` binds it)."""
+        (``hip_acceleration_target``, rad/s^2) at the current state; sets ``last_error`` =
+        y_d - y (rad). ``data`` must be the bound one (``act`` binds it)."""
+        T = self._T
         s = 1.0 if self.stance == 0 else -1.0
-        y_d, yd_dot, yd_ddot = desired_output(self.alpha, self._T, data.time - self.t0)
-        e = y_d - s * self._qpos[HIP_DOF]
+        tau = min(max(data.time - self.t0, 0.0) / T, 1.0)
+        e, target = hip_acceleration_target(
+            desired_output(self.alpha, T, tau),
+            s * self._qpos[HIP_DOF],
+            s * self._qvel[HIP_DOF],
+            self._kp,
+            self._kd,
+        )
         self.last_error = e
-        return s, yd_ddot + self._kp * e + self._kd * (yd_dot - s * self._qvel[HIP_DOF])
+        return s, target
 
     def act(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """Hip torque command (N m on the MJCF hip joint). Call after mj_step1 (positions,
@@ -154,5 +185,6 @@ class BipedOutputFollowing:
         a0 = s * qacc[HIP_DOF]
         pctrl[0] = self._probe
         fwd(pm, pd, vel, 1)
-        ctrl[0] = computed_torque(target, a0, s * qacc[HIP_DOF], self._probe)
+        gain = probe_gain(a0, s * qacc[HIP_DOF], self._probe)
+        ctrl[0] = (target - a0) / gain if gain != 0 else 0.0
         return self._ctrl
