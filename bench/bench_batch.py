@@ -72,9 +72,23 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
     """Physics steps per second of the walker's own one-scenario loop.
 
     Rimless wheel: ``WheelSim.run`` timed alone (the start speed, a scipy fixed point, is
-    computed once outside the timing); other walkers: ``run_scenario`` as a whole.
+    computed once outside the timing); biped: ``BipedSim.run`` timed alone (set up by the
+    rollout's own parts); other walkers: ``run_scenario`` as a whole.
     """
     name = scenarios[0].walker
+    if name == "biped":
+        from ballwalk_sim.sim import semicircular_biped_rollout as br
+
+        steps, wall = 0.0, 0.0
+        for s in scenarios:
+            _, plant, controller, start = br.scenario_parts(s)
+            sim = br.biped_sim(plant, controller, False, s.noise_sigma, s.seed, s.push)
+            br.start_sim(sim, start)
+            t0 = time.perf_counter()
+            sim.run(s.steps)
+            wall += time.perf_counter() - t0
+            steps += sim.k
+        return steps / wall
     if name == "rimless-wheel":
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
         from ballwalk_sim.params import rimless_wheel as rw
@@ -165,6 +179,11 @@ def main() -> None:
             f"  ratio without probes   {closed / raw * loop / (loop - probe_s):12.3f}   "
             "(closed/raw with the probes' physics time taken out)"
         )
+        if "event_s" in st:
+            print(
+                f"  walker's own events    {st['event_s'] / loop:12.3f}   (rows materialized "
+                "with get_data for the single path's event code; the rest is numpy and engine)"
+            )
         print(f"  speed-up vs single     {closed / single:12.2f}x")
 
 

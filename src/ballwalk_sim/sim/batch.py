@@ -210,6 +210,8 @@ def run_lockstep(
         stats["loop_s"] = time.perf_counter() - t_setup
         stats["step_s"] = step_s  # inside Batch.step
         stats["probe_s"] = float(getattr(walker, "probe_s", 0.0))  # MuJoCo calls of control
+        if hasattr(walker, "event_s"):  # the walker's scalar event path (materialized rows)
+            stats["event_s"] = float(walker.event_s)
     return walker.results()
 
 

@@ -92,6 +92,7 @@ class SemicircularBipedVector:
         self.steps = np.array([s.steps for s in scenarios])
         self.initially_done = no_gait | (self.steps <= 0)  # run(0) takes no physics step
         self.probe_s = 0.0  # time in the forward probes (benchmarks)
+        self.event_s = 0.0  # time in the rows' own BipedSim event code (benchmarks)
         ctrls = [sim.ctrl for sim in self.sims]
         # the controller's constants
         self.spec_passive = np.array([c.spec.passive for c in ctrls])
@@ -314,6 +315,7 @@ class SemicircularBipedVector:
 
     def _scalar_events(self, batch: mjbatch.Batch, i: int) -> None:
         """The walker's own BipedSim.events on row i (materialized), its state read back."""
+        t0 = time.perf_counter()
         sim = self.sims[i]
         batch.get_data(i, sim.d)
         sim.k = self.k
@@ -327,6 +329,7 @@ class SemicircularBipedVector:
             self.count[i] += 1
             self.got[i] = True
         self._pull(i)
+        self.event_s += time.perf_counter() - t0
         if self.use_nominal[i]:
             self._sync_nominal(i)  # act copies the plant's contact types, new ones included
         if sim.t_det != t_det:
