@@ -267,8 +267,9 @@ def test_computed_torque_gives_the_commanded_hip_acceleration_through_impacts() 
 
 
 def test_stance_contact_samples_equal_the_generic_contact_motion() -> None:
-    """BipedSim's slip and penetration samples (one contact-list view, a preallocated
-    Jacobian) are events.contact_motion's numbers, bit for bit, along a stance."""
+    """BipedSim's slip samples (the tangent rows of MuJoCo's constraint velocity efc_vel)
+    equal events.contact_motion's kinematic slip (the foot's contact point velocity from
+    mj_jac, less its normal part) to rounding, and the penetrations exactly, along a stance."""
     from ballwalk_sim.sim.events import active_contacts, contact_motion
 
     sim = _walking_sim()
@@ -287,6 +288,7 @@ def test_stance_contact_samples_equal_the_generic_contact_motion() -> None:
         sim._sample_stance_contact()
         if rows:
             checked += 1
-            assert (sim.slip, sim.pen) == (max(slips), max(pens))
+            assert sim.slip == pytest.approx(max(slips), rel=1e-9, abs=1e-15)
+            assert sim.pen == max(pens)
         mujoco.mj_step2(m, d)
     assert checked > 20

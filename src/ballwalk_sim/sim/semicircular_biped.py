@@ -111,15 +111,15 @@ class BipedSim:
         # the floor plane (static): the swing foot's contact is looked up only once its
         # sphere is within CONTACT_PREFILTER of the plane (MuJoCo's own test decides)
         self.bind_data(self.d)
-        self.foot_body = [int(model.geom_bodyid[g]) for g in self.foot]
-        self._jacp = np.zeros((3, model.nv))
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         floor = int(self.floor[0])
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, model.geom_quat[floor])
         self._floor_normal = rot.reshape(3, 3)[:, 2].copy()  # a plane's normal is its local z
         self._floor_offset = float(self._floor_normal @ model.geom_pos[floor])
-        self._floor_on_world = bool(model.geom_bodyid[floor] == 0)
-        static = self._floor_on_world and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE
+        static = (
+            model.geom_bodyid[floor] == 0 and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE
+        )
         self._foot_reach = [
             float(model.geom_size[g][0] + model.geom_margin[g] + model.geom_margin[floor])
             if static
@@ -340,30 +340,31 @@ class BipedSim:
 
     def _sample_stance_contact(self) -> None:
         """Stance-foot slip speed and penetration of its floor contacts (the maxima since the
-        last impact): ``events.contact_motion``'s numbers, read with one contact-list view and
-        a preallocated Jacobian (the floor is the world body's: it does not move)."""
+        last impact). The slip speed is the tangential speed of the foot's contact point
+        relative to the floor, read from MuJoCo's constraint velocities: after ``mj_step1``
+        ``efc_vel = J qvel``, and an elliptic contact's rows 1 and 2 are the contact frame's
+        tangent directions, so slip = |(efc_vel[a + 1], efc_vel[a + 2])| (a: the contact's
+        first row), ``events.contact_motion``'s kinematic slip to rounding (test); a contact
+        without two tangent rows is measured by ``contact_motion``."""
         m, d = self.m, self.d
         if d.ncon == 0:
             return
         foot, floor = self.foot[self.ctrl.stance], int(self.floor[0])
-        if not self._floor_on_world:
-            for row in active_contacts(m, d, np.array([foot]), self.floor).get(foot, ()):
-                _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
-                self.slip = max(self.slip, slip)
-                self.pen = max(self.pen, -dist)
-            return
         con = d.contact
+        efc_vel = None
         for row, (g1, g2) in enumerate(con.geom.tolist()):
             if (g1, g2) != (foot, floor) and (g1, g2) != (floor, foot):
                 continue
-            normal = (1.0 if g2 == foot else -1.0) * con.frame[row, :3]
-            mujoco.mj_jac(m, d, self._jacp, None, con.pos[row], self.foot_body[self.ctrl.stance])
-            v_rel = self._jacp @ self._qvel
-            vn = float(normal @ v_rel)
-            tangential = v_rel - vn * normal
-            slip = math.sqrt(tangential.dot(tangential))
+            adr = int(con.efc_address[row])
+            if adr >= 0 and self._elliptic and int(con.dim[row]) >= 3:
+                if efc_vel is None:
+                    efc_vel = d.efc_vel
+                v1, v2 = efc_vel.item(adr + 1), efc_vel.item(adr + 2)
+                slip, dist = math.sqrt(v1 * v1 + v2 * v2), float(con.dist[row])
+            else:
+                _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
             self.slip = max(self.slip, slip)
-            self.pen = max(self.pen, -float(con.dist[row]))
+            self.pen = max(self.pen, -dist)
 
     def _touchdown(self, row: int, swing: int) -> None:
         m, d = self.m, self.d
