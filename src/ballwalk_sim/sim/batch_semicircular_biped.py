@@ -96,6 +96,7 @@ class SemicircularBipedVector:
         ctrls = [sim.ctrl for sim in self.sims]
         # the controller's constants
         self.spec_passive = np.array([c.spec.passive for c in ctrls])
+        self.any_spec_passive = bool(self.spec_passive.any())
         self.alpha = np.array([c.alpha for c in ctrls])
         self.tset = np.array([c.spec.tset for c in ctrls])
         self.kp = np.array([c.spec.kp for c in ctrls])
@@ -136,6 +137,7 @@ class SemicircularBipedVector:
         self.slip = np.zeros(n)
         self.t_last = np.zeros(n)
         self.countdown = np.full(n, -1)
+        self.push_armed = False  # some row's push countdown has started
         self.push_step = np.array([s.push.step if s.push else -1 for s in scenarios])
         self.deferred: dict[int, np.ndarray] = {}  # row -> contact types from the next state on
         for i in np.flatnonzero(~no_gait):
@@ -171,10 +173,9 @@ class SemicircularBipedVector:
         return u
 
     def _torques(self, ids: np.ndarray) -> np.ndarray:
-        u = np.zeros((len(ids), 1))
-        act = ids[~self.spec_passive[ids]]
+        act = ids[~self.spec_passive[ids]] if self.any_spec_passive else ids
         if act.size == 0:
-            return u
+            return np.zeros((len(ids), 1))
         # all rows live and active (the common case): slices instead of gathers
         rows = slice(None) if act.size == self.n else act
         sign = self.sign[rows]
@@ -191,7 +192,11 @@ class SemicircularBipedVector:
         gain = probe_gain(a0, a1, self.probe[rows])
         with np.errstate(divide="ignore", invalid="ignore"):
             torque = np.where(gain != 0, (target - a0) / gain, 0.0)
-        u[~self.spec_passive[ids], 0] = torque
+        if act.size == len(ids):
+            u = torque[:, None]
+        else:
+            u = np.zeros((len(ids), 1))
+            u[~self.spec_passive[ids], 0] = torque
         # BipedSim.step_physics: the stance's tracking error is the largest |y_d - y| seen
         err = np.abs(e)
         track = self.track[rows]
@@ -246,14 +251,18 @@ class SemicircularBipedVector:
         state (the next step_physics' mj_step1 is the step's VEL stage)."""
         self.k += 1
         self.kk[ids] = self.k
-        cd = self.countdown[ids]
-        self.countdown[ids] = np.where(cd >= 0, cd - 1, cd)
-        got = self.got[ids]
-        self.got[ids] = False
-        done = got & (self.count[ids] >= self.steps[ids])
+        if self.push_armed:  # BipedSim's push countdown runs down after every step
+            cd = self.countdown[ids]
+            self.countdown[ids] = np.where(cd >= 0, cd - 1, cd)
+        if self.got.any():
+            got = self.got[ids]
+            self.got[ids] = False
+            done = got & (self.count[ids] >= self.steps[ids])
+        else:
+            got = done = np.zeros(len(ids), dtype=bool)
         if self.k % CHECK_EVERY == 0:
             done |= ~got & self._failed(batch, ids, got)
-        rest = ids[~done]
+        rest = ids[~done] if done.any() else ids
         if rest.size:
             self._events(batch, rest)
         return done
@@ -353,6 +362,7 @@ class SemicircularBipedVector:
         self.slip[i] = sim.slip
         self.t_last[i] = sim.t_last
         self.countdown[i] = sim.push_countdown
+        self.push_armed |= sim.push_countdown >= 0
 
     def _sync_nominal(self, i: int) -> None:
         """The controller's nominal copy sees the plant's foot contact types (as act does)."""
