@@ -7,9 +7,17 @@
    (34)-(35)).
 2. MuJoCo throughput with the contact-aware output-following controller (two mj_forwardSkip
    probes per step) and impact detection against raw ``mj_step`` on the same model, same
-   number of physics steps, and the same loop's MuJoCo calls alone (where the time goes: each
-   probe re-runs the acceleration stage and the elliptic-cone Newton solve, so a controlled
-   step costs three of them against raw mj_step's one).
+   number of physics steps, and where the time goes: the same loop's MuJoCo calls alone
+   (mj_step1, the two probes, mj_step2: three acceleration stages and elliptic-cone Newton
+   solves where raw mj_step has one, so their ratio is this algorithm's ceiling), one probe's
+   cost (a third probe added), the controller's Python (mj_step1 + act + mj_step2 less the
+   calls) and the events and loop (the rest).
+3. The computed torque's affine dependence on the torque three exact ways, each in the full
+   closed loop with its end state compared to the controller's (issue 15, item 3): two probes +
+   mj_step2 (the controller's); one probe + the Newton solver's sensitivity H^-1 e_hip,
+   H = M + J' D J (quadratic-zone rows, MuJoCo's dense kernels; the second probe where a row is
+   off that zone) + mj_step2; two probes + the step at the torque along the probes' affine
+   line (qacc, qfrc_constraint, actuator force) + mj_implicit, without a third solve.
 
 Each timing is the best of ``--repeat`` runs (the machine is shared).
 Usage: python bench/bench_biped.py [--grid 0.3:1.1:17] [--repeat 3]
@@ -89,14 +97,29 @@ QUADRATIC = int(mujoco.mjtConstraintState.mjCNSTRSTATE_QUADRATIC)
 VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
-class HessianGain:
+class FirstProbe:
+    """The controller's commanded hip acceleration and its first probe (u = 0)."""
+
+    def __init__(self, ctl, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        self.ctl = ctl
+        self.ctrl, self.qacc_mv = memoryview(d.ctrl), memoryview(d.qacc)
+
+    def first_probe(self, m: mujoco.MjModel, d: mujoco.MjData) -> tuple[float, float, float]:
+        """(sigma, target, a0): the stance sign, the commanded hip acceleration and the hip
+        acceleration at u = 0 (rad/s^2, paper's sign)."""
+        s, target = self.ctl.commanded_acceleration(d)
+        self.ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(m, d, VEL, 1)
+        return s, target, s * self.qacc_mv[HIP_DOF]
+
+
+class HessianGain(FirstProbe):
     """One probe at u = 0 and the Newton solver's exact sensitivity d qacc / d u = H^-1 b,
     H = M + J' D J (every constraint row in the quadratic zone: an elliptic contact in its
     bottom zone; otherwise the second probe), b = e_hip, by MuJoCo's dense kernels."""
 
     def __init__(self, ctl, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        self.ctl, self.m, self.d = ctl, m, d
-        self.ctrl, self.qacc = memoryview(d.ctrl), memoryview(d.qacc)
+        super().__init__(ctl, m, d)
         nv = m.nv
         self.H, self.JDJ, self.x = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv)
         self.b = np.zeros(nv)
@@ -104,11 +127,7 @@ class HessianGain:
         self.fallbacks = 0
 
     def act(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        s, target = self.ctl.commanded_acceleration(d)
-        ctrl, qacc = self.ctrl, self.qacc
-        ctrl[0] = 0.0
-        mujoco.mj_forwardSkip(m, d, VEL, 1)
-        a0 = s * qacc[HIP_DOF]
+        s, target, a0 = self.first_probe(m, d)
         nefc = d.nefc
         if d.efc_state.tolist().count(QUADRATIC) == nefc:
             H = self.H
@@ -121,20 +140,19 @@ class HessianGain:
             gain = s * float(self.x[HIP_DOF])
         else:
             self.fallbacks += 1
-            ctrl[0] = 1.0
+            self.ctrl[0] = 1.0
             mujoco.mj_forwardSkip(m, d, VEL, 1)
-            gain = s * qacc[HIP_DOF] - a0
-        ctrl[0] = (target - a0) / gain
+            gain = s * self.qacc_mv[HIP_DOF] - a0
+        self.ctrl[0] = (target - a0) / gain
 
 
-class AffineStep:
+class AffineStep(FirstProbe):
     """Two probes (u = 0, 1), then the step at the torque u without a third solve: qacc,
     qfrc_constraint and the actuator force moved along the probes' line, ``mj_implicit``
     (replaces ``mj_step2``; exact while the constraint rows stay in one zone)."""
 
     def __init__(self, ctl, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        self.ctl = ctl
-        self.ctrl, self.qacc_mv = memoryview(d.ctrl), memoryview(d.qacc)
+        super().__init__(ctl, m, d)
         self.qacc, self.qfc = d.qacc, d.qfrc_constraint
         self.smooth, self.actuator = memoryview(d.qfrc_smooth), memoryview(d.qfrc_actuator)
         self.force = memoryview(d.actuator_force)
@@ -142,16 +160,12 @@ class AffineStep:
         self.u = 0.0
 
     def act(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        s, target = self.ctl.commanded_acceleration(d)
-        ctrl, qacc = self.ctrl, self.qacc_mv
-        ctrl[0] = 0.0
-        mujoco.mj_forwardSkip(m, d, VEL, 1)
-        a0 = s * qacc[HIP_DOF]
+        s, target, a0 = self.first_probe(m, d)
         mujoco.mju_copy(self.acc0, self.qacc)
         mujoco.mju_copy(self.frc0, self.qfc)
-        ctrl[0] = 1.0
+        self.ctrl[0] = 1.0
         mujoco.mj_forwardSkip(m, d, VEL, 1)
-        self.u = (target - a0) / (s * qacc[HIP_DOF] - a0)
+        self.u = (target - a0) / (s * self.qacc_mv[HIP_DOF] - a0)
 
     def step2(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         u = self.u
@@ -212,6 +226,28 @@ def mujoco_loop(n: int, repeat: int) -> None:
         for _ in range(n):
             mujoco.mj_step(raw_model, raw_data)
 
+    def same_states() -> tuple[float, float]:
+        """Median us of one mj_step on the controlled run's own state (a copy, set before the
+        timer) and of one step of ``raw``'s run, interleaved step by step so both see the same
+        machine: is raw mj_step's (falling, unpowered) trajectory as costly as the gait's?"""
+        sim.start(v0)
+        raw_data.qpos[:] = sim.d.qpos
+        raw_data.qvel[:] = sim.d.qvel
+        copy, spec_state = mujoco.MjData(m), mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.zeros(mujoco.mj_stateSize(m, spec_state))
+        clock = time.perf_counter_ns
+        own, fall = np.zeros(n), np.zeros(n)
+        for k in range(n):
+            sim.step_physics()  # the copy takes the state and torque after this step's events
+            mujoco.mj_getState(m, d, state, spec_state)
+            mujoco.mj_setState(m, copy, state, spec_state)
+            t0 = clock()
+            mujoco.mj_step(m, copy)
+            t1 = clock()
+            mujoco.mj_step(raw_model, raw_data)
+            own[k], fall[k] = t1 - t0, clock() - t1
+        return float(np.median(own)) / 1e3, float(np.median(fall)) / 1e3
+
     def calls_only(extra: bool = False) -> None:
         """The controlled loop's MuJoCo calls alone: mj_step1, the two probes, mj_step2 (the
         torque from the probes holds the hip angle; no events, no Python controller);
@@ -261,6 +297,11 @@ def mujoco_loop(n: int, repeat: int) -> None:
         f"{t['controlled'] - t['controller_only']:.1f} us; raw mj_step {t['raw']:.1f} us"
     )
     print(f"throughput ratio controlled/raw {t['raw'] / t['controlled']:.3f}")
+    own, fall = same_states()
+    print(
+        f"one mj_step, median, interleaved step by step: on the gait's own states {own:.2f} us,"
+        f" on raw's (unpowered) run {fall:.2f} us"
+    )
     print("the torque's affine dependence three exact ways, each in the full closed loop:")
     rows = (
         ("two probes + mj_step2 (the controller's)", "controlled", 0.0),
