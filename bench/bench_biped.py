@@ -39,6 +39,7 @@ import numpy as np
 
 from ballwalk_sim.cli_common import parse_range
 from ballwalk_sim.control.semicircular_biped import HIP_DOF, load_controller_spec
+from ballwalk_sim.control.sensitivity import NewtonSensitivity
 from ballwalk_sim.params import semicircular_biped as BP
 from ballwalk_sim.params.semicircular_biped import params_from_model
 from ballwalk_sim.sim import semicircular_biped as BSIM
@@ -93,7 +94,6 @@ def main() -> None:
     mujoco_loop(args.physics_steps, args.repeat)
 
 
-QUADRATIC = int(mujoco.mjtConstraintState.mjCNSTRSTATE_QUADRATIC)
 VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 
 
@@ -114,30 +114,21 @@ class FirstProbe:
 
 
 class HessianGain(FirstProbe):
-    """One probe at u = 0 and the Newton solver's exact sensitivity d qacc / d u = H^-1 b,
-    H = M + J' D J (every constraint row in the quadratic zone: an elliptic contact in its
-    bottom zone; otherwise the second probe), b = e_hip, by MuJoCo's dense kernels."""
+    """One probe at u = 0 and the Newton solver's exact sensitivity d qacc / d u = H^-1 e_hip
+    (control.sensitivity; the second probe where a contact is in its cone's middle zone)."""
 
     def __init__(self, ctl, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         super().__init__(ctl, m, d)
-        nv = m.nv
-        self.H, self.JDJ, self.x = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv)
-        self.b = np.zeros(nv)
-        self.b[HIP_DOF] = 1.0
+        b = np.zeros(m.nv)
+        b[HIP_DOF] = 1.0  # the hip motor's moment arm (gear 1)
+        self.sensitivity = NewtonSensitivity(m, b)
         self.fallbacks = 0
 
     def act(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         s, target, a0 = self.first_probe(m, d)
-        nefc = d.nefc
-        if d.efc_state.tolist().count(QUADRATIC) == nefc:
-            H = self.H
-            mujoco.mj_fullM(m, d, H)
-            if nefc:
-                mujoco.mju_sqrMatTD(self.JDJ, d.efc_J.reshape(nefc, m.nv), d.efc_D)
-                H += self.JDJ
-            mujoco.mju_cholFactor(H, 0.0)
-            mujoco.mju_cholSolve(self.x, H, self.b)
-            gain = s * float(self.x[HIP_DOF])
+        g = self.sensitivity(m, d)
+        if g is not None:
+            gain = s * float(g[HIP_DOF])
         else:
             self.fallbacks += 1
             self.ctrl[0] = 1.0

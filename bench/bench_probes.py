@@ -31,8 +31,8 @@ import mujoco
 import numpy as np
 from bench_biped import best  # best-of-repeat wall time (bench/ is on sys.path as a script)
 
-QUADRATIC = mujoco.mjtConstraintState.mjCNSTRSTATE_QUADRATIC
-CONE = mujoco.mjtConstraintState.mjCNSTRSTATE_CONE
+from ballwalk_sim.control.sensitivity import NewtonSensitivity
+
 VEL = mujoco.mjtStage.mjSTAGE_VEL
 
 
@@ -47,21 +47,6 @@ def moment_arm(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
     d.ctrl[:] = save
     mujoco.mj_fwdActuation(m, d)
     return b
-
-
-def hessian_gain(m: mujoco.MjModel, d: mujoco.MjData, b: np.ndarray, M: np.ndarray):
-    """d(qacc)/du = H^-1 b from the solver state in ``d``, H = M + J_q' D_q J_q over the rows
-    in the quadratic zone; None when a contact is in the elliptic cone's middle zone (its
-    Hessian is internal to MuJoCo's solver: mujoco 4.1 no longer exposes ``contact.H``)."""
-    state = d.efc_state
-    if (state == CONE).any():
-        return None
-    mujoco.mj_fullM(m, d, M)
-    q = state == QUADRATIC
-    if q.any():
-        J = d.efc_J.reshape(d.nefc, m.nv)[q]
-        M += J.T @ (d.efc_D[q, None] * J)
-    return np.linalg.solve(M, b)
 
 
 def probe_gain(m: mujoco.MjModel, d: mujoco.MjData, u0: float) -> np.ndarray:
@@ -123,7 +108,6 @@ def report(walker: str, n_states: int, repeat: int) -> None:
     """Print the gains' agreement and the evaluation times for one walker."""
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     m, d, states, dof = sampled_states(walker, n_states)
-    M = np.zeros((m.nv, m.nv))
     rel, minv_rel, fallback = [], [], 0
     for s in states:
         mujoco.mj_setState(m, d, s, spec)
@@ -133,7 +117,7 @@ def report(walker: str, n_states: int, repeat: int) -> None:
         g_probe = probe_gain(m, d, u0)
         d.ctrl[0] = u0
         mujoco.mj_forwardSkip(m, d, VEL, 0)  # the first probe: solver state at u0
-        g = hessian_gain(m, d, b, M)
+        g = NewtonSensitivity(m, b)(m, d)
         if g is None:
             fallback += 1
             continue
@@ -154,14 +138,11 @@ def report(walker: str, n_states: int, repeat: int) -> None:
         for _ in range(n):
             mujoco.mj_forwardSkip(m, d, VEL, 0)
 
-    def hessian() -> None:  # the quadratic-zone arithmetic (a lower bound where cones are on)
-        q = d.efc_state == QUADRATIC
-        H = np.zeros((m.nv, m.nv))
+    sensitivity = NewtonSensitivity(m, b)
+
+    def hessian() -> None:  # None at once where a cone is in its middle zone: a lower bound
         for _ in range(n):
-            mujoco.mj_fullM(m, d, H)
-            J = d.efc_J.reshape(d.nefc, m.nv)[q]
-            H += J.T @ (d.efc_D[q, None] * J)
-            np.linalg.solve(H, b)
+            sensitivity(m, d)
 
     def solve_m() -> None:
         x = np.zeros((1, m.nv))
@@ -181,8 +162,8 @@ def report(walker: str, n_states: int, repeat: int) -> None:
         print(f"  M^-1 b alone (mj_solveM): rel error {min(minv_rel):.2f}..{max(minv_rel):.2f}")
     print(
         f"  one evaluation: second forward probe {t_p * 1e6:6.2f} us, Hessian gain "
-        f"(mj_fullM + numpy) {t_h * 1e6:6.2f} us (ratio {t_h / t_p:.2f}), "
-        f"mj_solveM {t_m * 1e6:.2f} us"
+        f"(control.sensitivity, MuJoCo's dense kernels) {t_h * 1e6:6.2f} us "
+        f"(ratio {t_h / t_p:.2f}), mj_solveM {t_m * 1e6:.2f} us"
     )
 
 

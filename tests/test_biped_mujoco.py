@@ -292,3 +292,41 @@ def test_stance_contact_samples_equal_the_generic_contact_motion() -> None:
             assert sim.pen == max(pens)
         mujoco.mj_step2(m, d)
     assert checked > 20
+
+
+def test_newton_sensitivity_equals_the_probe_gain_over_a_gait() -> None:
+    """The solver's exact slope d qacc / d u = H^-1 b (control.sensitivity, H = M + J_q' D_q
+    J_q) equals the two probes' (u = 0, 1) at every physics step of two steps with their
+    impacts, as the controller sees them, to 1e-9 relative, wherever no contact is in its cone's
+    middle zone: two independent routes to the torque's affine dependence."""
+    from ballwalk_sim.control.semicircular_biped import HIP_DOF
+    from ballwalk_sim.control.sensitivity import NewtonSensitivity
+
+    sim = _walking_sim()
+    ctl, act = sim.ctrl, sim.ctrl.act
+    b = np.zeros(sim.m.nv)
+    b[HIP_DOF] = 1.0
+    sensitivity = NewtonSensitivity(sim.m, b)
+    vel = mujoco.mjtStage.mjSTAGE_VEL
+    worst, counts = [0.0], {"compared": 0, "cone": 0}
+
+    def checked(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        data.ctrl[0] = 0.0
+        mujoco.mj_forwardSkip(model, data, vel, 1)
+        a0 = data.qacc.copy()
+        g = sensitivity(model, data)
+        g = None if g is None else g.copy()
+        data.ctrl[0] = 1.0
+        mujoco.mj_forwardSkip(model, data, vel, 1)
+        slope = data.qacc - a0
+        if g is None:
+            counts["cone"] += 1
+        else:
+            counts["compared"] += 1
+            worst[0] = max(worst[0], float(np.abs(g - slope).max() / np.abs(slope).max()))
+        return act(model, data)  # the probes above leave the step unchanged
+
+    ctl.act = checked
+    assert len(sim.run(2)) == 2 and sim.status == "ok"
+    assert counts["compared"] > 9000 and counts["cone"] <= 0.01 * counts["compared"]
+    assert worst[0] < 1e-9
