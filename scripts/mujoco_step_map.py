@@ -3,6 +3,7 @@ a gait of the real contact mode, a fixed point s = F(s; qc-) of one MuJoCo step 
 swing foot, MuJoCo's own impact, LQR balance, reset off)? One JSON line per command.
 
   python scripts/mujoco_step_map.py walk S QC [--start X] [--steps N] [--walker JSON] [--xref S]
+      [--plant JSON] [--noise SIGMA] [--seed K] [--reset off|linear|nonlinear] [--speed V]
   python scripts/mujoco_step_map.py floquet S QC [--start X] [--walker JSON] [--xref S]
   python scripts/mujoco_step_map.py fixed-point S QC [--start X] [--iters N]
   python scripts/mujoco_step_map.py sensitivity S QC [--walker JSON] [--h 1e-8]
@@ -12,7 +13,9 @@ swing foot, MuJoCo's own impact, LQR balance, reset off)? One JSON line per comm
 S (8 values), QC (5 values): JSON lists (the start / plan x0 and the plan's qc-); --walker:
 walker parameters on top of the long-sole variant (e.g. '{"l_heel": 0.25, "l_toe": 0.3}');
 --xref: the reference of the affine end-state prediction (default S); --start: the start state
-(default S; the plan stays S, QC). walk: the run (status,
+(default S; the plan stays S, QC); --plant: plant-only parameters (model error, e.g. cases
+(a) '{"m2": 70, "I2": 15}' --noise 0.2); --reset: the Section V reset for walk (default off;
+--speed is then its speed constraint (36)). walk: the run (status,
 steps, speed, post-impact states, stance normal force, impulses MuJoCo vs collision model);
 floquet: |eigenvalues| of the central-difference dF/dx at the start (a fixed point: from
 fixed-point) beside the rigid nonlinear and the linear model's same step (stance, same IK
@@ -80,6 +83,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--xref")
     ap.add_argument("--start")
     ap.add_argument("--iters", type=int, default=4)
+    ap.add_argument("--plant", default="{}")
+    ap.add_argument("--noise", type=float, default=0.0)
+    ap.add_argument("--reset", choices=("off", "linear", "nonlinear"), default="off")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--speed", type=float, default=0.2)
     ap.add_argument("--step-time", type=float, default=0.5)
@@ -91,8 +97,29 @@ def main(argv: list[str]) -> int:
     s, qc = np.array(json.loads(a.s), float), np.array(json.loads(a.qc), float)
     xref = s if a.xref is None else np.array(json.loads(a.xref), float)
     start = s if a.start is None else np.array(json.loads(a.start), float)
-    sm = ContactStepMap(xref, json.loads(a.walker), a.speed, a.step_time)
-    row: dict = {"cmd": a.cmd, "s": s.tolist(), "qc": qc.tolist(), "walker": sm.walker}
+    sm = ContactStepMap(
+        xref,
+        json.loads(a.walker),
+        a.speed,
+        a.step_time,
+        plant_params=json.loads(a.plant),
+        noise_sigma=a.noise,
+        seed=a.seed,
+        reset=a.reset != "off",
+        reset_model="linear" if a.reset == "off" else a.reset,
+    )
+    row: dict = {
+        "cmd": a.cmd,
+        "variant": "long-sole",
+        "plan_model": "mujoco step map (contact swing)",
+        "s": s.tolist(),
+        "qc": qc.tolist(),
+        "walker": sm.walker,
+        "plant": sm.plant_params,
+        "noise_sigma": a.noise,
+        "seed": a.seed,
+        "reset": a.reset,
+    }
     if a.cmd == "walk":
         row |= walk_row(sm, s, qc, start, a.steps)
     elif a.cmd == "floquet":

@@ -51,7 +51,7 @@ def test_contact_mode_has_a_stable_gait_but_far_below_the_planned_speed(gait_map
     forces = StanceForces(run)
     r = run.run()
     assert r.status == OK and r.summary["steps_completed"] == 12, r.message
-    # realizable by construction (one-sided contacts); the margin measured: >= 500 N
+    # realizable by construction (one-sided contacts); the margin measured: >= 362 N (100 steps)
     assert forces.normal_after(LOADING_TIME).min() > 300.0
     lo, hi = sm.p.theta1_limits
     assert r.summary["theta1_min"] - lo > 0.1 and hi - r.summary["theta1_max"] > 0.1

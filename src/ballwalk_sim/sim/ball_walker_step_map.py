@@ -79,7 +79,10 @@ class ContactStepMap:
     """F(s; qc-): one contact-swing MuJoCo step (reset off) from post-impact state s.
 
     walker: walker parameters on top of the long-sole variant (e.g. l_heel, l_toe), the nominal
-    model of plant and controller; speed (rad/s) is the target of ``residual``; step_time T (s).
+    model of plant and controller; speed (rad/s) is the target of ``residual`` (and of the
+    reset's speed constraint (36)); step_time T (s). For walks beyond the map (``walk``):
+    plant_params perturb the plant only (model error, as ``--param``), noise_sigma (N m) and
+    seed the ankle-torque noise, reset / reset_model the Section V reset (off for F).
     """
 
     def __init__(
@@ -88,12 +91,23 @@ class ContactStepMap:
         walker: dict[str, float] | None = None,
         speed: float = 0.2,
         step_time: float = 0.5,
+        *,
+        plant_params: dict[str, float] | None = None,
+        noise_sigma: float = 0.0,
+        seed: int = 0,
+        reset: bool = False,
+        reset_model: str = "linear",
     ) -> None:
         self.walker = dict(walker or {})
         self.speed = float(speed)
         self.step_time = float(step_time)
-        self.plant = load_plant(MODEL, PARAMETERS, self.walker, VARIANT)
-        self.p = BallWalkerParams.from_model(self.plant.model)
+        self.plant_params = dict(plant_params or {})
+        self.noise_sigma, self.seed = float(noise_sigma), int(seed)
+        self.reset, self.reset_model = bool(reset), str(reset_model)
+        nominal = load_plant(MODEL, PARAMETERS, self.walker, VARIANT)
+        self.plant = load_plant(MODEL, PARAMETERS, {**self.walker, **self.plant_params}, VARIANT)
+        self.p = BallWalkerParams.from_model(nominal.model)
+        self.p_plant = BallWalkerParams.from_model(self.plant.model)
         self.cspec = load_controller_spec()
         self.x_ref = np.asarray(x_ref, float)
         self.period = float(self.cspec.walk.control_period)
@@ -107,25 +121,29 @@ class ContactStepMap:
         plan = GaitPlan([opt], opt, 1.0, 0.0, self.step_time, self.speed, True, self.p, self.cspec)
         return build_theory(
             self.p,
-            self.p,
+            self.p_plant,
             self.cspec,
             plan,
             step_time=self.step_time,
             control_period=self.period,
             plan_model="nonlinear",
+            reset_model=self.reset_model,
         )
 
     def options(self, steps: int, start: dict[str, float] | None = None) -> BallWalkerOptions:
-        """The run's options: contact swing, reset off; ``start``: the start state's offset
-        from the plan's x0 (``init_perturbation``)."""
+        """The run's options: contact swing, the reset (off for F); ``start``: the start
+        state's offset from the plan's x0 (``init_perturbation``)."""
         scenario = Scenario(
             "ball-walker",
             steps=steps,
             variant=VARIANT,
+            noise_sigma=self.noise_sigma,
+            seed=self.seed,
             init_perturbation=dict(start or {}),
             options={
                 "swing": "contact",
-                "reset": False,
+                "reset": self.reset,
+                "reset_model": self.reset_model,
                 "plan_model": "nonlinear",
                 "bounded": True,
                 "speed": self.speed,
@@ -283,21 +301,24 @@ class ContactStepMap:
 
 
 class StanceForces:
-    """Records, at every control instant the run's step monitor samples, the total normal force
-    of the stance sole's contacts with the cylinder (N, ``mj_contactForce``; MuJoCo's contacts
-    are one-sided, so this is >= 0 by construction; it shows the margin)."""
+    """Records, each time the run's step monitor samples the contacts (every ``MONITOR_EVERY``
+    control periods, before ``mj_step1``, where the contact list and ``efc_force`` belong to the
+    same physics step), the time (s) and the total normal force of the stance sole's contacts
+    with the cylinder (N, ``mj_contactForce``; MuJoCo's contacts are one-sided, so this is >= 0:
+    it shows the margin). The start's placement sets the walker on the cylinder with no contact
+    force: ``normal_after`` leaves out that loading transient."""
 
     def __init__(self, run: BallWalkerRun) -> None:
         self.run = run
         self.normal: list[float] = []
         self.times: list[float] = []
-        self._sample = run.monitor.sample
-        run.monitor.sample = self.sample  # type: ignore[method-assign]
+        self._sample = run.monitor.sample_contacts
+        run.monitor.sample_contacts = self.sample  # type: ignore[method-assign]
 
-    def sample(self, model, data, stance, x, tau2, period) -> str | None:
+    def sample(self, model: mujoco.MjModel, data: mujoco.MjData, stance: int) -> str | None:
         self.times.append(float(data.time))
         self.normal.append(self.normal_force(model, data, stance))
-        return self._sample(model, data, stance, x, tau2, period)
+        return self._sample(model, data, stance)
 
     def normal_after(self, t: float) -> np.ndarray:
         """The normal forces (N) sampled after time t (s)."""
