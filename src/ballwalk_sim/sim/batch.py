@@ -24,7 +24,15 @@ walker's loop (its bit-identity test says when it is not).
     .noise_mask: (nu,) float                  which actuators get torque noise (1) or not (0)
     .push_body: int                           body id the push impulse acts on
     .step_stage: int (optional)               Batch.step stage (mjSTAGE_VEL: derived fields
-                                              describe the new state, as after mj_step1)
+                                              describe the new state, as after mj_step1; in a
+                                              persistent batch the next step continues from it
+                                              at no extra cost)
+    .acc_rows(ids) -> (len(ids),) bool (optional)   rows of ``ids`` to step with mjSTAGE_ACC
+                                              instead (mj_forward at the new state, about 0.4
+                                              of a step here): those whose next control()
+                                              reads the new state's accelerations; the others
+                                              get step_stage. Without it every row gets
+                                              step_stage.
     .control_every: int                       physics steps per control period, or
     .walker_periods = True                    control() is called every physics step and
                                               returns (rows, ctrl of those rows): the rows
@@ -166,12 +174,14 @@ def run_lockstep(
     every = max(1, int(getattr(walker, "control_every", 1)))
     walker_periods = bool(getattr(walker, "walker_periods", False))
     stage = int(getattr(walker, "step_stage", 0))  # e.g. mjSTAGE_VEL: fields of the new state
+    acc_rows = getattr(walker, "acc_rows", None)
     alive = ~np.asarray(getattr(walker, "initially_done", np.zeros(n, dtype=bool)), dtype=bool)
     k = 0
     row_steps = 0
     step_s = 0.0
-    while alive.any():
-        ids = np.flatnonzero(alive)
+    ids = np.flatnonzero(alive)
+    unpushed = ids[~pushed[ids]]  # rows whose push is still to come
+    while ids.size:
         out = walker.control(batch, ids) if walker_periods or k % every == 0 else None
         if out is not None:
             rows, u = out if walker_periods else (ids, out)
@@ -179,25 +189,41 @@ def run_lockstep(
                 if noise.noisy.size:
                     u = u + noise.draw(rows) * mask
                 ctrl[rows] = u
-        fire = ids[~pushed[ids]]
+        fire = unpushed
         if fire.size:
+            fire = fire[alive[fire]]
             fire = fire[walker.step_count(fire) >= push_step[fire]]
-            xfrc[fire, body, 0] = push_force[fire]
-            pushed[fire] = True
+            if fire.size:
+                xfrc[fire, body, 0] = push_force[fire]
+                pushed[fire] = True
+                unpushed = unpushed[~pushed[unpushed]]
         t_step = time.perf_counter()
-        try:
-            batch.step(None if ids.size == n else ids, stage=stage)
-        except mjbatch.SimulationError as exc:
-            bad = np.asarray(exc.ids, dtype=int)
-            walker.abort(bad, batch.error(int(bad[0])) or str(exc))
-            alive[bad] = False
-            ids = ids[alive[ids]]
+        if acc_rows is None:
+            calls = [(ids, stage)]
+        else:
+            acc = np.asarray(acc_rows(ids), dtype=bool)
+            calls = [(ids[~acc], stage), (ids[acc], _ACC)]
+        failed = False
+        for rows, row_stage in calls:
+            if rows.size == 0:
+                continue
+            try:
+                batch.step(None if rows.size == n else rows, stage=row_stage)
+            except mjbatch.SimulationError as exc:
+                bad = np.asarray(exc.ids, dtype=int)
+                walker.abort(bad, batch.error(int(bad[0])) or str(exc))
+                alive[bad] = False
+                failed = True
         step_s += time.perf_counter() - t_step
+        if failed:
+            ids = ids[alive[ids]]
         if fire.size:
             xfrc[fire, body, 0] = 0.0
         row_steps += ids.size
-        finished = walker.after_step(batch, ids)
-        alive[ids[np.asarray(finished, dtype=bool)]] = False
+        finished = np.asarray(walker.after_step(batch, ids), dtype=bool)
+        if finished.any():
+            alive[ids[finished]] = False
+            ids = ids[~finished]
         k += 1
         if max_physics_steps is not None and k >= max_physics_steps:
             break
@@ -208,6 +234,9 @@ def run_lockstep(
         stats["step_s"] = step_s  # inside Batch.step
         stats["probe_s"] = float(getattr(walker, "probe_s", 0.0))  # MuJoCo calls of control
     return walker.results()
+
+
+_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
 
 
 def run_single(scenario: Scenario, nthread: int = 1) -> RolloutResult:

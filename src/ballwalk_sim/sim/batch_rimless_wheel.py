@@ -96,10 +96,14 @@ class RimlessWheelVector:
             self.nominal_batch.set_models(self.nominal_models)
         self.noise_mask = np.ones(m.nu)
         self.push_body = m.body("hub").id
-        # the step ends with mj_forward at the new state under the held torque: its qacc is
-        # the controller's first probe (act probes at u0 = the held torque) for the rows that
-        # probe their own plant; the step's own acceleration is then read from qacc_warmstart
-        self.step_stage = int(mujoco.mjtStage.mjSTAGE_ACC)
+        # the step ends with the position and velocity stages at the new state (the next step
+        # continues from them at no cost); rows that will recompute their torque at the next
+        # control call end it with mj_forward instead (acc_rows): its qacc under the held
+        # torque is the controller's first probe (act probes at u0 = the held torque) for the
+        # rows that probe their own plant. The step's own acceleration is read from
+        # qacc_warmstart (mj_step leaves it there) either way.
+        self.step_stage = int(mujoco.mjtStage.mjSTAGE_VEL)
+        self.acc_next = np.zeros(n, dtype=bool)  # rows the last step gave mjSTAGE_ACC
         self.cfg = SimConfig()
         wp = [rw.wheel_params(mm) for mm in self.models]
         self.n_spokes = wp[0].n_spokes
@@ -327,6 +331,19 @@ class RimlessWheelVector:
         self.probe_s += time.perf_counter() - t0
         return a0, a1
 
+    def acc_rows(self, ids: np.ndarray) -> np.ndarray:
+        """Rows of ``ids`` whose next control call will (most likely) recompute the torque from
+        their own plant: no countdown left, or within the post-impact transient. A guess costs
+        only time: a row that recomputes without the step's mj_forward gets a forward probe."""
+        if self.passive:
+            return self._false[: len(ids)]
+        s_next = self._b["time"][ids] + self.dt[ids] - self.t_impact[ids]
+        acc = ((self.countdown[ids] == 0) | (s_next <= self.transient[ids])) & ~self.use_nominal[
+            ids
+        ]
+        self.acc_next[ids] = acc
+        return acc
+
     def step_count(self, ids: np.ndarray) -> np.ndarray:
         """Impacts so far; -1 for a push at step 0, which WheelSim.run never applies (it arms
         the push right after recording impact number push.step >= 1)."""
@@ -341,7 +358,7 @@ class RimlessWheelVector:
         self.prev_acc[ids] = self._b["qacc_warmstart"][ids, self.i_wheel]
         pushed = ~self.push_fired[ids] & (self.step_count(ids) >= self.push_step[ids])
         self.push_fired[ids[pushed]] = True
-        self.acc_fresh[ids] = ~pushed
+        self.acc_fresh[ids] = self.acc_next[ids] & ~pushed
         return self._events(batch, ids)
 
     def _events(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
