@@ -19,7 +19,7 @@
    off that zone) + mj_step2; two probes + the step at the torque along the probes' affine
    line (qacc, qfrc_constraint, actuator force) + mj_implicit, without a third solve.
 
-Each timing is the best of ``--repeat`` runs (the machine is shared).
+Each timing is the best of ``--repeat`` runs in CPU time (the machine is shared).
 Usage: python bench/bench_biped.py [--grid 0.3:1.1:17] [--repeat 3]
 """
 
@@ -58,11 +58,13 @@ def analytic_qbar(p: sb.BipedParams, tset: float) -> float:
 
 
 def best(fn, repeat: int) -> float:
+    """Best of ``repeat`` runs of ``fn`` in CPU time (s): the process's own time, which the
+    other jobs on the shared machine disturb less than the wall clock."""
     out = math.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        out = min(out, time.perf_counter() - t0)
+        out = min(out, time.process_time() - t0)
     return out
 
 
