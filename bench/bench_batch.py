@@ -82,27 +82,89 @@ def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str
     return stats
 
 
-def held_ctrl(walker: Any, batch: mujoco.batch.Batch, nu: int) -> np.ndarray:
-    """The open-loop control of the raw rollout: the walker's first command of row 0 where it
-    commands every row per control period (the ball walker: the LQR torque and the static
-    support force, so the raw rollout stands where the closed loop walks), else zeros."""
-    if getattr(walker, "walker_periods", False) or not hasattr(walker, "control_every"):
-        return np.zeros(nu)
-    return np.asarray(walker.control(batch, np.array([0])), dtype=float)[0]
+# walkers whose raw rollout replays the closed loop's own control periods (the ball walker:
+# open-loop stepping from its start state would fall, a costlier contact state than walking)
+REPLAY = {"ball-walker"}
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_INPUT = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_EQ_ACTIVE
+
+
+def _components(model: mujoco.MjModel, spec: int, part: int) -> np.ndarray:
+    """Indices of the components ``part`` inside a state vector of ``spec`` (mj_getState
+    orders the components by their bit)."""
+    idx, pos = [], 0
+    for comp in sorted(int(c) for c in mujoco.mjtState.__members__.values()):
+        if comp & (comp - 1) or not spec & comp:
+            continue  # a combination, or not in spec
+        size = mujoco.mj_stateSize(model, comp)
+        if part & comp:
+            idx.extend(range(pos, pos + size))
+        pos += size
+    return np.array(idx, dtype=int)
+
+
+def recorded_periods(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, Any]:
+    """The closed loop's control periods over its first ``iters`` steps: every live row's
+    state at the period's start (mjSTATE_FULLPHYSICS and the warm start), its input (the new
+    ctrl and eq_active) and its model, for an open-loop replay of the same physics steps
+    (``replay_rollout``)."""
+    out: dict[str, Any] = {"state": [], "warmstart": [], "input": [], "model": []}
+    made = []
+
+    def factory(group):
+        w = batch_mod.BATCH_WALKERS[scenarios[0].walker](group)
+        inner = w.control
+        m = w.models[0]
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        full = _components(m, spec, _FULL)
+        eq = _components(m, spec, mujoco.mjtState.mjSTATE_EQ_ACTIVE)
+        warm = _components(m, spec, mujoco.mjtState.mjSTATE_WARMSTART)
+
+        def control(batch, ids):
+            u = inner(batch, ids)
+            rows = batch.state[ids]
+            out["state"].append(rows[:, full])
+            out["warmstart"].append(rows[:, warm])
+            out["input"].append(np.concatenate([u, rows[:, eq]], axis=1))
+            models = batch.models
+            out["model"] += (
+                [models[i] for i in ids] if isinstance(models, tuple) else [models] * len(ids)
+            )
+            return u
+
+        w.control = control
+        made.append(w)
+        return w
+
+    batch_mod.run_lockstep(scenarios, factory, nthread=nthread, max_physics_steps=iters)
+    out["nstep"] = int(made[0].control_every)
+    return out
+
+
+def replay_rollout(periods: dict[str, Any], nthread: int) -> float:
+    """Open-loop ``mujoco.rollout`` of the recorded control periods: each from its state and
+    warm start, its input held for the period's physics steps, on its row's model (its swing
+    targets, eq_data, as the run left them); physics steps per second."""
+    models, nstep = periods["model"], periods["nstep"]
+    state0 = np.concatenate(periods["state"])
+    control = np.concatenate(periods["input"])[:, None, :]
+    warm = np.concatenate(periods["warmstart"])
+    datas = [mujoco.MjData(models[0]) for _ in range(max(1, nthread))]
+    out = np.empty((len(models), nstep, mujoco.mj_stateSize(models[0], _FULL)))
+    kw: dict[str, Any] = {"control_spec": int(_INPUT), "nstep": nstep}
+    rollout.rollout(  # warm up the pool
+        models[:10], datas, state0[:10], control[:10], initial_warmstart=warm[:10], **kw
+    )
+    t0 = time.perf_counter()
+    rollout.rollout(models, datas, state0, control, initial_warmstart=warm, state=out, **kw)
+    return len(models) * nstep / (time.perf_counter() - t0)
 
 
 def raw_rollout(
-    model: mujoco.MjModel,
-    n: int,
-    nthread: int,
-    iters: int,
-    state0: np.ndarray,
-    ctrl: np.ndarray | None = None,
+    model: mujoco.MjModel, n: int, nthread: int, iters: int, state0: np.ndarray
 ) -> float:
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     control = np.zeros((n, iters, model.nu))
-    if ctrl is not None:
-        control[:] = ctrl
     initial = np.tile(state0, (n, 1))
     rollout.rollout(model, datas, initial, control[:, :10])  # warm up the pool
     t0 = time.perf_counter()
@@ -182,7 +244,7 @@ def main() -> None:
         b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
         b.set_models([model])
         walker.initialize(b)
-        ctrl0 = held_ctrl(walker, b, model.nu)
+        periods = recorded_periods(scen, args.threads, iters) if name in REPLAY else None
         state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         # interleaved rounds, best of each: the machine is shared, load comes and goes
@@ -191,9 +253,12 @@ def main() -> None:
             st = closed_loop(scen, args.threads, iters)
             if best["closed"] is None or st["rate"] > best["closed"]["rate"]:
                 best["closed"] = st
-            best["raw"] = max(
-                best["raw"], raw_rollout(model, args.batch, args.threads, iters, state0, ctrl0)
+            raw = (
+                replay_rollout(periods, args.threads)
+                if periods is not None
+                else raw_rollout(model, args.batch, args.threads, iters, state0)
             )
+            best["raw"] = max(best["raw"], raw)
             best["single"] = max(
                 best["single"], single_path(scenarios_for(name, args.single, steps=3), 3.0)
             )

@@ -64,6 +64,23 @@ SLIP_TOL = 5e-3  # m of accumulated slip per step at either contact before it is
 SWING_LIFT = 0.05  # m the kinematic swing leg's slide shortens mid-swing
 
 
+def swing_blend(tau: float) -> tuple[float, float]:
+    """The kinematic swing leg's path at step fraction tau: the blend s from lift-off (0) to
+    touchdown (1) and the lift profile (0 at both ends, 1 mid-swing)."""
+    c = math.pi * min(max(tau, 0.0), 1.0)
+    return 0.5 - 0.5 * math.cos(c), math.sin(c)
+
+
+def swing_targets(s, lift, q_from: np.ndarray, q_to: np.ndarray, leg_sign) -> np.ndarray:
+    """Swing joint targets (hip, slide, ankle) along the last axis of ``q_from``/``q_to``
+    (rad, m, rad) at blend s with lift profile ``lift`` (``swing_blend``); the slide shortens
+    by SWING_LIFT * lift. Elementwise, so rows of targets (s, lift, leg_sign of shape (k, 1)
+    and (k,)) give each row the numbers of one call."""
+    q = (1.0 - s) * q_from + s * q_to
+    q[..., 1] -= SWING_LIFT * lift * leg_sign
+    return q
+
+
 class BallWalkerRun:
     """One MuJoCo rollout of the ball walker (either swing mode)."""
 
@@ -149,14 +166,9 @@ class BallWalkerRun:
     def swing_joint_targets(self, tau: float) -> np.ndarray:
         """Kinematic swing leg at step fraction tau: joint targets (hip, slide, ankle) blended
         from lift-off to touchdown, with a lift."""
-        s = 0.5 - 0.5 * math.cos(math.pi * min(max(tau, 0.0), 1.0))
-        q = (1.0 - s) * self.swing_from + s * self.swing_to
-        q[1] -= (
-            SWING_LIFT
-            * math.sin(math.pi * min(max(tau, 0.0), 1.0))
-            * self.lay.legs[1 - self.stance].leg_sign
-        )
-        return q
+        s, lift = swing_blend(tau)
+        leg_sign = self.lay.legs[1 - self.stance].leg_sign
+        return swing_targets(s, lift, self.swing_from, self.swing_to, leg_sign)
 
     def swing_equalities(self) -> tuple[int, int, int]:
         """The equality ids whose eq_data[:, 0] hold the swing leg's targets (hip, slide,

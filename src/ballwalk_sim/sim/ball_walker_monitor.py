@@ -106,18 +106,19 @@ class StepMonitor:
         fl = [0.0, 0.0, 0.0]
         so = [0.0, 0.0, 0.0]
         mu_fl = mu_so = 1.0
-        for i in range(data.ncon):
-            c = data.contact[i]
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
+        con = data.contact  # the contact list's fields as arrays (one read each)
+        geoms, mus, points = con.geom.tolist(), con.friction[:, 0].tolist(), con.pos.tolist()
+        for i, (g1, g2) in enumerate(geoms):
             if cyl != g1 and cyl != g2:
                 continue
             mujoco.mj_contactForce(model, data, i, f)
             if floor == g1 or floor == g2:
-                acc, mu_fl = fl, float(c.friction[0])
+                acc, mu_fl = fl, mus[i]
             elif sole_geom == g1 or sole_geom == g2:
-                acc, mu_so = so, float(c.friction[0])
+                acc, mu_so = so, mus[i]
                 n_sole += 1
-                local = (c.pos[0] - pf[0]) * ax[0] + (c.pos[2] - pf[2]) * ax[1]
+                pos = points[i]
+                local = (pos[0] - pf[0]) * ax[0] + (pos[2] - pf[2]) * ax[1]
                 self.contact_min = min(self.contact_min, local)
                 self.contact_max = max(self.contact_max, local)
             else:

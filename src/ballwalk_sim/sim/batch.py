@@ -28,6 +28,10 @@ not).
     .step_stage: int (optional)               Batch.step stage (mjSTAGE_VEL: derived fields
                                               describe the new state, as after mj_step1);
                                               read before every step (a walker may change it)
+    .substeps: int (optional, default 1)      physics steps of the next Batch.step call (read
+                                              before every call): control periods stay whole,
+                                              and the first step after an impact (a push's)
+                                              is a call of one
     .control_every: int                       physics steps per control period, or
     .walker_periods = True                    control() is called every physics step and
                                               returns (rows, ctrl of those rows): the rows
@@ -161,7 +165,7 @@ def run_lockstep(
     """Run scenarios of one walker in lockstep; results in scenario order.
 
     nthread: MuJoCo batch threads (0: one per CPU; results do not depend on it).
-    max_physics_steps: stop after this many lockstep iterations (benchmarks).
+    max_physics_steps: stop after this many lockstep physics steps (benchmarks).
     stats: if given, filled with 'physics_steps' (row-steps taken), 'wall_s' and 'loop_s'
         (the stepping loop, without building the plants).
     """
@@ -204,9 +208,10 @@ def run_lockstep(
             xfrc[fire, body, 0] = push_force[fire]
             pushed[fire] = True
         stage = int(getattr(walker, "step_stage", 0))  # e.g. mjSTAGE_VEL: fields of the new state
+        nstep = int(getattr(walker, "substeps", 1))
         t_step = time.perf_counter()
         try:
-            batch.step(None if ids.size == n else ids, stage=stage)
+            batch.step(None if ids.size == n else ids, nstep=nstep, stage=stage)
         except mjbatch.SimulationError as exc:
             bad = np.asarray(exc.ids, dtype=int)
             walker.abort(bad, batch.error(int(bad[0])) or str(exc))
@@ -215,10 +220,10 @@ def run_lockstep(
         step_s += time.perf_counter() - t_step
         if fire.size:
             xfrc[fire, body, 0] = 0.0
-        row_steps += ids.size
+        row_steps += ids.size * nstep
         finished = walker.after_step(batch, ids)
         alive[ids[np.asarray(finished, dtype=bool)]] = False
-        k += 1
+        k += nstep
         if max_physics_steps is not None and k >= max_physics_steps:
             break
     if stats is not None:

@@ -33,7 +33,13 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun, StepStart
+from ballwalk_sim.sim.ball_walker import (
+    WALKER,
+    BallWalkerRun,
+    StepStart,
+    swing_blend,
+    swing_targets,
+)
 from ballwalk_sim.sim.ball_walker_monitor import (
     DIVERGE_LEG,
     DIVERGE_STATE,
@@ -120,6 +126,9 @@ class BallWalkerVector:
         self.n_steps = np.array([x.opts.steps for x in runs])
         m = r.m
         self.foot = np.array([leg.foot for leg in lay.legs])
+        self.leg_sign = np.array([leg.leg_sign for leg in lay.legs])
+        self.q_from = np.zeros((n, 3))  # the swing leg's lift-off and touchdown joints
+        self.q_to = np.zeros((n, 3))
         self.root = m.body_rootid  # the same tree structure in every row's model
         self.thr_lump = self.r0 + FALL_LUMP_HEIGHT * self.L0  # check_state's lump height
         # eq_data views of each row's two stance models (an MjModel attribute is slow to read)
@@ -127,7 +136,8 @@ class BallWalkerVector:
         # per-row loop state
         self.stance = np.zeros(n, dtype=int)
         self.kk = np.zeros(n, dtype=int)  # control period within the step
-        self.step_stage = _VEL  # sim/batch.py reads it before every step
+        self.step_stage = _VEL  # sim/batch.py reads it and substeps before every step
+        self.substeps = 1
         self.fresh = np.zeros(n, dtype=bool)  # bound fields are mj_step1's of the row's state
         self.k = 0  # lockstep physics steps taken
         self.count = np.zeros(n, dtype=int)  # completed steps
@@ -180,7 +190,13 @@ class BallWalkerVector:
         self.timings["contacts_s"] += t1 - t0
         live = ids[~self.ended[ids]]
         ctrl = self._b["ctrl"][ids].copy()
-        self._plan_stage(live)
+        # the period's physics in one call, or its first step alone where the swing targets
+        # follow it (every MONITOR_EVERY periods; a push fires there too: step start)
+        split = (self.kk[live] % MONITOR_EVERY == 0).any() and self.control_every > 1
+        self.substeps = 1 if split else self.control_every
+        self.step_stage = _VEL
+        if not split:  # the call ends the period
+            self._plan_stage(live)
         if live.size == 0:
             return ctrl
         stale = live[~self.fresh[live]]
@@ -200,31 +216,35 @@ class BallWalkerVector:
         return ctrl
 
     def after_step(self, batch: mjbatch.Batch, ids: np.ndarray) -> np.ndarray:
-        """After each physics step: the swing targets after a period's first step, the step's
-        end after its last period (the support exchange)."""
-        self.k += 1
-        sub = self.k % self.control_every
-        live = ids[~self.ended[ids]]
-        self.fresh[live] = self.step_stage == _VEL
-        if sub == 1 % self.control_every:
+        """After each Batch.step call: the swing targets after a period's first physics step,
+        the step's end after its last period (the support exchange); the next call's length
+        (the rest of the period in one call) and stage."""
+        every = self.control_every
+        self.k += self.substeps
+        sub = self.k % every
+        self.fresh[ids] = self.step_stage == _VEL
+        if sub == 1 % every and self.substeps == 1:
+            live = ids[~self.ended[ids]]
             self._swing_targets(batch, live[self.kk[live] % MONITOR_EVERY == 0])
         if sub == 0:
+            live = ids[~self.ended[ids]]
             self.kk[live] += 1
             ending = live[self.kk[live] == self.n_ctrl[live]]
             if ending.size:
                 t0 = time.perf_counter()
                 self._exchange(batch, ending)
                 self.timings["exchange_s"] += time.perf_counter() - t0
-        self._plan_stage(live[~self.ended[live]])
+        else:
+            self.substeps = every - sub
+            self._plan_stage(ids[~self.ended[ids]])
         return self.ended[ids]
 
     def _plan_stage(self, live: np.ndarray) -> None:
-        """The stage of the next physics step: mj_step1 of the new state (VEL, continued by
-        the step after), except before a period that samples the contacts, which reads the
-        last step's own contact list and forces (stage none)."""
-        last = self.k % self.control_every == self.control_every - 1
+        """The stage of the call that ends the period: mj_step1 of the new state (VEL,
+        continued by the next step), except before a period that samples the contacts, which
+        reads the last physics step's own contact list and forces (stage none)."""
         sample = ((self.kk[live] + 1) % MONITOR_EVERY == MONITOR_EVERY - 1).any()
-        self.step_stage = 0 if last and sample else _VEL
+        self.step_stage = 0 if sample else _VEL
 
     def step_count(self, ids: np.ndarray) -> np.ndarray:
         """Completed steps (BallWalkerRun.advance pushes in the first physics step of step
@@ -271,14 +291,15 @@ class BallWalkerVector:
         ax_, az_ = xpos[at, foot, 0], xpos[at, foot, 2]
         mx, mz = xipos[:, torso, 0], xipos[:, torso, 2]
         xm = xmat[at, foot]
-        alpha = np.array([math.atan2(s, c) for s, c in zip(xm[:, 2].tolist(), xm[:, 0].tolist())])
+        k = rows.size
+        alpha = np.fromiter(map(math.atan2, xm[:, 2].tolist(), xm[:, 0].tolist()), float, k)
         root = self.root
         _, cvx, cvz = _velocity(cvel[:, cyl], xpos[:, cyl], com[:, root[cyl]])
         adot, avx, avz = _velocity(cvel[at, foot], xpos[at, foot], com[at, root[foot]])
         _, mvx, mvz = _velocity(cvel[:, torso], xipos[:, torso], com[:, root[torso]])
         al = alpha.tolist()
-        ca = np.array([math.cos(a) for a in al])
-        sa = np.array([math.sin(a) for a in al])
+        ca = np.fromiter(map(math.cos, al), float, k)
+        sa = np.fromiter(map(math.sin, al), float, k)
         r0 = self.r0[rows]
         rx, rz = ax_ - cx, az_ - cz
         th1 = (-rx * ca + rz * sa) / r0
@@ -287,7 +308,7 @@ class BallWalkerVector:
         ddx, ddz = mvx - avx, mvz - avz
         L2 = dx * dx + dz * dz
         L = np.sqrt(L2)
-        b_ = np.array([math.atan2(p, q) for p, q in zip(dx.tolist(), dz.tolist())])
+        b_ = np.fromiter(map(math.atan2, dx.tolist(), dz.tolist()), float, k)
         bd = (dz * ddx - dx * ddz) / L2
         x = np.empty((rows.size, 8))
         x[:, 0] = alpha - th1
@@ -385,11 +406,13 @@ class BallWalkerVector:
         where ``advance`` writes them between mj_step1 and mj_step2)."""
         if rows.size == 0:
             return
-        for i in rows:
-            run = self.runs[i]
-            q = run.swing_joint_targets((int(self.kk[i]) + 1) / run.n_ctrl)
-            eq_data = self.eq_data[i][run.stance]
-            for eq, v in zip(run.swing_equalities(), q):
+        blend = [swing_blend((k + 1) / n) for k, n in zip(self.kk[rows], self.n_ctrl[rows])]
+        s, lift = np.array(blend).T
+        leg_sign = self.leg_sign[1 - self.stance[rows]]
+        q = swing_targets(s[:, None], lift, self.q_from[rows], self.q_to[rows], leg_sign)
+        for i, qi in zip(rows.tolist(), q.tolist()):
+            eq_data = self.eq_data[i][self.stance[i]]
+            for eq, v in zip(self.runs[i].swing_equalities(), qi):
                 eq_data[eq, 0] = v
         batch.set_models([x.m for x in self.runs])
 
@@ -426,6 +449,7 @@ class BallWalkerVector:
         self.start[i] = run.start_step(int(self.count[i]), x_start)
         run.monitor.start(float(run.d.time))
         self.stance[i] = run.stance
+        self.q_from[i], self.q_to[i] = run.swing_from, run.swing_to
         self.kk[i] = 0
         self.th1_min[i], self.th1_max[i] = math.inf, -math.inf
         self.energy[i], self.on_sole[i], self.off_since[i] = 0.0, True, math.nan
