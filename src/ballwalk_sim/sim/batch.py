@@ -36,6 +36,10 @@ not).
                                               reads the new state's accelerations; the others
                                               get step_stage. Without it every row gets
                                               step_stage.
+    .substeps: int (optional, default 1)      physics steps of the next Batch.step call (read
+                                              before every call): control periods stay whole,
+                                              and the first step after an impact (a push's)
+                                              is a call of one
     .control_every: int                       physics steps per control period, or
     .walker_periods = True                    control() is called every physics step and
                                               returns (rows, ctrl of those rows): the rows
@@ -70,6 +74,7 @@ from ballwalk_sim.sim.scenario import Scenario
 
 NOISE_BLOCK = (
     256  # control periods of noise drawn at once per scenario (values do not depend on it)
+_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)  # the stage of VectorWalker.acc_rows' rows
 )
 
 
@@ -169,7 +174,7 @@ def run_lockstep(
     """Run scenarios of one walker in lockstep; results in scenario order.
 
     nthread: MuJoCo batch threads (0: one per CPU; results do not depend on it).
-    max_physics_steps: stop after this many lockstep iterations (benchmarks).
+    max_physics_steps: stop after this many lockstep physics steps (benchmarks).
     stats: if given, filled with 'physics_steps' (row-steps taken), 'wall_s' and 'loop_s'
         (the stepping loop, without building the plants).
     """
@@ -217,6 +222,7 @@ def run_lockstep(
                 pushed[fire] = True
                 unpushed = unpushed[~pushed[unpushed]]
         stage = int(getattr(walker, "step_stage", 0))  # e.g. mjSTAGE_VEL: fields of the new state
+        nstep = int(getattr(walker, "substeps", 1))
         t_step = time.perf_counter()
         if acc_rows is None:
             calls = [(ids, stage)]
@@ -228,7 +234,7 @@ def run_lockstep(
             if rows.size == 0:
                 continue
             try:
-                batch.step(None if rows.size == n else rows, stage=row_stage)
+                batch.step(None if rows.size == n else rows, nstep=nstep, stage=row_stage)
             except mjbatch.SimulationError as exc:
                 bad = np.asarray(exc.ids, dtype=int)
                 walker.abort(bad, batch.error(int(bad[0])) or str(exc))
@@ -239,12 +245,12 @@ def run_lockstep(
             ids = ids[alive[ids]]
         if fire.size:
             xfrc[fire, body, 0] = 0.0
-        row_steps += ids.size
+        row_steps += ids.size * nstep
         finished = np.asarray(walker.after_step(batch, ids), dtype=bool)
         if finished.any():
             alive[ids[finished]] = False
             ids = ids[~finished]
-        k += 1
+        k += nstep
         if max_physics_steps is not None and k >= max_physics_steps:
             break
     if stats is not None:
@@ -256,9 +262,6 @@ def run_lockstep(
         if hasattr(walker, "event_s"):  # the walker's scalar event path (materialized rows)
             stats["event_s"] = float(walker.event_s)
     return walker.results()
-
-
-_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)
 
 
 def run_single(scenario: Scenario, nthread: int = 1) -> RolloutResult:
