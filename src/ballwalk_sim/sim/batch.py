@@ -74,8 +74,8 @@ from ballwalk_sim.sim.scenario import Scenario
 
 NOISE_BLOCK = (
     256  # control periods of noise drawn at once per scenario (values do not depend on it)
-_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)  # the stage of VectorWalker.acc_rows' rows
 )
+_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)  # the stage of VectorWalker.acc_rows' rows
 
 
 class VectorWalker(Protocol):
