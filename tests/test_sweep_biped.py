@@ -10,7 +10,7 @@ from ballwalk_sim.control.semicircular_biped import desired_output
 from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.sim import batch as batch_mod
 from ballwalk_sim.sim.scenario import Push, Scenario
-from ballwalk_sim.sweep_records import run_batch
+from ballwalk_sim.sweep_records import AUTO_SINGLE, BATCH_MIN, run_batch
 from ballwalk_sim.theory import semicircular_biped as sb
 
 pytestmark = pytest.mark.skipif("biped" not in walkers.available(), reason="biped not installed")
@@ -81,3 +81,16 @@ def test_controller_quintic_is_the_theory_output():
         assert ydd == pytest.approx(sb.ydd_desired(alpha, tset, t), abs=1e-13)
     assert desired_output(alpha, tset, 1.0) == (2 * alpha, 0.0, 0.0)
     assert desired_output(alpha, tset, 0.0) == (-2 * alpha, 0.0, 0.0)
+
+
+def test_auto_engine_keeps_the_biped_on_its_single_path():
+    """sweep_records.AUTO_SINGLE: the biped's lockstep path is slower than its single path, so
+    'auto' runs even BATCH_MIN cases one by one ('batch' still takes them; zero-step cases keep
+    this test to the setup)."""
+    cases = [Scenario("biped", steps=0, seed=i, options={"tset": 0.7}) for i in range(BATCH_MIN)]
+    auto = run_batch([s.to_dict() for s in cases], engine="auto")
+    assert {r["engine"] for r in auto} == {"single"}
+    batch = run_batch([s.to_dict() for s in cases[:2]], engine="batch")
+    assert {r["engine"] for r in batch} == {"batch"}
+    assert [r["summary"] for r in batch] == [r["summary"] for r in auto[:2]]
+    assert "biped" in AUTO_SINGLE

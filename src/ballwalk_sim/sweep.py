@@ -336,7 +336,7 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         choices=("auto", "batch", "single"),
         default="auto",
         help="lockstep batched MuJoCo (batch; auto: batches of >= 32 cases of a walker with "
-        "a lockstep path) or one case at a time (single)",
+        "a lockstep path that pays, not the biped's) or one case at a time (single)",
     )
     p.add_argument(
         "--threads",

@@ -22,6 +22,13 @@ RESULT_VERSION = 1
 # engine "auto" steps a walker's cases in lockstep from this many per batch: on one thread the
 # lockstep path only reaches the single path's speed from ~32 rows (bench/bench_batch.py)
 BATCH_MIN = 32
+# walkers whose lockstep path "auto" leaves alone (--engine batch still runs it), and why
+AUTO_SINGLE = {
+    "biped": "slower than its single path: scripts/sweeps/biped_push.toml in one batch of 36, "
+    "one worker, 72.4 s CPU against 38.8 s one by one (identical results; the batch's two "
+    "probes per step are full mj_forward calls where the single path's skip to the "
+    "acceleration stage)",
+}
 
 Record = dict[str, Any]
 
@@ -79,9 +86,9 @@ def run_batch(
     """Run a batch of scenarios (worker entry point; plain dicts in, records out).
 
     engine: 'auto' (lockstep batched MuJoCo for >= BATCH_MIN cases of a walker that its
-    lockstep path runs, the others one by one), 'batch' (lockstep for any number; a case
-    without a lockstep path is an error record) or 'single'. threads: MuJoCo batch threads
-    of the lockstep path.
+    lockstep path runs, unless the walker is in AUTO_SINGLE; the others one by one), 'batch'
+    (lockstep for any number; a case without a lockstep path is an error record) or
+    'single'. threads: MuJoCo batch threads of the lockstep path.
     """
     scenarios = [Scenario.from_dict(d) for d in scenario_dicts]
     if engine == "single" or not scenarios:
@@ -93,7 +100,8 @@ def run_batch(
     for group in by_walker.values():
         why = {s.key(): batch_mod.unsupported(s) for s in group}
         fits = [s for s in group if why[s.key()] is None]
-        if fits and (engine == "batch" or len(fits) >= BATCH_MIN):
+        auto = len(fits) >= BATCH_MIN and group[0].walker not in AUTO_SINGLE
+        if fits and (engine == "batch" or auto):
             for rec in run_records(fits, nthread=threads):
                 out[rec["key"]] = rec
         for s in group:
