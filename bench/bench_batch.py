@@ -10,15 +10,18 @@ per second (one step = one mj_step of one simulation):
   speed-up    closed / single
 
     python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
+                                [--clock wall|cpu]
 
 The ball walker runs its sweeps' walking configuration (kinematic swing, the paper-literal plan,
 speed correction) for 5000 lockstep steps (two steps of T = 0.5 s: two support exchanges with
-the Section V reset per row); its raw rollout holds the start's LQR command (the static
-support force included), so that the raw physics stands where the closed loop walks; its
-single path is ``BallWalkerRun.run`` timed alone (the summary's physics_steps and wall_s,
-without the setup). Its "loop shares" line splits the loop beside Batch.step: the forward
-stages the steps did not compute, the per-row contact samples, the support exchanges (the
-Section V resets among them) and the other Python (observer, LQR, checks, the engine).
+the Section V reset per row). Its raw rollout replays the closed loop's own control periods
+(each from its recorded state and warm start, ctrl and eq_active held for the period, on the
+row's model): the same physics steps, open loop (from the start state with a held control the
+walker falls, into a costlier contact state than walking). Its single path is
+``BallWalkerRun.run`` timed alone (``mujoco_rollout`` of a prepared setup). Its "loop shares"
+line splits the loop beside Batch.step: the forward stages the steps did not compute, the
+per-row contact samples, the support exchanges (the Section V resets among them) and the
+other Python (observer, LQR, checks, the engine).
 
 A controller that evaluates MuJoCo's forward dynamics itself (the rimless wheel's two
 forward probes whenever it recomputes the torque) costs physics time that raw open-loop
@@ -64,20 +67,30 @@ def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
     ]
 
 
+# the clock of every rate: wall time, or with --clock cpu this process's CPU time (with
+# --threads 1 all the work is this thread's; on a loaded machine it leaves out the waits)
+CLOCK = time.perf_counter
+
+
 def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, float]:
     """Lockstep closed loop for ``iters`` physics steps; throughput of the loop (no setup),
-    and the walker's own ``timings`` (s) where it keeps them."""
+    and the walker's own ``timings`` (s, wall) where it keeps them."""
     stats: dict[str, float] = {}
     made = []
+    setup = [0.0]
 
     def factory(group):
+        t0 = CLOCK()
         made.append(batch_mod.BATCH_WALKERS[scenarios[0].walker](group))
+        setup[0] += CLOCK() - t0
         return made[-1]
 
+    t0 = CLOCK()
     batch_mod.run_lockstep(
         scenarios, factory, nthread=nthread, max_physics_steps=iters, stats=stats
     )
-    stats["rate"] = stats["physics_steps"] / stats["loop_s"]
+    loop = stats["loop_s"] if CLOCK is time.perf_counter else CLOCK() - t0 - setup[0]
+    stats["rate"] = stats["physics_steps"] / loop
     stats.update(getattr(made[0], "timings", {}))
     return stats
 
@@ -155,9 +168,9 @@ def replay_rollout(periods: dict[str, Any], nthread: int) -> float:
     rollout.rollout(  # warm up the pool
         models[:10], datas, state0[:10], control[:10], initial_warmstart=warm[:10], **kw
     )
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     rollout.rollout(models, datas, state0, control, initial_warmstart=warm, state=out, **kw)
-    return len(models) * nstep / (time.perf_counter() - t0)
+    return len(models) * nstep / (CLOCK() - t0)
 
 
 def raw_rollout(
@@ -167,9 +180,9 @@ def raw_rollout(
     control = np.zeros((n, iters, model.nu))
     initial = np.tile(state0, (n, 1))
     rollout.rollout(model, datas, initial, control[:, :10])  # warm up the pool
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     rollout.rollout(model, datas, initial, control)
-    return n * iters / (time.perf_counter() - t0)
+    return n * iters / (CLOCK() - t0)
 
 
 def single_path(scenarios: list[Scenario], sim_time: float) -> float:
@@ -188,9 +201,9 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
             _, plant, controller, start = br.scenario_parts(s)
             sim = br.biped_sim(plant, controller, False, s.noise_sigma, s.seed, s.push)
             br.start_sim(sim, start)
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             sim.run(s.steps)
-            wall += time.perf_counter() - t0
+            wall += CLOCK() - t0
             steps += sim.k
         return steps / wall
     if name == "rimless-wheel":
@@ -206,22 +219,31 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
         for s in scenarios:
             sim = build_sim(nominal, spec, noise_sigma=s.noise_sigma, seed=s.seed)
             sim.set_post_impact(v)
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             sim.run(s.steps)
-            wall += time.perf_counter() - t0
+            wall += CLOCK() - t0
             steps += sim.data.time / nominal.model.opt.timestep
+        return steps / wall
+    if name == "ball-walker":
+        from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
+
+        steps, wall = 0.0, 0.0
+        for s in scenarios:
+            setup = setup_for(s)  # plant, K and the plan: outside the timing
+            t0 = CLOCK()
+            res = mujoco_rollout(setup)  # BallWalkerRun.run
+            wall += CLOCK() - t0
+            steps += res.summary["physics_steps"]
         return steps / wall
     module = walkers.get(name)
     steps, wall = 0.0, 0.0
     for s in scenarios:
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         res = module.run_scenario(s)
-        dt = time.perf_counter() - t0
+        dt = CLOCK() - t0
         if "physics_steps" in res.summary:
-            # the summary's count; its wall_s (a timing key) times the run loop alone where
-            # the walker keeps it (the ball walker: BallWalkerRun.run, without the setup)
             steps += res.summary["physics_steps"]
-            wall += res.timing_json()["summary"].get("wall_s", dt)
+            wall += dt
             continue
         last = res.steps[-1].to_json() if res.steps else {}
         if res.status != "ok" or "t_impact" not in last:
@@ -239,7 +261,13 @@ def main() -> None:
     ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
     ap.add_argument("--walker", default=None)
     ap.add_argument("--rounds", type=int, default=3, help="interleaved repetitions (best kept)")
+    ap.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall", help="cpu: process CPU time"
+    )
     args = ap.parse_args()
+    if args.clock == "cpu":
+        global CLOCK
+        CLOCK = time.process_time
     names = [args.walker] if args.walker else list(walkers.available())
     for name in names:
         if not batch_mod.supports(name):
@@ -281,7 +309,7 @@ def main() -> None:
         loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
         print(
             f"{name}: batch {args.batch}, {args.threads} thread(s), {iters} steps, "
-            f"best of {args.rounds} interleaved rounds"
+            f"best of {args.rounds} interleaved rounds, {args.clock} clock"
         )
         print(f"  closed-loop lockstep   {closed:12.0f} steps/s")
         print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
@@ -305,7 +333,7 @@ def main() -> None:
             parts = ("forward_s", "contacts_s", "exchange_s")
             rest = loop - step_s - sum(st[k] for k in parts)
             shares = ", ".join(f"{k[:-2]} {st[k] / loop:.3f}" for k in (*parts, "reset_s"))
-            print(f"  loop shares            {shares}, other Python {rest / loop:.3f}")
+            print(f"  loop shares (wall)     {shares}, other Python {rest / loop:.3f}")
 
 
 if __name__ == "__main__":

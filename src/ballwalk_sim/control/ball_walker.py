@@ -173,27 +173,55 @@ class Observer:
         mujoco.mj_objectVelocity(m, data, _BODY, lay.torso, v, 0)
         mvx, mvz = float(v[3]), float(v[5])
         ca, sa = math.cos(alpha), math.sin(alpha)
-        rx, rz = ax_ - cx, az_ - cz
-        th1 = (-rx * ca + rz * sa) / r0
-        th1d = (-(avx - cvx) * ca + (avz - cvz) * sa + (rx * sa + rz * ca) * adot) / r0
-        dx, dz = mx - ax_, mz - az_
-        ddx, ddz = mvx - avx, mvz - avz
-        L2 = dx * dx + dz * dz
-        L = math.sqrt(L2)
-        b = math.atan2(dx, dz)
-        bd = (dz * ddx - dx * ddz) / L2
-        return np.array(
-            [
-                alpha - th1,
-                th1,
-                b - alpha,
-                L - self.L0,
-                adot - th1d,
-                th1d,
-                bd - adot,
-                (dx * ddx + dz * ddz) / L,
-            ]
+        comps = leg_state_components(
+            (cx, cz, cvx, cvz),
+            (ax_, az_, avx, avz, alpha, adot, ca, sa),
+            (mx, mz, mvx, mvz),
+            r0,
+            self.L0,
+            math.sqrt,
+            math.atan2,
         )
+        return np.array(comps)
+
+
+def leg_state_components(
+    cyl: tuple[Any, ...],
+    ankle: tuple[Any, ...],
+    lump: tuple[Any, ...],
+    r0: Any,
+    L0: Any,
+    sqrt: Callable[[Any], Any],
+    atan2: Callable[[Any, Any], Any],
+) -> tuple[Any, ...]:
+    """The 8 components of a leg's linear state x from its planar kinematics (world x, z):
+    cylinder centre and velocity ``(cx, cz, cvx, cvz)``, ankle ``(ax, az, avx, avz, alpha,
+    alphadot, cos alpha, sin alpha)`` (foot angle alpha), lump CoM ``(mx, mz, mvx, mvz)``.
+
+    Elementwise: plain floats with math's sqrt/atan2 (``Observer.leg_state``) or arrays of
+    rows with row-wise ones (the lockstep batch) give the same numbers."""
+    cx, cz, cvx, cvz = cyl
+    ax_, az_, avx, avz, alpha, adot, ca, sa = ankle
+    mx, mz, mvx, mvz = lump
+    rx, rz = ax_ - cx, az_ - cz
+    th1 = (-rx * ca + rz * sa) / r0
+    th1d = (-(avx - cvx) * ca + (avz - cvz) * sa + (rx * sa + rz * ca) * adot) / r0
+    dx, dz = mx - ax_, mz - az_
+    ddx, ddz = mvx - avx, mvz - avz
+    L2 = dx * dx + dz * dz
+    L = sqrt(L2)
+    b = atan2(dx, dz)
+    bd = (dz * ddx - dx * ddz) / L2
+    return (
+        alpha - th1,
+        th1,
+        b - alpha,
+        L - L0,
+        adot - th1d,
+        th1d,
+        bd - adot,
+        (dx * ddx + dz * ddz) / L,
+    )
 
 
 _XBODY = mujoco.mjtObj.mjOBJ_XBODY

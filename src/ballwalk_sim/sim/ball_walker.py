@@ -170,10 +170,10 @@ class BallWalkerRun:
         leg_sign = self.lay.legs[1 - self.stance].leg_sign
         return swing_targets(s, lift, self.swing_from, self.swing_to, leg_sign)
 
-    def swing_equalities(self) -> tuple[int, int, int]:
+    def swing_equalities(self, stance: int | None = None) -> tuple[int, int, int]:
         """The equality ids whose eq_data[:, 0] hold the swing leg's targets (hip, slide,
-        ankle) in kinematic mode."""
-        sw = 1 - self.stance
+        ankle) in kinematic mode, on stance leg ``stance`` (default: the current one)."""
+        sw = 1 - (self.stance if stance is None else stance)
         return self.act.lock_hip[sw], self.swing_eq[(sw, "leg")], self.swing_eq[(sw, "ankle")]
 
     def _swing_targets(self, tau: float) -> None:

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from ballwalk_sim.control.ball_walker import leg_state_components
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker import (
     WALKER,
@@ -69,6 +70,11 @@ def _velocity(
     vx = cvel[:, 3] - (d1 * w2 - d2 * w1)
     vz = cvel[:, 5] - (d0 * w1 - d1 * w0)
     return w1, vx, vz
+
+
+def _atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Row-wise ``math.atan2`` (libm, as the single path; numpy's may use other code)."""
+    return np.fromiter(map(math.atan2, y.tolist(), x.tolist()), float, y.size)
 
 
 def unsupported(scenario: Scenario) -> str | None:
@@ -133,6 +139,7 @@ class BallWalkerVector:
         self.thr_lump = self.r0 + FALL_LUMP_HEIGHT * self.L0  # check_state's lump height
         # eq_data views of each row's two stance models (an MjModel attribute is slow to read)
         self.eq_data = [[mm.eq_data for mm in x.models] for x in runs]
+        self.swing_eq = [[x.swing_equalities(st) for st in (0, 1)] for x in runs]
         # per-row loop state
         self.stance = np.zeros(n, dtype=int)
         self.kk = np.zeros(n, dtype=int)  # control period within the step
@@ -292,7 +299,7 @@ class BallWalkerVector:
         mx, mz = xipos[:, torso, 0], xipos[:, torso, 2]
         xm = xmat[at, foot]
         k = rows.size
-        alpha = np.fromiter(map(math.atan2, xm[:, 2].tolist(), xm[:, 0].tolist()), float, k)
+        alpha = _atan2(xm[:, 2], xm[:, 0])
         root = self.root
         _, cvx, cvz = _velocity(cvel[:, cyl], xpos[:, cyl], com[:, root[cyl]])
         adot, avx, avz = _velocity(cvel[at, foot], xpos[at, foot], com[at, root[foot]])
@@ -300,26 +307,16 @@ class BallWalkerVector:
         al = alpha.tolist()
         ca = np.fromiter(map(math.cos, al), float, k)
         sa = np.fromiter(map(math.sin, al), float, k)
-        r0 = self.r0[rows]
-        rx, rz = ax_ - cx, az_ - cz
-        th1 = (-rx * ca + rz * sa) / r0
-        th1d = (-(avx - cvx) * ca + (avz - cvz) * sa + (rx * sa + rz * ca) * adot) / r0
-        dx, dz = mx - ax_, mz - az_
-        ddx, ddz = mvx - avx, mvz - avz
-        L2 = dx * dx + dz * dz
-        L = np.sqrt(L2)
-        b_ = np.fromiter(map(math.atan2, dx.tolist(), dz.tolist()), float, k)
-        bd = (dz * ddx - dx * ddz) / L2
-        x = np.empty((rows.size, 8))
-        x[:, 0] = alpha - th1
-        x[:, 1] = th1
-        x[:, 2] = b_ - alpha
-        x[:, 3] = L - self.L0[rows]
-        x[:, 4] = adot - th1d
-        x[:, 5] = th1d
-        x[:, 6] = bd - adot
-        x[:, 7] = (dx * ddx + dz * ddz) / L
-        return x
+        comps = leg_state_components(
+            (cx, cz, cvx, cvz),
+            (ax_, az_, avx, avz, alpha, adot, ca, sa),
+            (mx, mz, mvx, mvz),
+            self.r0[rows],
+            self.L0[rows],
+            np.sqrt,
+            _atan2,
+        )
+        return np.stack(comps, axis=1)
 
     def _command(self, rows: np.ndarray, x: np.ndarray) -> np.ndarray:
         """``StanceLQR.command`` for the rows: u = -K x plus this period's ankle noise."""
@@ -406,13 +403,15 @@ class BallWalkerVector:
         where ``advance`` writes them between mj_step1 and mj_step2)."""
         if rows.size == 0:
             return
-        blend = [swing_blend((k + 1) / n) for k, n in zip(self.kk[rows], self.n_ctrl[rows])]
-        s, lift = np.array(blend).T
+        kk, n_ctrl = self.kk[rows].tolist(), self.n_ctrl[rows].tolist()
+        blend = {(k, n): swing_blend((k + 1) / n) for k, n in set(zip(kk, n_ctrl))}
+        s, lift = np.array([blend[kn] for kn in zip(kk, n_ctrl)]).T
+        stance = self.stance[rows].tolist()
         leg_sign = self.leg_sign[1 - self.stance[rows]]
         q = swing_targets(s[:, None], lift, self.q_from[rows], self.q_to[rows], leg_sign)
-        for i, qi in zip(rows.tolist(), q.tolist()):
-            eq_data = self.eq_data[i][self.stance[i]]
-            for eq, v in zip(self.runs[i].swing_equalities(), qi):
+        for i, st, qi in zip(rows.tolist(), stance, q.tolist()):
+            eq_data = self.eq_data[i][st]
+            for eq, v in zip(self.swing_eq[i][st], qi):
                 eq_data[eq, 0] = v
         batch.set_models([x.m for x in self.runs])
 
