@@ -10,15 +10,18 @@ per second (one step = one mj_step of one simulation):
   speed-up    closed / single
 
     python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
+                                [--clock wall|cpu]
 
 The ball walker runs its sweeps' walking configuration (kinematic swing, the paper-literal plan,
 speed correction) for 5000 lockstep steps (two steps of T = 0.5 s: two support exchanges with
-the Section V reset per row); its raw rollout holds the start's LQR command (the static
-support force included), so that the raw physics stands where the closed loop walks; its
-single path is ``BallWalkerRun.run`` timed alone (the summary's physics_steps and wall_s,
-without the setup). Its "loop shares" line splits the loop beside Batch.step: the forward
-stages the steps did not compute, the per-row contact samples, the support exchanges (the
-Section V resets among them) and the other Python (observer, LQR, checks, the engine).
+the Section V reset per row). Its raw rollout replays the closed loop's own control periods
+(each from its recorded state and warm start, ctrl and eq_active held for the period, on the
+row's model): the same physics steps, open loop (from the start state with a held control the
+walker falls, into a costlier contact state than walking). Its single path is
+``BallWalkerRun.run`` timed alone (``mujoco_rollout`` of a prepared setup). Its "loop shares"
+line splits the loop beside Batch.step: the forward stages the steps did not compute, the
+per-row contact samples, the support exchanges (the Section V resets among them) and the
+other Python (observer, LQR, checks, the engine).
 
 A controller that evaluates MuJoCo's forward dynamics itself (the rimless wheel's two
 forward probes whenever it recomputes the torque) costs physics time that raw open-loop
@@ -64,50 +67,122 @@ def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
     ]
 
 
+# the clock of every rate: wall time, or with --clock cpu this process's CPU time (with
+# --threads 1 all the work is this thread's; on a loaded machine it leaves out the waits)
+CLOCK = time.perf_counter
+
+
 def closed_loop(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, float]:
     """Lockstep closed loop for ``iters`` physics steps; throughput of the loop (no setup),
-    and the walker's own ``timings`` (s) where it keeps them."""
+    and the walker's own ``timings`` (s, wall) where it keeps them."""
     stats: dict[str, float] = {}
     made = []
+    setup = [0.0]
 
     def factory(group):
+        t0 = CLOCK()
         made.append(batch_mod.BATCH_WALKERS[scenarios[0].walker](group))
+        setup[0] += CLOCK() - t0
         return made[-1]
 
+    t0 = CLOCK()
     batch_mod.run_lockstep(
         scenarios, factory, nthread=nthread, max_physics_steps=iters, stats=stats
     )
-    stats["rate"] = stats["physics_steps"] / stats["loop_s"]
+    loop = stats["loop_s"] if CLOCK is time.perf_counter else CLOCK() - t0 - setup[0]
+    stats["rate"] = stats["physics_steps"] / loop
     stats.update(getattr(made[0], "timings", {}))
     return stats
 
 
-def held_ctrl(walker: Any, batch: mujoco.batch.Batch, nu: int) -> np.ndarray:
-    """The open-loop control of the raw rollout: the walker's first command of row 0 where it
-    commands every row per control period (the ball walker: the LQR torque and the static
-    support force, so the raw rollout stands where the closed loop walks), else zeros."""
-    if getattr(walker, "walker_periods", False) or not hasattr(walker, "control_every"):
-        return np.zeros(nu)
-    return np.asarray(walker.control(batch, np.array([0])), dtype=float)[0]
+# walkers whose raw rollout replays the closed loop's own control periods (the ball walker:
+# open-loop stepping from its start state would fall, a costlier contact state than walking)
+REPLAY = {"ball-walker"}
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_INPUT = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_EQ_ACTIVE
+
+
+def _components(model: mujoco.MjModel, spec: int, part: int) -> np.ndarray:
+    """Indices of the components ``part`` inside a state vector of ``spec`` (mj_getState
+    orders the components by their bit)."""
+    idx, pos = [], 0
+    for comp in sorted(int(c) for c in mujoco.mjtState.__members__.values()):
+        if comp & (comp - 1) or not spec & comp:
+            continue  # a combination, or not in spec
+        size = mujoco.mj_stateSize(model, comp)
+        if part & comp:
+            idx.extend(range(pos, pos + size))
+        pos += size
+    return np.array(idx, dtype=int)
+
+
+def recorded_periods(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, Any]:
+    """The closed loop's control periods over its first ``iters`` steps: every live row's
+    state at the period's start (mjSTATE_FULLPHYSICS and the warm start), its input (the new
+    ctrl and eq_active) and its model, for an open-loop replay of the same physics steps
+    (``replay_rollout``)."""
+    out: dict[str, Any] = {"state": [], "warmstart": [], "input": [], "model": []}
+    made = []
+
+    def factory(group):
+        w = batch_mod.BATCH_WALKERS[scenarios[0].walker](group)
+        inner = w.control
+        m = w.models[0]
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        full = _components(m, spec, _FULL)
+        eq = _components(m, spec, mujoco.mjtState.mjSTATE_EQ_ACTIVE)
+        warm = _components(m, spec, mujoco.mjtState.mjSTATE_WARMSTART)
+
+        def control(batch, ids):
+            u = inner(batch, ids)
+            rows = batch.state[ids]
+            out["state"].append(rows[:, full])
+            out["warmstart"].append(rows[:, warm])
+            out["input"].append(np.concatenate([u, rows[:, eq]], axis=1))
+            models = batch.models
+            out["model"] += (
+                [models[i] for i in ids] if isinstance(models, tuple) else [models] * len(ids)
+            )
+            return u
+
+        w.control = control
+        made.append(w)
+        return w
+
+    batch_mod.run_lockstep(scenarios, factory, nthread=nthread, max_physics_steps=iters)
+    out["nstep"] = int(made[0].control_every)
+    return out
+
+
+def replay_rollout(periods: dict[str, Any], nthread: int) -> float:
+    """Open-loop ``mujoco.rollout`` of the recorded control periods: each from its state and
+    warm start, its input held for the period's physics steps, on its row's model (its swing
+    targets, eq_data, as the run left them); physics steps per second."""
+    models, nstep = periods["model"], periods["nstep"]
+    state0 = np.concatenate(periods["state"])
+    control = np.concatenate(periods["input"])[:, None, :]
+    warm = np.concatenate(periods["warmstart"])
+    datas = [mujoco.MjData(models[0]) for _ in range(max(1, nthread))]
+    out = np.empty((len(models), nstep, mujoco.mj_stateSize(models[0], _FULL)))
+    kw: dict[str, Any] = {"control_spec": int(_INPUT), "nstep": nstep}
+    rollout.rollout(  # warm up the pool
+        models[:10], datas, state0[:10], control[:10], initial_warmstart=warm[:10], **kw
+    )
+    t0 = CLOCK()
+    rollout.rollout(models, datas, state0, control, initial_warmstart=warm, state=out, **kw)
+    return len(models) * nstep / (CLOCK() - t0)
 
 
 def raw_rollout(
-    model: mujoco.MjModel,
-    n: int,
-    nthread: int,
-    iters: int,
-    state0: np.ndarray,
-    ctrl: np.ndarray | None = None,
+    model: mujoco.MjModel, n: int, nthread: int, iters: int, state0: np.ndarray
 ) -> float:
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     control = np.zeros((n, iters, model.nu))
-    if ctrl is not None:
-        control[:] = ctrl
     initial = np.tile(state0, (n, 1))
     rollout.rollout(model, datas, initial, control[:, :10])  # warm up the pool
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     rollout.rollout(model, datas, initial, control)
-    return n * iters / (time.perf_counter() - t0)
+    return n * iters / (CLOCK() - t0)
 
 
 def single_path(scenarios: list[Scenario], sim_time: float) -> float:
@@ -126,9 +201,9 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
             _, plant, controller, start = br.scenario_parts(s)
             sim = br.biped_sim(plant, controller, False, s.noise_sigma, s.seed, s.push)
             br.start_sim(sim, start)
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             sim.run(s.steps)
-            wall += time.perf_counter() - t0
+            wall += CLOCK() - t0
             steps += sim.k
         return steps / wall
     if name == "rimless-wheel":
@@ -144,22 +219,31 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
         for s in scenarios:
             sim = build_sim(nominal, spec, noise_sigma=s.noise_sigma, seed=s.seed)
             sim.set_post_impact(v)
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             sim.run(s.steps)
-            wall += time.perf_counter() - t0
+            wall += CLOCK() - t0
             steps += sim.data.time / nominal.model.opt.timestep
+        return steps / wall
+    if name == "ball-walker":
+        from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
+
+        steps, wall = 0.0, 0.0
+        for s in scenarios:
+            setup = setup_for(s)  # plant, K and the plan: outside the timing
+            t0 = CLOCK()
+            res = mujoco_rollout(setup)  # BallWalkerRun.run
+            wall += CLOCK() - t0
+            steps += res.summary["physics_steps"]
         return steps / wall
     module = walkers.get(name)
     steps, wall = 0.0, 0.0
     for s in scenarios:
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         res = module.run_scenario(s)
-        dt = time.perf_counter() - t0
+        dt = CLOCK() - t0
         if "physics_steps" in res.summary:
-            # the summary's count; its wall_s (a timing key) times the run loop alone where
-            # the walker keeps it (the ball walker: BallWalkerRun.run, without the setup)
             steps += res.summary["physics_steps"]
-            wall += res.timing_json()["summary"].get("wall_s", dt)
+            wall += dt
             continue
         last = res.steps[-1].to_json() if res.steps else {}
         if res.status != "ok" or "t_impact" not in last:
@@ -177,7 +261,13 @@ def main() -> None:
     ap.add_argument("--single", type=int, default=2, help="scenarios for the single path")
     ap.add_argument("--walker", default=None)
     ap.add_argument("--rounds", type=int, default=3, help="interleaved repetitions (best kept)")
+    ap.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall", help="cpu: process CPU time"
+    )
     args = ap.parse_args()
+    if args.clock == "cpu":
+        global CLOCK
+        CLOCK = time.process_time
     names = [args.walker] if args.walker else list(walkers.available())
     for name in names:
         if not batch_mod.supports(name):
@@ -196,7 +286,7 @@ def main() -> None:
         b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
         b.set_models([model])
         walker.initialize(b)
-        ctrl0 = held_ctrl(walker, b, model.nu)
+        periods = recorded_periods(scen, args.threads, iters) if name in REPLAY else None
         state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         # interleaved rounds, best of each: the machine is shared, load comes and goes
@@ -205,9 +295,12 @@ def main() -> None:
             st = closed_loop(scen, args.threads, iters)
             if best["closed"] is None or st["rate"] > best["closed"]["rate"]:
                 best["closed"] = st
-            best["raw"] = max(
-                best["raw"], raw_rollout(model, args.batch, args.threads, iters, state0, ctrl0)
+            raw = (
+                replay_rollout(periods, args.threads)
+                if periods is not None
+                else raw_rollout(model, args.batch, args.threads, iters, state0)
             )
+            best["raw"] = max(best["raw"], raw)
             best["single"] = max(
                 best["single"], single_path(scenarios_for(name, args.single, steps=3), 3.0)
             )
@@ -216,7 +309,7 @@ def main() -> None:
         loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
         print(
             f"{name}: batch {args.batch}, {args.threads} thread(s), {iters} steps, "
-            f"best of {args.rounds} interleaved rounds"
+            f"best of {args.rounds} interleaved rounds, {args.clock} clock"
         )
         print(f"  closed-loop lockstep   {closed:12.0f} steps/s")
         print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
@@ -240,7 +333,7 @@ def main() -> None:
             parts = ("forward_s", "contacts_s", "exchange_s")
             rest = loop - step_s - sum(st[k] for k in parts)
             shares = ", ".join(f"{k[:-2]} {st[k] / loop:.3f}" for k in (*parts, "reset_s"))
-            print(f"  loop shares            {shares}, other Python {rest / loop:.3f}")
+            print(f"  loop shares (wall)     {shares}, other Python {rest / loop:.3f}")
 
 
 if __name__ == "__main__":

@@ -26,8 +26,20 @@ not).
     .noise_mask: (nu,) float                  which actuators get torque noise (1) or not (0)
     .push_body: int                           body id the push impulse acts on
     .step_stage: int (optional)               Batch.step stage (mjSTAGE_VEL: derived fields
-                                              describe the new state, as after mj_step1);
-                                              read before every step (a walker may change it)
+                                              describe the new state, as after mj_step1; in a
+                                              persistent batch the next step continues from it
+                                              at no extra cost); read before every step (a
+                                              walker may change it)
+    .acc_rows(ids) -> (len(ids),) bool (optional)   rows of ``ids`` to step with mjSTAGE_ACC
+                                              instead (mj_forward at the new state, about 0.4
+                                              of a step here): those whose next control()
+                                              reads the new state's accelerations; the others
+                                              get step_stage. Without it every row gets
+                                              step_stage.
+    .substeps: int (optional, default 1)      physics steps of the next Batch.step call (read
+                                              before every call): control periods stay whole,
+                                              and the first step after an impact (a push's)
+                                              is a call of one
     .control_every: int                       physics steps per control period, or
     .walker_periods = True                    control() is called every physics step and
                                               returns (rows, ctrl of those rows): the rows
@@ -63,6 +75,7 @@ from ballwalk_sim.sim.scenario import Scenario
 NOISE_BLOCK = (
     256  # control periods of noise drawn at once per scenario (values do not depend on it)
 )
+_ACC = int(mujoco.mjtStage.mjSTAGE_ACC)  # the stage of VectorWalker.acc_rows' rows
 
 
 class VectorWalker(Protocol):
@@ -161,7 +174,7 @@ def run_lockstep(
     """Run scenarios of one walker in lockstep; results in scenario order.
 
     nthread: MuJoCo batch threads (0: one per CPU; results do not depend on it).
-    max_physics_steps: stop after this many lockstep iterations (benchmarks).
+    max_physics_steps: stop after this many lockstep physics steps (benchmarks).
     stats: if given, filled with 'physics_steps' (row-steps taken), 'wall_s' and 'loop_s'
         (the stepping loop, without building the plants).
     """
@@ -185,12 +198,14 @@ def run_lockstep(
     body = int(walker.push_body)
     every = max(1, int(getattr(walker, "control_every", 1)))
     walker_periods = bool(getattr(walker, "walker_periods", False))
+    acc_rows = getattr(walker, "acc_rows", None)
     alive = ~np.asarray(getattr(walker, "initially_done", np.zeros(n, dtype=bool)), dtype=bool)
     k = 0
     row_steps = 0
     step_s = 0.0
-    while alive.any():
-        ids = np.flatnonzero(alive)
+    ids = np.flatnonzero(alive)
+    unpushed = ids[~pushed[ids]]  # rows whose push is still to come
+    while ids.size:
         out = walker.control(batch, ids) if walker_periods or k % every == 0 else None
         if out is not None:
             rows, u = out if walker_periods else (ids, out)
@@ -198,27 +213,44 @@ def run_lockstep(
                 if noise.noisy.size:
                     u = u + noise.draw(rows) * mask
                 ctrl[rows] = u
-        fire = ids[~pushed[ids]]
+        fire = unpushed
         if fire.size:
+            fire = fire[alive[fire]]
             fire = fire[walker.step_count(fire) >= push_step[fire]]
-            xfrc[fire, body, 0] = push_force[fire]
-            pushed[fire] = True
+            if fire.size:
+                xfrc[fire, body, 0] = push_force[fire]
+                pushed[fire] = True
+                unpushed = unpushed[~pushed[unpushed]]
         stage = int(getattr(walker, "step_stage", 0))  # e.g. mjSTAGE_VEL: fields of the new state
+        nstep = int(getattr(walker, "substeps", 1))
         t_step = time.perf_counter()
-        try:
-            batch.step(None if ids.size == n else ids, stage=stage)
-        except mjbatch.SimulationError as exc:
-            bad = np.asarray(exc.ids, dtype=int)
-            walker.abort(bad, batch.error(int(bad[0])) or str(exc))
-            alive[bad] = False
-            ids = ids[alive[ids]]
+        if acc_rows is None:
+            calls = [(ids, stage)]
+        else:
+            acc = np.asarray(acc_rows(ids), dtype=bool)
+            calls = [(ids[~acc], stage), (ids[acc], _ACC)]
+        failed = False
+        for rows, row_stage in calls:
+            if rows.size == 0:
+                continue
+            try:
+                batch.step(None if rows.size == n else rows, nstep=nstep, stage=row_stage)
+            except mjbatch.SimulationError as exc:
+                bad = np.asarray(exc.ids, dtype=int)
+                walker.abort(bad, batch.error(int(bad[0])) or str(exc))
+                alive[bad] = False
+                failed = True
         step_s += time.perf_counter() - t_step
+        if failed:
+            ids = ids[alive[ids]]
         if fire.size:
             xfrc[fire, body, 0] = 0.0
-        row_steps += ids.size
-        finished = walker.after_step(batch, ids)
-        alive[ids[np.asarray(finished, dtype=bool)]] = False
-        k += 1
+        row_steps += ids.size * nstep
+        finished = np.asarray(walker.after_step(batch, ids), dtype=bool)
+        if finished.any():
+            alive[ids[finished]] = False
+            ids = ids[~finished]
+        k += nstep
         if max_physics_steps is not None and k >= max_physics_steps:
             break
     if stats is not None:
