@@ -6,7 +6,8 @@ Findings asserted here (scripts/mujoco_step_map.py prints each number):
 - a stable contact-mode gait exists, but it rolls at about 0.012-0.014 rad/s, not the plan's
   0.2 rad/s: the paper's LQR regulates the state to x = 0 within the step (the rigid stance
   map's multipliers are <= 0.53) and a servoed swing foot's impact does not put the speed
-  back (every lever of its touchdown moves the speed by < 0.006 rad/s);
+  back (one at a time its touchdown levers move the speed by < 0.006 rad/s; all seven together,
+  maximized by Nelder-Mead, saturate at 0.047 rad/s);
 - near the rigid model's realizable 0.2 rad/s near-gait the MuJoCo step map is not smooth
   enough for a fixed point: a 1e-8 change of the start moves x+ by 6e-5 to 4e-3.
 """

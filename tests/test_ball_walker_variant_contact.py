@@ -52,7 +52,8 @@ NO_REALIZABLE_GAIT = (
     "MuJoCo step map itself (test_ball_walker_step_map.py): near the 0.2 rad/s near-gait a "
     "1e-8 start change moves x+ by 5.8e-5..4.4e-3 and least squares on F(s) - s and the speed "
     "stalls at |r| 0.38; its only stable gait found (|mu| <= 0.58, 100 steps, reset off) rolls "
-    "at 0.0117 rad/s and no touchdown lever or T moves it above 0.03 rad/s"
+    "at 0.0117 rad/s; its seven touchdown levers together (Nelder-Mead) saturate at 0.047 "
+    "rad/s and T 0.3-0.6 s gives 0.021-0.028 rad/s"
 )
 
 
