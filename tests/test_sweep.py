@@ -446,3 +446,59 @@ def test_rimless_sweep_figures_have_units(tmp_path):
         warnings.simplefilter("error", FigureWarning)
         files = write_plots(tmp_path, manifest, rows)
     assert {p.name for p in files} >= {"success_vs_tset.png", "map_tset_x_dv.png"}
+
+
+def test_auto_engine_takes_a_lockstep_path_registered_at_run_time():
+    """'auto' looks the walker up in sim.batch.BATCH_WALKERS when it runs: a walker whose
+    lockstep path is registered later gets it; one in AUTO_SINGLE or without a path does not."""
+    from ballwalk_sim import sweep_records
+
+    assert sweep_records.auto_lockstep(sweep_toy.NAME)
+    factory = batch_mod.BATCH_WALKERS.pop(sweep_toy.NAME)
+    try:
+        assert not sweep_records.auto_lockstep(sweep_toy.NAME)
+    finally:
+        batch_mod.register(sweep_toy.NAME, factory)
+    assert sweep_records.auto_lockstep(sweep_toy.NAME)
+    for walker in sweep_records.AUTO_SINGLE:
+        assert not sweep_records.auto_lockstep(walker)
+
+
+def test_default_batch_size_reaches_the_lockstep_minimum():
+    """For a lockstep walker the default batches are one per worker and at least BATCH_MIN
+    rows where there are that many cases, so that 'auto' takes the lockstep path."""
+    from ballwalk_sim.sweep import LOCKSTEP_MAX, default_batch_size
+    from ballwalk_sim.sweep_records import BATCH_MIN
+
+    assert default_batch_size(168, 2) == 21  # case by case: 4 batches per worker
+    assert default_batch_size(168, 2, lockstep=True) == 84
+    assert default_batch_size(60, 2, lockstep=True) == BATCH_MIN
+    assert default_batch_size(10, 2, lockstep=True) == 10
+    assert default_batch_size(10_000, 2, lockstep=True) == LOCKSTEP_MAX
+
+
+def test_auto_sweep_of_a_lockstep_walker_runs_in_lockstep(tmp_path):
+    """A sweep with the default engine and batch size puts a lockstep walker's cases on the
+    lockstep path, with the same results as case by case."""
+    from ballwalk_sim.sweep_records import BATCH_MIN
+
+    spec = parse_sweep_spec(
+        {
+            "base": {"walker": sweep_toy.NAME, "steps": 3},
+            "axes": [{"path": "noise_sigma", "values": [0.01 * i for i in range(BATCH_MIN)]}],
+        }
+    )
+    engines = {}
+    for engine in ("auto", "single"):
+        out = run_sweep(spec, tmp_path / engine, workers=1, engine=engine, show_progress=False,
+                        plots=False)  # fmt: skip
+        recs = [read_record(p) for p in sorted((out.out_dir / "results").glob("*.json"))]
+        engines[engine] = recs
+    assert {r["engine"] for r in engines["auto"]} == {"batch"}
+    assert {r["engine"] for r in engines["single"]} == {"single"}
+    for a, s in zip(engines["auto"], engines["single"]):
+        assert (a["status"], dumps(a["summary"]), dumps(a["steps"])) == (
+            s["status"],
+            dumps(s["summary"]),
+            dumps(s["steps"]),
+        )

@@ -14,8 +14,10 @@ Output folder (summary and plots: sweep_summary.py)::
                            (basin of attraction), measured vs predicted Q-bar
 
 Cases are grouped into batches; a batch runs in one worker process (``run_batch``), through
-the lockstep batched MuJoCo path (``sim.batch``) where the walker has one and the batch is
-large enough to pay (``BATCH_MIN``), else case by case; both give bit-identical step logs.
+the lockstep batched MuJoCo path (``sim.batch``) where the walker has one that pays
+(``sweep_records.auto_lockstep``) and the batch is large enough (``BATCH_MIN``), else case by
+case; both give bit-identical step logs. For such a walker the default batch size is one
+batch per worker (``default_batch_size``), so that the batches reach BATCH_MIN rows.
 The driver writes each result as its batch returns, so killing the driver loses only the
 batches in flight; ``--resume`` redoes exactly the cases without a valid result file.
 A case that raises, diverges or falls is a recorded status, never a stopped sweep; a worker
@@ -51,7 +53,7 @@ from ballwalk_sim.sweep_executors import (
     execute_ray,
     import_ray,
 )
-from ballwalk_sim.sweep_records import Record, run_case
+from ballwalk_sim.sweep_records import BATCH_MIN, Record, auto_lockstep, run_case
 from ballwalk_sim.sweep_spec import MAX_CASES, SweepCase, SweepSpec, load_sweep_spec
 from ballwalk_sim.sweep_summary import read_record, write_summary
 
@@ -60,6 +62,7 @@ from ballwalk_sim.sweep_summary import read_record, write_summary
 
 TIMINGS = "timings.jsonl"  # one line per finished case: key, engine, wall-clock measurements
 LOCK = ".sweep.lock"
+LOCKSTEP_MAX = 256  # rows per lockstep batch at most (the default batch size)
 
 
 def check_out_dir(out_dir: Path) -> None:
@@ -206,9 +209,20 @@ class SweepOutcome:
     files: list[Path]
 
 
-def default_batch_size(n: int, workers: int) -> int:
-    """Enough batches to keep every worker busy and progress visible; at most 64 per batch."""
-    return max(1, min(64, math.ceil(n / max(1, 4 * workers))))
+def default_batch_size(n: int, workers: int, lockstep: bool = False) -> int:
+    """Cases per worker batch for n cases on ``workers`` workers.
+
+    Case by case: enough batches to keep every worker busy and progress visible, at most 64
+    per batch. Lockstep (engine 'auto' or 'batch' on a walker it steps in lockstep): one batch
+    per worker, at most LOCKSTEP_MAX rows, and at least BATCH_MIN where there are that many
+    cases (fewer, larger batches: the lockstep path pays per row of a batch, and 'auto' takes
+    it only from BATCH_MIN rows).
+    """
+    workers = max(1, workers)
+    if not lockstep:
+        return max(1, min(64, math.ceil(n / (4 * workers))))
+    per_worker = math.ceil(n / workers)
+    return max(1, min(LOCKSTEP_MAX, max(per_worker, min(n, BATCH_MIN))))
 
 
 def run_sweep(
@@ -261,7 +275,10 @@ def run_sweep(
     with sweep_lock(out_dir):  # held while this process writes the folder
         done = prepare_out_dir(out_dir, spec, cases, resume)
         todo = [c for c in cases if c.key not in done]
-        size = batch_size or default_batch_size(len(todo), workers)
+        lockstep = batch_mod.unsupported(spec.base) is None and (
+            engine == "batch" or (engine == "auto" and auto_lockstep(spec.base.walker))
+        )
+        size = batch_size or default_batch_size(len(todo), workers, lockstep)
         batches = [
             Batch(i, [c.scenario.to_dict() for c in todo[j : j + size]])
             for i, j in enumerate(range(0, len(todo), size))
@@ -336,7 +353,8 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         choices=("auto", "batch", "single"),
         default="auto",
         help="lockstep batched MuJoCo (batch; auto: batches of >= 32 cases of a walker with "
-        "a lockstep path that pays, not the biped's) or one case at a time (single)",
+        "a lockstep path that pays, the ball walker's, one batch per worker) or one case at a "
+        "time (single)",
     )
     p.add_argument(
         "--threads",

@@ -28,9 +28,19 @@ AUTO_SINGLE = {
     "one worker, 72.4 s CPU against 38.8 s one by one (identical results; the batch's two "
     "probes per step are full mj_forward calls where the single path's skip to the "
     "acceleration stage)",
+    "rimless-wheel": "slower than its single path in a sweep: scripts/sweeps/"
+    "rimless_wheel_basin.toml's 60 cases in one batch, one thread, 64.6 s CPU against 37.4 s "
+    "one by one at load ~4 (identical results)",
 }
 
 Record = dict[str, Any]
+
+
+def auto_lockstep(walker: str) -> bool:
+    """Whether engine 'auto' runs ``walker``'s cases in lockstep (given BATCH_MIN of them):
+    it has a lockstep path registered now (``sim.batch.BATCH_WALKERS``, looked up at call
+    time, so a walker whose path lands later gets it) and is not in AUTO_SINGLE."""
+    return batch_mod.supports(walker) and walker not in AUTO_SINGLE
 
 
 def record_from_result(
@@ -100,7 +110,7 @@ def run_batch(
     for group in by_walker.values():
         why = {s.key(): batch_mod.unsupported(s) for s in group}
         fits = [s for s in group if why[s.key()] is None]
-        auto = len(fits) >= BATCH_MIN and group[0].walker not in AUTO_SINGLE
+        auto = len(fits) >= BATCH_MIN and auto_lockstep(group[0].walker)
         if fits and (engine == "batch" or auto):
             for rec in run_records(fits, nthread=threads):
                 out[rec["key"]] = rec
