@@ -98,15 +98,17 @@ def load_plant(
     parameters: Mapping[str, Parameter],
     overrides: Mapping[str, float] | None = None,
     variant: str = PAPER,
+    nominal: Mapping[str, float] | None = None,
 ) -> Plant:
-    """Load an MJCF, apply the named ``variant``'s values, then ``overrides`` (name -> value,
-    SI units), and compile it."""
+    """Load an MJCF, apply the named ``variant``'s values, then ``nominal`` (name -> value, SI
+    units: changes of the nominal model on top of the variant), then ``overrides`` (name ->
+    value, SI units), and compile it."""
     spec, path = load_spec(model)
     v = load_variant(variant)
     if v.model is not None and v.model != path.name:
         raise BallwalkError(f"variant '{variant}' modifies {v.model}, not {path.name}")
     overrides = dict(overrides or {})
-    for values in (v.params, overrides):
+    for values in (v.params, dict(nominal or {}), overrides):
         for name, value in values.items():
             if name not in parameters:
                 raise BallwalkError(unknown_parameter_message(name, parameters))

@@ -4,6 +4,8 @@ Every name a scenario uses is checked against what its walker declares, so a mis
 an error instead of a silently ignored value:
 
 - ``params``: the walker's ``PARAMETERS`` (plant parameters), finite numbers;
+- ``nominal``: the same names, for a walker whose ``NOMINAL_PARAMETERS`` is true (its plant and
+  controller both take them); any other walker refuses a non-empty ``nominal``;
 - ``options``: the walker's ``OPTIONS``, a mapping name -> type (``float``, ``int``, ``bool``,
   ``str``, a tuple of allowed values, or a tuple of types), or a dataclass whose fields are the
   options; ``None`` is accepted for an option whose default is "as the walker decides";
@@ -60,6 +62,7 @@ def check_scenario(scenario: Scenario, where: str = "") -> None:
         _check_names(
             "parameter", scenario.params, getattr(module, "PARAMETERS", None), numbers=True
         )
+        _check_nominal(module, scenario)
         _check_options(module, scenario.options)
         _check_names(
             "init_perturbation key",
@@ -94,6 +97,18 @@ def check_run_numbers(s: Scenario) -> None:
                 f"push step must be in [0, {s.steps - 1}] (the run has {s.steps} steps), "
                 f"got {s.push.step}"
             )
+
+
+def _check_nominal(module: ModuleType, scenario: Scenario) -> None:
+    """``scenario.nominal``: only for a walker that applies it to plant and controller."""
+    if scenario.nominal and not getattr(module, "NOMINAL_PARAMETERS", False):
+        raise BallwalkError(
+            f"walker {scenario.walker} takes no nominal parameter values "
+            "(params.NAME perturbs its plant only)"
+        )
+    _check_names(
+        "nominal parameter", scenario.nominal, getattr(module, "PARAMETERS", None), numbers=True
+    )
 
 
 def _check_names(what: str, given: Any, known: Any, numbers: bool) -> None:

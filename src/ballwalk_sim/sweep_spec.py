@@ -24,10 +24,12 @@ group = ""                      # axes sharing a non-empty group are zipped; gro
 ```
 
 Paths: ``steps``, ``noise_sigma``, ``controller``, ``variant``, ``push.impulse``, ``push.step``,
-``params.NAME``, ``options.NAME``, ``init_perturbation.NAME``, ``controller_overrides.KEY``
-(KEY may itself be dotted). ``relative = true`` is only valid for ``params.NAME``: the scenario
-then gets ``nominal * (1 + value)`` with the nominal read from the walker's compiled MJCF (of
-the base scenario's variant).
+``params.NAME``, ``nominal.NAME`` (the nominal model of plant and controller, on top of the
+variant: a design axis, where ``params.NAME`` is a plant-only model error), ``options.NAME``,
+``init_perturbation.NAME``, ``controller_overrides.KEY`` (KEY may itself be dotted).
+``relative = true`` is only valid for ``params.NAME``: the scenario then gets
+``nominal * (1 + value)`` with the nominal read from the walker's compiled MJCF (of the base
+scenario's variant and nominal values).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from ballwalk_sim.sim.scenario import Push, Scenario
 _SWEEP_KEYS = {"name", "seeds", "compare"}
 _AXIS_KEYS = {"path", "values", "range", "relative", "group", "label", "log"}
 _TOP_KEYS = {"sweep", "base", "axes"}
-_PREFIXES = ("params", "options", "init_perturbation", "controller_overrides", "push")
+_PREFIXES = ("params", "nominal", "options", "init_perturbation", "controller_overrides", "push")
 _SCALAR_PATHS = ("steps", "noise_sigma", "controller", "variant")
 
 
@@ -248,7 +250,7 @@ def _check_scenario_types(s: Scenario, where: str) -> None:
         raise BallwalkError(f"sweep spec {where}: seed must be an integer")
     if not number(s.noise_sigma) or s.noise_sigma < 0:
         raise BallwalkError(f"sweep spec {where}: noise_sigma must be a number >= 0")
-    for table in ("params", "init_perturbation"):
+    for table in ("params", "nominal", "init_perturbation"):
         value = getattr(s, table)
         if not isinstance(value, dict) or not all(number(v) for v in value.values()):
             raise BallwalkError(f"sweep spec {where}: {table} must map names to numbers")
@@ -285,7 +287,7 @@ def _axis(data: Any, where: str, max_cases: int = MAX_CASES) -> Axis:
         raise BallwalkError(f"sweep spec {where}: relative must be true or false")
     if relative and not path.startswith("params."):
         raise BallwalkError(f"sweep spec {where}: relative = true only applies to params.NAME")
-    numeric_paths = ("steps", "noise_sigma", "push.", "params.", "init_perturbation.")
+    numeric_paths = ("steps", "noise_sigma", "push.", "params.", "nominal.", "init_perturbation.")
     if (relative or path.startswith(numeric_paths)) and not all(
         isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in values
     ):
@@ -308,9 +310,8 @@ def _check_path(path: str, where: str) -> None:
     if head not in _PREFIXES or not sep or not rest:
         raise BallwalkError(
             f"sweep spec {where}: unknown path '{path}' (use steps, noise_sigma, controller, "
-            "variant, "
-            "push.impulse, push.step, params.NAME, options.NAME, init_perturbation.NAME, "
-            "controller_overrides.KEY)"
+            "variant, push.impulse, push.step, params.NAME, nominal.NAME, options.NAME, "
+            "init_perturbation.NAME, controller_overrides.KEY)"
         )
     if head == "push" and rest not in ("impulse", "step"):
         raise BallwalkError(f"sweep spec {where}: push has only 'impulse' and 'step'")
@@ -440,16 +441,19 @@ def _assign(data: dict[str, Any], path: str, value: Any) -> None:
         data["push"] = Push(push["step"], push["impulse"])
         return
     table = dict(data.get(head) or {})
-    table[rest] = float(value) if head in ("params", "init_perturbation") else value
+    table[rest] = float(value) if head in ("params", "nominal", "init_perturbation") else value
     data[head] = table
 
 
 def _nominals(spec: SweepSpec) -> dict[str, float]:
-    """Nominal values (from the walker's unmodified MJCF) of the relative axes' parameters."""
+    """Nominal values (the walker's MJCF with the base scenario's variant and nominal values) of
+    the relative axes' parameters."""
     from ballwalk_sim import walkers
     from ballwalk_sim.plant import load_plant
 
     module = walkers.get(spec.base.walker)
     model = spec.base.options.get("model", module.MODEL)
-    plant = load_plant(model, module.PARAMETERS, variant=spec.base.variant)
+    plant = load_plant(
+        model, module.PARAMETERS, variant=spec.base.variant, nominal=spec.base.nominal
+    )
     return {a.path: plant.param(a.path.partition(".")[2]) for a in spec.axes if a.relative}

@@ -253,8 +253,9 @@ def axis_label(walker: str, axis: dict[str, Any]) -> str:
     if axis.get("relative"):
         return f"{name} (x nominal)"
     unit = _FIELD_UNITS.get(path)
-    if unit is None and path.startswith("params.") and walker in REGISTRY:
-        param = REGISTRY[walker].PARAMETERS.get(path.removeprefix("params."))
+    head, _, rest = path.partition(".")
+    if unit is None and head in ("params", "nominal") and walker in REGISTRY:
+        param = REGISTRY[walker].PARAMETERS.get(rest)
         unit = param.unit if param is not None else None
     return f"{name} ({unit})" if unit else name
 
@@ -312,6 +313,8 @@ def write_plots(out_dir: Path, manifest: dict[str, Any], rows: list[dict[str, An
     numeric = [n for n in axes if _numeric_axis([r[n] for r in rows])]
     if len(numeric) >= 2:
         files.append(_success_map(plots_dir, title, rows, numeric[0], numeric[1], labels))
+        panel = numeric[2] if len(numeric) >= 3 else None
+        files.append(_steps_map(plots_dir, title, rows, numeric[0], numeric[1], panel, labels))
     pairs = [
         (r["qbar_predicted"], r["qbar_measured"], r)
         for r in rows
@@ -381,6 +384,65 @@ def _success_map(
         fig,
         plots_dir / f"map_{_slug(xname)}_x_{_slug(yname)}.png",
         {"x": xname, "y": yname, "x_values": xs, "y_values": ys, "success_rate": grid},
+    )
+
+
+def _steps_map(
+    plots_dir: Path,
+    title: str,
+    rows: list[dict[str, Any]],
+    xname: str,
+    yname: str,
+    panel: str | None,
+    labels: dict[str, str],
+) -> Path:
+    """Mean steps survived over two axes (averaged over seeds and the other axes), one panel
+    per value of a third numeric axis ``panel`` where the sweep has one; each cell is labelled
+    with its mean."""
+    xs = sorted(set(r[xname] for r in rows))
+    ys = sorted(set(r[yname] for r in rows))
+    zs = sorted(set(r[panel] for r in rows)) if panel else [None]
+    grids = np.full((len(zs), len(ys), len(xs)), np.nan)
+    for k, z in enumerate(zs):
+        for i, y in enumerate(ys):
+            for j, x in enumerate(xs):
+                sel = [
+                    r["steps_survived"]
+                    for r in rows
+                    if r[xname] == x and r[yname] == y and (panel is None or r[panel] == z)
+                ]
+                if sel:
+                    grids[k, i, j] = float(np.mean(sel))
+    top = max(1.0, float(np.nanmax(grids)) if np.isfinite(grids).any() else 1.0)
+    fig, axes = subplots(1, len(zs), 4.2 * len(zs) + 1.2, 4.2, squeeze=False)
+    for k, (ax, z) in enumerate(zip(axes[0], zs)):
+        ax.grid(False)
+        im = ax.pcolormesh(
+            _edges(xs), _edges(ys), grids[k], vmin=0, vmax=top, cmap="viridis", shading="flat"
+        )
+        for i, y in enumerate(ys):
+            for j, x in enumerate(xs):
+                if np.isfinite(grids[k, i, j]):
+                    ax.text(x, y, f"{grids[k, i, j]:.3g}", ha="center", va="center", color="w")
+        ax.set_xlabel(labels[xname])
+        ax.set_ylabel(labels[yname])
+        ax.set_title(f"{labels[panel]} = {z:g}" if panel else f"{title}: steps survived")
+    fig.colorbar(im, ax=list(axes[0]), label="steps survived (-, mean)")
+    if panel:
+        fig.suptitle(f"{title}: steps survived")
+    suffix = f"_by_{_slug(panel)}" if panel else ""
+    return save_figure(
+        fig,
+        plots_dir / f"steps_map_{_slug(xname)}_x_{_slug(yname)}{suffix}.png",
+        {
+            "x": xname,
+            "y": yname,
+            "panel": panel,
+            "x_values": xs,
+            "y_values": ys,
+            "panel_values": zs,
+            "steps_mean": grids,
+        },
     )
 
 

@@ -41,15 +41,16 @@ class Setup:
 
 def plant_for(scenario: Scenario) -> Plant:
     """The (possibly perturbed) plant the scenario runs on: the MJCF with the scenario's
-    variant applied, then the plant-only ``--param`` overrides."""
+    variant and nominal values applied, then the plant-only ``--param`` overrides."""
     model = scenario.options.get("model") or MODEL
-    return load_plant(model, PARAMETERS, scenario.params, scenario.variant)
+    return load_plant(model, PARAMETERS, scenario.params, scenario.variant, scenario.nominal)
 
 
 def nominal_plant(scenario: Scenario) -> Plant:
-    """The controller's nominal model: the same MJCF and variant without the plant-only
-    overrides."""
-    return load_plant(scenario.options.get("model") or MODEL, PARAMETERS, {}, scenario.variant)
+    """The controller's nominal model: the same MJCF, variant and nominal values without the
+    plant-only overrides."""
+    model = scenario.options.get("model") or MODEL
+    return load_plant(model, PARAMETERS, {}, scenario.variant, scenario.nominal)
 
 
 def nominal_params(scenario: Scenario) -> BallWalkerParams:

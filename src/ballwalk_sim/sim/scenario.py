@@ -35,6 +35,9 @@ class Scenario:
     options: walker-specific run options (e.g. tset, passive, speed, swing, reset).
     variant: named model variant (``models/variants/<name>.toml``), the nominal model of both
         plant and controller; ``paper`` (default) is the unmodified MJCF.
+    nominal: parameter values (name -> SI value) on top of the variant that change the
+        nominal model of both plant and controller (a design sweep, e.g. the sole length);
+        ``params`` then perturbs the plant only, on top of these.
     seed: RNG seed; the same scenario and seed give bit-identical step logs.
     steps: number of impacts (steps) to simulate.
     """
@@ -50,6 +53,7 @@ class Scenario:
     init_perturbation: dict[str, float] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
     variant: str = PAPER
+    nominal: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.variant != PAPER:
@@ -76,11 +80,13 @@ class Scenario:
         return cls(**data)
 
     def canonical_json(self) -> str:
-        """Sorted compact JSON of the fields; the default variant is left out, so the keys of
-        scenarios written before variants existed stay the same."""
+        """Sorted compact JSON of the fields; the default variant and an empty ``nominal`` are
+        left out, so the keys of scenarios written before they existed stay the same."""
         data = self.to_dict()
         if data["variant"] == PAPER:
             del data["variant"]
+        if not data["nominal"]:
+            del data["nominal"]
         return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
     def key(self) -> str:

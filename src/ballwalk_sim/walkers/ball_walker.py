@@ -89,6 +89,7 @@ OPTIONS: dict[str, Any] = {
     "plan_model": tuple(PLAN_MODELS),
 }
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
+NOMINAL_PARAMETERS = True  # Scenario.nominal sets plant and controller (sim.ball_walker_setup)
 
 
 def check_options(scenario: Scenario) -> None:
