@@ -414,7 +414,7 @@ def _steps_map(
                 if sel:
                     grids[k, i, j] = float(np.mean(sel))
     top = max(1.0, float(np.nanmax(grids)) if np.isfinite(grids).any() else 1.0)
-    fig, axes = subplots(1, len(zs), 4.2 * len(zs) + 1.2, 4.2, squeeze=False)
+    fig, axes = subplots(1, len(zs), 5.0 * len(zs), 4.2, squeeze=False)
     for k, (ax, z) in enumerate(zip(axes[0], zs)):
         ax.grid(False)
         im = ax.pcolormesh(
@@ -422,12 +422,14 @@ def _steps_map(
         )
         for i, y in enumerate(ys):
             for j, x in enumerate(xs):
-                if np.isfinite(grids[k, i, j]):
-                    ax.text(x, y, f"{grids[k, i, j]:.3g}", ha="center", va="center", color="w")
+                v = grids[k, i, j]
+                if np.isfinite(v):
+                    ink = "k" if v > top / 2 else "w"
+                    ax.text(x, y, f"{v:.3g}", ha="center", va="center", color=ink)
         ax.set_xlabel(labels[xname])
         ax.set_ylabel(labels[yname])
         ax.set_title(f"{labels[panel]} = {z:g}" if panel else f"{title}: steps survived")
-    fig.colorbar(im, ax=list(axes[0]), label="steps survived (-, mean)")
+        fig.colorbar(im, ax=ax, label="steps survived (-, mean)")
     if panel:
         fig.suptitle(f"{title}: steps survived")
     suffix = f"_by_{_slug(panel)}" if panel else ""
