@@ -220,12 +220,18 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
         record(m, d)
         step(m, d, *n)
 
+    # The biped's loop binds mj_step2 once at import (sim/semicircular_biped.py's _STEP2): hook
+    # that name too, so every physics step of every walker is recorded.
+    from ballwalk_sim.sim import semicircular_biped as biped_sim
+
     mujoco.mj_step2, mujoco.mj_step = hooked_step2, hooked_step
+    biped_sim._STEP2 = hooked_step2
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             main(argv)
     finally:
         mujoco.mj_step2, mujoco.mj_step = step2, step
+        biped_sim._STEP2 = step2
     return largest
 
 
