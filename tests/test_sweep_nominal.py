@@ -5,7 +5,9 @@ impact map (scripts/sweeps/ball_walker_impact_map.toml) reduced to two of its ca
 from __future__ import annotations
 
 import json
-import tomllib
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -14,7 +16,6 @@ import pytest
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_setup import nominal_params, plant_for
 from ballwalk_sim.sim.scenario import Scenario
-from ballwalk_sim.sweep import run_sweep
 from ballwalk_sim.sweep_spec import load_sweep_spec, parse_sweep_spec
 
 SPEC = Path(__file__).resolve().parents[1] / "scripts" / "sweeps" / "ball_walker_impact_map.toml"
@@ -71,23 +72,43 @@ def test_bad_nominal_axes_are_one_line_errors(walker, path, message):
     assert "\n" not in str(exc.value)
 
 
+def _reduced_impact_map(folder: Path) -> Path:
+    """The shipped spec at heel 0.10 m, m1 4 kg, toe 0.15 and 0.20 m, two steps (its text edited,
+    so every other setting is the shipped one)."""
+    text = SPEC.read_text()
+    for old, new in [
+        ("steps = 20", "steps = 2"),
+        ("values = [0.10, 0.15, 0.20, 0.25]", "values = [0.10]"),
+        ("values = [0.15, 0.20, 0.25, 0.30]", "values = [0.15, 0.20]"),
+        ("values = [4.0, 2.0, 1.0]", "values = [4.0]"),
+    ]:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    path = folder / "impact_map_two_cases.toml"
+    path.write_text(text)
+    assert len(load_sweep_spec(path).expand()) == 2
+    return path
+
+
 @pytest.mark.slow
 def test_impact_map_reduced_to_two_cases(tmp_path):
-    """The shipped spec at heel 0.10 m, m1 4 kg, toe 0.15 m (the paper's sole) and 0.20 m, two
-    steps: on the paper's sole no realizable bounded gait exists (status no_gait, as the README
-    states for the nominal contact mode); the longer toe admits one, which falls in step 0 as
-    the stance foot leaves the cylinder (measured 0.049 s, the full map's value)."""
-    data = tomllib.loads(SPEC.read_text())
-    data["base"]["steps"] = 2
-    data["axes"] = [
-        {"path": "nominal.l_heel", "label": "l_heel", "values": [0.10]},
-        {"path": "nominal.l_toe", "label": "l_toe", "values": [0.15, 0.20]},
-        {"path": "nominal.m1", "label": "m1", "values": [4.0]},
-    ]
-    out = run_sweep(parse_sweep_spec(data), tmp_path, workers=1, show_progress=False)
-    rows = json.loads((tmp_path / "summary.json").read_text())
+    """The shipped spec reduced to two cases, run as a user runs it (``ballwalk sweep`` in a
+    fresh process): on the paper's sole (toe 0.15 m) no realizable bounded gait exists (status
+    no_gait, as the README states for the nominal contact mode); the longer toe admits one,
+    which falls in step 0 as the stance foot leaves the cylinder (measured 0.049 s, the full
+    map's value). A fresh process, because inside the whole suite's pytest process the same
+    sweep's forked plan workers ran for over 10 minutes instead of ~20 s (cause not found; the
+    sweep alone, in pytest or a script, takes 17-20 s)."""
+    spec = _reduced_impact_map(tmp_path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "ballwalk_sim.cli", "sweep", str(spec), "--workers", "1"]
+    done = subprocess.run(
+        [*cmd, "--out", str(out)], capture_output=True, text=True, timeout=600, env=os.environ
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = json.loads((out / "summary.json").read_text())
     rows = {r["l_toe"]: r for r in rows["rows"]}
     assert rows[0.15]["status"] == "no_gait" and rows[0.15]["steps_survived"] == 0
     assert rows[0.20]["status"] == "fall" and rows[0.20]["steps_survived"] == 0
     assert "stance foot left the cylinder" in rows[0.20]["message"]
-    assert any(p.name.startswith("steps_map_l_heel_x_l_toe") for p in out.files)
+    assert any(p.name.startswith("steps_map_l_heel_x_l_toe") for p in out.rglob("*.png"))
