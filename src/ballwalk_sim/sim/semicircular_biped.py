@@ -129,8 +129,6 @@ class BipedSim:
         self._floor_normal_f = tuple(self._floor_normal.tolist())
         self._noise = _NormalStream(self.rng)
         self._noisy = self.noise_sigma > 0
-        self._active = not passive
-        self._tset = controller.spec.tset
         self._reset_counters()
 
     def bind_data(self, data: mujoco.MjData) -> None:
@@ -325,9 +323,7 @@ class BipedSim:
                 done = self._finish(pend)
                 self.pending = pend = None
         if not self.swing_enabled:
-            if pend is None and (
-                t - ctrl.t0 >= self._tset if self._active else self._enable_rule(t - ctrl.t0)
-            ):
+            if pend is None and self._enable_rule(t - ctrl.t0):
                 self._set_contype(ctrl.stance, True)
         else:
             swing = self.foot[1 - ctrl.stance]
