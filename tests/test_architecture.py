@@ -31,6 +31,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "ballwalk_sim.formatting",
             "ballwalk_sim.plant",
             "ballwalk_sim.variants",  # named model variants, applied by plant.load_plant
+            "ballwalk_sim.native",  # MuJoCo's C API for numba-compiled loops
             # data passed between all layers (scenario, result types) and TOML loading
             "ballwalk_sim.sim.scenario",
             "ballwalk_sim.sim.asano_options",
