@@ -93,7 +93,9 @@ class TouchdownPlanner:
                 predictor=th.reset_predictor,
             )
             wall = time.perf_counter() - t0
-            if rr.status == "ok" and np.all(np.isfinite(rr.qc_minus)):
+            # "ok" or "ok (active-set enumeration after proxqp failure)": a solved QP (41),
+            # as the linear walk accepts it (theory.ball_walker.linear_walk)
+            if rr.status.startswith("ok") and np.all(np.isfinite(rr.qc_minus)):
                 return SwingPlan(
                     np.asarray(rr.predicted_x_plus[:4], float),
                     np.asarray(rr.qc_minus, float),
