@@ -46,3 +46,38 @@ def test_compiled_loop_is_bit_identical_to_the_python_loop():
     mujoco.mj_contactForce(m, d2, 0, g)
     assert np.array_equal(d1.qpos, d2.qpos) and np.array_equal(d1.qvel, d2.qvel)
     assert np.array_equal(f, g) and abs(f[0]) > 0
+
+
+@numba.njit(cache=True)
+def _struct_reads(d, out_f, out_i):
+    """time, the contact rows' dist and geom pair, their first efc_vel row (via the struct)."""
+    out_f[0] = native.load_f64(d, native.DATA_TIME)
+    n = native.load_i32(d, native.DATA_NCON)
+    out_i[0] = n
+    con = native.load_u64(d, native.DATA_CONTACT)
+    efc_vel = native.load_u64(d, native.DATA_EFC_VEL)
+    for i in range(n):
+        c = con + np.uint64(i * native.CONTACT_SIZE)
+        out_f[1 + i] = native.load_f64(c, native.CONTACT_DIST)
+        out_i[1 + 2 * i] = native.load_i32(c, native.CONTACT_GEOM)
+        out_i[2 + 2 * i] = native.load_i32(c, native.CONTACT_GEOM + 4)
+        adr = native.load_i32(c, native.CONTACT_EFC_ADDRESS)
+        out_f[1 + n + i] = native.load_f64(efc_vel, 8 * adr)
+
+
+def test_struct_reads_agree_with_the_bindings():
+    """The compiled loop's reads of MjData's scalars and arena arrays (time, the contact list,
+    constraint velocities) give the bindings' values on a walking biped's state."""
+    m = mujoco.MjModel.from_xml_path(str(model_path("semicircular_biped.xml")))
+    d = mujoco.MjData(m)
+    d.qpos[1] = 0.99 * float(d.qpos[1])  # both feet pressed into the floor
+    for _ in range(20):
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    f, i = np.zeros(32), np.zeros(32, dtype=np.intc)
+    _struct_reads(np.uint64(d._address), f, i)
+    n = d.ncon
+    assert n >= 1 and i[0] == n and f[0] == d.time > 0
+    assert np.array_equal(f[1 : 1 + n], d.contact.dist[:n])
+    assert np.array_equal(i[1 : 1 + 2 * n].reshape(n, 2), d.contact.geom[:n])
+    assert np.array_equal(f[1 + n : 1 + 2 * n], d.efc_vel[d.contact.efc_address[:n]])

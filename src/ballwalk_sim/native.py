@@ -14,12 +14,16 @@ without ``fastmath``, which this project never sets).
 
 from __future__ import annotations
 
+import ctypes
 import glob
 import os
 
 import llvmlite.binding
 import mujoco
+import numpy as np
+from llvmlite import ir
 from numba import types
+from numba.extending import intrinsic
 
 _u64, _int, _void = types.uint64, types.intc, types.void
 
@@ -55,3 +59,103 @@ STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int]:
     """(model, data) C addresses for the compiled loops; valid while both objects live."""
     return int(model._address), int(data._address)
+
+
+# (m, d): the position / velocity stages alone (a controller's copy at a measured state)
+mj_fwdPosition = types.ExternalFunction("mj_fwdPosition", _void(_u64, _u64))
+mj_fwdVelocity = types.ExternalFunction("mj_fwdVelocity", _void(_u64, _u64))
+
+
+# --- raw reads of MjData's scalar fields and arena arrays ------------------------------------
+# The bindings' NumPy views have a fixed shape, so a compiled loop reads the fields that change
+# size (the contact list, the constraint rows) and the scalars without a view (time, ncon)
+# through the struct. The offsets are measured on the bindings' own objects at import (the
+# layout of the installed MuJoCo, not a header copy) and checked against the bindings' values.
+
+
+def _load(llty):
+    @intrinsic
+    def load(typingctx, base, offset):
+        """The value at address ``base + offset`` (bytes; integers of any width)."""
+        if not isinstance(base, types.Integer) or not isinstance(offset, types.Integer):
+            return None
+        nbty = {"double": types.float64, "i32": types.int32, "i64": types.uint64}[str(llty)]
+
+        def codegen(context, builder, signature, args):
+            b = context.cast(builder, args[0], signature.args[0], types.uint64)
+            o = context.cast(builder, args[1], signature.args[1], types.uint64)
+            ptr = builder.inttoptr(builder.add(b, o), llty.as_pointer())
+            return builder.load(ptr)
+
+        return nbty(base, offset), codegen
+
+    return load
+
+
+load_f64 = _load(ir.DoubleType())
+load_i32 = _load(ir.IntType(32))
+load_u64 = _load(ir.IntType(64))
+
+
+def _measure_layout() -> dict[str, int]:
+    """Byte offsets in mjData (``DATA_*``) and mjContact (``CONTACT_*``, ``CONTACT_SIZE``),
+    from the bindings' views of a small model's data with contacts and constraint rows."""
+    xml = """<mujoco><worldbody><geom type="plane" size="5 5 .1"/>
+      <body pos="0 0 .09"><freejoint/><geom type="sphere" size=".1" pos=".3 0 0"/>
+      <geom type="sphere" size=".1" pos="-.3 0 0"/></body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    base = int(d._address)
+    header = d.energy.ctypes.data - base  # the info header ends with time, energy[2]
+    nwords = header // 8 + 4096  # the pointer block after the header
+    words = np.frombuffer(ctypes.string_at(base, 8 * nwords), dtype=np.uint64)
+
+    def pointer_field(value: int, then: int) -> int:
+        """The offset of the pointer field holding ``value`` followed by one holding ``then``
+        (an empty array shares its neighbour's address: the pair is unique)."""
+        hits = np.flatnonzero((words[:-1] == np.uint64(value)) & (words[1:] == np.uint64(then)))
+        if hits.size != 1:
+            raise ImportError(f"native: mjData pointer at {value:#x} found {hits.size} times")
+        return 8 * int(hits[0])
+
+    con = d.contact
+    fields = {name: getattr(con, name).ctypes.data for name in ("dist", "pos", "frame", "dim")}
+    fields["geom"] = con.geom.ctypes.data
+    fields["efc_address"] = con.efc_address.ctypes.data
+    start = min(fields.values())
+    out = {
+        "DATA_TIME": header - 8,
+        "DATA_NCON": d.timer.duration.ctypes.data - base + d.timer.duration.nbytes * 2,
+        "DATA_CONTACT": pointer_field(d.cfrc_ext.ctypes.data, start) + 8,
+        "DATA_EFC_VEL": pointer_field(d.efc_vel.ctypes.data, d.efc_aref.ctypes.data),
+        "CONTACT_SIZE": int(con.geom.strides[0]),
+    }
+    out.update({f"CONTACT_{k.upper()}": v - start for k, v in fields.items()})
+    # the reads agree with the bindings' values
+    c1 = start + out["CONTACT_SIZE"]
+    checks = (
+        (_read(base + out["DATA_TIME"], ctypes.c_double), d.time),
+        (_read(base + out["DATA_NCON"], ctypes.c_int), d.ncon),
+        (_read(base + out["DATA_CONTACT"], ctypes.c_uint64), start),
+        (_read(base + out["DATA_EFC_VEL"], ctypes.c_uint64), d.efc_vel.ctypes.data),
+        (_read(c1 + out["CONTACT_DIST"], ctypes.c_double), con.dist[1]),
+        (_read(c1 + out["CONTACT_GEOM"] + 4, ctypes.c_int), con.geom[1, 1]),
+        (_read(c1 + out["CONTACT_EFC_ADDRESS"], ctypes.c_int), con.efc_address[1]),
+    )
+    if d.ncon != 2 or d.time != 0.0 or any(a != b for a, b in checks):
+        raise ImportError(f"native: mjData layout not understood ({checks})")
+    return out
+
+
+def _read(address: int, ctype) -> float | int:
+    return ctype.from_address(address).value
+
+
+LAYOUT = _measure_layout()
+DATA_TIME, DATA_NCON = LAYOUT["DATA_TIME"], LAYOUT["DATA_NCON"]
+DATA_CONTACT, DATA_EFC_VEL = LAYOUT["DATA_CONTACT"], LAYOUT["DATA_EFC_VEL"]
+CONTACT_SIZE, CONTACT_DIST = LAYOUT["CONTACT_SIZE"], LAYOUT["CONTACT_DIST"]
+CONTACT_POS, CONTACT_FRAME = LAYOUT["CONTACT_POS"], LAYOUT["CONTACT_FRAME"]
+CONTACT_DIM, CONTACT_GEOM = LAYOUT["CONTACT_DIM"], LAYOUT["CONTACT_GEOM"]
+CONTACT_EFC_ADDRESS = LAYOUT["CONTACT_EFC_ADDRESS"]
