@@ -46,3 +46,23 @@ def test_compiled_loop_is_bit_identical_to_the_python_loop():
     mujoco.mj_contactForce(m, d2, 0, g)
     assert np.array_equal(d1.qpos, d2.qpos) and np.array_equal(d1.qvel, d2.qvel)
     assert np.array_equal(f, g) and abs(f[0]) > 0
+
+
+@numba.njit(cache=True)
+def _steps_read(m, d, n, time, ncon, out):
+    for k in range(n):
+        _step(m, d)
+        out[k, 0] = time[0]
+        out[k, 1] = ncon[0]
+
+
+def test_time_and_ncon_views_alias_the_struct():
+    m = mujoco.MjModel.from_xml_path(str(model_path("ball_walker.xml")))
+    d = mujoco.MjData(m)
+    time, ncon = native.time_ncon(d)
+    out = np.zeros((50, 2))
+    _steps_read(*native.addresses(m, d), 50, time, ncon, out)
+    assert out[-1, 0] == d.time == 50 * m.opt.timestep and out[-1, 1] == d.ncon > 0
+    assert np.array_equal(out[:, 0], np.cumsum(np.full(50, m.opt.timestep)))
+    time[0] = 0.25  # writable: the bindings see it
+    assert d.time == 0.25
