@@ -81,3 +81,23 @@ def test_struct_reads_agree_with_the_bindings():
     assert np.array_equal(f[1 : 1 + n], d.contact.dist[:n])
     assert np.array_equal(i[1 : 1 + 2 * n].reshape(n, 2), d.contact.geom[:n])
     assert np.array_equal(f[1 + n : 1 + 2 * n], d.efc_vel[d.contact.efc_address[:n]])
+
+
+@numba.njit(cache=True)
+def _steps_read(m, d, n, time, ncon, out):
+    for k in range(n):
+        _step(m, d)
+        out[k, 0] = time[0]
+        out[k, 1] = ncon[0]
+
+
+def test_time_and_ncon_views_alias_the_struct():
+    m = mujoco.MjModel.from_xml_path(str(model_path("ball_walker.xml")))
+    d = mujoco.MjData(m)
+    time, ncon = native.time_ncon(d)
+    out = np.zeros((50, 2))
+    _steps_read(*native.addresses(m, d), 50, time, ncon, out)
+    assert out[-1, 0] == d.time == 50 * m.opt.timestep and out[-1, 1] == d.ncon > 0
+    assert np.array_equal(out[:, 0], np.cumsum(np.full(50, m.opt.timestep)))
+    time[0] = 0.25  # writable: the bindings see it
+    assert d.time == 0.25
