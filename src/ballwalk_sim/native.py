@@ -15,15 +15,15 @@ without ``fastmath``, which this project never sets).
 from __future__ import annotations
 
 import ctypes
-import functools
 import glob
 import os
 
 import llvmlite.binding
 import mujoco
 import numpy as np
-from mujoco.introspect import structs as _structs
+from llvmlite import ir
 from numba import types
+from numba.extending import intrinsic
 
 _u64, _int, _void = types.uint64, types.intc, types.void
 
@@ -45,6 +45,9 @@ mj_step = types.ExternalFunction("mj_step", _void(_u64, _u64))
 mj_step1 = types.ExternalFunction("mj_step1", _void(_u64, _u64))
 mj_step2 = types.ExternalFunction("mj_step2", _void(_u64, _u64))
 mj_forward = types.ExternalFunction("mj_forward", _void(_u64, _u64))
+# the position and velocity stages alone (kinematics and collision; velocity-dependent forces)
+mj_fwdPosition = types.ExternalFunction("mj_fwdPosition", _void(_u64, _u64))
+mj_fwdVelocity = types.ExternalFunction("mj_fwdVelocity", _void(_u64, _u64))
 # (m, d, skipstage mjtStage, skipsensor): forward from a stage on (positions or velocities
 # unchanged since the last forward)
 mj_forwardSkip = types.ExternalFunction("mj_forwardSkip", _void(_u64, _u64, _int, _int))
@@ -69,61 +72,131 @@ def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int]:
     return int(model._address), int(data._address)
 
 
-# --- mjData's scalar fields and contact list as NumPy views (mujoco.introspect's layout) -------
-
-_CTYPES = {
-    "mjtNum": ctypes.c_double,
-    "float": ctypes.c_float,
-    "int": ctypes.c_int,
-    "mjtSize": ctypes.c_int64,
-    "uint64_t": ctypes.c_uint64,
-    "size_t": ctypes.c_size_t,
-    "uintptr_t": ctypes.c_size_t,
-    "mjtBool": ctypes.c_bool,
-    "mjtByte": ctypes.c_ubyte,
-}
-
-
-def _ctype(t) -> type:
-    """The ctypes type of an introspected field type (pointers as void*)."""
-    kind = type(t).__name__
-    if kind == "PointerType":
-        return ctypes.c_void_p
-    if kind == "ArrayType":
-        n = 1
-        for e in t.extents:
-            n *= int(e)
-        return _ctype(t.inner_type) * n
-    if t.name in _CTYPES:
-        return _CTYPES[t.name]
-    return struct_type(t.name)
+def _header_offsets() -> tuple[int, int]:
+    """Byte offsets of ``time`` (mjtNum) and ``ncon`` (int) inside the mjData struct, found
+    (not assumed from a header) by writing distinct sentinels through the bindings on a scratch
+    MjData and locating them in the struct's memory before ``energy``."""
+    d = mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>"))
+    base = int(d._address)
+    size = int(d.energy.ctypes.data) - base  # the info header: everything before energy
+    raw = np.ctypeslib.as_array((ctypes.c_ubyte * size).from_address(base))
+    found = []
+    for t, n in ((1.2345678901234567e-3, 0x1234567), (7.654321e5, 0x7654321)):
+        d.time, d.ncon = t, n
+        times = np.flatnonzero(raw[: size // 8 * 8].view(np.float64) == t) * 8
+        ncons = np.flatnonzero(raw[: size // 4 * 4].view(np.int32) == n) * 4
+        found.append((tuple(times), tuple(ncons)))
+    if found[0] != found[1] or len(found[0][0]) != 1 or len(found[0][1]) != 1:
+        raise ImportError("mjData.time / mjData.ncon not found in the struct's header")
+    return int(found[0][0][0]), int(found[0][1][0])
 
 
-@functools.cache
-def struct_type(name: str) -> type[ctypes.Structure]:
-    """A ctypes mirror of MuJoCo's C struct ``name`` from ``mujoco.introspect`` (field order
-    and types of this MuJoCo version; the C compiler's layout rules, which ctypes follows)."""
-    fields = [(f.name, _ctype(f.type)) for f in _structs.STRUCTS[name].fields]
-    return type(name, (ctypes.Structure,), {"_fields_": fields})
+_TIME_OFFSET, _NCON_OFFSET = _header_offsets()
 
 
-def field_view(data: mujoco.MjData, name: str, dtype: type) -> np.ndarray:
-    """A one-element array aliasing the scalar field ``name`` of the C ``mjData`` (``time``,
-    ``ncon``, the ``contact`` pointer, ...): compiled loops read it as it changes."""
-    offset = getattr(struct_type("mjData"), name).offset
-    ct = np.ctypeslib.as_ctypes_type(np.dtype(dtype))
-    return np.ctypeslib.as_array((ct * 1).from_address(int(data._address) + offset))
+def time_ncon(data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """(time, ncon): one-element arrays aliasing ``data.time`` (float64, s) and ``data.ncon``
+    (int32) inside the C struct, for compiled loops (the bindings give these two as Python
+    scalars only). Writable; valid while ``data`` lives."""
+    base = int(data._address)
+    t = np.ctypeslib.as_array((ctypes.c_double * 1).from_address(base + _TIME_OFFSET))
+    n = np.ctypeslib.as_array((ctypes.c_int * 1).from_address(base + _NCON_OFFSET))
+    return t, n
 
 
-@functools.cache
-def contact_offsets() -> tuple[int, int, int, int]:
-    """(sizeof mjContact, byte offsets of its ``pos``, ``friction`` and ``geom`` fields)."""
-    c = struct_type("mjContact")
-    return ctypes.sizeof(c), c.pos.offset, c.friction.offset, c.geom.offset
+# --- raw reads of MjData's scalar fields and arena arrays ------------------------------------
+# The bindings' NumPy views have a fixed shape, so a compiled loop reads the fields that change
+# size (the contact list, the constraint rows) and the scalars (time, ncon: ``_header_offsets``)
+# through the struct. The offsets are measured on the bindings' own objects at import (the
+# layout of the installed MuJoCo, not a header copy) and checked against the bindings' values.
 
 
-def arena_view(data: mujoco.MjData) -> np.ndarray:
-    """The data's arena (bytes) as an array; the contact list lives in it (``d->contact``)."""
-    start = int(field_view(data, "arena", np.uint64)[0])
-    size = int(field_view(data, "narena", np.int64)[0])
-    return np.ctypeslib.as_array((ctypes.c_ubyte * size).from_address(start))
+def _load(llty):
+    @intrinsic
+    def load(typingctx, base, offset):
+        """The value at address ``base + offset`` (bytes; integers of any width)."""
+        if not isinstance(base, types.Integer) or not isinstance(offset, types.Integer):
+            return None
+        nbty = {"double": types.float64, "i32": types.int32, "i64": types.uint64}[str(llty)]
+
+        def codegen(context, builder, signature, args):
+            b = context.cast(builder, args[0], signature.args[0], types.uint64)
+            o = context.cast(builder, args[1], signature.args[1], types.uint64)
+            ptr = builder.inttoptr(builder.add(b, o), llty.as_pointer())
+            return builder.load(ptr)
+
+        return nbty(base, offset), codegen
+
+    return load
+
+
+load_f64 = _load(ir.DoubleType())
+load_i32 = _load(ir.IntType(32))
+load_u64 = _load(ir.IntType(64))
+
+
+def _measure_layout() -> dict[str, int]:
+    """Byte offsets in mjData (``DATA_*``) and mjContact (``CONTACT_*``, ``CONTACT_SIZE``),
+    from the bindings' views of a small model's data with contacts and constraint rows."""
+    xml = """<mujoco><worldbody><geom type="plane" size="5 5 .1"/>
+      <body pos="0 0 .09"><freejoint/><geom type="sphere" size=".1" pos=".3 0 0"/>
+      <geom type="sphere" size=".1" pos="-.3 0 0"/></body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    base = int(d._address)
+    header = d.energy.ctypes.data - base  # the info header, then the pointer block
+    nwords = header // 8 + 4096
+    words = np.frombuffer(ctypes.string_at(base, 8 * nwords), dtype=np.uint64)
+
+    def pointer_field(value: int, then: int) -> int:
+        """The offset of the pointer field holding ``value`` followed by one holding ``then``
+        (an empty array shares its neighbour's address: the pair is unique)."""
+        hits = np.flatnonzero((words[:-1] == np.uint64(value)) & (words[1:] == np.uint64(then)))
+        if hits.size != 1:
+            raise ImportError(f"native: mjData pointer at {value:#x} found {hits.size} times")
+        return 8 * int(hits[0])
+
+    con = d.contact
+    names = ("dist", "pos", "frame", "friction", "dim")
+    fields = {name: getattr(con, name).ctypes.data for name in names}
+    fields["geom"] = con.geom.ctypes.data
+    fields["efc_address"] = con.efc_address.ctypes.data
+    start = min(fields.values())
+    out = {
+        "DATA_TIME": _TIME_OFFSET,
+        "DATA_NCON": _NCON_OFFSET,
+        "DATA_CONTACT": pointer_field(d.cfrc_ext.ctypes.data, start) + 8,
+        "DATA_EFC_VEL": pointer_field(d.efc_vel.ctypes.data, d.efc_aref.ctypes.data),
+        "CONTACT_SIZE": int(con.geom.strides[0]),
+    }
+    out.update({f"CONTACT_{k.upper()}": v - start for k, v in fields.items()})
+    # the reads agree with the bindings' values
+    c1 = start + out["CONTACT_SIZE"]
+    checks = (
+        (_read(base + out["DATA_TIME"], ctypes.c_double), d.time),
+        (_read(base + out["DATA_NCON"], ctypes.c_int), d.ncon),
+        (_read(base + out["DATA_CONTACT"], ctypes.c_uint64), start),
+        (_read(base + out["DATA_EFC_VEL"], ctypes.c_uint64), d.efc_vel.ctypes.data),
+        (_read(c1 + out["CONTACT_DIST"], ctypes.c_double), con.dist[1]),
+        (_read(c1 + out["CONTACT_FRICTION"], ctypes.c_double), con.friction[1, 0]),
+        (_read(c1 + out["CONTACT_GEOM"] + 4, ctypes.c_int), con.geom[1, 1]),
+        (_read(c1 + out["CONTACT_EFC_ADDRESS"], ctypes.c_int), con.efc_address[1]),
+    )
+    if d.ncon != 2 or d.time != 0.0 or any(a != b for a, b in checks):
+        raise ImportError(f"native: mjData layout not understood ({checks})")
+    return out
+
+
+def _read(address: int, ctype) -> float | int:
+    return ctype.from_address(address).value
+
+
+LAYOUT = _measure_layout()
+DATA_TIME, DATA_NCON = LAYOUT["DATA_TIME"], LAYOUT["DATA_NCON"]
+DATA_CONTACT, DATA_EFC_VEL = LAYOUT["DATA_CONTACT"], LAYOUT["DATA_EFC_VEL"]
+CONTACT_SIZE, CONTACT_DIST = LAYOUT["CONTACT_SIZE"], LAYOUT["CONTACT_DIST"]
+CONTACT_POS, CONTACT_FRAME = LAYOUT["CONTACT_POS"], LAYOUT["CONTACT_FRAME"]
+CONTACT_DIM, CONTACT_GEOM = LAYOUT["CONTACT_DIM"], LAYOUT["CONTACT_GEOM"]
+CONTACT_FRICTION = LAYOUT["CONTACT_FRICTION"]
+CONTACT_EFC_ADDRESS = LAYOUT["CONTACT_EFC_ADDRESS"]
