@@ -9,12 +9,17 @@ linear model's walk of the same plan, plant, noise and seed.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ballwalk_sim.analysis.ball_walker_contact_points import (
+    impulse_relative_errors,
+    nonlinear_prediction,
+)
 from ballwalk_sim.analysis.ball_walker_model_check import (
     SINGLE_STEP_X0,
     linear_model_from_mujoco,
@@ -51,6 +56,30 @@ CASES = (
 )
 
 
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Where the contact swing mode is walked besides the paper's 0.2 rad/s: model variant,
+    plan speed (rad/s), step time T (s) and the plan's random starts (as its sweep)."""
+
+    variant: str
+    speed: float
+    step_time: float
+    starts: int = 30
+
+    @property
+    def label(self) -> str:
+        return f"{self.variant}, {self.speed:g} rad/s, T {self.step_time:g} s"
+
+
+# The contact mode's operating point (scripts/sweeps/ball_walker_contact_speed.toml: 36 points,
+# variant x T 0.4/0.5/0.6 s x 0.01-0.2 rad/s, 100 steps, reset on): of the 100-step walks the
+# closest to the plan's speed (measured 0.0142 rad/s, 0.71 of the plan; no point within 2 %)
+CONTACT_POINT = OperatingPoint("long-sole", 0.02, 0.6)
+POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s), the issue's bound
+IMPULSE_TOL = 0.2  # median relative error of MuJoCo's F1 against the collision model on x-
+NONLINEAR_STEPS = 5  # steps of the rigid nonlinear model's walk in validate (~1.2 s a step)
+
+
 def case_scenario(
     case: Case,
     swing: str,
@@ -60,7 +89,8 @@ def case_scenario(
     variant: str = PAPER,
     **options: Any,
 ) -> Scenario:
-    """The Scenario of one validation run (bounded plan, T = 0.5 s) on the model ``variant``."""
+    """The Scenario of one validation run (bounded plan, T = 0.5 s unless ``step_time`` is
+    among ``options``, the case's speed unless ``speed`` is) on the model ``variant``."""
     opts = {
         "speed": case.speed,
         "step_time": 0.5,
@@ -81,10 +111,16 @@ def case_scenario(
 
 
 def _rows_for(
-    label: str, case: Case, swing: str, mj: RolloutResult, lin: RolloutResult
+    label: str,
+    case: Case,
+    swing: str,
+    mj: RolloutResult,
+    lin: RolloutResult,
+    post_impact_tol: float | None = None,
 ) -> list[ComparisonRow]:
-    """Speed, steps survived, post-impact error and theta1 range of one MuJoCo run beside the
-    linear model's walk of the same scenario."""
+    """Speed, steps survived, post-impact error (asserted within ``post_impact_tol`` when
+    given) and theta1 range of one MuJoCo run beside the linear model's walk of the same
+    scenario."""
     ms, ls = mj.summary, lin.summary
     nominal = case.name == "nominal"
     # asserted targets (issue): kinematic nominal 1 %, contact nominal 2 %; the rest reported
@@ -125,7 +161,7 @@ def _rows_for(
             quantity=f"{label}: post-impact state error max|x+ - x0*|",
             predicted=0.0,
             measured=ms.get("post_impact_error_max"),
-            tolerance=None,
+            tolerance=post_impact_tol,
             tolerance_kind="abs",
             unit="rad, rad/s",
             source="plan x0",
@@ -152,17 +188,24 @@ def _rows_for(
 def comparison_table(runs: list[dict[str, Any]]) -> str:
     """Markdown table of the validation runs: linear prediction beside MuJoCo."""
     head = (
-        "| run | linear: status, steps, speed (rad/s), theta1 range | MuJoCo: status, steps, "
+        "| run | linear: status, steps, speed (rad/s), theta1 range | nonlinear: status, "
+        "steps, speed (rad/s) | MuJoCo: status, steps, "
         "speed (rad/s), theta1 range | post-impact max err | sole used (heel, toe) | "
-        "friction use (floor, sole) | MuJoCo failure |\n|---|---|---|---|---|---|---|\n"
+        "friction use (floor, sole) | MuJoCo failure |\n|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in runs:
-        m, lin = r["mujoco"], r["linear"]
+        m, lin, nl = r["mujoco"], r["linear"], r.get("nonlinear")
+        nl_cell = (
+            f"{nl['status']}, {nl['steps_completed']}, {cell(nl['mean_speed'], '.5f')}"
+            if nl
+            else "-"
+        )
         lines.append(
             f"| {r['label']} | {lin['status']}, {lin.get('steps_completed')}, "
             f"{cell(lin.get('mean_speed'), '.5f')}, [{cell(lin.get('theta1_min'), '.3f')}, "
-            f"{cell(lin.get('theta1_max'), '.3f')}] | {m['status']}, {m.get('steps_completed')}, "
+            f"{cell(lin.get('theta1_max'), '.3f')}] | {nl_cell} | "
+            f"{m['status']}, {m.get('steps_completed')}, "
             f"{cell(m.get('mean_speed'), '.5f')}, [{cell(m.get('theta1_min'), '.3f')}, "
             f"{cell(m.get('theta1_max'), '.3f')}] | "
             f"{cell(m.get('post_impact_error_max'), '.3g')} | "
@@ -206,6 +249,111 @@ def validation_runs(quick: bool) -> list[tuple[Case, str, bool, dict[str, Any]]]
         for reset in (True, False):
             out.append((case, "contact", reset, written))
     return out
+
+
+def point_case(case: Case, point: OperatingPoint) -> Case:
+    """``case`` (its model error and noise) at the operating point's plan speed."""
+    return Case(case.name, point.speed, dict(case.params), case.noise)
+
+
+def point_scenario(
+    point: OperatingPoint, case: Case, reset: bool, steps: int, seed: int = 0
+) -> Scenario:
+    """The contact-mode Scenario of ``case`` at ``point`` (its variant, speed, T, starts)."""
+    return case_scenario(
+        point_case(case, point),
+        "contact",
+        reset,
+        steps,
+        seed,
+        point.variant,
+        step_time=point.step_time,
+        starts=point.starts,
+    )
+
+
+def run_with_predictions(
+    sc: Scenario, nonlinear_steps: int = 0
+) -> tuple[RolloutResult, RolloutResult, dict[str, Any] | None]:
+    """The MuJoCo run of ``sc``, the linear model's walk of the same setup (plan, plant,
+    noise, seed, reset) and, for ``nonlinear_steps`` > 0, the rigid nonlinear model's walk
+    of its first ``nonlinear_steps`` steps (no noise; None without a gait)."""
+    setup = setup_for(sc)
+    mj, lin = mujoco_rollout(setup), run_linear(setup)
+    nl = None
+    if nonlinear_steps > 0 and setup.theory.x0 is not None:
+        opts = dataclasses.replace(setup.options, steps=nonlinear_steps)
+        nl = nonlinear_prediction(dataclasses.replace(setup, options=opts))
+    return mj, lin, nl
+
+
+def _error_row(label: str, exc: Exception) -> ComparisonRow:
+    return ComparisonRow(
+        walker=WALKER,
+        quantity=f"{label}: run",
+        predicted=None,
+        measured=None,
+        tolerance=None,
+        note=str(exc),
+    )
+
+
+def _run_record(
+    label: str,
+    variant: str,
+    case: Case,
+    swing: str,
+    reset: bool,
+    extra: dict[str, Any],
+    mj: RolloutResult,
+    lin: RolloutResult,
+) -> dict[str, Any]:
+    return {
+        "label": label,
+        "variant": variant,
+        "case": case.name,
+        "speed": case.speed,
+        "swing": swing,
+        "reset": reset,
+        **extra,
+        "mujoco": mj.to_json(),
+        "linear": lin.to_json(),
+    }
+
+
+def _point_rows(label: str, mj: RolloutResult, nl: dict[str, Any] | None) -> list[ComparisonRow]:
+    """The contact mode's impact against the collision model (median relative F1 error,
+    asserted within IMPULSE_TOL) and its speed beside the rigid nonlinear model's."""
+    rel = impulse_relative_errors(mj.to_json()["steps"])
+    note = f"{rel.size} impacts; F1 = swing foot-cylinder impulse, eq. (17)-(29)"
+    rows = [
+        ComparisonRow(
+            walker=WALKER,
+            quantity=f"{label}: MuJoCo impact impulse F1 vs collision model (median rel. error)",
+            predicted=0.0,
+            measured=float(np.median(rel)) if rel.size else None,
+            tolerance=IMPULSE_TOL,
+            tolerance_kind="abs",
+            unit="-",
+            source="collision model (29) on the measured pre-impact state",
+            note=note,
+        )
+    ]
+    if nl is not None:
+        rows.append(
+            ComparisonRow(
+                walker=WALKER,
+                quantity=f"{label}: mean rolling speed vs the rigid nonlinear model",
+                predicted=nl["mean_speed"],
+                measured=mj.summary.get("mean_speed"),
+                tolerance=None,
+                unit="rad/s",
+                source=f"rigid nonlinear model + collision model, same plan, first "
+                f"{nl['steps_completed']} steps ({nl['status']})",
+                note="MuJoCo's mean over all its steps",
+            )
+        )
+    return rows
 
 
 def validate_mujoco(
@@ -283,38 +431,33 @@ def validate_mujoco(
         plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
         if extra.get("realizable") is False:
             plan_kind += ", (33) as written"
-        label = f"{case.name} / {swing} / {plan_kind} / reset {'on' if reset else 'off'}" + (
-            " / speed-corrected" if extra.get("speed_correction") else ""
+        label = (
+            f"{variant}, {case.speed:g} rad/s / {case.name} / {swing} / {plan_kind} / reset "
+            f"{'on' if reset else 'off'}"
+            + (" / speed-corrected" if extra.get("speed_correction") else "")
         )
         try:
-            setup = setup_for(sc)
-            mj = mujoco_rollout(setup)
-            lin = run_linear(setup)
+            mj, lin, _ = run_with_predictions(sc)
         except BallwalkError as exc:
-            rows.append(
-                ComparisonRow(
-                    walker=WALKER,
-                    quantity=f"{label}: run",
-                    predicted=None,
-                    measured=None,
-                    tolerance=None,
-                    note=str(exc),
-                )
-            )
+            rows.append(_error_row(label, exc))
             continue
         rows += _rows_for(label, case, swing, mj, lin)
-        runs.append(
-            {
-                "label": label,
-                "variant": variant,
-                "case": case.name,
-                "swing": swing,
-                "reset": reset,
-                **extra,
-                "mujoco": mj.to_json(),
-                "linear": lin.to_json(),
-            }
-        )
+        runs.append(_run_record(label, variant, case, swing, reset, extra, mj, lin))
+    if not quick and variant in (PAPER, CONTACT_POINT.variant):
+        # the contact mode where it walks: the operating point, nominal, reset on, with the
+        # rigid nonlinear model's prediction (its first NONLINEAR_STEPS steps) beside
+        case = point_case(CASES[0], CONTACT_POINT)
+        label = f"{CONTACT_POINT.label} / nominal / contact / bounded plan / reset on"
+        try:
+            sc = point_scenario(CONTACT_POINT, CASES[0], True, steps)
+            mj, lin, nl = run_with_predictions(sc, NONLINEAR_STEPS)
+        except BallwalkError as exc:
+            rows.append(_error_row(label, exc))
+        else:
+            rows += _rows_for(label, case, "contact", mj, lin, POST_IMPACT_BOUND)
+            rows += _point_rows(label, mj, nl)
+            run = _run_record(label, CONTACT_POINT.variant, case, "contact", True, {}, mj, lin)
+            runs.append({**run, "nonlinear": nl, "step_time": CONTACT_POINT.step_time})
     write_json_atomic(out / "mujoco_runs.json", runs)
     (out / "mujoco_table.md").write_text(comparison_table(runs))
     figures = plot_runs(runs, out)

@@ -35,7 +35,9 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
         too_short = [r for r in sel if len(r["mujoco"]["steps"]) < 2]
         short = [_note_short(r) for r in too_short]
         in_legend = [_note_short(r, why=False) for r in too_short]
-        title = f"ball walker, {swing} swing"
+        variants = ", ".join(sorted({str(r.get("variant", "paper")) for r in sel}))
+        speeds = ", ".join(f"{v:g}" for v in sorted({r["speed"] for r in sel if "speed" in r}))
+        title = f"ball walker ({variants}; plan {speeds} rad/s), {swing} swing"
         if not walked:
             data = {"runs": [r["label"] for r in sel], "short": short}
             note = "No MuJoCo run of this swing mode walked two steps: " + "; ".join(short)
