@@ -68,7 +68,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             ax.plot([], [], " ", label=text)
         ax.set_xlabel("step k (-)")
         ax.set_ylabel("cylinder roll per step (rad)")
-        ax.set_title(f"{title}: MuJoCo (solid) vs linear model (dashed)")
+        ax.set_title(f"{title}\nMuJoCo (solid) vs linear model (dashed)")
         ax.legend(fontsize=6, loc="best")
         figures.append(save_figure(fig, out_dir / f"mujoco_roll_{swing}.png", data))
 
@@ -89,7 +89,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             ax.plot([], [], " ", label=text)
         ax.set_xlabel("step k (-)")
         ax.set_ylabel("max |x+ - x0*| (rad, rad/s)")
-        ax.set_title(f"{title}: post-impact state vs the plan's x0")
+        ax.set_title(f"{title}\npost-impact state vs the plan's x0")
         ax.legend(fontsize=6, loc="best")
         figures.append(save_figure(fig, out_dir / f"mujoco_post_impact_{swing}.png", data))
     return figures
