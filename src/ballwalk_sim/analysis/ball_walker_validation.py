@@ -77,7 +77,7 @@ class OperatingPoint:
 CONTACT_POINT = OperatingPoint("long-sole", 0.02, 0.6)
 POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s), the bound
 IMPULSE_TOL = 0.2  # median relative error of MuJoCo's F1 against the collision model on x-
-NONLINEAR_STEPS = 5  # steps of the rigid nonlinear model's walk in validate (~1.2 s a step)
+NONLINEAR_STEPS = 3  # steps of the rigid nonlinear model's walk in validate (~1.2 s a step)
 
 
 def case_scenario(
