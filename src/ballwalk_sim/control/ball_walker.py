@@ -23,8 +23,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
 
+from ballwalk_sim import native
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.numerics import quintic_derivatives, quintic_zero_accel
 
@@ -148,84 +150,62 @@ class Observer:
         self.L0 = L0
         self._v = np.zeros(6)
 
-    def _vel(self, data: mujoco.MjData, body: int, com: bool) -> np.ndarray:
-        kind = mujoco.mjtObj.mjOBJ_BODY if com else mujoco.mjtObj.mjOBJ_XBODY
-        mujoco.mj_objectVelocity(self.model, data, kind, body, self._v, 0)
-        return self._v  # [wx, wy, wz, vx, vy, vz]
-
     def leg_state(self, data: mujoco.MjData, leg: int) -> np.ndarray:
-        """The 8-vector x of leg ``leg`` (0 = a, 1 = b) from the current MuJoCo data.
-
-        Hot path (once per control period): positions from xpos/xipos/xmat, velocities from
-        ``mj_objectVelocity`` (cylinder and ankle frames, torso CoM), plain-float arithmetic."""
-        lay, r0 = self.lay, self.r0
-        foot = lay.legs[leg].foot
-        m, v = self.model, self._v
-        cx, _, cz = data.xpos[lay.cylinder].tolist()
-        ax_, _, az_ = data.xpos[foot].tolist()
-        mx, _, mz = data.xipos[lay.torso].tolist()
-        xm = data.xmat[foot]
-        alpha = math.atan2(float(xm[2]), float(xm[0]))
-        mujoco.mj_objectVelocity(m, data, _XBODY, lay.cylinder, v, 0)
-        cvx, cvz = float(v[3]), float(v[5])
-        mujoco.mj_objectVelocity(m, data, _XBODY, foot, v, 0)
-        adot, avx, avz = float(v[1]), float(v[3]), float(v[5])
-        mujoco.mj_objectVelocity(m, data, _BODY, lay.torso, v, 0)
-        mvx, mvz = float(v[3]), float(v[5])
-        ca, sa = math.cos(alpha), math.sin(alpha)
-        comps = leg_state_components(
-            (cx, cz, cvx, cvz),
-            (ax_, az_, avx, avz, alpha, adot, ca, sa),
-            (mx, mz, mvx, mvz),
-            r0,
+        """The 8-vector x of leg ``leg`` (0 = a, 1 = b) from the current MuJoCo data
+        (``leg_state``, compiled)."""
+        lay = self.lay
+        x = np.empty(8)
+        leg_state(
+            *native.addresses(self.model, data),
+            data.xpos,
+            data.xipos,
+            data.xmat,
+            lay.cylinder,
+            lay.torso,
+            lay.legs[leg].foot,
+            self.r0,
             self.L0,
-            math.sqrt,
-            math.atan2,
+            self._v,
+            x,
         )
-        return np.array(comps)
+        return x
 
 
-def leg_state_components(
-    cyl: tuple[Any, ...],
-    ankle: tuple[Any, ...],
-    lump: tuple[Any, ...],
-    r0: Any,
-    L0: Any,
-    sqrt: Callable[[Any], Any],
-    atan2: Callable[[Any, Any], Any],
-) -> tuple[Any, ...]:
-    """The 8 components of a leg's linear state x from its planar kinematics (world x, z):
-    cylinder centre and velocity ``(cx, cz, cvx, cvz)``, ankle ``(ax, az, avx, avz, alpha,
-    alphadot, cos alpha, sin alpha)`` (foot angle alpha), lump CoM ``(mx, mz, mvx, mvz)``.
-
-    Elementwise: plain floats with math's sqrt/atan2 (``Observer.leg_state``) or arrays of
-    rows with row-wise ones (the lockstep batch) give the same numbers."""
-    cx, cz, cvx, cvz = cyl
-    ax_, az_, avx, avz, alpha, adot, ca, sa = ankle
-    mx, mz, mvx, mvz = lump
+@numba.njit(cache=True)
+def leg_state(m, d, xpos, xipos, xmat, cyl, torso, foot, r0, L0, v, x):
+    """A leg's linear state x (8,) from its planar kinematics (world x, z): positions from
+    xpos/xipos/xmat of the cylinder, the foot (ankle frame, angle alpha) and the torso (lump
+    CoM), velocities from ``mj_objectVelocity`` (cylinder and ankle frames, torso CoM) into the
+    scratch v (6,). m, d: the model's and data's addresses."""
+    cx, cz = xpos[cyl, 0], xpos[cyl, 2]
+    ax_, az_ = xpos[foot, 0], xpos[foot, 2]
+    mx, mz = xipos[torso, 0], xipos[torso, 2]
+    alpha = math.atan2(xmat[foot, 2], xmat[foot, 0])
+    vp = v.ctypes.data
+    native.mj_objectVelocity(m, d, native.OBJ_XBODY, cyl, vp, 0)
+    cvx, cvz = v[3], v[5]
+    native.mj_objectVelocity(m, d, native.OBJ_XBODY, foot, vp, 0)
+    adot, avx, avz = v[1], v[3], v[5]
+    native.mj_objectVelocity(m, d, native.OBJ_BODY, torso, vp, 0)
+    mvx, mvz = v[3], v[5]
+    ca, sa = math.cos(alpha), math.sin(alpha)
     rx, rz = ax_ - cx, az_ - cz
     th1 = (-rx * ca + rz * sa) / r0
     th1d = (-(avx - cvx) * ca + (avz - cvz) * sa + (rx * sa + rz * ca) * adot) / r0
     dx, dz = mx - ax_, mz - az_
     ddx, ddz = mvx - avx, mvz - avz
     L2 = dx * dx + dz * dz
-    L = sqrt(L2)
-    b = atan2(dx, dz)
+    L = math.sqrt(L2)
+    b = math.atan2(dx, dz)
     bd = (dz * ddx - dx * ddz) / L2
-    return (
-        alpha - th1,
-        th1,
-        b - alpha,
-        L - L0,
-        adot - th1d,
-        th1d,
-        bd - adot,
-        (dx * ddx + dz * ddz) / L,
-    )
-
-
-_XBODY = mujoco.mjtObj.mjOBJ_XBODY
-_BODY = mujoco.mjtObj.mjOBJ_BODY
+    x[0] = alpha - th1
+    x[1] = th1
+    x[2] = b - alpha
+    x[3] = L - L0
+    x[4] = adot - th1d
+    x[5] = th1d
+    x[6] = bd - adot
+    x[7] = (dx * ddx + dz * ddz) / L
 
 
 @dataclass

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ballwalk_sim import native
 from ballwalk_sim.control.ball_walker import (
     LEGS,
     Actuation,
@@ -43,9 +44,19 @@ from ballwalk_sim.control.ball_walker import (
 from ballwalk_sim.control.ball_walker_touchdown import SwingPlan, TouchdownPlanner
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import Plant
+from ballwalk_sim.sim import ball_walker_loop as loop
 from ballwalk_sim.sim.ball_walker_contact import ContactSwing
 from ballwalk_sim.sim.ball_walker_mjcf import build_models
-from ballwalk_sim.sim.ball_walker_monitor import MONITOR_EVERY, StepMonitor, check_state
+from ballwalk_sim.sim.ball_walker_monitor import (
+    MONITOR_EVERY,
+    NO_CONTACT,
+    OFF_SOLE,
+    OK_CODE,
+    USE_FIELDS,
+    StepMonitor,
+    check_state,
+    failure,
+)
 from ballwalk_sim.sim.ball_walker_options import STATE_NAMES, BallWalkerOptions
 from ballwalk_sim.sim.ball_walker_record import (
     CollisionImpact,
@@ -61,24 +72,6 @@ from ballwalk_sim.theory.ball_walker.nominal import Theory
 
 WALKER = "ball-walker"
 SLIP_TOL = 5e-3  # m of accumulated slip per step at either contact before it is a slip
-SWING_LIFT = 0.05  # m the kinematic swing leg's slide shortens mid-swing
-
-
-def swing_blend(tau: float) -> tuple[float, float]:
-    """The kinematic swing leg's path at step fraction tau: the blend s from lift-off (0) to
-    touchdown (1) and the lift profile (0 at both ends, 1 mid-swing)."""
-    c = math.pi * min(max(tau, 0.0), 1.0)
-    return 0.5 - 0.5 * math.cos(c), math.sin(c)
-
-
-def swing_targets(s, lift, q_from: np.ndarray, q_to: np.ndarray, leg_sign) -> np.ndarray:
-    """Swing joint targets (hip, slide, ankle) along the last axis of ``q_from``/``q_to``
-    (rad, m, rad) at blend s with lift profile ``lift`` (``swing_blend``); the slide shortens
-    by SWING_LIFT * lift. Elementwise, so rows of targets (s, lift, leg_sign of shape (k, 1)
-    and (k,)) give each row the numbers of one call."""
-    q = (1.0 - s) * q_from + s * q_to
-    q[..., 1] -= SWING_LIFT * lift * leg_sign
-    return q
 
 
 class BallWalkerRun:
@@ -166,9 +159,10 @@ class BallWalkerRun:
     def swing_joint_targets(self, tau: float) -> np.ndarray:
         """Kinematic swing leg at step fraction tau: joint targets (hip, slide, ankle) blended
         from lift-off to touchdown, with a lift."""
-        s, lift = swing_blend(tau)
+        q = np.empty(3)
         leg_sign = self.lay.legs[1 - self.stance].leg_sign
-        return swing_targets(s, lift, self.swing_from, self.swing_to, leg_sign)
+        loop.swing_q(tau, self.swing_from, self.swing_to, leg_sign, q)
+        return q
 
     def swing_equalities(self, stance: int | None = None) -> tuple[int, int, int]:
         """The equality ids whose eq_data[:, 0] hold the swing leg's targets (hip, slide,
@@ -357,14 +351,56 @@ class BallWalkerRun:
         return None
 
     def stance_phase(self, step: int) -> tuple[str, str] | None:
-        """Single support for the step time T (kinematic) under the LQR law."""
-        self.monitor.start(float(self.d.time))
-        for k in range(self.n_ctrl):
-            fail = self.control_period(step, k, (k + 1) / self.n_ctrl)
-            if fail is not None:
-                return fail
-        mujoco.mj_step1(self.m, self.d)  # fresh kinematics of the end-of-step state
-        return None
+        """Single support for the step time T (kinematic) under the LQR law: the compiled
+        loop (``sim.ball_walker_loop.stance``), control_period's steps period by period."""
+        m, d, st = self.m, self.d, self.stance
+        self.monitor.start(float(d.time))
+        n = self.n_ctrl
+        sigma = self.opts.noise_sigma
+        noise = sigma * self.rng.standard_normal(n) if sigma > 0 else np.zeros(n)
+        lay, leg, p = self.lay, self.lay.legs[st], self.th.p_plant
+        ia, sa, il, sl = self.lqr._map[st]
+        push = self.opts.push
+        kick = push is not None and push[0] == step
+        record = self.recorder is not None
+        bodies = (lay.cylinder, lay.torso, leg.foot, leg.sole, lay.cylinder_geom, lay.floor)
+        ints = np.array((*bodies, ia, il, self.nsub, n, kick, record), dtype=np.int64)
+        f_push = push[1] / self.dt if kick else 0.0
+        sw_sign = self.lay.legs[1 - st].leg_sign
+        floats = np.array((p.r0, p.L0, p.l_heel, p.l_toe, self.lqr.m2_g, sa, sl, self.period))
+        floats = np.append(floats, (f_push, sw_sign))
+        views = (d.xpos, d.xipos, d.xmat, d.qpos, d.qvel, d.ctrl, d.xfrc_applied)
+        uses = np.zeros((n // MONITOR_EVERY + 1, USE_FIELDS))
+        rec_t = np.zeros(n if record else 0)
+        rec_q = np.zeros((n, m.nq) if record else (0, m.nq))
+        out = np.zeros(4)
+        code = loop.stance(
+            *native.addresses(m, d),
+            ints,
+            floats,
+            (*views, d.warning.number),
+            m.eq_data,
+            np.array(self.swing_equalities(), dtype=np.int64),
+            self.lqr.K,
+            noise,
+            self.swing_from,
+            self.swing_to,
+            self.monitor.state,
+            uses,
+            rec_t,
+            rec_q,
+            out,
+        )
+        self.monitor.fold_uses(uses[: int(out[2])])
+        if record:
+            for t, q in zip(rec_t[: int(out[3])].tolist(), rec_q[: int(out[3])]):
+                self.recorder.maybe_record(t, q, step)
+        if code == OK_CODE:
+            return None
+        status, msg = failure(code, float(d.time), float(out[1]))
+        if code not in (OFF_SOLE, NO_CONTACT) and self.monitor.off_sole_since is not None:
+            return FALL, f"contact point off the sole, then {msg}"
+        return status, msg
 
     def cylinder_state(self) -> tuple[np.ndarray, float]:
         """Cylinder centre (x, z) and rotation (rad, clockwise positive)."""
@@ -489,31 +525,36 @@ class BallWalkerRun:
             rec.impact, err = self.exchange_kinematic(rec.x_minus, st.x_start)
         return rec, self.close_step(rec, err, st.phi0, st.t0)
 
+    def walk_step(
+        self, i: int, x_start: np.ndarray
+    ) -> tuple[StepRecord | None, tuple[str, str] | None]:
+        """Step i from the measured start state ``x_start``: single support and support
+        exchange. Returns its record (None when the step failed before the exchange) and the
+        run's end (status, message), or None when the walk goes on."""
+        st = self.start_step(i, x_start)
+        sp = None
+        if self.opts.swing == "contact":
+            sp = self.contact.plan_swing(x_start)
+            if sp.error is not None:
+                return None, (ERROR, f"step {i}: {sp.error}")
+            fail = self.contact.phase(i)
+        else:
+            fail = self.stance_phase(i)
+        if fail is not None:
+            self._partial = (self.monitor.theta1_min, self.monitor.theta1_max)
+            return None, fail
+        return self.finish_step(st, sp)
+
     def run(self) -> RolloutResult:
         """Walk ``opts.steps`` steps; never raises for a physical failure (status instead)."""
         wall0 = time.perf_counter()
-        opts = self.opts
         x_start = self.begin()
         steps: list[StepRecord] = []
         status, message = OK, ""
-        contact = opts.swing == "contact"
-        for i in range(opts.steps):
-            st = self.start_step(i, x_start)
-            sp = None
-            if contact:
-                sp = self.contact.plan_swing(x_start)
-                if sp.error is not None:
-                    status, message = ERROR, f"step {i}: {sp.error}"
-                    break
-                fail = self.contact.phase(i)
-            else:
-                fail = self.stance_phase(i)
-            if fail is not None:
-                status, message = fail
-                self._partial = (self.monitor.theta1_min, self.monitor.theta1_max)
-                break
-            rec, end = self.finish_step(st, sp)
-            steps.append(rec)
+        for i in range(self.opts.steps):
+            rec, end = self.walk_step(i, x_start)
+            if rec is not None:
+                steps.append(rec)
             if end is not None:
                 status, message = end
                 break

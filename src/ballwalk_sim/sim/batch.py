@@ -51,6 +51,11 @@ not).
     .abort(ids, message)                      MuJoCo raised in rows ``ids``: end them (error)
     .results() -> list[RolloutResult]         one per scenario, in order
 
+A walker whose rows run faster in its own compiled loops than through ``Batch.step`` (the
+ball walker: sim/batch_ball_walker.py) provides instead ``.run_rows(max_physics_steps)`` (walk
+all rows, in lockstep where its events allow) with
+``.physics_steps`` and ``.results()``; ``run_lockstep`` then builds no batch.
+
 Disturbances are applied by the engine, the same for every walker: Gaussian torque noise of
 ``noise_sigma`` N m added to ``noise_mask`` actuators, drawn once per control period; a push
 of ``impulse`` N s along +x on ``push_body`` as ``xfrc_applied = impulse / dt`` during the
@@ -180,8 +185,15 @@ def run_lockstep(
     """
     t0 = time.perf_counter()
     walker = factory(scenarios)
-    models = walker.models
     t_setup = time.perf_counter()
+    if hasattr(walker, "run_rows"):
+        walker.run_rows(max_physics_steps)
+        if stats is not None:
+            end = time.perf_counter()
+            stats.update(physics_steps=float(walker.physics_steps), wall_s=end - t0)
+            stats.update(loop_s=end - t_setup, step_s=0.0, probe_s=0.0)
+        return walker.results()
+    models = walker.models
     n = len(scenarios)
     batch = mjbatch.Batch(models[0], n, nthread=nthread, persistent=True)
     batch.set_models(list(models))
