@@ -1,21 +1,32 @@
 """Ball walker in MuJoCo: throughput with the full controller against raw mj_step, and the
 time of one Section V reset.
 
-Prints physics steps per second of a kinematic-swing rollout (observer, LQR, monitor, impacts
-every T) and of raw ``mj_step`` on the same compiled model from the same initial state
-(constant static-support ctrl, C loop ``mj_step(m, d, n)``), their ratio (target >= 0.5), and
-the wall time of one reset (IK + QP (41)) when the theory module provides it.
+Prints physics steps per second of a kinematic-swing rollout (the compiled stance loop:
+observer, LQR, monitor; the support exchange every T in Python), of raw ``mj_step`` on the
+same compiled model from the same initial state (constant static-support ctrl, C loop
+``mj_step(m, d, n)``) and of open-loop ``mujoco.rollout`` (one thread) of the same chunks,
+measured in the same run; the ratios (target >= 0.5 of raw ``mj_step``), the stance loop's
+own rate (the exchanges' time left out) and the wall time of one reset (IK + QP (41)).
 
-    python bench/bench_ball_walker.py [--steps 10] [--swing kinematic|contact]
+    python bench/bench_ball_walker.py [--steps 10] [--swing kinematic|contact] [--clock cpu]
+
+``--clock cpu`` times with this process's CPU time (all the work is one thread's): on a loaded
+machine it leaves out the waits for a core.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one thread: the CPU clock is its time
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import time
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from ballwalk_sim.sim.ball_walker import BallWalkerRun
 from ballwalk_sim.sim.ball_walker_setup import setup_for
@@ -38,7 +49,9 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--swing", default="kinematic")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = ap.parse_args()
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     # kinematic swing on the paper-literal plan (the bounded plan falls in step 0, see README)
     scenario = Scenario(
         "ball-walker",
@@ -49,14 +62,27 @@ def main() -> None:
     opts, plant, theory = setup.options, setup.plant, setup.theory
     if theory.x0 is None:
         raise SystemExit("no exact gait in the plan: nothing to benchmark")
-    full, raw, resets = [], [], []
+    full, raw, roll, stance, resets = [], [], [], [], []
+    _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    _INPUT = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_EQ_ACTIVE
     for _ in range(args.repeat):
         run = BallWalkerRun(plant, theory, opts)
-        t0 = time.perf_counter()
+        stance_s = [0.0]
+        phase = run.stance_phase
+
+        def timed(step, phase=phase, acc=stance_s):
+            t = clock()
+            out = phase(step)
+            acc[0] += clock() - t
+            return out
+
+        run.stance_phase = timed
+        t0 = clock()
         res = run.run()
-        wall = time.perf_counter() - t0
+        wall = clock() - t0
         n = res.summary["physics_steps"]
         full.append(n / wall)
+        stance.append(n / stance_s[0] if args.swing == "kinematic" else float("nan"))
         resets += [w for s in res.timing_json()["steps"] if (w := s.get("reset_wall_s"))]
         # raw mj_step on the same model, same contacts and locks: from the plan's initial
         # state with the static leg force, in 0.1 s chunks (before the uncontrolled walker
@@ -69,16 +95,39 @@ def main() -> None:
             base.d.qpos[:], base.d.qvel[:] = q0, v0
             base.d.time = 0.0
             mujoco.mj_forward(base.m, base.d)
-            t0 = time.perf_counter()
+            t0 = clock()
             mujoco.mj_step(base.m, base.d, chunk)
-            elapsed += time.perf_counter() - t0
+            elapsed += clock() - t0
             ncon.append(base.d.ncon)
         raw.append(max(1, n // chunk) * chunk / elapsed)
+        # the same chunks through mujoco.rollout (one thread, open loop, ctrl and eq_active
+        # held)
+        nchunk = max(1, n // chunk)
+        base.d.qpos[:], base.d.qvel[:] = q0, v0
+        base.d.time = 0.0
+        mujoco.mj_forward(base.m, base.d)
+        s0 = np.empty(mujoco.mj_stateSize(base.m, _FULL))
+        u0 = np.empty(mujoco.mj_stateSize(base.m, _INPUT))
+        mujoco.mj_getState(base.m, base.d, s0, _FULL)
+        mujoco.mj_getState(base.m, base.d, u0, _INPUT)
+        init = np.tile(s0, (nchunk, 1))
+        ctrl = np.tile(u0, (nchunk, chunk, 1))
+        kw = {"control_spec": int(_INPUT)}
+        datas = [mujoco.MjData(base.m)]
+        rollout.rollout(base.m, datas, init[:1], ctrl[:1, :10], **kw)  # warm up
+        t0 = clock()
+        rollout.rollout(base.m, datas, init, ctrl, **kw)
+        roll.append(nchunk * chunk / (clock() - t0))
     f, r = float(np.median(full)), float(np.median(raw))
+    ro, sl = float(np.median(roll)), float(np.median(stance))
     print(f"status of the benchmarked rollout: {res.status} ({len(res.steps)} steps)")
-    print(f"full controller: {f:,.0f} physics steps/s")
-    print(f"raw mj_step:     {r:,.0f} physics steps/s (contacts at chunk end: {ncon[-1]})")
-    print(f"ratio full/raw:  {f / r:.3f}  (target >= 0.5)")
+    print(f"clock: {args.clock}, median of {args.repeat} repeats")
+    print(f"full controller:  {f:,.0f} physics steps/s")
+    print(f"stance loop only: {sl:,.0f} physics steps/s (the support exchanges left out)")
+    print(f"raw mj_step:      {r:,.0f} physics steps/s (contacts at chunk end: {ncon[-1]})")
+    print(f"mujoco.rollout:   {ro:,.0f} physics steps/s (the same chunks, one thread)")
+    print(f"ratio full/raw:   {f / r:.3f}  (target >= 0.5); full/rollout {f / ro:.3f}")
+    print(f"ratio stance/raw: {sl / r:.3f}")
     if resets:
         print(
             f"one reset (IK + QP (41)): median {1e3 * float(np.median(resets)):.2f} ms "

@@ -3,7 +3,8 @@
 For every walker with a lockstep batched path (sim/batch.py) this prints, in physics steps
 per second (one step = one mj_step of one simulation):
 
-  closed      the lockstep closed-loop batch (controller in numpy, events, noise)
+  closed      the lockstep closed-loop batch (controller in numpy, events, noise; the ball
+              walker's rows in its compiled loop)
   raw         open-loop ``mujoco.rollout`` of the same model, batch size and thread count
   ratio       closed / raw (target >= 0.8)
   single      the walker's own one-scenario path (``run_scenario``), same scenarios
@@ -14,14 +15,13 @@ per second (one step = one mj_step of one simulation):
 
 The ball walker runs its sweeps' walking configuration (kinematic swing, the paper-literal plan,
 speed correction) for 5000 lockstep steps (two steps of T = 0.5 s: two support exchanges with
-the Section V reset per row). Its raw rollout replays the closed loop's own control periods
-(each from its recorded state and warm start, ctrl and eq_active held for the period, on the
-row's model): the same physics steps, open loop (from the start state with a held control the
-walker falls, into a costlier contact state than walking). Its single path is
-``BallWalkerRun.run`` timed alone (``mujoco_rollout`` of a prepared setup). Its "loop shares"
-line splits the loop beside Batch.step: the forward stages the steps did not compute, the
-per-row contact samples, the support exchanges (the Section V resets among them) and the
-other Python (observer, LQR, checks, the engine).
+the Section V reset per row); its rows run in its compiled stance loop, row by row each step
+(sim/batch_ball_walker.py, no mujoco.batch). Its raw rollout replays the closed loop's own
+control periods (each from its recorded state and warm start, ctrl and eq_active held for the
+period, on the row's model): the same physics steps, open loop (from the start state with a
+held control the walker falls, into a costlier contact state than walking). Its single path
+is ``BallWalkerRun.run`` timed alone (``mujoco_rollout`` of a prepared setup). It prints the
+Section V resets' share of the loop (Python QPs, once per step and row).
 
 A controller that evaluates MuJoCo's forward dynamics itself (the rimless wheel's two
 forward probes whenever it recomputes the torque) costs physics time that raw open-loop
@@ -116,41 +116,48 @@ def _components(model: mujoco.MjModel, spec: int, part: int) -> np.ndarray:
     return np.array(idx, dtype=int)
 
 
-def recorded_periods(scenarios: list[Scenario], nthread: int, iters: int) -> dict[str, Any]:
-    """The closed loop's control periods over its first ``iters`` steps: every live row's
-    state at the period's start (mjSTATE_FULLPHYSICS and the warm start), its input (the new
-    ctrl and eq_active) and its model, for an open-loop replay of the same physics steps
-    (``replay_rollout``)."""
-    out: dict[str, Any] = {"state": [], "warmstart": [], "input": [], "model": []}
-    made = []
+def recorded_periods(scenarios: list[Scenario], iters: int) -> dict[str, Any]:
+    """The ball walker's control periods over its first ``iters`` physics steps per row: each
+    period's state at its start (mjSTATE_FULLPHYSICS and the warm start), its input (the
+    period's ctrl and eq_active) and its model, for an open-loop replay of the same physics
+    steps (``replay_rollout``). Recorded on the per-period Python API
+    (``BallWalkerRun.control_period``: the compiled loop's physics, bit for bit)."""
+    from ballwalk_sim.sim.ball_walker import BallWalkerRun
+    from ballwalk_sim.sim.ball_walker_setup import setup_for
 
-    def factory(group):
-        w = batch_mod.BATCH_WALKERS[scenarios[0].walker](group)
-        inner = w.control
-        m = w.models[0]
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        full = _components(m, spec, _FULL)
-        eq = _components(m, spec, mujoco.mjtState.mjSTATE_EQ_ACTIVE)
-        warm = _components(m, spec, mujoco.mjtState.mjSTATE_WARMSTART)
-
-        def control(batch, ids):
-            u = inner(batch, ids)
-            rows = batch.state[ids]
-            out["state"].append(rows[:, full])
-            out["warmstart"].append(rows[:, warm])
-            out["input"].append(np.concatenate([u, rows[:, eq]], axis=1))
-            models = batch.models
-            out["model"] += (
-                [models[i] for i in ids] if isinstance(models, tuple) else [models] * len(ids)
-            )
-            return u
-
-        w.control = control
-        made.append(w)
-        return w
-
-    batch_mod.run_lockstep(scenarios, factory, nthread=nthread, max_physics_steps=iters)
-    out["nstep"] = int(made[0].control_every)
+    rows: dict[str, list] = {"state": [], "warmstart": [], "input": [], "model": []}
+    nstep = 1
+    for s in scenarios:
+        su = setup_for(s)
+        run = BallWalkerRun(su.plant, su.theory, su.options)
+        m, d, nstep = run.m, run.d, run.nsub
+        full = np.empty(mujoco.mj_stateSize(m, _FULL))
+        inp = np.empty(mujoco.mj_stateSize(m, _INPUT))
+        x, steps, i = run.begin(), 0, 0
+        while steps < iters:
+            st = run.start_step(i, x)
+            run.monitor.start(float(d.time))
+            for k in range(run.n_ctrl):
+                mujoco.mj_getState(run.m, d, full, _FULL)
+                warm = d.qacc_warmstart.copy()
+                if run.control_period(i, k, (k + 1) / run.n_ctrl) is not None:
+                    break
+                mujoco.mj_getState(run.m, d, inp, _INPUT)
+                rows["state"].append(full.copy())
+                rows["warmstart"].append(warm)
+                rows["input"].append(inp.copy())
+                rows["model"].append(run.m)
+                steps += nstep
+            else:
+                mujoco.mj_step1(run.m, d)
+                rec, end = run.finish_step(st)
+                i += 1
+                if end is None:
+                    x = rec.x_plus
+                    continue
+            break
+    out: dict[str, Any] = {k: [np.array(rows[k])] for k in ("state", "warmstart", "input")}
+    out.update(model=rows["model"], nstep=nstep)
     return out
 
 
@@ -281,14 +288,15 @@ def main() -> None:
             continue
         iters = args.steps or DEFAULT_STEPS.get(name, 4000)
         scen = scenarios_for(name, args.batch, steps=10_000)
-        walker = batch_mod.BATCH_WALKERS[name](scen[:1])
-        model = walker.models[0]
-        b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
-        b.set_models([model])
-        walker.initialize(b)
-        periods = recorded_periods(scen, args.threads, iters) if name in REPLAY else None
-        state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-        mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        periods = recorded_periods(scen, iters) if name in REPLAY else None
+        if periods is None:
+            walker = batch_mod.BATCH_WALKERS[name](scen[:1])
+            model = walker.models[0]
+            b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
+            b.set_models([model])
+            walker.initialize(b)
+            state0 = np.zeros(mujoco.mj_stateSize(model, _FULL))
+            mujoco.mj_getState(model, b.get_data(0), state0, _FULL)
         # interleaved rounds, best of each: the machine is shared, load comes and goes
         best: dict[str, Any] = {"closed": None, "raw": 0.0, "single": 0.0}
         for _ in range(args.rounds):
@@ -315,25 +323,25 @@ def main() -> None:
         print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
         print(f"  single-rollout path    {single:12.0f} steps/s")
         print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
-        print(
-            f"  time inside MuJoCo     {(step_s + probe_s) / loop:12.3f}   (Batch.step "
-            f"{step_s / loop:.3f} + the controller's forward probes {probe_s / loop:.3f})"
-        )
-        print(
-            f"  ratio without probes   {closed / raw * loop / (loop - probe_s):12.3f}   "
-            "(closed/raw with the probes' physics time taken out)"
-        )
+        if step_s > 0:
+            print(
+                f"  time inside MuJoCo     {(step_s + probe_s) / loop:12.3f}   (Batch.step "
+                f"{step_s / loop:.3f} + the controller's forward probes {probe_s / loop:.3f})"
+            )
+            print(
+                f"  ratio without probes   {closed / raw * loop / (loop - probe_s):12.3f}   "
+                "(closed/raw with the probes' physics time taken out)"
+            )
+        else:
+            print("  rows stepped by the walker's own compiled loop (no mujoco.batch)")
         if "event_s" in st:
             print(
                 f"  walker's own events    {st['event_s'] / loop:12.3f}   (rows materialized "
                 "with get_data for the single path's event code; the rest is numpy and engine)"
             )
         print(f"  speed-up vs single     {closed / single:12.2f}x")
-        if "exchange_s" in st:  # the walker's own timings: where the rest of the loop goes
-            parts = ("forward_s", "contacts_s", "exchange_s")
-            rest = loop - step_s - sum(st[k] for k in parts)
-            shares = ", ".join(f"{k[:-2]} {st[k] / loop:.3f}" for k in (*parts, "reset_s"))
-            print(f"  loop shares (wall)     {shares}, other Python {rest / loop:.3f}")
+        if "reset_s" in st:  # the walker's own timings: the Section V resets' share
+            print(f"  Section V resets       {st['reset_s'] / loop:12.3f}   of the loop (wall)")
 
 
 if __name__ == "__main__":
