@@ -224,14 +224,31 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
     # that name too, so every physics step of every walker is recorded.
     from ballwalk_sim.sim import semicircular_biped as biped_sim
 
+    # The rimless wheel's loop is compiled (it calls MuJoCo's C API, not these bindings): its
+    # controller keeps the largest |u| it commanded (each held over its period), read per run.
+    from ballwalk_sim.sim.rimless_wheel import WheelSim
+
+    wheel_run = WheelSim.run
+
+    def hooked_wheel_run(sim, *args, **kwargs):
+        try:
+            return wheel_run(sim, *args, **kwargs)
+        finally:
+            if sim.model.nu:
+                name = sim.model.actuator(0).name
+                u = sim.controller.max_abs_u
+                largest[name] = max(largest.get(name, 0.0), u)
+
     mujoco.mj_step2, mujoco.mj_step = hooked_step2, hooked_step
     biped_sim._STEP2 = hooked_step2
+    WheelSim.run = hooked_wheel_run
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             main(argv)
     finally:
         mujoco.mj_step2, mujoco.mj_step = step2, step
         biped_sim._STEP2 = step2
+        WheelSim.run = wheel_run
     return largest
 
 

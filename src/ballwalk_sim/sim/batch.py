@@ -13,13 +13,12 @@ on the batch it runs in: ``run_single(s)`` (a batch of one) and ``run_batch([..,
 give bit-identical logs, in any process, under any executor.
 
 The walker hook (``VectorWalker``) a walker provides for this path: a factory in the static
-table ``BATCH_WALKERS`` (the rimless wheel's is sim/batch_rimless_wheel.py, the ball walker's
-sim/batch_ball_walker.py), or one added with ``register`` (plug-ins, tests); a path that runs
-only some of a walker's scenarios says why the others cannot in ``BATCH_LIMITS``. The same
-numbers as the walker's own single path need the same operations: the most robust form is a
-walker whose ``run_scenario`` is ``run_single`` (one loop for both paths); a hand-written
-mirror must be kept in step with the walker's loop (its bit-identity test says when it is
-not).
+table ``BATCH_WALKERS`` (the ball walker's is sim/batch_ball_walker.py), or one added with
+``register`` (plug-ins, tests); a path that runs only some of a walker's scenarios says why
+the others cannot in ``BATCH_LIMITS``. The same numbers as the walker's own single path need
+the same operations: the most robust form is a walker whose ``run_scenario`` is
+``run_single`` (one loop for both paths); a hand-written mirror must be kept in step with the
+walker's loop (its bit-identity test says when it is not).
 
     factory(scenarios) -> VectorWalker        registered in BATCH_WALKERS[walker name]
     .models: list[MjModel]                    the plant each scenario runs on
@@ -50,6 +49,12 @@ not).
     .step_count(ids) -> (len(ids),) int       impacts so far (the push fires after push.step)
     .abort(ids, message)                      MuJoCo raised in rows ``ids``: end them (error)
     .results() -> list[RolloutResult]         one per scenario, in order
+
+A walker whose batched path is a compiled loop over its rows' own MjData instead (no
+``mujoco.batch``; each row run to its end by the walker's own loop) returns from its factory
+an object with ``.models`` and ``.run_rows(max_physics_steps, stats) -> list[RolloutResult]``
+(stats: 'physics_steps' and 'loop_s' at least); ``run_lockstep`` hands the scenarios to it
+(the rimless wheel's: sim/batch_rimless_wheel.py).
 
 Disturbances are applied by the engine, the same for every walker: Gaussian torque noise of
 ``noise_sigma`` N m added to ``noise_mask`` actuators, drawn once per control period; a push
@@ -180,6 +185,11 @@ def run_lockstep(
     """
     t0 = time.perf_counter()
     walker = factory(scenarios)
+    if hasattr(walker, "run_rows"):  # a compiled row-by-row path (see the module docstring)
+        results = walker.run_rows(max_physics_steps, stats)
+        if stats is not None:
+            stats["wall_s"] = time.perf_counter() - t0
+        return results
     models = walker.models
     t_setup = time.perf_counter()
     n = len(scenarios)

@@ -36,8 +36,6 @@ from ballwalk_sim.cli_common import (
 )
 from ballwalk_sim.control.rimless_wheel import (
     OutputFollowingController,
-    OutputFollowingSpec,
-    load_controller_spec,
 )
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.params.rimless_wheel import (
@@ -57,7 +55,6 @@ from ballwalk_sim.sim.rimless_wheel_prediction import wheel_prediction
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory import rimless_wheel as rw
 from ballwalk_sim.theory import rimless_wheel_reference as rw_ref
-from ballwalk_sim.theory.rimless_wheel_reference import start_speed
 
 NAME = "rimless-wheel"
 TRACK_BODY = "hub"
@@ -87,41 +84,11 @@ INIT_PERTURBATION = ("dv_plus",)
 # --- the parts of a rollout (walkers.protocol.ComposedWalker) ----------------------------------
 
 
-def nominal_plant(scenario: Scenario) -> Plant:
-    """The controller's model: the unmodified MJCF (torso welded when passive)."""
-    opts = AsanoOptions.of(scenario)
-    return load(None, opts.model, opts.passive)
-
-
-def controller_spec(scenario: Scenario) -> OutputFollowingSpec:
-    """The controller spec of a scenario (file, dotted overrides, option ``tset``)."""
-    return load_controller_spec(
-        scenario.controller, scenario.controller_overrides, AsanoOptions.of(scenario).tset
-    )
-
-
-def make_controller(scenario: Scenario, nominal: Plant, plant: Plant) -> OutputFollowingController:
-    """The output-following controller of the scenario's controller TOML (T_set from the
-    ``tset`` option), probing the nominal model when the plant is perturbed."""
-    passive = AsanoOptions.of(scenario).passive
-    return sim_rollout.make_controller(
-        plant,
-        controller_spec(scenario),
-        nominal=nominal if (scenario.params and not passive) else None,
-        passive=passive,
-        noise_sigma=scenario.noise_sigma,
-        seed=scenario.seed,
-    )
-
-
-def plan(
-    scenario: Scenario, nominal: Plant, plant: Plant, controller: OutputFollowingController
-) -> float:
-    """The post-impact speed to start from (rad/s): the nonlinear reference's fixed point of
-    the nominal geometry on the plant's ground, plus ``init_perturbation['dv_plus']``."""
-    p = sim_rollout.start_params(nominal, plant)
-    vplus = start_speed(p, controller.spec.tset, controller.passive)
-    return vplus + float(scenario.init_perturbation.get("dv_plus", 0.0))
+# the setup lives in sim/rimless_wheel_rollout.py, shared with the batched path
+nominal_plant = sim_rollout.nominal_plant
+controller_spec = sim_rollout.controller_spec
+make_controller = sim_rollout.scenario_controller
+plan = sim_rollout.plan
 
 
 def rollout(
@@ -136,12 +103,7 @@ def rollout(
     return sim_rollout.rollout(sim, plan, scenario.steps, scenario.push, record_trace)
 
 
-def _parts(scenario: Scenario) -> tuple[Plant, Plant, OutputFollowingController, float]:
-    """Nominal and (perturbed) plant, controller and planned start speed of a scenario."""
-    nominal = nominal_plant(scenario)
-    plant = make_plant(scenario) if scenario.params else nominal
-    controller = make_controller(scenario, nominal, plant)
-    return nominal, plant, controller, plan(scenario, nominal, plant, controller)
+_parts = sim_rollout.scenario_parts
 
 
 def run_scenario(scenario: Scenario, record_trace: bool = False) -> RolloutResult:
