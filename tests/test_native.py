@@ -49,6 +49,41 @@ def test_compiled_loop_is_bit_identical_to_the_python_loop():
 
 
 @numba.njit(cache=True)
+def _struct_reads(d, out_f, out_i):
+    """time, the contact rows' dist and geom pair, their first efc_vel row (via the struct)."""
+    out_f[0] = native.load_f64(d, native.DATA_TIME)
+    n = native.load_i32(d, native.DATA_NCON)
+    out_i[0] = n
+    con = native.load_u64(d, native.DATA_CONTACT)
+    efc_vel = native.load_u64(d, native.DATA_EFC_VEL)
+    for i in range(n):
+        c = con + np.uint64(i * native.CONTACT_SIZE)
+        out_f[1 + i] = native.load_f64(c, native.CONTACT_DIST)
+        out_i[1 + 2 * i] = native.load_i32(c, native.CONTACT_GEOM)
+        out_i[2 + 2 * i] = native.load_i32(c, native.CONTACT_GEOM + 4)
+        adr = native.load_i32(c, native.CONTACT_EFC_ADDRESS)
+        out_f[1 + n + i] = native.load_f64(efc_vel, 8 * adr)
+
+
+def test_struct_reads_agree_with_the_bindings():
+    """The compiled loop's reads of MjData's scalars and arena arrays (time, the contact list,
+    constraint velocities) give the bindings' values on a walking biped's state."""
+    m = mujoco.MjModel.from_xml_path(str(model_path("semicircular_biped.xml")))
+    d = mujoco.MjData(m)
+    d.qpos[1] = 0.99 * float(d.qpos[1])  # both feet pressed into the floor
+    for _ in range(20):
+        mujoco.mj_step(m, d)
+    mujoco.mj_forward(m, d)
+    f, i = np.zeros(32), np.zeros(32, dtype=np.intc)
+    _struct_reads(np.uint64(d._address), f, i)
+    n = d.ncon
+    assert n >= 1 and i[0] == n and f[0] == d.time > 0
+    assert np.array_equal(f[1 : 1 + n], d.contact.dist[:n])
+    assert np.array_equal(i[1 : 1 + 2 * n].reshape(n, 2), d.contact.geom[:n])
+    assert np.array_equal(f[1 + n : 1 + 2 * n], d.efc_vel[d.contact.efc_address[:n]])
+
+
+@numba.njit(cache=True)
 def _steps_read(m, d, n, time, ncon, out):
     for k in range(n):
         _step(m, d)
@@ -66,3 +101,29 @@ def test_time_and_ncon_views_alias_the_struct():
     assert np.array_equal(out[:, 0], np.cumsum(np.full(50, m.opt.timestep)))
     time[0] = 0.25  # writable: the bindings see it
     assert d.time == 0.25
+
+
+_vel = native.mj_objectVelocity
+
+
+@numba.njit(cache=True)
+def _velocities(m, d, body, out):
+    _vel(m, d, native.OBJ_XBODY, body, out[0].ctypes.data, 0)
+    _vel(m, d, native.OBJ_BODY, body, out[1].ctypes.data, 0)
+    base = native.load_u64(d, native.DATA_CONTACT)
+    out[2, 0] = native.load_f64(base, native.CONTACT_FRICTION)
+
+
+def test_object_velocity_and_contact_friction_read_as_the_bindings_do():
+    m = mujoco.MjModel.from_xml_path(str(model_path("ball_walker.xml")))
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, 200)
+    mujoco.mj_step1(m, d)
+    assert d.ncon > 1
+    body = m.body("torso").id
+    out, ref = np.zeros((3, 6)), np.zeros((3, 6))
+    _velocities(*native.addresses(m, d), body, out)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, body, ref[0], 0)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, ref[1], 0)
+    ref[2, 0] = d.contact.friction[0, 0]
+    assert np.array_equal(out, ref) and np.abs(ref[:2]).max() > 0 and ref[2, 0] > 0
