@@ -314,7 +314,7 @@ def main() -> None:
             )
         st, raw, single = best["closed"], best["raw"], best["single"]
         closed = st["rate"]
-        loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
+        loop, step_s, probe_s = st["loop_s"], st.get("step_s", 0.0), st.get("probe_s", 0.0)
         print(
             f"{name}: batch {args.batch}, {args.threads} thread(s), {iters} steps, "
             f"best of {args.rounds} interleaved rounds, {args.clock} clock"

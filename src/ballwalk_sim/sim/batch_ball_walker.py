@@ -9,9 +9,9 @@ is the compiled stance loop (``sim.ball_walker_loop``, one call per row and step
 control period), then each row's support exchange with the Section V reset
 (``BallWalkerRun.walk_step``: the single path's own code). This replaced the ``mujoco.batch``
 path, whose per-period numpy work over the rows cost more than the compiled loop
-(bench/bench_batch.py), so the walker steps its rows itself (``run_rows``) and needs no
-``mujoco.batch.Batch``. Step logs and summaries are bit-identical to ``BallWalkerRun.run``
-(tests/test_batch_ball_walker.py): they are its steps.
+(bench/bench_batch.py): the walker steps its rows itself (``run_rows``, sim/batch.py's
+compiled row protocol) and needs no ``mujoco.batch.Batch``. Step logs and summaries are
+bit-identical to ``BallWalkerRun.run`` (tests/test_batch_ball_walker.py): they are its steps.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def unsupported(scenario: Scenario) -> str | None:
 
 
 class BallWalkerVector:
-    """The ball walker's lockstep rows (sim/batch.py's protocol, ``run_rows`` form)."""
+    """The ball walker's lockstep rows (sim/batch.py's compiled row-by-row protocol)."""
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         for s in scenarios:
@@ -57,12 +57,13 @@ class BallWalkerVector:
         # the Section V resets' share of the loop's time (s, benchmarks)
         self.timings = {"reset_s": 0.0}
         self.physics_steps = 0
-        self._results: list[RolloutResult] = []
 
-    def run_rows(self, max_physics_steps: int | None = None) -> None:
+    def run_rows(
+        self, max_physics_steps: int | None = None, stats: dict[str, float] | None = None
+    ) -> list[RolloutResult]:
         """Walk every row in lockstep, one step of all live rows at a time (each row:
         ``BallWalkerRun.walk_step``); max_physics_steps: stop after the step that reaches
-        this many physics steps (benchmarks)."""
+        this many physics steps (benchmarks). stats: 'physics_steps', 'loop_s'."""
         wall0 = time.perf_counter()
         runs, n = self.runs, self.n
         live = [i for i in range(n) if self.no_gait[i] is None]
@@ -97,10 +98,10 @@ class BallWalkerVector:
                 continue
             self.physics_steps += round(float(run.d.time) / run.dt)
             out.append(run.result(steps[i], *end[i], wall))
-        self._results = out
-
-    def results(self) -> list[RolloutResult]:
-        return self._results
+        if stats is not None:
+            stats["physics_steps"] = float(self.physics_steps)
+            stats["loop_s"] = time.perf_counter() - wall0
+        return out
 
 
 def vector_walker(scenarios: Sequence[Scenario]) -> BallWalkerVector:
