@@ -239,9 +239,24 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
                 u = sim.controller.max_abs_u
                 largest[name] = max(largest.get(name, 0.0), u)
 
+    # The ball walker's kinematic stance loop is compiled too: it keeps the largest |ctrl| per
+    # actuator it commanded (BallWalkerRun.ctrl_max), read per run.
+    from ballwalk_sim.sim.ball_walker import BallWalkerRun
+
+    ball_run = BallWalkerRun.run
+
+    def hooked_ball_run(run, *args, **kwargs):
+        try:
+            return ball_run(run, *args, **kwargs)
+        finally:
+            for i, u in enumerate(run.ctrl_max.tolist()):
+                name = run.m.actuator(i).name
+                largest[name] = max(largest.get(name, 0.0), u)
+
     mujoco.mj_step2, mujoco.mj_step = hooked_step2, hooked_step
     biped_sim._STEP2 = hooked_step2
     WheelSim.run = hooked_wheel_run
+    BallWalkerRun.run = hooked_ball_run
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             main(argv)
@@ -249,6 +264,7 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
         mujoco.mj_step2, mujoco.mj_step = step2, step
         biped_sim._STEP2 = step2
         WheelSim.run = wheel_run
+        BallWalkerRun.run = ball_run
     return largest
 
 

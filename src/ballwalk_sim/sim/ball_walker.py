@@ -124,6 +124,9 @@ class BallWalkerRun:
         )
         self._partial: tuple[float, float] = (math.inf, -math.inf)
         self.servo = SwingServo(self.lay, self.act, pp.m1, pp.I1, pp.L0)
+        # the largest |ctrl| per actuator the compiled stance loop commanded (held over a
+        # control period; N m, N): the ctrlrange check (tests/test_envs.py)
+        self.ctrl_max = np.zeros(self.m.nu)
         self.contact = ContactSwing(self)
 
     # -- state helpers --------------------------------------------------------------------------
@@ -389,6 +392,7 @@ class BallWalkerRun:
             uses,
             rec_t,
             rec_q,
+            self.ctrl_max,
             out,
         )
         self.monitor.fold_uses(uses[: int(out[2])])

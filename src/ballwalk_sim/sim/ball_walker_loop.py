@@ -65,6 +65,7 @@ def stance(
     uses,
     rec_t,
     rec_q,
+    ctrl_max,
     out,
 ):
     """One single support of ``ints[N_CTRL]`` control periods of ``ints[NSUB]`` physics
@@ -74,7 +75,8 @@ def stance(
     eq_data, eqs: the model's equality data and the swing leg's three target equalities;
     noise: each period's ankle-torque noise (N m); mon, uses: the monitor's state and the
     contact samples' pair sums; rec_t, rec_q: each period's end time and qpos when
-    ints[RECORD]. out: [failing period, check value, contact samples, periods done].
+    ints[RECORD]; ctrl_max: the largest |ctrl| per actuator so far (raised in place).
+    out: [failing period, check value, contact samples, periods done].
     Returns the failure code (OK_CODE: the step's periods completed; then mj_step1)."""
     xpos, xipos, xmat, qpos, qvel, ctrl, xfrc, warning = views
     cyl, torso, foot = ints[CYL], ints[TORSO], ints[FOOT]
@@ -121,6 +123,9 @@ def stance(
             return code
         ctrl[ints[IA]] = u0 * floats[SA]
         ctrl[ints[IL]] = (floats[M2G] + u1) * floats[SL]
+        for j in range(ctrl.shape[0]):
+            if abs(ctrl[j]) > ctrl_max[j]:
+                ctrl_max[j] = abs(ctrl[j])
         if k % MONITOR_EVERY == 0:  # the massless leg's path is cosmetic: 200 Hz is plenty
             swing_q((k + 1) / n_ctrl, q_from, q_to, floats[LEG_SIGN], q)
             for j in range(3):
