@@ -12,6 +12,9 @@ per second (one step = one mj_step of one simulation):
     python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
                                 [--clock wall|cpu]
 
+The biped's batch is its compiled single loop run row by row (``biped_rows``: one thread;
+the closed-loop rate against ``mujoco.rollout`` of as many physics steps per row).
+
 The ball walker runs its sweeps' walking configuration (kinematic swing, the paper-literal plan,
 speed correction) for 5000 lockstep steps (two steps of T = 0.5 s: two support exchanges with
 the Section V reset per row). Its raw rollout replays the closed loop's own control periods
@@ -57,6 +60,7 @@ SCENARIO_OPTIONS = {
 # lockstep physics steps per walker unless --steps: the ball walker's 5000 are two steps of
 # T = 0.5 s (two support exchanges with the Section V reset, as often as in its sweeps)
 DEFAULT_STEPS = {"ball-walker": 5000}
+BIPED_IMPACTS = 2  # the biped's rows: impacts each (~10.4k physics steps at T_set = 0.7 s)
 
 
 def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
@@ -253,6 +257,39 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
     return steps / wall if wall else float("nan")
 
 
+def biped_rows(args: argparse.Namespace) -> None:
+    """The biped's batch runs its compiled single loop row by row, on one thread
+    (sim/batch_semicircular_biped.py): rows of ``BIPED_IMPACTS`` impacts each against the raw
+    rollout of as many physics steps per row from the first row's start state."""
+    from ballwalk_sim.sim import semicircular_biped_rollout as br
+
+    scen = scenarios_for("biped", args.batch, steps=BIPED_IMPACTS)
+    _, plant, controller, start = br.scenario_parts(scen[0])
+    sim = br.biped_sim(plant, controller, False, 0.0, 0, None)
+    br.start_sim(sim, start)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.zeros(mujoco.mj_stateSize(plant.model, spec))
+    mujoco.mj_getState(plant.model, sim.d, state0, spec)
+    factory = batch_mod.BATCH_WALKERS["biped"]
+    best: dict[str, float] = {"closed": 0.0, "raw": 0.0}
+    for _ in range(args.rounds):
+        stats: dict[str, float] = {}
+        batch_mod.run_lockstep(scen, factory, nthread=1, stats=stats)
+        loop = stats["loop_s"] if CLOCK is time.perf_counter else stats["loop_cpu_s"]
+        best["closed"] = max(best["closed"], stats["physics_steps"] / loop)
+        per_row = int(stats["physics_steps"] / len(scen))
+        best["raw"] = max(best["raw"], raw_rollout(plant.model, len(scen), 1, per_row, state0))
+    closed, raw = best["closed"], best["raw"]
+    print(
+        f"biped: batch {args.batch} rows of {BIPED_IMPACTS} impacts ({per_row} physics steps "
+        f"each), 1 thread, best of {args.rounds} interleaved rounds, {args.clock} clock"
+    )
+    print(f"  closed loop, row by row {closed:11.0f} steps/s   (the compiled single loop)")
+    print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
+    print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
+    print("  (the closed loop's time without the rows' planned starts)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=64)
@@ -278,6 +315,9 @@ def main() -> None:
             single = max((r for r in rates if r == r), default=float("nan"))
             rate = "n/a (its runs did not finish)" if single != single else f"{single:.0f} steps/s"
             print(f"{name}: no lockstep batched path; single-rollout path {rate}")
+            continue
+        if name == "biped":
+            biped_rows(args)
             continue
         iters = args.steps or DEFAULT_STEPS.get(name, 4000)
         scen = scenarios_for(name, args.batch, steps=10_000)

@@ -5,15 +5,17 @@
    check) against the nonlinear numeric
    sweep on the same grid (solve_ivp step maps: own fixed point, finite-difference Q-bar,
    (34)-(35)).
-2. MuJoCo throughput with the contact-aware output-following controller (two mj_forwardSkip
-   probes per step) and impact detection against raw ``mj_step`` on the same model, same
-   number of physics steps, and where the time goes: the same loop's MuJoCo calls alone
-   (mj_step1, the two probes, mj_step2: three acceleration stages and elliptic-cone Newton
-   solves where raw mj_step has one, so their ratio is this algorithm's ceiling), one probe's
-   cost (a third probe added), the controller's Python (mj_step1 + act + mj_step2 less the
-   calls) and the events and loop (the rest).
-3. The computed torque's affine dependence on the torque three exact ways, each in the full
-   closed loop with its end state compared to the controller's (issue 15, item 3): two probes +
+2. MuJoCo throughput of the compiled closed loop (``BipedSim``: the contact-aware
+   output-following controller, two mj_forwardSkip probes per step, and impact detection)
+   against raw ``mj_step`` on the same model, same number of physics steps, in a compiled
+   loop (numba, the same ``ballwalk_sim.native`` calls) and in a Python loop; and where the
+   time goes: the same loop's MuJoCo calls alone, compiled (mj_step1, the two probes,
+   mj_step2: three acceleration stages and elliptic-cone Newton solves where raw mj_step has
+   one, so their ratio is this algorithm's ceiling), one probe's cost (a third probe added),
+   and the rest (controller law, events, loop).
+3. The computed torque's affine dependence on the torque three exact ways, each in the same
+   Python loop (mj_step1, torque, step; no events) with its end state compared to the
+   two probes' (issue 15, item 3): two probes +
    mj_step2 (the controller's); one probe + the Newton solver's sensitivity H^-1 e_hip,
    H = M + J' D J (quadratic-zone rows, MuJoCo's dense kernels; the second probe where a row is
    off that zone) + mj_step2; two probes + the step at the torque along the probes' affine
@@ -35,14 +37,15 @@ import math
 import time
 
 import mujoco
+import numba
 import numpy as np
 
+from ballwalk_sim import native
 from ballwalk_sim.cli_common import parse_range
 from ballwalk_sim.control.semicircular_biped import HIP_DOF, load_controller_spec
 from ballwalk_sim.control.sensitivity import NewtonSensitivity
 from ballwalk_sim.params import semicircular_biped as BP
 from ballwalk_sim.params.semicircular_biped import params_from_model
-from ballwalk_sim.sim import semicircular_biped as BSIM
 from ballwalk_sim.sim import semicircular_biped_rollout as BS
 from ballwalk_sim.theory import semicircular_biped as sb
 from ballwalk_sim.theory import semicircular_biped_energy as sb_energy
@@ -97,6 +100,31 @@ def main() -> None:
 
 
 VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+STANCE_STEPS = 4000  # physics steps inside the first stance (touch-down at ~5200)
+
+
+@numba.njit(cache=True)
+def _raw_compiled(m, d, n):
+    """n raw mj_step calls in machine code."""
+    for _ in range(n):
+        native.mj_step(m, d)
+
+
+@numba.njit(cache=True)
+def _calls_compiled(m, d, n, ctrl, qacc, extra):
+    """The closed loop's MuJoCo calls alone, in machine code: mj_step1, the two probes,
+    mj_step2 (the probes' torque holds the hip angle); ``extra``: a third probe."""
+    for _ in range(n):
+        native.mj_step1(m, d)
+        ctrl[0] = 0.0
+        native.mj_forwardSkip(m, d, VEL, 1)
+        a0 = qacc[HIP_DOF]
+        ctrl[0] = 1.0
+        native.mj_forwardSkip(m, d, VEL, 1)
+        if extra:
+            native.mj_forwardSkip(m, d, VEL, 1)
+        ctrl[0] = -a0 / (qacc[HIP_DOF] - a0)
+        native.mj_step2(m, d)
 
 
 class FirstProbe:
@@ -115,7 +143,20 @@ class FirstProbe:
         return s, target, s * self.qacc_mv[HIP_DOF]
 
 
-class HessianGain(FirstProbe):
+class TwoProbes(FirstProbe):
+    """The controller's way, in Python: two probes (u = 0, 1), then mj_step2."""
+
+    def act(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        s, target, a0 = self.first_probe(m, d)
+        self.ctrl[0] = 1.0
+        mujoco.mj_forwardSkip(m, d, VEL, 1)
+        self.ctrl[0] = (target - a0) / (s * self.qacc_mv[HIP_DOF] - a0)
+
+    def step2(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        mujoco.mj_step2(m, d)
+
+
+class HessianGain(TwoProbes):
     """One probe at u = 0 and the Newton solver's exact sensitivity d qacc / d u = H^-1 e_hip
     (control.sensitivity; the second probe where a contact is in its cone's middle zone)."""
 
@@ -173,103 +214,75 @@ class AffineStep(FirstProbe):
 
 
 def mujoco_loop(n: int, repeat: int) -> None:
-    """Part 2: the closed loop against raw mj_step, where its time goes, and the computed
-    torque's affine dependence three exact ways, each in the full closed loop (item 3 of
-    issue 15)."""
+    """Part 2: the compiled closed loop against raw mj_step (compiled and Python loops),
+    where its time goes, and the computed torque's affine dependence three exact ways, each in
+    the same Python loop (mj_step1, the torque, the step; no events: item 3 of issue 15)."""
     p = params_from_model(BP.load().model)
     plant = BP.load()
     spec = load_controller_spec(None, {"tset": 0.7})
     sim = BS.build_sim(plant, spec)
     v0 = sb.xi1_impulse(p) * BT.start_vminus(p, 0.7)
     m, d, ctl = sim.m, sim.d, sim.ctrl
-    step1, step2, fwd = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_forwardSkip
-    ctrl, qacc = memoryview(d.ctrl), memoryview(d.qacc)
-    ctl.act(m, d)  # binds the controller's views to d
-    hessian, affine = HessianGain(ctl, m, d), AffineStep(ctl, m, d)
-    probes_act = ctl.act
+    addr = native.addresses(m, d)
 
-    def controlled(act=probes_act, second=step2) -> np.ndarray:
-        """The closed loop (events, controller, records); ``act``/``second``: the torque's
-        evaluation and the call that finishes the step. Returns the end state."""
+    def controlled() -> np.ndarray:
+        """The closed loop (compiled: events, controller, records). Returns the end state."""
         sim.start(v0)
-        ctl.act, BSIM._STEP2 = act, second
-        try:
-            for _ in range(n):
-                sim.step_physics()
-        finally:
-            del ctl.act
-            BSIM._STEP2 = step2
+        while sim.k < n:
+            sim.step_physics(n - sim.k)
         return np.concatenate([d.qpos, d.qvel])
-
-    def controller_only() -> None:
-        """mj_step1, the controller (its two probes included), mj_step2: no events."""
-        sim.start(v0)
-        for _ in range(n):
-            step1(m, d)
-            probes_act(m, d)
-            step2(m, d)
 
     raw_model = BP.load().model
     raw_data = mujoco.MjData(raw_model)
+    raw_addr = native.addresses(raw_model, raw_data)
+
+    def raw_start() -> None:
+        sim.start(v0)
+        raw_data.qpos[:] = sim.d.qpos
+        raw_data.qvel[:] = sim.d.qvel
 
     def raw() -> None:
-        sim.start(v0)
-        raw_data.qpos[:] = sim.d.qpos
-        raw_data.qvel[:] = sim.d.qvel
+        raw_start()
+        _raw_compiled(*raw_addr, n)
+
+    def raw_python() -> None:
+        raw_start()
         for _ in range(n):
             mujoco.mj_step(raw_model, raw_data)
-
-    def same_states() -> tuple[float, float]:
-        """Median us of one mj_step on the controlled run's own state (a copy, set before the
-        timer) and of one step of ``raw``'s run, interleaved step by step so both see the same
-        machine: is raw mj_step's (falling, unpowered) trajectory as costly as the gait's?"""
-        sim.start(v0)
-        raw_data.qpos[:] = sim.d.qpos
-        raw_data.qvel[:] = sim.d.qvel
-        copy, spec_state = mujoco.MjData(m), mujoco.mjtState.mjSTATE_INTEGRATION
-        state = np.zeros(mujoco.mj_stateSize(m, spec_state))
-        clock = time.perf_counter_ns
-        own, fall = np.zeros(n), np.zeros(n)
-        for k in range(n):
-            sim.step_physics()  # the copy takes the state and torque after this step's events
-            mujoco.mj_getState(m, d, state, spec_state)
-            mujoco.mj_setState(m, copy, state, spec_state)
-            t0 = clock()
-            mujoco.mj_step(m, copy)
-            t1 = clock()
-            mujoco.mj_step(raw_model, raw_data)
-            own[k], fall[k] = t1 - t0, clock() - t1
-        return float(np.median(own)) / 1e3, float(np.median(fall)) / 1e3
 
     def calls_only(extra: bool = False) -> None:
-        """The controlled loop's MuJoCo calls alone: mj_step1, the two probes, mj_step2 (the
-        torque from the probes holds the hip angle; no events, no Python controller);
-        ``extra``: a third probe (its cost)."""
         sim.start(v0)
-        for _ in range(n):
-            step1(m, d)
-            ctrl[0] = 0.0
-            fwd(m, d, VEL, 1)
-            a0 = qacc[3]
-            ctrl[0] = 1.0
-            fwd(m, d, VEL, 1)
-            if extra:
-                fwd(m, d, VEL, 1)
-            ctrl[0] = -a0 / (qacc[3] - a0)
-            step2(m, d)
+        _calls_compiled(*addr, n, d.ctrl, d.qacc, extra)
 
-    ref = controlled()
-    dev_h = float(np.abs(controlled(hessian.act) - ref).max())
-    dev_a = float(np.abs(controlled(affine.act, affine.step2) - ref).max())
-    fallback_share = hessian.fallbacks / n
+    def python_loop(way, steps: int = n) -> np.ndarray:
+        """mj_step1, ``way``'s torque, ``way``'s step, in Python (no events): end state."""
+        sim.start(v0)
+        act, step2 = way.act, way.step2
+        for _ in range(steps):
+            mujoco.mj_step1(m, d)
+            act(m, d)
+            step2(m, d)
+        return np.concatenate([d.qpos, d.qvel])
+
+    ways = {"probes": TwoProbes(ctl, m, d), "hessian": HessianGain(ctl, m, d)}
+    ways["affine"] = AffineStep(ctl, m, d)
+    controlled()  # compiles (or loads) the kernels outside the timing
+    _raw_compiled(*raw_addr, 1)
+    calls_only()
+    # the end states compared over the first stance (no events here: past the touch-down the
+    # swing foot would pass through the floor and the fall amplify rounding)
+    stance = min(n, STANCE_STEPS)
+    ref = python_loop(ways["probes"], stance)
+    dev_h = float(np.abs(python_loop(ways["hessian"], stance) - ref).max())
+    dev_a = float(np.abs(python_loop(ways["affine"], stance) - ref).max())
+    fallback_share = ways["hessian"].fallbacks / stance
     fns = {
         "controlled": controlled,
-        "controller_only": controller_only,
         "raw": raw,
+        "raw_python": raw_python,
         "calls": calls_only,
         "calls_extra_probe": lambda: calls_only(True),
-        "hessian": lambda: controlled(hessian.act),
-        "affine": lambda: controlled(affine.act, affine.step2),
+        **{name: (lambda w=w: python_loop(w)) for name, w in ways.items()},
     }
     t = dict.fromkeys(fns, math.inf)
     for _ in range(repeat):  # interleaved: the machine's load hits every variant alike
@@ -277,34 +290,32 @@ def mujoco_loop(n: int, repeat: int) -> None:
             t[name] = min(t[name], best(fn, 1) / n * 1e6)  # us per physics step
     probe = t["calls_extra_probe"] - t["calls"]
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores shared); {n} physics steps")
-    print(f"MuJoCo with controller     {1e6 / t['controlled']:9.0f} steps/s")
-    print(f"MuJoCo raw mj_step         {1e6 / t['raw']:9.0f} steps/s")
+    print(f"MuJoCo with controller     {1e6 / t['controlled']:9.0f} steps/s   (compiled loop)")
+    print(f"MuJoCo raw mj_step         {1e6 / t['raw']:9.0f} steps/s   (compiled loop)")
+    print(f"MuJoCo raw mj_step, Python {1e6 / t['raw_python']:9.0f} steps/s")
     print(
         f"MuJoCo calls alone         {1e6 / t['calls']:9.0f} steps/s   (mj_step1 + two probes"
-        f" + mj_step2: ratio {t['raw'] / t['calls']:.3f} is this algorithm's ceiling)"
+        f" + mj_step2, compiled: ratio {t['raw'] / t['calls']:.3f} is this algorithm's ceiling)"
     )
     print(
-        f"time per step: controlled {t['controlled']:.1f} us = MuJoCo calls {t['calls']:.1f} us"
-        f" (of which one probe {probe:.1f} us) + controller Python "
-        f"{t['controller_only'] - t['calls']:.1f} us + events and loop "
-        f"{t['controlled'] - t['controller_only']:.1f} us; raw mj_step {t['raw']:.1f} us"
+        f"time per step: controlled {t['controlled']:.2f} us = MuJoCo calls {t['calls']:.2f} us"
+        f" (of which one probe {probe:.2f} us) + controller, events and loop "
+        f"{t['controlled'] - t['calls']:.2f} us; raw mj_step {t['raw']:.2f} us"
     )
-    print(f"throughput ratio controlled/raw {t['raw'] / t['controlled']:.3f}")
-    own, fall = same_states()
     print(
-        f"one mj_step, median, interleaved step by step: on the gait's own states {own:.2f} us,"
-        f" on raw's (unpowered) run {fall:.2f} us"
+        f"throughput ratio controlled/raw {t['raw'] / t['controlled']:.3f} (target >= 0.5; "
+        f"against raw in a Python loop {t['raw_python'] / t['controlled']:.3f})"
     )
-    print("the torque's affine dependence three exact ways, each in the full closed loop:")
+    print("the torque's affine dependence three exact ways, each in the same Python loop:")
     rows = (
-        ("two probes + mj_step2 (the controller's)", "controlled", 0.0),
+        ("two probes + mj_step2 (the controller's)", "probes", 0.0),
         ("one probe + Hessian gain + mj_step2", "hessian", dev_h),
         ("two probes + affine step + mj_implicit", "affine", dev_a),
     )
     for label, key, err in rows:
         print(
             f"  {label:41s} {t[key]:6.2f} us/step  ratio to raw {t['raw'] / t[key]:.3f}  "
-            f"end state vs the controller's {err:.1e}"
+            f"state after {stance} steps vs two probes' {err:.1e}"
         )
     print(f"  (Hessian gain: {fallback_share:.1%} of the steps had a row off the quadratic zone)")
 

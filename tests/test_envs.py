@@ -220,18 +220,27 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
         record(m, d)
         step(m, d, *n)
 
-    # The biped's loop binds mj_step2 once at import (sim/semicircular_biped.py's _STEP2): hook
-    # that name too, so every physics step of every walker is recorded.
-    from ballwalk_sim.sim import semicircular_biped as biped_sim
+    # The biped's loop is compiled (sim/semicircular_biped_kernel.py): its mj_step2 calls are
+    # not these; a controller act patched in from Python runs from Python in that loop, so
+    # the biped's commands are recorded as its controller returns them (before the torque
+    # noise, 0.05 N m where shipped, against a ctrlrange of 3000 N m).
+    from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
+
+    act = BipedOutputFollowing.act
+
+    def hooked_act(self, m, d):
+        out = act(self, m, d)
+        record(m, d)
+        return out
 
     mujoco.mj_step2, mujoco.mj_step = hooked_step2, hooked_step
-    biped_sim._STEP2 = hooked_step2
+    BipedOutputFollowing.act = hooked_act
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             main(argv)
     finally:
         mujoco.mj_step2, mujoco.mj_step = step2, step
-        biped_sim._STEP2 = step2
+        BipedOutputFollowing.act = act
     return largest
 
 

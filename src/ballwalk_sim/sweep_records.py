@@ -24,10 +24,9 @@ RESULT_VERSION = 1
 BATCH_MIN = 32
 # walkers whose lockstep path "auto" leaves alone (--engine batch still runs it), and why
 AUTO_SINGLE = {
-    "biped": "slower than its single path: scripts/sweeps/biped_push.toml in one batch of 36, "
-    "one worker, 68.4 s CPU against 29.0 s one by one at load ~2 (identical results; the "
-    "batch's two probes per step are full mj_forward calls where the single path's skip to "
-    "the acceleration stage)",
+    "biped": "its batch is its compiled single loop run row by row (sim/"
+    "batch_semicircular_biped.py): the same work, so one by one, each case with its own wall "
+    "time",
     "rimless-wheel": "slower than its single path in a sweep: scripts/sweeps/"
     "rimless_wheel_basin.toml's 60 cases in one batch, one thread, 64.6 s CPU against 37.4 s "
     "one by one at load ~4 (identical results)",

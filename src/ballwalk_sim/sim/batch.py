@@ -51,6 +51,9 @@ not).
     .abort(ids, message)                      MuJoCo raised in rows ``ids``: end them (error)
     .results() -> list[RolloutResult]         one per scenario, in order
 
+A walker whose per-row loop is compiled as a whole (the biped's, sim/batch_semicircular_biped.py)
+runs its rows itself instead: its factory's object has ``.run_rows(stats) -> results``.
+
 Disturbances are applied by the engine, the same for every walker: Gaussian torque noise of
 ``noise_sigma`` N m added to ``noise_mask`` actuators, drawn once per control period; a push
 of ``impulse`` N s along +x on ``push_body`` as ``xfrc_applied = impulse / dt`` during the
@@ -180,6 +183,10 @@ def run_lockstep(
     """
     t0 = time.perf_counter()
     walker = factory(scenarios)
+    if hasattr(walker, "run_rows"):  # a compiled loop that runs its rows itself
+        if max_physics_steps is not None:
+            raise ValueError("max_physics_steps: not for a walker that runs its own rows")
+        return walker.run_rows(stats)
     models = walker.models
     t_setup = time.perf_counter()
     n = len(scenarios)

@@ -1,7 +1,8 @@
 """MuJoCo runs of the semicircular-foot biped: impacts from contacts, per-step records, stability.
 
-Physics loop per step: ``mj_step1`` (kinematics and collision of the current state), event logic
-on those contacts, controller (two ``mj_forwardSkip`` probes), ``mj_step2``. An impact is the
+Physics loop per step (compiled: ``sim.semicircular_biped_kernel``): ``mj_step1`` (kinematics
+and collision of the current state), event logic on those contacts, controller (two
+``mj_forwardSkip`` probes), ``mj_step2``. An impact is the
 swing foot's first contact with the floor once its collision is enabled (see the MJCF for the
 swing-foot clearance rule). The pre-impact speed is corrected back to the geometric crossing
 (penetration / approach speed); the post-impact rates are a quadratic fit over a short
@@ -20,13 +21,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from ballwalk_sim import native
 from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
-from ballwalk_sim.sim.events import (
-    active_contacts,
-    contact_motion,
-    contacts_of,
-    crossing_time_back,
-)
+from ballwalk_sim.sim import semicircular_biped_kernel as K
+from ballwalk_sim.sim.events import contact_motion, contacts_of, crossing_time_back
 from ballwalk_sim.sim.result import DIVERGED, FALL, OK, SLIP, TraceRecorder
 from ballwalk_sim.sim.scenario import Push
 from ballwalk_sim.sim.semicircular_biped_record import ImpactRecord
@@ -40,25 +38,8 @@ SLIP_LIMIT = 0.05  # m/s stance-foot slip speed counted as slipping
 SLIP_CHECK_EVERY = 10  # physics steps between slip/penetration samples
 CONTACT_PREFILTER = 1e-3  # m: swing-foot height above the floor below which contacts are read
 NOISE_BLOCK = 256  # torque-noise draws per generator call (the values do not depend on it)
-_STEP1, _STEP2 = mujoco.mj_step1, mujoco.mj_step2
-
-
-class _NormalStream:
-    """Standard normal draws of one generator, fetched in blocks: the same values, in the same
-    order, as one ``standard_normal()`` call per draw (a generator's stream does not depend
-    on how it is chunked)."""
-
-    def __init__(self, rng: np.random.Generator) -> None:
-        self.rng = rng
-        self.block: list[float] = []
-        self.pos = 0
-
-    def next(self) -> float:
-        if self.pos == len(self.block):
-            self.block = self.rng.standard_normal(NOISE_BLOCK).tolist()
-            self.pos = 0
-        self.pos += 1
-        return self.block[self.pos - 1]
+CHECK_EVERY = 50  # physics steps between failure checks
+_LAW_ACT = BipedOutputFollowing.act  # the compiled law's act, which the compiled loop inlines
 
 
 @dataclass
@@ -75,11 +56,25 @@ class _Pending:
     slip: float
     pen: float
     energy: float
-    samples: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+def _state(index: int, floats: bool = True) -> property:
+    """A BipedSim attribute kept in the compiled loop's float (``_f``) or int (``_i``) state."""
+
+    def get(self):
+        return float(self._f[index]) if floats else int(self._i[index])
+
+    def set_(self, value) -> None:
+        (self._f if floats else self._i)[index] = value
+
+    return property(get, set_)
 
 
 class BipedSim:
-    """One biped in MuJoCo, stepped impact to impact. ``model`` is modified (foot contype)."""
+    """One biped in MuJoCo, stepped impact to impact. ``model`` is modified (foot contype).
+
+    The per-step loop is compiled (``sim.semicircular_biped_kernel.advance``); this class
+    holds its state arrays and does what the loop returns for (``_drive``)."""
 
     def __init__(
         self,
@@ -93,7 +88,6 @@ class BipedSim:
         recorder: TraceRecorder | None = None,
     ) -> None:
         self.m = model
-        self.d = mujoco.MjData(model)
         self.p = nominal
         self.ctrl = controller
         self.passive = passive
@@ -108,47 +102,90 @@ class BipedSim:
         self.n_impacts = 0
         self.status = OK
         self.message = ""
+        self._f = np.zeros(K.N_FLOAT)
+        self._i = np.zeros(K.N_INT, dtype=np.int64)
+        self._noise_block = np.zeros(NOISE_BLOCK)
+        self._i[K.I_NOISE_POS] = NOISE_BLOCK  # drawn when first needed
+        self._samples = np.zeros((int(FIT_WINDOW[1] / self.dt) + 4, 3))
+        self._slip_rows = np.zeros(64, dtype=np.int64)
         # the floor plane (static): the swing foot's contact is looked up only once its
         # sphere is within CONTACT_PREFILTER of the plane (MuJoCo's own test decides)
-        self.bind_data(self.d)
-        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         floor = int(self.floor[0])
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, model.geom_quat[floor])
-        self._floor_normal = rot.reshape(3, 3)[:, 2].copy()  # a plane's normal is its local z
-        self._floor_offset = float(self._floor_normal @ model.geom_pos[floor])
+        normal = rot.reshape(3, 3)[:, 2].copy()  # a plane's normal is its local z
         static = (
             model.geom_bodyid[floor] == 0 and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE
         )
-        self._foot_reach = [
+        reach = [
             float(model.geom_size[g][0] + model.geom_margin[g] + model.geom_margin[floor])
             if static
             else -math.inf  # not a static plane: always ask MuJoCo's contact list
             for g in self.foot
         ]
-        self._floor_normal_f = tuple(self._floor_normal.tolist())
-        self._noise = _NormalStream(self.rng)
-        self._noisy = self.noise_sigma > 0
+        par = np.zeros(K.N_PAR)
+        par[[K.P_FIT0, K.P_FIT1]] = FIT_WINDOW
+        par[K.P_PREFILTER] = CONTACT_PREFILTER
+        par[[K.P_REACH0, K.P_REACH1]] = reach
+        par[[K.P_N0, K.P_N1, K.P_N2]] = normal
+        par[K.P_OFFSET] = float(normal @ model.geom_pos[floor])
+        par[[K.P_SIZE0, K.P_SIZE1]] = [float(model.geom_size[g][0]) for g in self.foot]
+        par[K.P_SIGMA] = self.noise_sigma
+        par[K.P_PUSH_FORCE] = push.impulse / self.dt if push is not None else 0.0
+        par[K.P_HIP_MIN] = nominal.r + 0.5 * (nominal.l - nominal.r) * math.cos(math.pi / 3)
+        par[K.P_SLIP_LIMIT], par[K.P_MAX_STEP_TIME] = SLIP_LIMIT, MAX_STEP_TIME
+        ipar = np.zeros(K.N_IPAR, dtype=np.int64)
+        ipar[[K.Q_FOOT0, K.Q_FOOT1]] = self.foot
+        ipar[K.Q_FLOOR], ipar[K.Q_HIP_BODY] = floor, self.hip_body
+        ipar[K.Q_ELLIPTIC] = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        ipar[K.Q_PASSIVE], ipar[K.Q_SPEC_PASSIVE] = passive, controller.spec.passive
+        ipar[K.Q_NOISY], ipar[K.Q_TRACE] = self.noise_sigma > 0, recorder is not None
+        ipar[K.Q_SLIP_EVERY], ipar[K.Q_CHECK_EVERY] = SLIP_CHECK_EVERY, CHECK_EVERY
+        ipar[K.Q_CONTYPE], ipar[K.Q_BADQACC] = FOOT_CONTYPE, mujoco.mjtWarning.mjWARN_BADQACC
+        self._par, self._ipar = par, ipar
+        self.bind_data(mujoco.MjData(model))
         self._reset_counters()
 
     def bind_data(self, data: mujoco.MjData) -> None:
-        """Step ``data`` (an MjData of this model) from now on, with the hot loop's cached
-        views into it (each MjData attribute access builds a new view; a memoryview reads or
-        writes one element of a fixed-size MjData array as a Python float, faster than numpy)."""
+        """Step ``data`` (an MjData of this model) from now on: the compiled loop's views
+        into it and into the controller's data."""
         self.d = data
-        self._qvel, self._ctrl, self._geom_xpos = data.qvel, data.ctrl, data.geom_xpos
         self._xfrc = data.xfrc_applied
-        self._ctrl_mv = memoryview(data.ctrl)
-        self._geom_xpos_mv = memoryview(data.geom_xpos).cast("B").cast("d")
+        self._args = (
+            *native.addresses(self.m, data),
+            *self.ctrl.probed(self.m, data),
+            self._xfrc,
+            data.geom_xpos,
+            data.warning.number,
+            self._f,
+            self._i,
+            self._par,
+            self._ipar,
+            self.ctrl.law,
+            self._noise_block,
+            self._samples,
+            self._slip_rows,
+        )
+
+    # -- loop state (the compiled loop's arrays) -------------------------------------------
+    track = _state(K.F_TRACK)  # largest |y_d - y| since the last impact (rad)
+    slip = _state(K.F_SLIP)  # largest stance-foot slip speed since the last impact (m/s)
+    pen = _state(K.F_PEN)  # largest stance-foot penetration since the last impact (m)
+    t_last = _state(K.F_T_LAST)  # time of the last impact (crossing instant, s)
+    t_det = _state(K.F_T_DET)  # time the last impact was detected (s)
+    k = _state(K.I_K, False)  # physics steps taken
+    push_countdown = _state(K.I_COUNTDOWN, False)  # steps to the push (-1: none due)
+
+    @property
+    def swing_enabled(self) -> bool:
+        return bool(self._i[K.I_SWING_ON])
 
     # -- state ----------------------------------------------------------------------------
     def _reset_counters(self) -> None:
         self.pending: _Pending | None = None
-        self.swing_enabled = False
-        self.track = 0.0
-        self.slip = 0.0
-        self.pen = 0.0
-        self.k = 0
+        self._i[[K.I_STAGE, K.I_PENDING, K.I_NSAMPLES, K.I_SWING_ON, K.I_K]] = 0
+        self._i[K.I_STAGE] = K.S_START
+        self.track = self.slip = self.pen = 0.0
         self.push_countdown = -1
 
     def stance_angles(self) -> tuple[float, float]:
@@ -163,9 +200,7 @@ class BipedSim:
         return (w1, w2) if self.ctrl.stance == 0 else (w2, w1)
 
     def _set_contype(self, stance: int, swing_on: bool) -> None:
-        self.m.geom_contype[self.foot[stance]] = FOOT_CONTYPE
-        self.m.geom_contype[self.foot[1 - stance]] = FOOT_CONTYPE if swing_on else 0
-        self.swing_enabled = swing_on
+        K.set_contype(self.m.geom_contype, self._ipar, self._i, stance, swing_on)
 
     def start(
         self,
@@ -256,111 +291,76 @@ class BipedSim:
         mujoco.mj_forward(self.m, self.d)
 
     # -- loop -----------------------------------------------------------------------------
-    def _enable_rule(self, t_phase: float) -> bool:
-        """The swing foot's collision switch-on rule (see the MJCF): after T_set under output
-        following; for passive walking once the swing foot is ahead of the hip and above the
-        floor."""
-        if not self.passive:
-            return t_phase >= self.ctrl.spec.tset
-        th_st, th_sw = self.stance_angles()
-        if t_phase < 0.05 or th_sw >= 0.0 or th_st <= 0.0:
-            return False
-        foot = self.foot[1 - self.ctrl.stance]
-        bottom = float(self.d.geom_xpos[foot][2]) - float(self.m.geom_size[foot][0])
-        return bottom > 0.0
+    def _drive(self, n_max: int, check: bool, events_only: bool = False) -> ImpactRecord | None:
+        """Run the compiled loop (``advance``) for ``n_max`` steps, or to the next finished
+        impact record (returned) or failure (None, ``status`` set) when ``check``; do the
+        work it returns for in between."""
+        f, i, ctrl, rec = self._f, self._i, self.ctrl, None
+        i[K.I_DONE_STEPS] = 0
+        # a controller act other than the compiled law's (a test's wrapper) acts from Python
+        self._ipar[K.Q_PY_ACT] = getattr(ctrl.act, "__func__", None) is not _LAW_ACT
+        if self.recorder is not None:
+            f[K.F_NEXT_TRACE] = self.recorder.next_t
+        while True:
+            i[K.I_STANCE], f[K.F_T0] = ctrl.stance, ctrl.t0
+            why = K.advance(*self._args, n_max, check, events_only)
+            ctrl.last_error = float(f[K.F_ERROR])
+            if why == K.R_ACT:
+                ctrl.act(self.m, self.d)
+                f[K.F_ERROR] = ctrl.last_error
+            elif why == K.R_FINISH:
+                rec = self._finish(self.pending)
+                self.pending = None
+                i[K.I_PENDING], i[K.I_GOT] = 0, 1
+            elif why == K.R_TOUCH:
+                self._touchdown(int(i[K.I_ROW]), self.foot[1 - ctrl.stance])
+            elif why == K.R_SLIP_ROWS:
+                self._sample_other_contacts(self._slip_rows[: i[K.I_NSLIP]].tolist())
+            elif why == K.R_NOISE:
+                self._noise_block[:] = self.rng.standard_normal(NOISE_BLOCK)
+                i[K.I_NOISE_POS] = 0
+            elif why == K.R_TRACE:
+                self.recorder.maybe_record(float(self.d.time), self.d.qpos, self.n_impacts)
+                f[K.F_NEXT_TRACE] = self.recorder.next_t
+            elif why == K.R_FAILED:
+                self._fail_reason(int(i[K.I_REASON]))
+                return None
+            else:  # R_RECORD, R_DONE, R_EVENTS
+                return rec
+
+    def step_physics(self, n: int = 1) -> ImpactRecord | None:
+        """Up to ``n`` physics steps (no failure checks), ending early after a step that
+        completes an impact record (returned)."""
+        return self._drive(n, check=False)
+
+    def events(self) -> ImpactRecord | None:
+        """The event logic on the current (``mj_step1``) state, before the controller acts
+        (for a caller that steps the physics itself): post-impact samples and the finished
+        record (returned), the swing foot's collision rule and touch-down, stance-foot slip
+        and penetration samples."""
+        self._i[K.I_STAGE] = K.S_PENDING
+        return self._drive(0, check=False, events_only=True)
 
     def _fail(self, status: str, message: str) -> None:
         self.status, self.message = status, message
 
-    def _swing_touches(self, swing: int) -> int | None:
-        """Contact row of the swing foot on the floor (None if none): MuJoCo's contact list,
-        read only when the foot sphere is within CONTACT_PREFILTER of the floor plane."""
-        x, i = self._geom_xpos_mv, 3 * swing
-        n0, n1, n2 = self._floor_normal_f
-        height = (n0 * x[i] + n1 * x[i + 1] + n2 * x[i + 2]) - self._floor_offset
-        if height - self._foot_reach[self.ctrl.stance ^ 1] > CONTACT_PREFILTER:
-            return None
-        rows = active_contacts(self.m, self.d, np.array([swing]), self.floor).get(swing)
-        return rows[0] if rows else None
-
-    def step_physics(self) -> ImpactRecord | None:
-        """One physics step; returns a finished impact record when one completes."""
-        m, d, ctrl = self.m, self.d, self.ctrl
-        _STEP1(m, d)
-        done = self.events()
-        ctrl.act(m, d)
-        err = abs(ctrl.last_error)
-        if err > self.track:
-            self.track = err
-        if self._noisy:
-            self._ctrl_mv[0] += self.noise_sigma * self._noise.next()
-        countdown = self.push_countdown
-        if countdown == 0:
-            self._xfrc[self.hip_body, 0] = self.push.impulse / self.dt
-        _STEP2(m, d)
-        if countdown >= 0:
-            if countdown == 0:
-                self._xfrc[self.hip_body, :] = 0.0
-            self.push_countdown = countdown - 1
-        if self.recorder is not None:
-            self.recorder.maybe_record(float(d.time), d.qpos, self.n_impacts)
-        self.k += 1
-        return done
-
-    def events(self) -> ImpactRecord | None:
-        """The event logic on the current (``mj_step1``) state, before the controller acts:
-        post-impact samples and the finished record (returned), the swing foot's collision
-        rule and touch-down, stance-foot slip and penetration samples."""
-        ctrl = self.ctrl
-        t = self.d.time
-        done: ImpactRecord | None = None
-        pend = self.pending
-        if pend is not None:
-            if t >= pend.t_det + FIT_WINDOW[0]:
-                w_st, w_sw = self.stance_rates()
-                pend.samples.append((t - pend.t_det, w_st, w_sw))
-            if t >= pend.t_det + FIT_WINDOW[1]:
-                done = self._finish(pend)
-                self.pending = pend = None
-        if not self.swing_enabled:
-            if pend is None and self._enable_rule(t - ctrl.t0):
-                self._set_contype(ctrl.stance, True)
-        else:
-            swing = self.foot[1 - ctrl.stance]
-            row = self._swing_touches(swing)
-            if row is not None:
-                self._touchdown(row, swing)
-        if self.k % SLIP_CHECK_EVERY == 0 and self.pending is None:
-            self._sample_stance_contact()
-        return done
-
     def _sample_stance_contact(self) -> None:
-        """Stance-foot slip speed and penetration of its floor contacts (the maxima since the
-        last impact). The slip speed is the tangential speed of the foot's contact point
-        relative to the floor, read from MuJoCo's constraint velocities: after ``mj_step1``
-        ``efc_vel = J qvel``, and an elliptic contact's rows 1 and 2 are the contact frame's
-        tangent directions, so slip = |(efc_vel[a + 1], efc_vel[a + 2])| (a: the contact's
-        first row), ``events.contact_motion``'s kinematic slip to rounding (test); a contact
-        without two tangent rows is measured by ``contact_motion``."""
-        m, d = self.m, self.d
-        if d.ncon == 0:
-            return
-        foot, floor = self.foot[self.ctrl.stance], int(self.floor[0])
-        con = d.contact
-        efc_vel = None
-        for row, (g1, g2) in enumerate(con.geom.tolist()):
-            if (g1, g2) != (foot, floor) and (g1, g2) != (floor, foot):
-                continue
-            adr = int(con.efc_address[row])
-            if adr >= 0 and self._elliptic and int(con.dim[row]) >= 3:
-                if efc_vel is None:
-                    efc_vel = d.efc_vel
-                v1, v2 = efc_vel.item(adr + 1), efc_vel.item(adr + 2)
-                slip, dist = math.sqrt(v1 * v1 + v2 * v2), float(con.dist[row])
-            else:
-                _, dist, _, _, _, slip = contact_motion(m, d, row, foot)
-            self.slip = max(self.slip, slip)
-            self.pen = max(self.pen, -dist)
+        """Stance-foot slip and penetration samples of the current (``mj_step1``) state
+        (``kernel.sample_stance_contact``; the loop takes them every SLIP_CHECK_EVERY steps)."""
+        self._i[K.I_STANCE] = self.ctrl.stance
+        n = K.sample_stance_contact(self._args[1], self._f, self._i, self._ipar, self._slip_rows)
+        self._sample_other_contacts(self._slip_rows[:n].tolist())
+
+    def _sample_other_contacts(self, rows: list[int]) -> None:
+        """The stance foot's slip and penetration maxima from contact rows without two
+        tangent constraint rows (``events.contact_motion``; see the kernel's sampler)."""
+        foot = self.foot[self.ctrl.stance]
+        for row in rows:
+            _, dist, _, _, _, slip = contact_motion(self.m, self.d, row, foot)
+            if slip > self.slip:
+                self.slip = slip
+            if -dist > self.pen:
+                self.pen = -dist
 
     def _touchdown(self, row: int, swing: int) -> None:
         m, d = self.m, self.d
@@ -394,6 +394,7 @@ class BipedSim:
             self.pen,
             energy,
         )
+        self._i[K.I_PENDING], self._i[K.I_NSAMPLES] = 1, 0
         self.ctrl.on_impact(m, d, t_impact=t_c)
         # the old stance foot leaves the floor without impulse (assumption of (38)): drop its
         # contact already in this step (collision re-run), or MuJoCo would let it take part of
@@ -405,7 +406,7 @@ class BipedSim:
         self.track = self.slip = self.pen = 0.0
 
     def _finish(self, pend: _Pending) -> ImpactRecord:
-        s = np.array(pend.samples)
+        s = self._samples[: self._i[K.I_NSAMPLES]].copy()
         # quadratic in time: the hip follows y_d, whose rate grows like t^2 after the impact
         A = np.column_stack([np.ones(len(s)), s[:, 0], s[:, 0] ** 2])
         c_st = np.linalg.lstsq(A, s[:, 1], rcond=None)[0]
@@ -429,33 +430,30 @@ class BipedSim:
             energy_minus=pend.energy,
         )
 
+    def _fail_reason(self, reason: int) -> None:
+        t = self.d.time
+        messages = {
+            K.NONFINITE: (DIVERGED, f"non-finite state at t = {t:.3f} s"),
+            K.BADQACC: (DIVERGED, f"MuJoCo reported a bad acceleration at t = {t:.3f} s"),
+            K.HIP_LOW: (FALL, f"hip too low at t = {t:.3f} s"),
+            K.SLIPPING: (SLIP, f"stance foot slips at {self.slip:.3g} m/s (t = {t:.3f} s)"),
+            K.STALLED: (FALL, f"no impact for {MAX_STEP_TIME:g} s (stalled or fell back)"),
+        }
+        self._fail(*messages[reason])
+
     def _check(self) -> bool:
-        d, p = self.d, self.p
-        if not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
-            self._fail(DIVERGED, f"non-finite state at t = {d.time:.3f} s")
-            return False
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            self._fail(DIVERGED, f"MuJoCo reported a bad acceleration at t = {d.time:.3f} s")
-            return False
-        if float(d.qpos[1]) < p.r + 0.5 * (p.l - p.r) * math.cos(math.pi / 3):
-            self._fail(FALL, f"hip too low at t = {d.time:.3f} s")
-            return False
-        if self.slip > SLIP_LIMIT:
-            self._fail(SLIP, f"stance foot slips at {self.slip:.3g} m/s (t = {d.time:.3f} s)")
-            return False
-        if float(d.time) - self.t_last > MAX_STEP_TIME:
-            self._fail(FALL, f"no impact for {MAX_STEP_TIME:g} s (stalled or fell back)")
-            return False
-        return True
+        """The failure checks on the current state (False and ``status`` set on failure)."""
+        d = self.d
+        reason = K.failure(
+            d.qpos, d.qvel, native.time_ncon(d)[0], d.warning.number, self._f, self._par, self._ipar
+        )
+        if reason:
+            self._fail_reason(reason)
+        return not reason
 
     def run_to_impact(self) -> ImpactRecord | None:
         """Step until the next impact record is complete; None (and a status) on failure."""
-        while True:
-            rec = self.step_physics()
-            if rec is not None:
-                return rec
-            if self.k % 50 == 0 and not self._check():
-                return None
+        return self._drive(2**62, check=True)
 
     def run(self, steps: int) -> list[ImpactRecord]:
         out = []
