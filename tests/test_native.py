@@ -101,3 +101,29 @@ def test_time_and_ncon_views_alias_the_struct():
     assert np.array_equal(out[:, 0], np.cumsum(np.full(50, m.opt.timestep)))
     time[0] = 0.25  # writable: the bindings see it
     assert d.time == 0.25
+
+
+_vel = native.mj_objectVelocity
+
+
+@numba.njit(cache=True)
+def _velocities(m, d, body, out):
+    _vel(m, d, native.OBJ_XBODY, body, out[0].ctypes.data, 0)
+    _vel(m, d, native.OBJ_BODY, body, out[1].ctypes.data, 0)
+    base = native.load_u64(d, native.DATA_CONTACT)
+    out[2, 0] = native.load_f64(base, native.CONTACT_FRICTION)
+
+
+def test_object_velocity_and_contact_friction_read_as_the_bindings_do():
+    m = mujoco.MjModel.from_xml_path(str(model_path("ball_walker.xml")))
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, 200)
+    mujoco.mj_step1(m, d)
+    assert d.ncon > 1
+    body = m.body("torso").id
+    out, ref = np.zeros((3, 6)), np.zeros((3, 6))
+    _velocities(*native.addresses(m, d), body, out)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, body, ref[0], 0)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, ref[1], 0)
+    ref[2, 0] = d.contact.friction[0, 0]
+    assert np.array_equal(out, ref) and np.abs(ref[:2]).max() > 0 and ref[2, 0] > 0

@@ -54,6 +54,14 @@ mj_forwardSkip = types.ExternalFunction("mj_forwardSkip", _void(_u64, _u64, _int
 # (m, d, contact id, result mjtNum[6] address): contact force in the contact frame
 mj_contactForce = types.ExternalFunction("mj_contactForce", _void(_u64, _u64, _int, _u64))
 
+# (m, d, objtype mjtObj, object id, result mjtNum[6] address, flg_local): [rot, lin] velocity
+# of the object's frame (world orientation when flg_local is 0)
+mj_objectVelocity = types.ExternalFunction(
+    "mj_objectVelocity", _void(_u64, _u64, _int, _int, _u64, _int)
+)
+
+OBJ_BODY = int(mujoco.mjtObj.mjOBJ_BODY)
+OBJ_XBODY = int(mujoco.mjtObj.mjOBJ_XBODY)
 STAGE_NONE = int(mujoco.mjtStage.mjSTAGE_NONE)
 STAGE_POS = int(mujoco.mjtStage.mjSTAGE_POS)
 STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
@@ -150,7 +158,8 @@ def _measure_layout() -> dict[str, int]:
         return 8 * int(hits[0])
 
     con = d.contact
-    fields = {name: getattr(con, name).ctypes.data for name in ("dist", "pos", "frame", "dim")}
+    names = ("dist", "pos", "frame", "friction", "dim")
+    fields = {name: getattr(con, name).ctypes.data for name in names}
     fields["geom"] = con.geom.ctypes.data
     fields["efc_address"] = con.efc_address.ctypes.data
     start = min(fields.values())
@@ -170,6 +179,7 @@ def _measure_layout() -> dict[str, int]:
         (_read(base + out["DATA_CONTACT"], ctypes.c_uint64), start),
         (_read(base + out["DATA_EFC_VEL"], ctypes.c_uint64), d.efc_vel.ctypes.data),
         (_read(c1 + out["CONTACT_DIST"], ctypes.c_double), con.dist[1]),
+        (_read(c1 + out["CONTACT_FRICTION"], ctypes.c_double), con.friction[1, 0]),
         (_read(c1 + out["CONTACT_GEOM"] + 4, ctypes.c_int), con.geom[1, 1]),
         (_read(c1 + out["CONTACT_EFC_ADDRESS"], ctypes.c_int), con.efc_address[1]),
     )
@@ -188,4 +198,5 @@ DATA_CONTACT, DATA_EFC_VEL = LAYOUT["DATA_CONTACT"], LAYOUT["DATA_EFC_VEL"]
 CONTACT_SIZE, CONTACT_DIST = LAYOUT["CONTACT_SIZE"], LAYOUT["CONTACT_DIST"]
 CONTACT_POS, CONTACT_FRAME = LAYOUT["CONTACT_POS"], LAYOUT["CONTACT_FRAME"]
 CONTACT_DIM, CONTACT_GEOM = LAYOUT["CONTACT_DIM"], LAYOUT["CONTACT_GEOM"]
+CONTACT_FRICTION = LAYOUT["CONTACT_FRICTION"]
 CONTACT_EFC_ADDRESS = LAYOUT["CONTACT_EFC_ADDRESS"]

@@ -22,36 +22,45 @@ from ballwalk_sim.sim.scenario import Scenario
 
 
 class SemicircularBipedRows:
-    """The biped's batch hook (sim/batch.py's ``run_rows`` protocol)."""
+    """The biped's row walker (sim/batch.py's ``run_rows`` shape): the rows' scenario parts
+    (plants, controllers, planned starts) at construction, their rollouts in ``run_rows``."""
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         self.scenarios = list(scenarios)
+        self.parts: list[tuple | None] = []
+        self.errors: list[str] = []
+        for s in self.scenarios:
+            try:
+                self.parts.append(sim_rollout.scenario_parts(s))
+                self.errors.append("")
+            except NoGaitError as exc:  # run_scenario records it: so does the batch
+                self.parts.append(None)
+                self.errors.append(str(exc))
+        self.models = [p[1].model for p in self.parts if p is not None]
 
-    def run_rows(self, stats: dict[str, float] | None = None) -> list[RolloutResult]:
-        """Each scenario's rollout, in order; ``stats``: 'physics_steps' (all rows), 'loop_s'
-        and 'loop_cpu_s' (the rows' rollouts without their planned starts, s: wall and this
-        process's CPU time) and 'wall_s'."""
+    def run_rows(
+        self, max_physics_steps: int | None = None, stats: dict[str, float] | None = None
+    ) -> list[RolloutResult]:
+        """Each row's rollout to its end (or ``max_physics_steps``), in order; ``stats``:
+        'physics_steps' (all rows) and 'loop_s' (s)."""
         from ballwalk_sim.walkers import semicircular_biped as walker  # plots etc.: only here
 
         t0 = time.perf_counter()
-        out, loop_s, loop_cpu, steps = [], 0.0, 0.0, 0
-        for s in self.scenarios:
-            try:
-                _, plant, controller, start = sim_rollout.scenario_parts(s)
-            except NoGaitError as exc:  # run_scenario records it: so does the batch
-                out.append(RolloutResult(sim_rollout.WALKER, NO_GAIT, str(exc)))
+        out = []
+        for s, parts, error in zip(self.scenarios, self.parts, self.errors):
+            if parts is None:
+                out.append(RolloutResult(sim_rollout.WALKER, NO_GAIT, error))
                 continue
-            t_row, cpu_row = time.perf_counter(), time.process_time()
-            out.append(walker.rollout(s, plant, controller, start))
-            loop_s += time.perf_counter() - t_row
-            loop_cpu += time.process_time() - cpu_row
-            steps += out[-1].summary["physics_steps"]
+            _, plant, controller, start = parts
+            out.append(
+                walker.rollout(s, plant, controller, start, max_physics_steps=max_physics_steps)
+            )
         if stats is not None:
-            stats.update(physics_steps=float(steps), loop_s=loop_s, loop_cpu_s=loop_cpu)
-            stats["wall_s"] = time.perf_counter() - t0
+            stats["physics_steps"] = float(sum(r.summary.get("physics_steps", 0) for r in out))
+            stats["loop_s"] = time.perf_counter() - t0
         return out
 
 
 def vector_walker(scenarios: Sequence[Scenario]) -> SemicircularBipedRows:
-    """The biped's batch hook (sim/batch.py's factory protocol)."""
+    """The biped's batched-path hook (sim/batch.py's factory protocol)."""
     return SemicircularBipedRows(scenarios)

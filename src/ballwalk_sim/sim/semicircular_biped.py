@@ -455,10 +455,13 @@ class BipedSim:
         """Step until the next impact record is complete; None (and a status) on failure."""
         return self._drive(2**62, check=True)
 
-    def run(self, steps: int) -> list[ImpactRecord]:
-        out = []
-        for _ in range(steps):
-            rec = self.run_to_impact()
+    def run(self, steps: int, max_physics_steps: int | None = None) -> list[ImpactRecord]:
+        """Up to ``steps`` impact records; stops at a failure or, if given, after
+        ``max_physics_steps`` physics steps in all (a benchmark's fixed length)."""
+        out: list[ImpactRecord] = []
+        limit = 2**62 if max_physics_steps is None else max_physics_steps
+        while len(out) < steps and self.k < limit:
+            rec = self._drive(limit - self.k, check=True)
             if rec is None:
                 break
             out.append(rec)
