@@ -99,7 +99,8 @@ class BallWalkerRun:
         self.plant = plant
         self.th = theory
         self.opts = opts
-        self.models = build_models(plant, opts.swing) if models is None else models
+        beta = theory.cspec.collision.beta
+        self.models = build_models(plant, opts.swing, beta) if models is None else models
         self.m = self.models[0]
         self.d = mujoco.MjData(self.m) if data is None else data
         self.lay = Layout.from_model(self.m)
@@ -115,6 +116,7 @@ class BallWalkerRun:
         self.n_ctrl = round(opts.step_time / self.period)
         self.rng = np.random.default_rng(opts.seed)
         self.recorder = TraceRecorder() if record_trace else None
+        self.nq_trace = plant.model.nq  # the trace is the plant's qpos (contact: lump hinge cut)
         self.swing_eq = {
             (leg, j): self.m.equality(f"swing_{j}_{s}").id
             for leg, s in enumerate(LEGS)
@@ -161,6 +163,8 @@ class BallWalkerRun:
             d.eq_active[act.lock_hip[sw]] = 1
             for j in ("leg", "ankle"):
                 d.eq_active[self.swing_eq[(sw, j)]] = 1
+        else:
+            self.contact.hold_lump()
         d.ctrl[:] = 0.0
 
     def swing_joint_targets(self, tau: float) -> np.ndarray:
@@ -353,7 +357,7 @@ class BallWalkerRun:
         self.lqr.apply(d, st, u)
         self.advance(step, k, tau)
         if self.recorder is not None:
-            self.recorder.maybe_record(float(d.time), d.qpos, step)
+            self.recorder.maybe_record(float(d.time), d.qpos[: self.nq_trace], step)
         return None
 
     def stance_phase(self, step: int) -> tuple[str, str] | None:

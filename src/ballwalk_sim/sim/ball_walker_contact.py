@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from ballwalk_sim.control.ball_walker import leg_coordinates
+from ballwalk_sim.control.ball_walker import leg_coordinates, named_id
+from ballwalk_sim.sim.ball_walker_mjcf import LOCK_LUMP, LUMP_HALF, LUMP_HINGE
 from ballwalk_sim.sim.ball_walker_monitor import MONITOR_EVERY, check_state
 from ballwalk_sim.sim.ball_walker_record import MujocoImpact
 from ballwalk_sim.sim.result import FALL
@@ -23,6 +24,17 @@ if TYPE_CHECKING:  # the run owns its contact swing; imported for the annotation
     from ballwalk_sim.sim.ball_walker import BallWalkerRun, SwingPlan
 
 FINE_WINDOW = 0.04  # s before T from which the phase runs physics step by physics step
+# how the lump is held during the impact window (``ContactSwing.exchange``):
+#   split      each lump half rotates with its leg, the halves pinned at the hip: the collision
+#              model's structure (beta shares, constraint (22), F3 at the hip)
+#   old-hip    the whole lump locked to the old stance leg, the new hip free
+#   both-hips  the whole lump locked to both legs
+LUMP_MODES = ("split", "old-hip", "both-hips")
+# m: the swing sole's penetration at which the impact step starts (``locate_touchdown``). A
+# contact found d deep after a physics step pushes the foot back out by ~ d dt / tc^2 (tc = the
+# contact's solref time constant): 95 mm/s measured at d = 76 um, 1.5 m/s approach; at this depth
+# ~6 mm/s. Above the convex collision tolerance (1e-6 m), so both sole edges are found.
+TOUCH_DEPTH = 5e-6
 
 
 class ContactSwing:
@@ -30,6 +42,39 @@ class ContactSwing:
 
     def __init__(self, run: BallWalkerRun) -> None:
         self.run = run
+        if run.opts.swing != "contact":
+            return
+        m = run.m
+        self.lump = named_id(m.body, "body", LUMP_HALF)
+        self.lump_q = int(m.jnt_qposadr[named_id(m.joint, "joint", LUMP_HINGE)])
+        self.lock_lump = named_id(m.equality, "equality", LOCK_LUMP)
+        self.lock_lump_leg = tuple(
+            named_id(m.equality, "equality", f"{LOCK_LUMP}_{leg}") for leg in ("a", "b")
+        )
+
+    def hold_lump(self) -> None:
+        """Single support: the lump halves one rigid lump (the hinge locked where it is)."""
+        run = self.run
+        run.m.eq_data[self.lock_lump, 0] = run.d.qpos[self.lump_q]
+        run.d.eq_active[self.lock_lump] = 1
+
+    def impact_locks(self, mode: str) -> None:
+        """Switch the locks for the impact window (``LUMP_MODES``); the old hip stays locked."""
+        run = self.run
+        m, d = run.m, run.d
+        new = 1 - run.stance
+        hip_new = float(d.qpos[run.lay.legs[new].hip_q])
+        if mode == "split":
+            d.eq_active[self.lock_lump] = 0
+            e = self.lock_lump_leg[new]
+            m.eq_data[e, 0] = d.qpos[self.lump_q] - hip_new
+            d.eq_active[e] = 1
+        elif mode == "both-hips":
+            e = run.act.lock_hip[new]
+            m.eq_data[e, 0] = hip_new
+            d.eq_active[e] = 1
+        elif mode != "old-hip":
+            raise ValueError(f"lump mode must be one of {LUMP_MODES}, not {mode!r}")
 
     def swing_joint_target(
         self, x_sf: np.ndarray, theta_c: np.ndarray, qc_minus: np.ndarray
@@ -76,6 +121,47 @@ class ContactSwing:
                 return True
         return False
 
+    def sole_contact(self) -> tuple[float, float]:
+        """The swing sole's deepest contact with the cylinder (current ``mj_step1``): its
+        penetration (m, > 0 inside) and approach speed (m/s, > 0 closing), or (0, 0)."""
+        run = self.run
+        m, d, lay = run.m, run.d, run.lay
+        sole = lay.legs[1 - run.stance].sole
+        depth, speed = 0.0, 0.0
+        jac = [np.zeros((3, m.nv)), np.zeros((3, m.nv))]
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if sole not in (c.geom[0], c.geom[1]) or lay.cylinder_geom not in c.geom:
+                continue
+            if -c.dist <= depth:
+                continue
+            for k in range(2):
+                mujoco.mj_jac(m, d, jac[k], None, c.pos, m.geom_bodyid[c.geom[k]])
+            # the frame's normal points from geom1 to geom2: closing = -(v2 - v1) . n
+            speed = -float(np.asarray(c.frame[:3]) @ ((jac[1] - jac[0]) @ d.qvel))
+            depth = -float(c.dist)
+        return depth, speed
+
+    def locate_touchdown(self) -> float:
+        """Move the state back along its velocities to the instant the swing sole is
+        ``TOUCH_DEPTH`` deep (mj_integratePos over -tau, tau < one physics step, so the error is
+        O(a tau^2) ~ 1e-7 m); kept only if the sole still touches. Returns tau (s)."""
+        run = self.run
+        m, d = run.m, run.d
+        depth, speed = self.sole_contact()
+        if speed <= 0.0 or depth <= TOUCH_DEPTH:
+            return 0.0
+        tau = min((depth - TOUCH_DEPTH) / speed, run.dt)
+        mujoco.mj_integratePos(m, d.qpos, d.qvel, -tau)
+        d.time -= tau
+        mujoco.mj_step1(m, d)
+        if self.touchdown():
+            return tau
+        mujoco.mj_integratePos(m, d.qpos, d.qvel, tau)
+        d.time += tau
+        mujoco.mj_step1(m, d)
+        return 0.0
+
     def phase(self, step: int) -> tuple[str, str] | None:
         """Single support until the swing sole touches the cylinder (real MuJoCo contact).
 
@@ -104,6 +190,7 @@ class ContactSwing:
                     return FALL, msg
             mujoco.mj_step1(m, d)
             if d.time >= earliest and self.touchdown():
+                self.locate_touchdown()
                 return None
             if n % nsub == 0:
                 x = run.obs.leg_state(d, run.stance)
@@ -122,7 +209,7 @@ class ContactSwing:
             run.servo.apply(d, float(d.time))
             mujoco.mj_step2(m, d)
             if run.recorder is not None:
-                run.recorder.maybe_record(float(d.time), d.qpos, step)
+                run.recorder.maybe_record(float(d.time), d.qpos[: run.nq_trace], step)
             n += 1
 
     def _contact_impulses(self, acc: dict[str, np.ndarray]) -> None:
@@ -149,11 +236,41 @@ class ContactSwing:
             vec = -on_other if key == "F0" else on_other  # F0: floor -> cylinder
             acc[key] += np.array([vec[0], vec[2]]) * run.dt
 
-    def exchange(self, x_minus: np.ndarray, sp: SwingPlan, window: int = 10) -> MujocoImpact:
-        """Real MuJoCo impact: the new leg's joints go free, the contacts resolve for
-        ``window`` physics steps, then the hip lock moves to the new stance leg (its current
-        angle, so no jump; the lump's rotation re-joins the new leg: an impulse the lumped model
-        does not have, measured as the change of I2 * psidot), then ``window`` more steps."""
+    def impact_window(self, steps: int) -> dict[str, np.ndarray]:
+        """``steps`` physics steps (the first one's ``mj_step1`` already done), ctrl held; the
+        contact impulses F0, F1, F2 over them (``_contact_impulses``)."""
+        m, d = self.run.m, self.run.d
+        acc = {k: np.zeros(2) for k in ("F0", "F1", "F2")}
+        for j in range(steps):
+            if j:
+                mujoco.mj_step1(m, d)
+            mujoco.mj_step2(m, d)
+            self._contact_impulses(acc)
+        mujoco.mj_step1(m, d)
+        return acc
+
+    def lump_rates(self) -> np.ndarray:
+        """Angular rates (rad/s, about +y) of the torso and of the lump half."""
+        run, v = self.run, np.zeros(6)
+        out = np.zeros(2)
+        for k, body in enumerate((run.lay.torso, self.lump)):
+            mujoco.mj_objectVelocity(run.m, run.d, mujoco.mjtObj.mjOBJ_BODY, body, v, 0)
+            out[k] = v[1]
+        return out
+
+    def exchange(
+        self, x_minus: np.ndarray, sp: SwingPlan, window: int = 10, lump: str = "split"
+    ) -> MujocoImpact:
+        """Real MuJoCo impact: the new leg's hip servo, slide and ankle go free (zero ctrl), the
+        lump is held as ``lump`` says (``LUMP_MODES``; default the collision model's split) and
+        the contacts resolve for ``window`` physics steps (the stance leg's last command held);
+        then the new leg takes the whole lump (hip lock at its current angle, so no jump; the
+        part of the lump that rotated with the old leg re-joins: an impulse the lumped model
+        does not have, measured as its I * change of angular rate) for ``window`` more steps
+        under the LQR law.
+
+        The collision model (``solve_impact``) is applied to the measured pre-impact state
+        ``x_minus`` and the measured qc- (the new leg's coordinates at the touchdown step)."""
         run = self.run
         m, d, lay = run.m, run.d, run.lay
         old, new = run.stance, 1 - run.stance
@@ -162,18 +279,12 @@ class ContactSwing:
         pred = solve_impact(run.th.p_plant, x_minus, qd_c, run.impact_options(x_c[:4]))
         run.servo.active = False
         run.servo.apply(d, float(d.time))
-        acc = {k: np.zeros(2) for k in ("F0", "F1", "F2")}
-        for j in range(window):
-            if j:
-                mujoco.mj_step1(m, d)
-            mujoco.mj_step2(m, d)
-            self._contact_impulses(acc)
-        mujoco.mj_step1(m, d)
-        v = np.zeros(6)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, lay.torso, v, 0)
-        psid_before = float(v[1])
-        Lnew = lay.legs[new]
-        run.hip_lock = float(d.qpos[Lnew.hip_q])
+        self.impact_locks(lump)
+        mujoco.mj_step1(m, d)  # the impact step's constraints with the impact's locks
+        acc = self.impact_window(window)
+        x_impact = run.obs.leg_state(d, new)
+        w_before = self.lump_rates()
+        run.hip_lock = float(d.qpos[lay.legs[new].hip_q])
         run.swing_from = run.leg_q(old)
         run.set_stance(new)
         for j in range(window):
@@ -183,8 +294,11 @@ class ContactSwing:
             run.lqr.apply(d, new, run.lqr.command(x))
             mujoco.mj_step2(m, d)
         mujoco.mj_step1(m, d)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, lay.torso, v, 0)
-        rejoin = run.th.p_plant.I2 * (float(v[1]) - psid_before)
+        # the lump bodies that did not rotate with the new leg during the window re-join it
+        rejoined = {"split": [0], "old-hip": [0, 1], "both-hips": []}[lump]
+        inertia = [m.body_inertia[lay.torso][1], m.body_inertia[self.lump][1]]
+        dw = self.lump_rates() - w_before
+        rejoin = float(sum(inertia[k] * dw[k] for k in rejoined))
         return MujocoImpact(
             qc_minus_measured=qd_c,
             x_plus_collision=pred.x_plus,
@@ -195,4 +309,6 @@ class ContactSwing:
             reset_status=sp.reset_status,
             reset_wall_s=sp.reset_wall_s,
             qc_minus_planned=sp.qc_minus,
+            x_plus_impact=x_impact,
+            lump=lump,
         )

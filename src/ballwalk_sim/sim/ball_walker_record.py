@@ -67,10 +67,12 @@ class MujocoImpact:
     impact_status: str
     impulses_model: dict[str, np.ndarray]  # F0..F3 of the collision model (N s)
     impulses: dict[str, np.ndarray]  # F0..F2 integrated from MuJoCo's contact forces (N s)
-    rejoin_impulse: float  # I2 * change of psidot when the hip lock moves (N m s)
+    rejoin_impulse: float  # I * change of rate of the lump part that re-joins (N m s)
     reset_status: str
     reset_wall_s: float
     qc_minus_planned: np.ndarray
+    x_plus_impact: np.ndarray  # new leg's state at the impact window's end (before the rejoin)
+    lump: str  # how the lump was held in the impact window (sim.ball_walker_contact.LUMP_MODES)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -83,6 +85,8 @@ class MujocoImpact:
             "reset_status": self.reset_status,
             "reset_wall_s": self.reset_wall_s,
             "qc_minus_planned": self.qc_minus_planned,
+            "x_plus_impact": self.x_plus_impact,
+            "lump": self.lump,
         }
 
 
