@@ -5,7 +5,10 @@ from __future__ import annotations
 from typing import Protocol
 
 import mujoco
+import numba
 import numpy as np
+
+from ballwalk_sim import native
 
 
 class Controller(Protocol):
@@ -23,13 +26,14 @@ class Controller(Protocol):
     def on_impact(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
 
 
-def at_measured_state(
-    data: mujoco.MjData, nominal: mujoco.MjModel, nominal_data: mujoco.MjData
-) -> None:
-    """Put the controller's nominal model at the plant's measured state (qpos, qvel, time) and
-    run its position and velocity stages, so its probes see the nominal dynamics there."""
-    nominal_data.qpos[:] = data.qpos
-    nominal_data.qvel[:] = data.qvel
-    nominal_data.time = data.time
-    mujoco.mj_fwdPosition(nominal, nominal_data)
-    mujoco.mj_fwdVelocity(nominal, nominal_data)
+@numba.njit(cache=True)
+def at_measured_state(nm, nd, qpos, qvel, time, nqpos, nqvel, ntime):
+    """Put the controller's nominal model (addresses ``nm``, ``nd``) at the plant's measured
+    state (``qpos``, ``qvel``, ``time``: the plant data's arrays and time view; ``nqpos``,
+    ``nqvel``, ``ntime``: the nominal data's) and run its position and velocity stages, so its
+    probes see the nominal dynamics there (compiled: called from the controllers' kernels)."""
+    nqpos[:] = qpos
+    nqvel[:] = qvel
+    ntime[0] = time[0]
+    native.mj_fwdPosition(nm, nd)
+    native.mj_fwdVelocity(nm, nd)

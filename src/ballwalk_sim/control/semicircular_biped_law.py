@@ -12,10 +12,10 @@ from __future__ import annotations
 import numba
 
 from ballwalk_sim import native
+from ballwalk_sim.control.base import at_measured_state
 
 HIP_DOF = 3  # qvel index of the hip joint
 _FORWARD_SKIP, _VEL = native.mj_forwardSkip, native.STAGE_VEL
-_FWD_POSITION, _FWD_VELOCITY = native.mj_fwdPosition, native.mj_fwdVelocity
 
 
 @numba.njit(cache=True)
@@ -65,11 +65,7 @@ def hip_torque(m, d, nm, nd, time, t0, stance, law, own, nom, contype, ncontype,
     pqpos, pqvel, pqacc, pctrl = nom
     if nm != m:  # the nominal model at the measured state and contacts
         ncontype[:] = contype
-        pqpos[:] = qpos
-        pqvel[:] = qvel
-        ntime[0] = time[0]
-        _FWD_POSITION(nm, nd)
-        _FWD_VELOCITY(nm, nd)
+        at_measured_state(nm, nd, qpos, qvel, time, pqpos, pqvel, ntime)
     pctrl[0] = 0.0
     _FORWARD_SKIP(nm, nd, _VEL, 1)  # sensors skipped: mj_step2 computes them at the torque
     a0 = s * pqacc[HIP_DOF]

@@ -37,7 +37,7 @@ MAX_STEP_TIME = 5.0  # s without an impact: the walker stalled or fell
 SLIP_LIMIT = 0.05  # m/s stance-foot slip speed counted as slipping
 SLIP_CHECK_EVERY = 10  # physics steps between slip/penetration samples
 CONTACT_PREFILTER = 1e-3  # m: swing-foot height above the floor below which contacts are read
-NOISE_BLOCK = 256  # torque-noise draws per generator call (the values do not depend on it)
+NOISE_BLOCK = 4096  # torque-noise draws per generator call (the values do not depend on it)
 CHECK_EVERY = 50  # physics steps between failure checks
 _LAW_ACT = BipedOutputFollowing.act  # the compiled law's act, which the compiled loop inlines
 

@@ -150,7 +150,7 @@ def sample_stance_contact(d, fs, ist, ipar, slip_rows):
     so slip = |(efc_vel[a + 1], efc_vel[a + 2])| (a: the contact's first row),
     ``events.contact_motion``'s kinematic slip to rounding (test). A contact without two
     tangent rows is left to ``events.contact_motion`` (its rows in ``slip_rows``, their count
-    returned)."""
+    returned; one geom pair has at most mjMAXCONPAIR = 50 contacts, ``slip_rows`` holds 64)."""
     foot, floor = ipar[Q_FOOT0 + ist[I_STANCE]], ipar[Q_FLOOR]
     con = native.load_u64(d, _CON)
     efc_vel = native.load_u64(d, _EFC_VEL)
