@@ -3,7 +3,9 @@
 For every walker with a lockstep batched path (sim/batch.py) this prints, in physics steps
 per second (one step = one mj_step of one simulation):
 
-  closed      the lockstep closed-loop batch (controller in numpy, events, noise)
+  closed      the closed-loop batch: lockstep (controller in numpy, events, noise), or for a
+              walker whose batch is a compiled row-by-row loop (the rimless wheel) its rows
+              one after another, each for the same number of physics steps
   raw         open-loop ``mujoco.rollout`` of the same model, batch size and thread count
   ratio       closed / raw (target >= 0.8)
   single      the walker's own one-scenario path (``run_scenario``), same scenarios
@@ -173,6 +175,26 @@ def replay_rollout(periods: dict[str, Any], nthread: int) -> float:
     return len(models) * nstep / (CLOCK() - t0)
 
 
+def start_state(walker) -> np.ndarray:
+    """mjSTATE_FULLPHYSICS of the first row's start (the raw rollout starts there)."""
+    model = walker.models[0]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.zeros(mujoco.mj_stateSize(model, spec))
+    if hasattr(walker, "run_rows"):  # the rimless wheel's rows: its post-impact start
+        from ballwalk_sim.sim.rimless_wheel_rollout import wheel_sim
+
+        _, plant, controller, start = walker.parts[0]
+        sim = wheel_sim(plant, controller)
+        sim.set_post_impact(start)
+        mujoco.mj_getState(model, sim.data, state0, spec)
+        return state0
+    b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
+    b.set_models([model])
+    walker.initialize(b)
+    mujoco.mj_getState(model, b.get_data(0), state0, spec)
+    return state0
+
+
 def raw_rollout(
     model: mujoco.MjModel, n: int, nthread: int, iters: int, state0: np.ndarray
 ) -> float:
@@ -283,12 +305,9 @@ def main() -> None:
         scen = scenarios_for(name, args.batch, steps=10_000)
         walker = batch_mod.BATCH_WALKERS[name](scen[:1])
         model = walker.models[0]
-        b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
-        b.set_models([model])
-        walker.initialize(b)
+        rows = hasattr(walker, "run_rows")
         periods = recorded_periods(scen, args.threads, iters) if name in REPLAY else None
-        state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-        mujoco.mj_getState(model, b.get_data(0), state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        state0 = start_state(walker)
         # interleaved rounds, best of each: the machine is shared, load comes and goes
         best: dict[str, Any] = {"closed": None, "raw": 0.0, "single": 0.0}
         for _ in range(args.rounds):
@@ -306,6 +325,18 @@ def main() -> None:
             )
         st, raw, single = best["closed"], best["raw"], best["single"]
         closed = st["rate"]
+        if rows:
+            print(
+                f"{name}: batch {args.batch} run row by row (compiled loop, 1 thread), "
+                f"{iters} steps per row, raw rollout on {args.threads} thread(s), best of "
+                f"{args.rounds} interleaved rounds, {args.clock} clock"
+            )
+            print(f"  closed-loop rows       {closed:12.0f} steps/s")
+            print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
+            print(f"  single-rollout path    {single:12.0f} steps/s")
+            print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
+            print(f"  speed-up vs single     {closed / single:12.2f}x")
+            continue
         loop, step_s, probe_s = st["loop_s"], st["step_s"], st["probe_s"]
         print(
             f"{name}: batch {args.batch}, {args.threads} thread(s), {iters} steps, "

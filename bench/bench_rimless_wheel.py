@@ -4,11 +4,15 @@
    exponentials batched over the grid) against the nonlinear numeric sweep on the same grid
    (solve_ivp step maps: own fixed point, finite-difference Q-bar, (34)-(35)). Target >= 1000x.
 2. MuJoCo throughput with the output-following controller and impact detection (physics
-   steps per second) against raw ``mj_step`` on the same model from the same state, same
-   number of steps. Target >= 0.5.
+   steps per second; the compiled loop of ``WheelSim.run``) against raw ``mj_step`` (a Python
+   loop of the bindings' call) and open-loop ``mujoco.rollout`` (1 thread) on the same model
+   from the same state, same number of steps, timed in the same run. Target >= 0.5 of raw
+   ``mj_step``.
 
-Each timing is the best of ``--repeat`` interleaved runs (the machine is shared).
-Usage: python bench/bench_rimless_wheel.py [--grid 0.3:1.0:36] [--repeat 3]
+Each timing is the best of ``--repeat`` interleaved runs (the machine is shared); with
+``--clock cpu`` the MuJoCo throughputs are timed in process CPU time (all three run on this
+thread; on a loaded machine it leaves out the waits).
+Usage: python bench/bench_rimless_wheel.py [--grid 0.3:1.0:36] [--repeat 3] [--clock wall|cpu]
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ import argparse
 import time
 
 import mujoco
+import numpy as np
+from mujoco import rollout
 
 from ballwalk_sim.cli_common import parse_range
 from ballwalk_sim.control.rimless_wheel import load_controller_spec
@@ -53,30 +59,42 @@ def sweep_ratio(grid: list[float], repeat: int) -> tuple[float, float, float]:
     return best_a, best_n, best_loop
 
 
-def throughput_ratio(tset: float, impacts: int, repeat: int) -> tuple[float, float, float]:
+CLOCK = time.perf_counter  # the MuJoCo throughputs' clock (--clock cpu: time.process_time)
+
+
+def throughput(tset: float, impacts: int, repeat: int) -> tuple[float, float, float]:
+    """Physics steps per second: (controller + events, raw mj_step, raw mujoco.rollout)."""
     plant = RP.load()
     p = RP.wheel_params(plant)
     vplus = rw_ref.numeric(p, tset, linear=False).vplus_eq
     sim = RS.build_sim(plant, load_controller_spec(None, tset=tset))
     m = plant.model
-    best_c, best_r = float("inf"), float("inf")
+    best_c, best_r, best_o = float("inf"), float("inf"), float("inf")
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     n_steps = 0
     for _ in range(repeat):
         sim.set_post_impact(vplus)
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         res = sim.run(impacts)
-        el = time.perf_counter() - t0
+        el = CLOCK() - t0
         assert res.ok, res.message
         n_steps = round(sim.data.time / m.opt.timestep)
         best_c = min(best_c, el / n_steps)
         sim.set_post_impact(vplus)
         d = sim.data
         d.ctrl[:] = 0.0
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(n_steps):
             mujoco.mj_step(m, d)
-        best_r = min(best_r, (time.perf_counter() - t0) / n_steps)
-    return 1.0 / best_c, 1.0 / best_r, best_r / best_c
+        best_r = min(best_r, (CLOCK() - t0) / n_steps)
+        sim.set_post_impact(vplus)
+        state0 = np.zeros((1, mujoco.mj_stateSize(m, spec)))
+        mujoco.mj_getState(m, sim.data, state0[0], spec)
+        control = np.zeros((1, n_steps, m.nu))
+        t0 = CLOCK()
+        rollout.rollout(m, mujoco.MjData(m), state0, control)
+        best_o = min(best_o, (CLOCK() - t0) / n_steps)
+    return 1.0 / best_c, 1.0 / best_r, 1.0 / best_o
 
 
 def main() -> None:
@@ -84,7 +102,11 @@ def main() -> None:
     ap.add_argument("--grid", default="0.3:1.0:36", help="T_set grid START:STOP:N (s)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--impacts", type=int, default=4)
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = ap.parse_args()
+    if args.clock == "cpu":
+        global CLOCK
+        CLOCK = time.process_time
     grid = parse_range(args.grid)
     a, n, loop = sweep_ratio(grid, args.repeat)
     print(
@@ -93,19 +115,20 @@ def main() -> None:
         "(target >= 1000x)"
     )
     print(f"  (analytic one T_set at a time: {loop * 1e3:.3f} ms, {n / loop:.0f}x)")
-    c, r, tr = throughput_ratio(0.7, args.impacts, args.repeat)
+    c, r, o = throughput(0.7, args.impacts, args.repeat)
     print(
         f"MuJoCo throughput at T_set 0.7: controller + events {c:,.0f} steps/s, raw mj_step "
-        f"{r:,.0f} steps/s -> ratio {tr:.2f} (target >= 0.5)"
+        f"{r:,.0f} steps/s -> ratio {c / r:.2f} (target >= 0.5); raw mujoco.rollout (1 thread) "
+        f"{o:,.0f} steps/s -> ratio {c / o:.2f}"
     )
     spec1 = load_controller_spec(None, {"period_steps": 1}, 0.7)
     plant = RP.load()
     p = RP.wheel_params(plant)
     sim = RS.build_sim(plant, spec1)
     sim.set_post_impact(rw_ref.numeric(p, 0.7, linear=False).vplus_eq)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     sim.run(2)
-    per = (time.perf_counter() - t0) / (sim.data.time / plant.model.opt.timestep)
+    per = (CLOCK() - t0) / (sim.data.time / plant.model.opt.timestep)
     print(
         f"  (with the torque re-evaluated every physics step: {1 / per:,.0f} steps/s, "
         f"ratio {(1 / per) / r:.2f})"
