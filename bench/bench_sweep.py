@@ -9,6 +9,9 @@ does (local pool, ``--workers``, the default engine) into a temporary folder and
   raw mj_step        single-thread ``mj_step`` of the spec's base plant from the walker's start
                      state, in 500-step chunks, timed right before and right after the sweep
   ratio              steps/s per core over the mean raw rate (target >= 0.5)
+  CPU-time ratio     the same in CPU time: physics steps per CPU second of the workers
+                     (getrusage of the reaped pool processes) over raw ``mj_step`` per CPU
+                     second of this process (on a loaded machine wall time counts the waits)
 
 Specs on the paper's linear model (no MuJoCo) print cases/s only. ``--cases N`` runs the first
 N cases of each spec (a quick check; the README's figures are whole sweeps).
@@ -26,6 +29,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse
 import dataclasses
 import json
+import resource
 import sys
 import tempfile
 import time
@@ -86,20 +90,28 @@ def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
     raise SystemExit(f"{base.walker}: no start state known to this benchmark")
 
 
-def raw_rate(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-    """Single-thread mj_step rate (steps/s) from the state in ``data`` (restored every chunk)."""
+def raw_rate(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
+    """Single-thread mj_step rate (steps per wall second, per CPU second) from the state in
+    ``data`` (restored every chunk)."""
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.zeros(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)
     d = mujoco.MjData(model)
-    elapsed = 0.0
+    elapsed, cpu = 0.0, 0.0
     for _ in range(RAW_STEPS // CHUNK):
         mujoco.mj_setState(model, d, state, spec)
         mujoco.mj_forward(model, d)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         mujoco.mj_step(model, d, CHUNK)
         elapsed += time.perf_counter() - t0
-    return RAW_STEPS / elapsed
+        cpu += time.process_time() - c0
+    return RAW_STEPS / elapsed, RAW_STEPS / cpu
+
+
+def children_cpu() -> float:
+    """CPU seconds (user + system) of this process's reaped child processes."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def reduced(spec: SweepSpec, n: int | None) -> SweepSpec:
@@ -123,10 +135,12 @@ def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     spec = reduced(load_sweep_spec(path), cases)
     state = start_state(spec.base)
     raw0 = raw_rate(*state) if state else None
+    cpu0 = children_cpu()
     with tempfile.TemporaryDirectory() as tmp:
         out = run_sweep(spec, Path(tmp) / "out", workers=workers, engine=engine,
                         show_progress=False, plots=False)  # fmt: skip
         records = [json.loads(p.read_text()) for p in results_dir(out.out_dir).glob("*.json")]
+    cpu = children_cpu() - cpu0  # the pool's workers (shut down, reaped)
     raw1 = raw_rate(*state) if state else None
     steps = sum(int(r["summary"].get("physics_steps") or 0) for r in records)
     row = {
@@ -140,9 +154,15 @@ def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     }
     if state:
         per_core = steps / out.wall_s / workers
-        raw = 0.5 * (raw0 + raw1)
+        raw = 0.5 * (raw0[0] + raw1[0])
+        raw_cpu = 0.5 * (raw0[1] + raw1[1])
         row.update(
-            steps_per_s_per_core=per_core, raw_before=raw0, raw_after=raw1, ratio=per_core / raw
+            steps_per_s_per_core=per_core,
+            raw_before=raw0[0],
+            raw_after=raw1[0],
+            ratio=per_core / raw,
+            workers_cpu_s=cpu,
+            cpu_ratio=steps / cpu / raw_cpu if cpu > 0 else float("nan"),
         )
     return row
 
@@ -169,6 +189,7 @@ def main() -> None:
                 f"{r['raw_before']:.0f} before / {r['raw_after']:.0f} after   "
                 f"ratio {r['ratio']:.3f} (target >= 0.5)"
             )
+            print(f"  workers' CPU {r['workers_cpu_s']:.1f} s: CPU-time ratio {r['cpu_ratio']:.3f}")
         else:
             print("  (the paper's linear model: no MuJoCo steps)")
         print(f"  load average now {os.getloadavg()[0]:.2f}")

@@ -28,9 +28,11 @@ AUTO_SINGLE = {
     "one worker, 68.4 s CPU against 29.0 s one by one at load ~2 (identical results; the "
     "batch's two probes per step are full mj_forward calls where the single path's skip to "
     "the acceleration stage)",
-    "rimless-wheel": "slower than its single path in a sweep: scripts/sweeps/"
-    "rimless_wheel_basin.toml's 60 cases in one batch, one thread, 64.6 s CPU against 37.4 s "
-    "one by one at load ~4 (identical results)",
+    "rimless-wheel": "its batched path is its single path's compiled loop run row by row (no "
+    "work shared between rows), and one batch per worker balances the cases worse than "
+    "case-by-case batches: scripts/sweeps/rimless_wheel_basin.toml, --workers 2, load ~5-6: "
+    "39.6 s wall / 17.9 s CPU in batches against 38.1 s / 16.9 s one by one (identical "
+    "results)",
 }
 
 Record = dict[str, Any]
