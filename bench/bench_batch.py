@@ -14,6 +14,10 @@ per second (one step = one mj_step of one simulation):
     python bench/bench_batch.py [--batch 64] [--threads 2] [--steps 4000] [--walker NAME]
                                 [--clock wall|cpu]
 
+The biped's batch is its compiled single loop run row by row (``biped_rows``: one thread,
+10400 steps = two impacts per row; the closed-loop rate against ``mujoco.rollout`` of as many
+physics steps per row).
+
 The ball walker runs its sweeps' walking configuration (kinematic swing, the paper-literal plan,
 speed correction) for 5000 lockstep steps (two steps of T = 0.5 s: two support exchanges with
 the Section V reset per row); its rows run in its compiled stance loop, row by row each step
@@ -57,7 +61,7 @@ SCENARIO_OPTIONS = {
 }
 # lockstep physics steps per walker unless --steps: the ball walker's 5000 are two steps of
 # T = 0.5 s (two support exchanges with the Section V reset, as often as in its sweeps)
-DEFAULT_STEPS = {"ball-walker": 5000}
+DEFAULT_STEPS = {"ball-walker": 5000, "biped": 10_400}  # the biped's: two impacts (T_set 0.7 s)
 
 
 def scenarios_for(walker: str, n: int, steps: int) -> list[Scenario]:
@@ -280,6 +284,32 @@ def single_path(scenarios: list[Scenario], sim_time: float) -> float:
     return steps / wall if wall else float("nan")
 
 
+def biped_rows(args: argparse.Namespace) -> None:
+    """The biped's batch runs its compiled single loop row by row on one thread
+    (sim/batch_semicircular_biped.py) against ``mujoco.rollout`` of as many physics steps
+    per row from the first row's start state, one thread."""
+    from ballwalk_sim.sim import semicircular_biped_rollout as br
+
+    iters = args.steps or DEFAULT_STEPS["biped"]
+    scen = scenarios_for("biped", args.batch, steps=10_000)
+    _, plant, controller, start = batch_mod.BATCH_WALKERS["biped"](scen[:1]).parts[0]
+    sim = br.biped_sim(plant, controller, False, 0.0, 0, None)
+    br.start_sim(sim, start)
+    state0 = np.zeros(mujoco.mj_stateSize(plant.model, _FULL))
+    mujoco.mj_getState(plant.model, sim.d, state0, _FULL)
+    closed, raw = 0.0, 0.0
+    for _ in range(args.rounds):  # interleaved rounds, best of each
+        closed = max(closed, closed_loop(scen, 1, iters)["rate"])
+        raw = max(raw, raw_rollout(plant.model, args.batch, 1, iters, state0))
+    print(
+        f"biped: batch {args.batch}, 1 thread, {iters} steps (two impacts per row), "
+        f"best of {args.rounds} interleaved rounds, {args.clock} clock"
+    )
+    print(f"  closed loop, row by row {closed:11.0f} steps/s   (the compiled single loop)")
+    print(f"  raw mujoco.rollout     {raw:12.0f} steps/s")
+    print(f"  ratio closed/raw       {closed / raw:12.3f}   (target >= 0.8)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=64)
@@ -305,6 +335,9 @@ def main() -> None:
             single = max((r for r in rates if r == r), default=float("nan"))
             rate = "n/a (its runs did not finish)" if single != single else f"{single:.0f} steps/s"
             print(f"{name}: no lockstep batched path; single-rollout path {rate}")
+            continue
+        if name == "biped":
+            biped_rows(args)
             continue
         iters = args.steps or DEFAULT_STEPS.get(name, 4000)
         scen = scenarios_for(name, args.batch, steps=10_000)
