@@ -26,8 +26,9 @@ from ballwalk_sim.sim.result import OK
 # 0.966, 0.044] with qc- [0.2, -0.3, 2, -2, 0.1], which settles on it)
 PLAN_X0 = np.array([-0.03782, 0.07333, -0.01311, -0.00175, 0.01270, 0.36578, -0.37644, -0.02817])
 PLAN_QC = np.array([0.2, -0.3, 1.86041, -2.00110, 0.24938])
-X_STAR = np.array([-0.03902, 0.06104, 0.00567, -0.00402, 0.00896, 0.49448, -0.50735, -0.02280])
-# max |F(x*) - x*| (rad, m, rad/s, m/s): measured 0.0076 at this x*; no Newton iterate < 9e-3
+X_STAR = np.array([-0.03903, 0.06092, 0.00579, -0.00402, 0.00899, 0.48561, -0.49852, -0.02028])
+# max |F(x*) - x*| (rad, m, rad/s, m/s): measured 5.2e-4 at this 5-digit x* (Newton: 6.9e-7 at
+# full precision; before the located touchdown no iterate fell below the map's 9e-3 jitter)
 FLOOR = 0.03
 
 # the rigid model's realizable near-gait at 0.2 rad/s (the E 1.36e-4 stall, README) and its qc-
@@ -47,12 +48,12 @@ def test_contact_mode_has_a_stable_gait_but_far_below_the_planned_speed(gait_map
     assert rec is not None
     assert np.max(np.abs(rec.x_plus - X_STAR)) < FLOOR
     mu = np.abs(np.linalg.eigvals(sm.jacobian_at(PLAN_X0, PLAN_QC, X_STAR)))
-    assert mu.max() < 0.8  # measured 0.58: a stable gait of the real contact mode
+    assert mu.max() < 0.8  # measured 0.41: a stable gait of the real contact mode
     run = sm.run(PLAN_X0, PLAN_QC, 12, X_STAR)
     forces = StanceForces(run)
     r = run.run()
     assert r.status == OK and r.summary["steps_completed"] == 12, r.message
-    # realizable by construction (one-sided contacts); the margin measured: >= 362 N (100 steps)
+    # realizable by construction (one-sided contacts); the margin measured: >= 360 N (100 steps)
     assert forces.normal_after(LOADING_TIME).min() > 300.0
     lo, hi = sm.p.theta1_limits
     assert r.summary["theta1_min"] - lo > 0.1 and hi - r.summary["theta1_max"] > 0.1
@@ -69,6 +70,6 @@ def test_step_map_near_the_rigid_near_gait_is_not_smooth(gait_map):
     gains_near = [near.sensitivity(NEAR_X0, NEAR_QC, k, h) for k in range(8)]
     gains_gait = [gait_map.sensitivity(PLAN_X0, PLAN_QC, k, h, X_STAR) for k in (0, 4, 5)]
     # near-gait: a 1e-8 start change moves x+ by > 1e-5 in every direction (measured
-    # 5.8e3 .. 4.4e5 per unit); at the slow gait the same change moves it ~1e-6 (gain < 1e3)
+    # 4.7e3 .. 1.4e5 per unit); at the slow gait the same change moves it < 1e-6 (gain 19-83)
     assert min(gains_near) > 1e3, gains_near
     assert max(gains_gait) < 1e3, gains_gait

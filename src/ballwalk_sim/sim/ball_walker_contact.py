@@ -2,6 +2,14 @@
 pose and velocity at T, single support until its sole touches the cylinder, and MuJoCo's own
 impact with the collision model's prediction beside it.
 
+The impact is taken as the collision model (Zheng & Yamane, (17)-(29)) takes it, as far as a
+physical simulation can: it starts at the instant of touchdown (``locate_touchdown``: a contact
+found a physics step late would throw the foot back by its penetration), and during it each
+half of the lump turns with its own leg, the halves pinned at the hip (constraint (22); the
+run-ready model's split lump, ``sim.ball_walker_mjcf.split_lump``). What MuJoCo cannot take:
+the model's swing-side lump half turning with the swing leg BEFORE the impact (a rigid lump
+turns with the stance leg), measured in ``analysis.ball_walker_impact``.
+
 ``ContactSwing`` works on the ``BallWalkerRun`` that owns it (its model, data, observer, LQR,
 servo and monitor). Frames: MuJoCo x forward, z up; impulses in world (x, z), N s.
 """
