@@ -220,9 +220,18 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
         record(m, d)
         step(m, d, *n)
 
-    # The biped's loop binds mj_step2 once at import (sim/semicircular_biped.py's _STEP2): hook
-    # that name too, so every physics step of every walker is recorded.
-    from ballwalk_sim.sim import semicircular_biped as biped_sim
+    # The biped's loop is compiled (sim/semicircular_biped_kernel.py): its mj_step2 calls are
+    # not these; a controller act patched in from Python runs from Python in that loop, so
+    # the biped's commands are recorded as its controller returns them (before the torque
+    # noise, 0.05 N m where shipped, against a ctrlrange of 3000 N m).
+    from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
+
+    act = BipedOutputFollowing.act
+
+    def hooked_act(self, m, d):
+        out = act(self, m, d)
+        record(m, d)
+        return out
 
     # The rimless wheel's loop is compiled (it calls MuJoCo's C API, not these bindings): its
     # controller keeps the largest |u| it commanded (each held over its period), read per run.
@@ -239,16 +248,32 @@ def _largest_commands(argv: list[str]) -> dict[str, float]:
                 u = sim.controller.max_abs_u
                 largest[name] = max(largest.get(name, 0.0), u)
 
+    # The ball walker's kinematic stance loop is compiled too: it keeps the largest |ctrl| per
+    # actuator it commanded (BallWalkerRun.ctrl_max), read per run.
+    from ballwalk_sim.sim.ball_walker import BallWalkerRun
+
+    ball_run = BallWalkerRun.run
+
+    def hooked_ball_run(run, *args, **kwargs):
+        try:
+            return ball_run(run, *args, **kwargs)
+        finally:
+            for i, u in enumerate(run.ctrl_max.tolist()):
+                name = run.m.actuator(i).name
+                largest[name] = max(largest.get(name, 0.0), u)
+
     mujoco.mj_step2, mujoco.mj_step = hooked_step2, hooked_step
-    biped_sim._STEP2 = hooked_step2
+    BipedOutputFollowing.act = hooked_act
     WheelSim.run = hooked_wheel_run
+    BallWalkerRun.run = hooked_ball_run
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             main(argv)
     finally:
         mujoco.mj_step2, mujoco.mj_step = step2, step
-        biped_sim._STEP2 = step2
+        BipedOutputFollowing.act = act
         WheelSim.run = wheel_run
+        BallWalkerRun.run = ball_run
     return largest
 
 

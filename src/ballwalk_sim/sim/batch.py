@@ -54,7 +54,7 @@ A walker whose batched path is a compiled loop over its rows' own MjData instead
 ``mujoco.batch``; each row run to its end by the walker's own loop) returns from its factory
 an object with ``.models`` and ``.run_rows(max_physics_steps, stats) -> list[RolloutResult]``
 (stats: 'physics_steps' and 'loop_s' at least); ``run_lockstep`` hands the scenarios to it
-(the rimless wheel's: sim/batch_rimless_wheel.py).
+(the rimless wheel's: sim/batch_rimless_wheel.py; the biped's: sim/batch_semicircular_biped.py).
 
 Disturbances are applied by the engine, the same for every walker: Gaussian torque noise of
 ``noise_sigma`` N m added to ``noise_mask`` actuators, drawn once per control period; a push

@@ -190,12 +190,14 @@ def rollout(
     seed: int = 0,
     push: Push | None = None,
     record_trace: bool = False,
+    max_physics_steps: int | None = None,
 ) -> RolloutResult:
-    """Run ``steps`` impacts from ``start``. JSON steps ``{t_impact, theta_plus,
+    """Run ``steps`` impacts from ``start`` (``max_physics_steps``: or that many physics
+    steps, a benchmark's fixed length). JSON steps ``{t_impact, theta_plus,
     thetadot_plus}`` (angles from the true vertical): the steps are the ImpactRecords, each
     with the plant's slope."""
     trace = TraceRecorder() if record_trace else None
     sim = biped_sim(plant, controller, passive, noise_sigma, seed, push, trace)
     start_sim(sim, start)
-    recs = sim.run(steps)
+    recs = sim.run(steps, max_physics_steps)
     return rollout_result(sim, recs, plant, controller, passive, trace)

@@ -97,8 +97,10 @@ def rollout(
     controller: BipedOutputFollowing,
     plan: BipedStart,
     record_trace: bool = False,
+    max_physics_steps: int | None = None,
 ) -> RolloutResult:
-    """MuJoCo from ``plan`` for ``scenario.steps`` impacts (noise and push of the scenario)."""
+    """MuJoCo from ``plan`` for ``scenario.steps`` impacts (noise and push of the scenario;
+    ``max_physics_steps``: at most that many physics steps)."""
     return sim_rollout.rollout(
         plant,
         controller,
@@ -109,6 +111,7 @@ def rollout(
         seed=scenario.seed,
         push=scenario.push,
         record_trace=record_trace,
+        max_physics_steps=max_physics_steps,
     )
 
 
