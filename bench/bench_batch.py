@@ -4,7 +4,8 @@ For every walker with a lockstep batched path (sim/batch.py) this prints, in phy
 per second (one step = one mj_step of one simulation):
 
   closed      the lockstep closed-loop batch (controller in numpy, events, noise; the ball
-              walker's rows in its compiled loop)
+              walker's and the rimless wheel's rows in their compiled loops, one row after
+              another, each for the same number of physics steps)
   raw         open-loop ``mujoco.rollout`` of the same model, batch size and thread count
   ratio       closed / raw (target >= 0.8)
   single      the walker's own one-scenario path (``run_scenario``), same scenarios
@@ -184,6 +185,25 @@ def replay_rollout(periods: dict[str, Any], nthread: int) -> float:
     return len(models) * nstep / (CLOCK() - t0)
 
 
+def start_state(walker) -> np.ndarray:
+    """mjSTATE_FULLPHYSICS of the first row's start (the raw rollout starts there)."""
+    model = walker.models[0]
+    state0 = np.zeros(mujoco.mj_stateSize(model, _FULL))
+    if hasattr(walker, "run_rows"):  # the rimless wheel's rows: its post-impact start
+        from ballwalk_sim.sim.rimless_wheel_rollout import wheel_sim
+
+        _, plant, controller, start = walker.parts[0]
+        sim = wheel_sim(plant, controller)
+        sim.set_post_impact(start)
+        mujoco.mj_getState(model, sim.data, state0, _FULL)
+        return state0
+    b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
+    b.set_models([model])
+    walker.initialize(b)
+    mujoco.mj_getState(model, b.get_data(0), state0, _FULL)
+    return state0
+
+
 def raw_rollout(
     model: mujoco.MjModel, n: int, nthread: int, iters: int, state0: np.ndarray
 ) -> float:
@@ -325,11 +345,7 @@ def main() -> None:
         if periods is None:
             walker = batch_mod.BATCH_WALKERS[name](scen[:1])
             model = walker.models[0]
-            b = mujoco.batch.Batch(model, 1, nthread=0, persistent=True)
-            b.set_models([model])
-            walker.initialize(b)
-            state0 = np.zeros(mujoco.mj_stateSize(model, _FULL))
-            mujoco.mj_getState(model, b.get_data(0), state0, _FULL)
+            state0 = start_state(walker)
         # interleaved rounds, best of each: the machine is shared, load comes and goes
         best: dict[str, Any] = {"closed": None, "raw": 0.0, "single": 0.0}
         for _ in range(args.rounds):
