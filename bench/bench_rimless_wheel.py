@@ -125,10 +125,13 @@ def main() -> None:
     plant = RP.load()
     p = RP.wheel_params(plant)
     sim = RS.build_sim(plant, spec1)
-    sim.set_post_impact(rw_ref.numeric(p, 0.7, linear=False).vplus_eq)
-    t0 = CLOCK()
-    sim.run(2)
-    per = (CLOCK() - t0) / (sim.data.time / plant.model.opt.timestep)
+    vplus = rw_ref.numeric(p, 0.7, linear=False).vplus_eq
+    per = float("inf")
+    for _ in range(args.repeat):
+        sim.set_post_impact(vplus)
+        t0 = CLOCK()
+        sim.run(2)
+        per = min(per, (CLOCK() - t0) / (sim.data.time / plant.model.opt.timestep))
     print(
         f"  (with the torque re-evaluated every physics step: {1 / per:,.0f} steps/s, "
         f"ratio {(1 / per) / r:.2f})"
