@@ -98,12 +98,12 @@ def contact_point():
 
 @pytest.mark.slow
 def test_contact_mode_walks_100_steps_at_its_operating_point_below_the_plan_speed(contact_point):
-    """The measured result at the operating point (long-sole, 0.02 rad/s, T 0.6 s): the plan
-    meets the realizability constraints (stance normal force >= its margin along the step),
-    MuJoCo's contact mode walks all 100 steps as the linear model does, every step's contact
-    point on the sole, but rolls slower than the plan (measured 0.0142 rad/s, 0.71 of the
-    plan; the linear model 1.00): each real impact's impulse misses the collision model's
-    (measured median relative F1 error 0.45), so x+ misses the reset's prediction."""
+    """The measured result at the operating point (long-sole, 0.1 rad/s, T 0.6 s): the plan
+    meets the realizability constraints (stance normal force >= its margin along the step;
+    measured 637 N >= 100 N), MuJoCo's contact mode walks all 100 steps as the linear model
+    does, every step's contact point on the sole, but rolls slower than the plan (measured
+    0.0626 rad/s, 0.63 of the plan; the linear model 1.00) and each real impact's impulse
+    misses the collision model's (measured median relative F1 error 0.42)."""
     setup, mj, lin = contact_point
     real = setup.theory.plan.stats["realizability"]
     assert real["constraints"] and real["min_normal_force_sole"] >= real["normal_force_min"]
@@ -124,10 +124,10 @@ def test_contact_mode_walks_100_steps_at_its_operating_point_below_the_plan_spee
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "measured at long-sole, 0.02 rad/s, T 0.6 s (contact, reset on, 100 steps): mean "
-        "speed 0.0142 rad/s, 0.71 of the plan (the closest of 36 operating points, "
-        "scripts/sweeps/ball_walker_contact_speed.toml); post-impact error max 3.1, median "
-        "1.3; MuJoCo's F1 impulse misses the collision model's by 0.45 (median relative)"
+        "measured at long-sole, 0.1 rad/s, T 0.6 s (contact, reset on, 100 steps): mean "
+        "speed 0.0626 rad/s, 0.63 of the plan (the closest of 36 operating points, "
+        "scripts/sweeps/ball_walker_contact_speed.toml); post-impact error max 2.37, median "
+        "1.90; MuJoCo's F1 impulse misses the collision model's by 0.42 (median relative)"
     ),
 )
 def test_contact_mode_at_its_operating_point_meets_the_issue_targets(contact_point):

@@ -73,8 +73,8 @@ class OperatingPoint:
 
 # The contact mode's operating point (scripts/sweeps/ball_walker_contact_speed.toml: 36 points,
 # variant x T 0.4/0.5/0.6 s x 0.01-0.2 rad/s, 100 steps, reset on): of the 100-step walks the
-# closest to the plan's speed (measured 0.0142 rad/s, 0.71 of the plan; no point within 2 %)
-CONTACT_POINT = OperatingPoint("long-sole", 0.02, 0.6)
+# closest to the plan's speed (measured 0.0626 rad/s, 0.63 of the plan; no point within 2 %)
+CONTACT_POINT = OperatingPoint("long-sole", 0.1, 0.6)
 POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s), the bound
 IMPULSE_TOL = 0.2  # median relative error of MuJoCo's F1 against the collision model on x-
 NONLINEAR_STEPS = 3  # steps of the rigid nonlinear model's walk in validate (~1.2 s a step)
