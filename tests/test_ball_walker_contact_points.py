@@ -4,6 +4,8 @@ nonlinear model's walk as a prediction, the impulse comparison and the operating
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -21,7 +23,8 @@ from ballwalk_sim.analysis.ball_walker_validation import (
     POST_IMPACT_BOUND,
     point_scenario,
 )
-from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, run_linear, run_mujoco, setup_for
+from ballwalk_sim.control import ball_walker_touchdown as touchdown
+from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, run_linear, setup_for
 from ballwalk_sim.sim.scenario import Scenario
 
 
@@ -42,17 +45,36 @@ def _contact(variant: str, speed: float, step_time: float, steps: int, **extra) 
     )
 
 
+@pytest.fixture(scope="module")
+def small_gait():
+    """The paper's walker's bounded realizable plan at 0.01 rad/s, T 0.5 s (30 starts)."""
+    return setup_for(_contact("paper", 0.01, 0.5, 2))
+
+
 @pytest.mark.slow
-def test_a_reset_solved_by_the_active_set_fallback_is_a_solved_reset():
+def test_a_reset_solved_by_the_active_set_fallback_is_a_solved_reset(small_gait, monkeypatch):
     """The reset QP (41) solved by the exact active-set enumeration after proxqp gave up has
     status 'ok (active-set enumeration after proxqp failure)'; the linear walk accepted it, the
-    MuJoCo touchdown ended the run on it (measured: paper walker, T 0.6 s, 0.05 rad/s, contact:
-    'step 1: reset failed: ok (...)'). Now the run walks on (measured: to step 11, where the
-    reset QP is infeasible)."""
-    r = run_mujoco(_contact("paper", 0.05, 0.6, 3))
-    assert "reset failed: ok" not in r.message
-    assert r.status == "ok", r.message
-    assert r.summary["steps_completed"] == 3
+    MuJoCo touchdown ended the run on it (measured on main 307b5d0: paper walker, T 0.6 s,
+    0.05 rad/s, contact, 'step 1: reset failed: ok (...)'; long-sole, T 0.4 s, 0.02 rad/s at
+    step 70). The planner must take the same solution whichever QP path produced it."""
+    th = small_gait.theory
+    x0 = np.asarray(th.x0, float)
+    x_minus = th.end_state(x0)
+    real = touchdown.swing_reset
+    fallback = "ok (active-set enumeration after proxqp failure)"
+    planner = touchdown.TouchdownPlanner(th, small_gait.options.step_time)
+    direct = planner.plan(x_minus, small_gait.options.step_time, x0)
+    monkeypatch.setattr(
+        touchdown,
+        "swing_reset",
+        lambda *a, **k: dataclasses.replace(real(*a, **k), status=fallback),
+    )
+    via_fallback = planner.plan(x_minus, small_gait.options.step_time, x0)
+    assert direct.error is None and via_fallback.error is None, via_fallback.error
+    assert via_fallback.reset_status == fallback
+    np.testing.assert_array_equal(via_fallback.qc_minus, direct.qc_minus)
+    np.testing.assert_array_equal(via_fallback.theta_c, direct.theta_c)
 
 
 def test_impulse_errors_are_the_vector_miss_against_the_collision_model():
@@ -65,12 +87,6 @@ def test_impulse_errors_are_the_vector_miss_against_the_collision_model():
     e = impulse_errors(steps)
     np.testing.assert_allclose(e, [[5.0, 4.0], [0.0, np.sqrt(2.0)], [1.0, 0.0]])
     np.testing.assert_allclose(impulse_relative_errors(steps), [1.25, 0.0])  # 0 N s skipped
-
-
-@pytest.fixture(scope="module")
-def small_gait():
-    """The paper's walker's bounded realizable plan at 0.01 rad/s, T 0.5 s (30 starts)."""
-    return setup_for(_contact("paper", 0.01, 0.5, 2))
 
 
 @pytest.mark.slow

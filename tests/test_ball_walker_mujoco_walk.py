@@ -107,8 +107,8 @@ def test_paper_walker_contact_mode_has_no_realizable_bounded_gait_and_falls_off_
     the bounded-qc- plan): with the realizability constraints (default for MuJoCo) no bounded
     exact gait exists at 0.2 rad/s, T = 0.5 s (measured: 0 of 100 starts), so the run is
     NO_GAIT; the bounded plan of (33) as written, walked anyway, falls in step 0 off the toe
-    (measured: t = 0.096 s, r0 theta1 = 0.374 m, toe at 0.15 m), as the rigid nonlinear model
-    predicts."""
+    (measured: t = 0.100 s, r0 theta1 = 0.407 m, toe at 0.15 m; 0.096 s, 0.374 m before the
+    contact swing's located-touchdown exchange), as the rigid nonlinear model predicts."""
     r = run_mujoco(case_scenario(NOMINAL, "contact", True, 3))
     print(f"realizable: {r.status} {r.message}")
     assert r.status == NO_GAIT and "no exact cyclic gait" in r.message
