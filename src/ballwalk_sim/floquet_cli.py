@@ -13,6 +13,7 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import parse_param_overrides
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.variants import PAPER, known_variants
+from ballwalk_sim.walkers.ball_walker import add_impact_model_option
 
 
 def register_cli(top: argparse._SubParsersAction) -> None:
@@ -43,6 +44,7 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         default=PAPER,
         help="named model variant (models/variants/; default: paper)",
     )
+    add_impact_model_option(f)
     f.add_argument("--json", action="store_true", help="one JSON object on stdout")
     f.set_defaults(handler=_cmd_floquet)
 
@@ -53,8 +55,10 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         if args.walker != "biped":
             raise BallwalkError("--passive applies to the biped only")
         options = {"passive": True}
-    if args.walker != "ball-walker" and (args.no_reset or args.speed != 0.2):
-        raise BallwalkError("--speed and --no-reset apply to the ball walker only")
+    if args.walker != "ball-walker" and (
+        args.no_reset or args.speed != 0.2 or args.impact_model is not None
+    ):
+        raise BallwalkError("--speed, --no-reset and --impact-model apply to the ball walker only")
     if args.walker == "ball-walker" and not args.speed > 0:
         raise BallwalkError(f"--speed must be positive, got {args.speed}")
     scenario = Scenario(
@@ -66,6 +70,9 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
     if args.walker == "ball-walker":
         scenario = ball_walker_scenario(args.speed, not args.no_reset, scenario.params)
         scenario = scenario.with_(variant=args.variant)
+        if args.impact_model is not None:
+            options = {**scenario.options, "impact_model": args.impact_model}
+            scenario = scenario.with_(options=options)
         res = ball_walker_floquet(scenario)
     elif args.walker == "biped":
         delta = (0.01, 0.02, 0.02) if args.passive else (1e-3, 5e-3, 5e-3)

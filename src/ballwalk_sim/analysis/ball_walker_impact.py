@@ -23,6 +23,7 @@ impulses in world (x, z) as in ``collision``.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -36,6 +37,7 @@ from ballwalk_sim.sim.ball_walker_setup import Setup, setup_for
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
+from ballwalk_sim.theory.ball_walker.spec import CollisionSpec
 
 # the nominal contact-mode impact: the paper's walker, bounded realizable linear plan at
 # 0.02 rad/s (the contact swing walks it 20 steps), T = 0.5 s, touchdown of step 0
@@ -78,22 +80,18 @@ class ImpactComparison:
 
 
 def rigid_lump_impact(
-    p: BallWalkerParams, x_minus: np.ndarray, qc_minus: np.ndarray, theta_c: np.ndarray, beta: float
+    p: BallWalkerParams,
+    x_minus: np.ndarray,
+    qc_minus: np.ndarray,
+    theta_c: np.ndarray,
+    coll: CollisionSpec,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The collision map (27) for a given qc- (as ``solve_impact``), with the swing leg's lump
-    share rotating at the stance leg's rate b_s- = theta0dot + theta1dot + theta2dot before the
-    impact: (17b) gets the momentum beta I2 (b_s- - b_c-) e_b on its right-hand side.
-    Returns the new leg's rates (P z, (28)) and the impulses F0..F3."""
-    sysm = col.collision_system(p, theta_c, x_minus, beta)
-    qc = col.project_qc_minus(sysm, np.asarray(qc_minus, float))
-    b = sysm.b.copy()
-    excess = beta * p.I2 * (float(np.sum(x_minus[4:7])) - float(qc[2] + qc[3]))
-    b[3 + 2] += excess  # (17b) rows 3..7: [x, y, alpha, theta2, l]; e_b = alpha + theta2 rows
-    b[3 + 3] += excess
-    sel = np.zeros((5, col.N_Z))
-    sel[:, col.IDX["qc-"]] = np.eye(5)
-    z = np.linalg.lstsq(np.vstack([sysm.Q, sel]), np.concatenate([b, qc]), rcond=None)[0]
-    return sysm.P @ z, {k: z[col.IDX[k]].copy() for k in ("F0", "F1", "F2", "F3")}
+    """The collision map for a given qc- (``solve_impact``) with impact model "rigid-lump" (the
+    swing leg's lump share turning at the stance leg's rate b_s- before the impact, whatever
+    ``coll`` says otherwise): the new leg's rates (P z, (28)) and the impulses F0..F3."""
+    rigid = dataclasses.replace(coll, impact_model=col.RIGID_LUMP)
+    imp = col.solve_impact(p, x_minus, qc_minus, col.ImpactOptions(theta_c, None, rigid, None))
+    return imp.x_plus[4:], {k: getattr(imp, k).copy() for k in ("F0", "F1", "F2", "F3")}
 
 
 def walk_to_touchdown(setup: Setup, step: int = 0) -> tuple[BallWalkerRun, SwingPlan, np.ndarray]:
@@ -149,7 +147,7 @@ def impact_experiment(
     new = 1 - run.stance
     _, qc = leg_coordinates(m, d, lay, new, p.L0)
     theta_c = run.obs.leg_state(d, new)[:4]
-    x_rigid, f_rigid = rigid_lump_impact(p, x_minus, qc, theta_c, run.th.cspec.collision.beta)
+    x_rigid, f_rigid = rigid_lump_impact(p, x_minus, qc, theta_c, run.th.cspec.collision)
     base = twin_impulses(run, window)
     rec = run.contact.exchange(x_minus, sp, window, lump)
     net = {k: rec.impulses[k] - base[k] for k in IMPULSES}

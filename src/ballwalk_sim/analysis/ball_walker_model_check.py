@@ -147,7 +147,7 @@ def impact_check(
     x_start = run.obs.leg_state(run.d, 0)
     sp = run.swing_plan(x_start, 0.0, x_start)  # reset off: IK touchdown pose
     x_sf = th.phi_T @ x_start
-    sysm = col.collision_system(th.p_nom, sp.theta_c, x_sf, th.cspec.collision.beta)
+    sysm = col.system_for(th.p_nom, sp.theta_c, x_sf, th.cspec.collision)
     g = col.leg_geometry(th.p_nom, sp.theta_c)
     normal = np.array([g["sa"], g["ca"]])  # outward normal of the cylinder at the foot
     qc = col.project_qc_minus(sysm, np.concatenate([-approach * normal, np.zeros(3)]))

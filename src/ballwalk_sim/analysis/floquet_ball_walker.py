@@ -184,6 +184,7 @@ def ball_walker_floquet(
     res.extra.update(
         {
             "variant": o.variant,
+            "impact_model": o.impact_model,
             "swing": o.swing,
             "reset": o.reset,
             "speed": o.speed,

@@ -2,7 +2,8 @@
 
 Option names are the Scenario ``options`` keys (and the CLI flags of `ballwalk rollout
 ball-walker`): speed (rad/s), step_time (s), linear, reset, bounded, swing, starts, model,
-workers, control_period (s), speed_correction, reset_bounded, plan_model. Bad input is a
+workers, control_period (s), speed_correction, reset_bounded, plan_model, impact_model. Bad
+input is a
 one-line ``BallwalkError``.
 """
 
@@ -15,6 +16,7 @@ from typing import Any
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import SOLE_MARGIN
 from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
@@ -42,6 +44,7 @@ OPTION_NAMES = (
     "plan_box",  # nonlinear plan: x0 box "auto" | "paper" | "sole"
     "plan_rate_box",  # nonlinear plan: |theta0..2 dot| bound of x0 (rad/s; None: the paper's)
     "realizable",  # plan with the single-support realizability constraints (default: MuJoCo)
+    "impact_model",  # collision map of plan, reset and kinematic impact: "paper" | "rigid-lump"
 )
 
 
@@ -99,6 +102,10 @@ class BallWalkerOptions:
     # MuJoCo run, the controller spec's (off: problem (33) as written) for the linear model
     realizable: bool | None = None
     variant: str = PAPER  # the Scenario's named model variant (nominal of plant and controller)
+    # the collision map (controller spec collision.impact_model) of the plan (33), the reset (41)
+    # and the kinematic swing's impact: "paper" (17b) as written | "rigid-lump"; None: the spec's
+    # (setup_for stores the one in effect)
+    impact_model: str | None = None
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -138,6 +145,11 @@ class BallWalkerOptions:
             isinstance(sole_margin, int | float) and 0 <= sole_margin < 0.5
         ):
             raise BallwalkError(f"--sole-margin must be in [0, 0.5) rad, got {sole_margin}")
+        impact_model = o.get("impact_model")
+        if impact_model is not None and impact_model not in IMPACT_MODELS:
+            raise BallwalkError(
+                f"--impact-model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
+            )
         rate_box = o.get("plan_rate_box")
         speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
         step_time = check_positive(o.get("step_time", DEFAULT_STEP_TIME), "step time")
@@ -168,4 +180,5 @@ class BallWalkerOptions:
             push=None if s.push is None else (int(s.push.step), float(s.push.impulse)),
             init_perturbation={k: float(v) for k, v in s.init_perturbation.items()},
             variant=s.variant,
+            impact_model=None if impact_model is None else str(impact_model),
         )

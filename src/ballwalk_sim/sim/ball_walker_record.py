@@ -195,6 +195,7 @@ def summarize(
         "bounded": opts.bounded,
         "plan_model": opts.plan_model,
         "reset_model": opts.reset_model,
+        "impact_model": opts.impact_model,
         "speed_target": opts.speed,
         "step_time": opts.step_time,
         "noise_sigma": opts.noise_sigma,

@@ -21,6 +21,7 @@ from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
 from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import committed_start_plan, get_nonlinear_plan
@@ -61,15 +62,24 @@ def nominal_params(scenario: Scenario) -> BallWalkerParams:
 def controller_spec(scenario: Scenario) -> BallWalkerSpec:
     """The scenario's controller spec (controllers/ball_walker_lqr.toml and its overrides),
     with the plan's realizability constraints on for a MuJoCo run (scenario option
-    ``realizable``: default true there; the linear model keeps the spec's, problem (33))."""
+    ``realizable``: default true there; the linear model keeps the spec's, problem (33)) and the
+    scenario option ``impact_model`` (if given) as the collision model's impact model."""
     spec = load_controller_spec(scenario.controller, scenario.controller_overrides)
     o = scenario.options
     realizable = o.get("realizable")
     if realizable is None:  # an explicit controller override gait.realizable is kept
         overridden = "gait.realizable" in (scenario.controller_overrides or {})
         realizable = spec.gait.realizable if overridden or o.get("linear") else True
-    return dataclasses.replace(
+    spec = dataclasses.replace(
         spec, gait=dataclasses.replace(spec.gait, realizable=bool(realizable))
+    )
+    impact_model = o.get("impact_model") or spec.collision.impact_model
+    if impact_model not in IMPACT_MODELS:
+        raise BallwalkError(
+            f"impact model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
+        )
+    return dataclasses.replace(
+        spec, collision=dataclasses.replace(spec.collision, impact_model=str(impact_model))
     )
 
 
@@ -79,6 +89,7 @@ def setup_for(scenario: Scenario) -> Setup:
     plant = plant_for(scenario)
     p_nom = nominal_params(scenario)
     cspec = controller_spec(scenario)
+    o = dataclasses.replace(o, impact_model=cspec.collision.impact_model)
     plan = None
     if o.plan_model == "nonlinear":  # a committed warm start for these inputs (seconds)
         plan = committed_start_plan(
@@ -140,6 +151,7 @@ def run_linear(
         trajectory=trajectory,
     )
     result.summary["variant"] = o.variant
+    result.summary["impact_model"] = o.impact_model
     return result
 
 
@@ -159,6 +171,7 @@ def no_gait_result(setup: Setup) -> RolloutResult | None:
         "variant": opts.variant,
         "swing": opts.swing,
         "plan_model": opts.plan_model,
+        "impact_model": opts.impact_model,
     }
     return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
 
@@ -178,7 +191,7 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     try:
         return BallWalkerRun(setup.plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
-        summary = {"sim": "mujoco", "variant": opts.variant}
+        summary = {"sim": "mujoco", "variant": opts.variant, "impact_model": opts.impact_model}
         return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], summary)
 
 

@@ -68,11 +68,12 @@ from ballwalk_sim.sim.ball_walker_setup import (
 from ballwalk_sim.sim.prediction import Prediction
 from ballwalk_sim.sim.result import RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
-from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 from ballwalk_sim.variants import PAPER, check_variant
 
 NAME = "ball-walker"
@@ -87,6 +88,7 @@ OPTIONS: dict[str, Any] = {
     **{name: _HINTS[name] for name in OPTION_NAMES},
     "swing": tuple(SWING_MODES),
     "plan_model": tuple(PLAN_MODELS),
+    "impact_model": tuple(IMPACT_MODELS),
 }
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 NOMINAL_PARAMETERS = True  # Scenario.nominal sets plant and controller (sim.ball_walker_setup)
@@ -157,7 +159,7 @@ def _plan_cli(args: argparse.Namespace) -> int:
     check_variant(args.variant, NAME)
     plant = load_plant(model, PARAMETERS, overrides, args.variant)
     p = BallWalkerParams.from_model(plant.model)
-    cspec = load_controller_spec(args.controller)
+    cspec = with_impact_model(load_controller_spec(args.controller), args.impact_model)
     if args.realizable:
         cspec = dataclasses.replace(cspec, gait=dataclasses.replace(cspec.gait, realizable=True))
     check_positive(args.speed, "--speed")
@@ -184,6 +186,7 @@ def _plan_cli(args: argparse.Namespace) -> int:
     st = plan.stats
     rows = [
         ["variant", args.variant],
+        ["impact model", cspec.collision.impact_model],
         ["mode", "bounded" if plan.bounded else "unbounded (paper-literal)"],
         ["starts", st["starts"]],
         ["fraction E < 1e-8", st["fraction_below_1e-8"]],
@@ -219,11 +222,33 @@ def _plan_cli(args: argparse.Namespace) -> int:
 
 
 def plan_json(plan: GaitPlan, variant: str) -> dict[str, Any]:
-    """The plan's JSON object, naming the model variant it was planned on; no wall-clock
-    timing (the same seed gives byte-identical JSON; the time goes to timing.json)."""
+    """The plan's JSON object, naming the model variant and the impact model it was planned
+    with; no wall-clock timing (the same seed gives byte-identical JSON; the time goes to
+    timing.json)."""
     body = plan.to_json()
     body.pop("wall_s", None)
-    return {"variant": variant, **body}
+    impact_model = plan.spec.collision.impact_model if plan.spec is not None else None
+    return {"variant": variant, "impact_model": impact_model, **body}
+
+
+def with_impact_model(cspec: BallWalkerSpec, impact_model: str | None) -> BallWalkerSpec:
+    """``cspec`` with collision.impact_model set (None: unchanged)."""
+    if impact_model is None:
+        return cspec
+    coll = dataclasses.replace(cspec.collision, impact_model=impact_model)
+    return dataclasses.replace(cspec, collision=coll)
+
+
+def add_impact_model_option(parser: argparse.ArgumentParser) -> None:
+    """``--impact-model paper|rigid-lump``: the collision map of plan, reset and impact."""
+    parser.add_argument(
+        "--impact-model",
+        choices=IMPACT_MODELS,
+        default=None,
+        help="collision map (17)-(29) of the plan, the reset and the kinematic swing's impact: "
+        "paper (17b as written, the default) or rigid-lump (the swing leg's lump share turns "
+        "with the stance leg before the impact, as MuJoCo's rigid lump does)",
+    )
 
 
 def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[Path]:
@@ -262,6 +287,7 @@ def rollout_scenario(args: argparse.Namespace) -> Scenario:
         plan_box=None if args.plan_box == "auto" else args.plan_box,
         plan_rate_box=args.plan_rate_box,
         realizable=False if args.no_realizability else None,
+        impact_model=args.impact_model,
     )
 
 
@@ -300,6 +326,7 @@ def register_cli(commands) -> None:
         "friction cones) at every control instant; default: problem (33) as written",
     )
     add_variant_option(pl, NAME)
+    add_impact_model_option(pl)
     pl.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pl.add_argument("--out", type=Path, default=None, help="write plan.json, Fig. 4 and 5 here")
     add_plant_options(pl)
@@ -308,6 +335,7 @@ def register_cli(commands) -> None:
     ro = commands["rollout"].add_parser(NAME, help="walk the ball walker (MuJoCo or --linear)")
     add_rollout_options(ro, steps=100)
     add_variant_option(ro, NAME)
+    add_impact_model_option(ro)
     ro.add_argument("--linear", action="store_true", help="the paper's linear model")
     ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")

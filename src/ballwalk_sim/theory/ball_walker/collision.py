@@ -13,6 +13,15 @@ Q qdot = b and the cones (18) is solved in the null-space parametrization (equal
 eliminated first), as a 3-variable QP through qpsolvers' "proxqp" (proxsuite), then polished
 on its active set (an exact KKT solve). Every function here accepts complex inputs, so the gait
 optimizer differentiates it by complex steps (exact to rounding).
+
+Impact model (controller spec ``[collision] impact_model``): "paper" is (17b) as written, the
+swing leg's lump share beta I2 turning at the swing leg's rate b_c- = alphadot + theta2dot of
+qc- before the impact. "rigid-lump" gives that share the rate of the lump the walker actually
+has before the impact, the stance leg's b_s- = theta0dot + theta1dot + theta2dot of x- (the
+single-support model's lump, and MuJoCo's): (17b)'s pre-impact momentum M_C qc- becomes
+(M_C - beta I2 e_b e_b^T) qc- + beta I2 b_s- e_b. Measured (analysis.ball_walker_impact): the
+paper's map starts with beta I2 (b_c- - b_s-) = 1.34 N m s no rigid lump has at the nominal
+contact-mode impact and misses MuJoCo's F1 by 0.22 relative; the rigid-lump map by 0.014.
 """
 
 from __future__ import annotations
@@ -26,6 +35,9 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BoundsSpec, CollisionSpec
 
 N_Z = 26
+PAPER_IMPACT = "paper"
+RIGID_LUMP = "rigid-lump"
+IMPACT_MODELS = (PAPER_IMPACT, RIGID_LUMP)
 IDX = {
     "qo+": slice(0, 3),
     "qs+": slice(3, 8),
@@ -189,10 +201,19 @@ def _mv(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def collision_system(
-    p: BallWalkerParams, theta_c: np.ndarray, x_sf: np.ndarray, beta: float = 0.5
+    p: BallWalkerParams,
+    theta_c: np.ndarray,
+    x_sf: np.ndarray,
+    beta: float = 0.5,
+    impact_model: str = PAPER_IMPACT,
 ) -> CollisionSystem:
     """Build (27) for a swing leg touching down in configuration theta_c (4,) while the support
-    leg is in state x_sf (8,) (complex inputs and leading batch axes allowed)."""
+    leg is in state x_sf (8,) (complex inputs and leading batch axes allowed); impact_model
+    "paper" | "rigid-lump" sets the swing leg's lump momentum before the impact (module doc)."""
+    if impact_model not in IMPACT_MODELS:
+        raise ValueError(
+            f"impact model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
+        )
     theta_c, x_sf = np.asarray(theta_c), np.asarray(x_sf)
     dt = _dtype(theta_c, x_sf)
     batch = np.broadcast_shapes(theta_c.shape[:-1], x_sf.shape[:-1])
@@ -222,6 +243,14 @@ def collision_system(
     Q[..., r, cm] = -MC
     Q[..., r, f1] = -_T(Jc["OC"])
     Q[..., r, f3] = -_T(Jc["M"])
+    if impact_model == RIGID_LUMP:
+        # the lump share beta I2 turns at b_s- (the stance leg's lump), not at e_b . qc-
+        # e_b = d b / d qc = the alpha and theta2 rows/columns
+        lump = beta * p.I2
+        Q[..., 5:7, 15:17] += lump
+        b_s = x_sf[..., 4] + x_sf[..., 5] + x_sf[..., 6]
+        b[..., 5] += lump * b_s
+        b[..., 6] += lump * b_s
     # (17c) M_S qs+ - J_OS^T F2 + J_MS^T F3 = M_S qs-
     r = slice(8, 13)
     Q[..., r, s] = MS
@@ -243,6 +272,13 @@ def collision_system(
     Q[..., 21:23, s] = Js["M"]
     Q[..., 21:23, c] = -Jc["M"]
     return CollisionSystem(Q, b, selector_P(), gc, gs, Jc, Js, qo_m, qs_m)
+
+
+def system_for(
+    p: BallWalkerParams, theta_c: np.ndarray, x_sf: np.ndarray, coll: CollisionSpec
+) -> CollisionSystem:
+    """``collision_system`` with the spec's lump share beta and impact model."""
+    return collision_system(p, theta_c, x_sf, coll.beta, coll.impact_model)
 
 
 def selector_P() -> np.ndarray:
@@ -513,7 +549,7 @@ def solve_impact(
     xs_minus = np.asarray(xs_minus, dtype=float)
     theta_c = np.asarray(options.theta_c, dtype=float)
     coll = options.collision
-    sysm = collision_system(p, theta_c, xs_minus, coll.beta)
+    sysm = system_for(p, theta_c, xs_minus, coll)
     if qc_minus is None:
         if options.target_rates is None:
             raise ValueError("solve_impact: target_rates needed to fit qc-")

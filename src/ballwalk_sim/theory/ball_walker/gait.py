@@ -189,7 +189,7 @@ class GaitProblem:
             return self._cache
         coll = self.spec.collision
         X, XF = self._step_points(x0, deriv)
-        sysm = col.collision_system(self.p, X[:, :4], XF, coll.beta)
+        sysm = col.system_for(self.p, X[:, :4], XF, coll)
         C, d, names = col.inequality_rows(sysm, coll, self.bounds_spec, include_box=False)
         out = {
             "Q": np.real(sysm.Q[0]),
@@ -342,7 +342,7 @@ class GaitProblem:
     ) -> Optimum:
         """Re-score x0 with the hard inner QP (29) and classify it."""
         xf = self.end_state(x0)
-        sysm = col.collision_system(self.p, x0[:4], xf, self.spec.collision.beta)
+        sysm = col.system_for(self.p, x0[:4], xf, self.spec.collision)
         status, z, pieces = col.fit_qp(self.p, sysm, x0[4:], self.spec.collision, self.bounds_spec)
         th1 = self.theta1_path(x0)
         lo1, hi1 = self.p.theta1_limits
@@ -411,7 +411,7 @@ class GaitProblem:
     # -- one start --------------------------------------------------------------------------
     def initial_z(self, x0: np.ndarray) -> np.ndarray:
         xf = self.end_state(x0)
-        sysm = col.collision_system(self.p, x0[:4], xf, self.spec.collision.beta)
+        sysm = col.system_for(self.p, x0[:4], xf, self.spec.collision)
         _status, z, _ = col.fit_qp(self.p, sysm, x0[4:], self.spec.collision, self.bounds_spec)
         if z is None:
             z = np.linalg.lstsq(sysm.Q, sysm.b, rcond=None)[0]

@@ -28,7 +28,8 @@ from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
-CACHE_VERSION = "bw-plan-6"  # 6: realizability constraints; 5: npz + JSON entries
+# 7: collision.impact_model ("paper" | "rigid-lump"); 6: realizability constraints; 5: npz + JSON
+CACHE_VERSION = "bw-plan-7"
 DEFAULT_STARTS = 100
 _MEMORY: dict[str, GaitPlan] = {}
 

@@ -184,7 +184,7 @@ def swing_reset(
         )
     PhiT, cT = predictor.affine(0.0)  # next step: x(T) = cT + PhiT x(0)
     a1 = PhiT[0]
-    sysm = col.collision_system(p, theta_c, x_sf, spec.collision.beta)
+    sysm = col.system_for(p, theta_c, x_sf, spec.collision)
     # (36): a12^T thetadot_c0 = speed T - (a11 - e1)^T theta_c0, thetadot_c0 = P qdot
     speed_row = a1[4:] @ sysm.P
     speed_rhs = plan.speed * T - cT[0] - (a1[:4] - np.eye(4)[0]) @ theta_c

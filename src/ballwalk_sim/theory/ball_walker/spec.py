@@ -28,13 +28,16 @@ class LQRSpec:
 
 @dataclass(frozen=True)
 class CollisionSpec:
-    """Collision model (17)-(29): friction coefficient, which cones (18) are enforced."""
+    """Collision model (17)-(29): friction coefficient, which cones (18) are enforced, the lump
+    share beta and the impact model ("paper" (17b) as written | "rigid-lump": the swing leg's
+    lump share turning with the stance leg before the impact, ``collision``)."""
 
     mu: float
     cone_f0: bool
     cone_f1: bool
     cone_f2: bool
     beta: float
+    impact_model: str
 
 
 @dataclass(frozen=True)
