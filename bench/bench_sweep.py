@@ -9,6 +9,10 @@ does (local pool, ``--workers``, the default engine) into a temporary folder and
   raw mj_step        single-thread ``mj_step`` of the spec's base plant from the walker's start
                      state, in 500-step chunks, timed right before and right after the sweep
   ratio              steps/s per core over the mean raw rate (target >= 0.5)
+  CPU ratio          the same on CPU time (load-robust): physics steps per CPU second of the
+                     sweep (this process and its workers) over raw ``mj_step`` steps per CPU
+                     second (on a shared machine the wall-clock ratio counts the waits for a
+                     core that the short raw timing hardly sees)
 
 Specs on the paper's linear model (no MuJoCo) print cases/s only. ``--cases N`` runs the first
 N cases of each spec (a quick check; the README's figures are whole sweeps).
@@ -26,6 +30,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse
 import dataclasses
 import json
+import resource
 import sys
 import tempfile
 import time
@@ -86,20 +91,31 @@ def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
     raise SystemExit(f"{base.walker}: no start state known to this benchmark")
 
 
-def raw_rate(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-    """Single-thread mj_step rate (steps/s) from the state in ``data`` (restored every chunk)."""
+def raw_rate(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
+    """Single-thread mj_step rate (steps/s) from the state in ``data`` (restored every chunk):
+    per wall-clock second and per CPU second."""
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.zeros(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)
     d = mujoco.MjData(model)
-    elapsed = 0.0
+    elapsed = cpu = 0.0
     for _ in range(RAW_STEPS // CHUNK):
         mujoco.mj_setState(model, d, state, spec)
         mujoco.mj_forward(model, d)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         mujoco.mj_step(model, d, CHUNK)
         elapsed += time.perf_counter() - t0
-    return RAW_STEPS / elapsed
+        cpu += time.process_time() - c0
+    return RAW_STEPS / elapsed, RAW_STEPS / cpu
+
+
+def _cpu_s() -> float:
+    """CPU seconds (user + system) of this process and its finished child processes."""
+    total = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        ru = resource.getrusage(who)
+        total += ru.ru_utime + ru.ru_stime
+    return total
 
 
 def reduced(spec: SweepSpec, n: int | None) -> SweepSpec:
@@ -123,10 +139,12 @@ def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     spec = reduced(load_sweep_spec(path), cases)
     state = start_state(spec.base)
     raw0 = raw_rate(*state) if state else None
+    cpu0 = _cpu_s()
     with tempfile.TemporaryDirectory() as tmp:
         out = run_sweep(spec, Path(tmp) / "out", workers=workers, engine=engine,
                         show_progress=False, plots=False)  # fmt: skip
         records = [json.loads(p.read_text()) for p in results_dir(out.out_dir).glob("*.json")]
+    cpu = _cpu_s() - cpu0
     raw1 = raw_rate(*state) if state else None
     steps = sum(int(r["summary"].get("physics_steps") or 0) for r in records)
     row = {
@@ -140,9 +158,15 @@ def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     }
     if state:
         per_core = steps / out.wall_s / workers
-        raw = 0.5 * (raw0 + raw1)
+        raw = 0.5 * (raw0[0] + raw1[0])
         row.update(
-            steps_per_s_per_core=per_core, raw_before=raw0, raw_after=raw1, ratio=per_core / raw
+            steps_per_s_per_core=per_core,
+            raw_before=raw0[0],
+            raw_after=raw1[0],
+            ratio=per_core / raw,
+            cpu_s=cpu,
+            steps_per_cpu_s=steps / cpu,
+            raw_cpu=0.5 * (raw0[1] + raw1[1]),
         )
     return row
 
@@ -168,6 +192,11 @@ def main() -> None:
                 f"  physics steps/s per core {r['steps_per_s_per_core']:10.0f}   raw mj_step "
                 f"{r['raw_before']:.0f} before / {r['raw_after']:.0f} after   "
                 f"ratio {r['ratio']:.3f} (target >= 0.5)"
+            )
+            print(
+                f"  CPU: {r['cpu_s']:.1f} s, {r['steps_per_cpu_s']:.0f} physics steps per CPU s, "
+                f"raw mj_step {r['raw_cpu']:.0f}   CPU ratio "
+                f"{r['steps_per_cpu_s'] / r['raw_cpu']:.3f}"
             )
         else:
             print("  (the paper's linear model: no MuJoCo steps)")
