@@ -9,10 +9,9 @@ does (local pool, ``--workers``, the default engine) into a temporary folder and
   raw mj_step        single-thread ``mj_step`` of the spec's base plant from the walker's start
                      state, in 500-step chunks, timed right before and right after the sweep
   ratio              steps/s per core over the mean raw rate (target >= 0.5)
-  CPU ratio          the same on CPU time (load-robust): physics steps per CPU second of the
-                     sweep (this process and its workers) over raw ``mj_step`` steps per CPU
-                     second (on a shared machine the wall-clock ratio counts the waits for a
-                     core that the short raw timing hardly sees)
+  CPU-time ratio     the same in CPU time: physics steps per CPU second of the workers
+                     (getrusage of the reaped pool processes) over raw ``mj_step`` per CPU
+                     second of this process (on a loaded machine wall time counts the waits)
 
 Specs on the paper's linear model (no MuJoCo) print cases/s only. ``--cases N`` runs the first
 N cases of each spec (a quick check; the README's figures are whole sweeps).
@@ -92,13 +91,13 @@ def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
 
 
 def raw_rate(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
-    """Single-thread mj_step rate (steps/s) from the state in ``data`` (restored every chunk):
-    per wall-clock second and per CPU second."""
+    """Single-thread mj_step rate (steps per wall second, per CPU second) from the state in
+    ``data`` (restored every chunk)."""
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     state = np.zeros(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)
     d = mujoco.MjData(model)
-    elapsed = cpu = 0.0
+    elapsed, cpu = 0.0, 0.0
     for _ in range(RAW_STEPS // CHUNK):
         mujoco.mj_setState(model, d, state, spec)
         mujoco.mj_forward(model, d)
@@ -109,13 +108,10 @@ def raw_rate(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
     return RAW_STEPS / elapsed, RAW_STEPS / cpu
 
 
-def _cpu_s() -> float:
-    """CPU seconds (user + system) of this process and its finished child processes."""
-    total = 0.0
-    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
-        ru = resource.getrusage(who)
-        total += ru.ru_utime + ru.ru_stime
-    return total
+def children_cpu() -> float:
+    """CPU seconds (user + system) of this process's reaped child processes."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def reduced(spec: SweepSpec, n: int | None) -> SweepSpec:
@@ -139,12 +135,12 @@ def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     spec = reduced(load_sweep_spec(path), cases)
     state = start_state(spec.base)
     raw0 = raw_rate(*state) if state else None
-    cpu0 = _cpu_s()
+    cpu0 = children_cpu()
     with tempfile.TemporaryDirectory() as tmp:
         out = run_sweep(spec, Path(tmp) / "out", workers=workers, engine=engine,
                         show_progress=False, plots=False)  # fmt: skip
         records = [json.loads(p.read_text()) for p in results_dir(out.out_dir).glob("*.json")]
-    cpu = _cpu_s() - cpu0
+    cpu = children_cpu() - cpu0  # the pool's workers (shut down, reaped)
     raw1 = raw_rate(*state) if state else None
     steps = sum(int(r["summary"].get("physics_steps") or 0) for r in records)
     row = {
@@ -159,14 +155,14 @@ def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     if state:
         per_core = steps / out.wall_s / workers
         raw = 0.5 * (raw0[0] + raw1[0])
+        raw_cpu = 0.5 * (raw0[1] + raw1[1])
         row.update(
             steps_per_s_per_core=per_core,
             raw_before=raw0[0],
             raw_after=raw1[0],
             ratio=per_core / raw,
-            cpu_s=cpu,
-            steps_per_cpu_s=steps / cpu,
-            raw_cpu=0.5 * (raw0[1] + raw1[1]),
+            workers_cpu_s=cpu,
+            cpu_ratio=steps / cpu / raw_cpu if cpu > 0 else float("nan"),
         )
     return row
 
@@ -193,11 +189,7 @@ def main() -> None:
                 f"{r['raw_before']:.0f} before / {r['raw_after']:.0f} after   "
                 f"ratio {r['ratio']:.3f} (target >= 0.5)"
             )
-            print(
-                f"  CPU: {r['cpu_s']:.1f} s, {r['steps_per_cpu_s']:.0f} physics steps per CPU s, "
-                f"raw mj_step {r['raw_cpu']:.0f}   CPU ratio "
-                f"{r['steps_per_cpu_s'] / r['raw_cpu']:.3f}"
-            )
+            print(f"  workers' CPU {r['workers_cpu_s']:.1f} s: CPU-time ratio {r['cpu_ratio']:.3f}")
         else:
             print("  (the paper's linear model: no MuJoCo steps)")
         print(f"  load average now {os.getloadavg()[0]:.2f}")
