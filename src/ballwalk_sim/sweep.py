@@ -353,8 +353,8 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         choices=("auto", "batch", "single"),
         default="auto",
         help="lockstep batched MuJoCo (batch; auto: batches of >= 32 cases of a walker with "
-        "a lockstep path that pays, the ball walker's, one batch per worker) or one case at a "
-        "time (single)",
+        "a lockstep path that pays, one batch per worker; none of the shipped walkers' does "
+        "now: sweep_records.AUTO_SINGLE) or one case at a time (single)",
     )
     p.add_argument(
         "--threads",

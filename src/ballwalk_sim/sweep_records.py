@@ -24,6 +24,10 @@ RESULT_VERSION = 1
 BATCH_MIN = 32
 # walkers whose lockstep path "auto" leaves alone (--engine batch still runs it), and why
 AUTO_SINGLE = {
+    "ball-walker": "its batched path is its compiled stance loop run row by row (sim/"
+    "batch_ball_walker.py, no work shared between rows): scripts/sweeps/"
+    "ball_walker_noise_mass.toml, --workers 2, load ~3.5: 59.2 s wall / 60.3 s CPU one by "
+    "one against 68.4-71.4 s / 66.0-67.7 s in two batches of 84 (identical results)",
     "biped": "its batch is its compiled single loop run row by row (sim/"
     "batch_semicircular_biped.py): the same work, so one by one, each case with its own wall "
     "time",
