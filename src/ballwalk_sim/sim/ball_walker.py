@@ -15,6 +15,10 @@ Two swing-leg modes (every result says which):
     velocity at T, and a real MuJoCo impact (``sim.ball_walker_contact``); support exchange
     when the swing sole's contact appears.
 
+The kinematic single support runs as one compiled loop per step (``sim.ball_walker_loop``);
+``control_period`` is the same period on the per-period Python API (the contact swing's coarse
+phase, the environment), built from the same compiled observer and checks.
+
 The run never builds a model or a plan: ``sim.ball_walker_setup`` assembles them.
 Frames: MuJoCo x forward, z up (the paper's y); clockwise angles = positive about +y.
 """
@@ -340,7 +344,8 @@ class BallWalkerRun:
             mujoco.mj_step(m, d, nsub - 1)
 
     def control_period(self, step: int, k: int, tau: float) -> tuple[str, str] | None:
-        """One control period: observe, check, command, step the physics (nsub steps)."""
+        """One control period: observe, check, command, step the physics (nsub steps); the
+        per-period Python API (the kinematic ``stance_phase`` runs its compiled twin)."""
         fail = self.contacts_check(k)
         if fail is not None:
             return fail
