@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ballwalk_sim.errors import BallwalkError
@@ -14,6 +15,16 @@ def _root(kind: str) -> Path:
         if candidate.is_dir():
             return candidate
     raise BallwalkError(f"bundled {kind}/ folder not found (broken install?)")
+
+
+def cache_dir(kind: str) -> Path | None:
+    """Folder of the on-disk cache ``kind`` (plans, start speeds): under ``$BALLWALK_CACHE``
+    (default ``~/.cache/ballwalk-sim``); None when ``BALLWALK_CACHE=off``."""
+    root = os.environ.get("BALLWALK_CACHE", "")
+    if root.lower() == "off":
+        return None
+    base = Path(root) if root else Path.home() / ".cache" / "ballwalk-sim"
+    return base / kind
 
 
 def models_dir() -> Path:

@@ -11,6 +11,8 @@ Walking with Constraint on Impact Posture", sections II-IV.
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import math
 from dataclasses import dataclass
 
@@ -18,6 +20,7 @@ import numpy as np
 from scipy.integrate import quad, solve_ivp
 
 from ballwalk_sim.errors import NoGaitError
+from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.numerics import (
     StepMapError,
     fixed_point_scalar,
@@ -25,6 +28,7 @@ from ballwalk_sim.numerics import (
     qbar_finite_difference,
     qbar_mean_first,
 )
+from ballwalk_sim.resources import cache_dir
 from ballwalk_sim.theory.rimless_wheel import (
     WheelParams,
     analytic,
@@ -311,13 +315,20 @@ def contact_demand(p: WheelParams, tset: float, vplus: float, n: int = 400) -> t
 # --- the gait a rollout starts on ------------------------------------------------------------
 
 
+# version of the start speeds on disk: bump when analytic(), numeric() or start_speed change
+# what they return for the same inputs (an entry of another version is never read)
+START_CACHE_VERSION = "rw-start-1"
+
+
 @functools.lru_cache(maxsize=64)
 def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
     """Post-impact speed to start from (rad/s): the nonlinear reference's own fixed point of
     the given (nominal) geometry; passive: the closed-form passive fixed point times R-bar.
-    Cached per process (a sweep's cases share a few T_set values; ~0.3 s each).
+    Cached per process and on disk (``resources.cache_dir('rimless_start')``, off with
+    ``BALLWALK_CACHE=off``): a sweep's cases share a few T_set values, ~0.3 s each, and its
+    worker processes would each compute them.
 
-    Raises NoGaitError (one line, with the reason) when there is no gait.
+    Raises NoGaitError (one line, with the reason) when there is no gait (not cached).
     """
     if passive:
         if not p.slope > 0:
@@ -325,6 +336,27 @@ def start_speed(p: WheelParams, tset: float, passive: bool = False) -> float:
                 f"passive walking needs a downhill slope (--param slope=...), got {p.slope}"
             )
         return nonlinear_rbar(p) * passive_fixed_point(p)
+    folder = cache_dir("rimless_start")
+    text = repr((START_CACHE_VERSION, p, float(tset)))
+    path = folder / f"{hashlib.sha256(text.encode()).hexdigest()[:32]}.json" if folder else None
+    if path is not None and path.is_file():
+        try:
+            entry = json.loads(path.read_text())
+            if entry.get("key") == text:
+                return float(entry["vplus"])
+        except (OSError, ValueError, KeyError, TypeError):
+            pass  # unreadable: recomputed and overwritten
+    vplus = _start_speed(p, tset)
+    if path is not None:
+        try:
+            write_json_atomic(path, {"key": text, "vplus": vplus})
+        except OSError:
+            pass
+    return vplus
+
+
+def _start_speed(p: WheelParams, tset: float) -> float:
+    """start_speed's computation (actuated wheel)."""
     # the existence of the simulated gait is decided by the model of what MuJoCo simulates
     # (nonlinear, MJCF geometry); the paper's analytic verdict is quoted when it agrees
     a = analytic(p, tset)

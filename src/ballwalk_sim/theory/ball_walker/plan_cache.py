@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ballwalk_sim.resources import cache_dir
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
@@ -34,11 +35,7 @@ _MEMORY: dict[str, GaitPlan] = {}
 
 
 def _cache_dir() -> Path | None:
-    root = os.environ.get("BALLWALK_CACHE", "")
-    if root.lower() == "off":
-        return None
-    base = Path(root) if root else Path.home() / ".cache" / "ballwalk-sim"
-    return base / "plans"
+    return cache_dir("plans")
 
 
 def plan_key(
