@@ -35,7 +35,9 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
         too_short = [r for r in sel if len(r["mujoco"]["steps"]) < 2]
         short = [_note_short(r) for r in too_short]
         in_legend = [_note_short(r, why=False) for r in too_short]
-        title = f"ball walker, {swing} swing"
+        variants = ", ".join(sorted({str(r.get("variant", "paper")) for r in sel}))
+        speeds = ", ".join(f"{v:g}" for v in sorted({r["speed"] for r in sel if "speed" in r}))
+        title = f"ball walker ({variants}; plan {speeds} rad/s), {swing} swing"
         if not walked:
             data = {"runs": [r["label"] for r in sel], "short": short}
             note = "No MuJoCo run of this swing mode walked two steps: " + "; ".join(short)
@@ -66,7 +68,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             ax.plot([], [], " ", label=text)
         ax.set_xlabel("step k (-)")
         ax.set_ylabel("cylinder roll per step (rad)")
-        ax.set_title(f"{title}: MuJoCo (solid) vs linear model (dashed)")
+        ax.set_title(f"{title}\nMuJoCo (solid) vs linear model (dashed)")
         ax.legend(fontsize=6, loc="best")
         figures.append(save_figure(fig, out_dir / f"mujoco_roll_{swing}.png", data))
 
@@ -87,7 +89,7 @@ def plot_runs(runs: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             ax.plot([], [], " ", label=text)
         ax.set_xlabel("step k (-)")
         ax.set_ylabel("max |x+ - x0*| (rad, rad/s)")
-        ax.set_title(f"{title}: post-impact state vs the plan's x0")
+        ax.set_title(f"{title}\npost-impact state vs the plan's x0")
         ax.legend(fontsize=6, loc="best")
         figures.append(save_figure(fig, out_dir / f"mujoco_post_impact_{swing}.png", data))
     return figures
