@@ -148,3 +148,33 @@ def test_paper_is_the_default_and_the_option_reaches_the_spec() -> None:
         BallWalkerOptions.from_scenario(Scenario("ball-walker", options={"impact_model": "x"}))
     with pytest.raises(ValueError, match="impact model must be one of"):
         col.collision_system(P, np.zeros(4), np.zeros(8), 0.5, "soft")
+
+
+@pytest.mark.parametrize("case", range(3))
+def test_rigid_lump_fit_has_a_flat_direction_and_its_qp_keeps_the_cones(case) -> None:
+    """In the rigid-lump map one swing velocity (at the hip velocity (22a)) changes no post-impact
+    rate: the fit (29) is flat along it (the paper's is not). The QP must still return an impact
+    inside the cones and bounds, measured in their own units (before the fix it returned 'ok'
+    with the cone F1+ row 0.25 N s violated at the first rigid-lump plan, x0 below)."""
+    if case == 0:  # that plan's x0 (paper walker, 0.02 rad/s, T 0.5 s, bounded realizable)
+        x0 = np.array([-0.005, -0.1114, 0.114, -0.0029, 0.0174, -1.5228, 1.5036, -0.0853])
+    else:
+        x0 = np.array([-0.05, 0.0, 0.02, 0.0, 0.2, -0.1, 0.05, 0.0])
+        x0 = x0 + np.random.default_rng(case).normal(size=8) * 0.03
+    xf = PHI @ x0
+    sv = {}
+    for model in col.IMPACT_MODELS:
+        coll = dataclasses.replace(SPEC.collision, impact_model=model)
+        sysm = col.system_for(P, x0[:4], xf, coll)
+        _, N = col.null_space(sysm.Q, sysm.b)
+        s = np.linalg.svd(sysm.P @ N, compute_uv=False)
+        sv[model] = s[-1] / s[0]
+        status, z, pieces = col.fit_qp(P, sysm, x0[4:], coll, SPEC.bounds)
+        if z is not None and status.startswith("ok"):
+            C, d = pieces["C"], pieces["d"]
+            assert np.min((C @ z - d) / np.linalg.norm(C, axis=1)) > -1e-7
+            assert np.max(np.abs(sysm.Q @ z - sysm.b)) < 1e-9
+        else:
+            assert status == "qp_infeasible"
+    assert sv[col.RIGID_LUMP] < 1e-12
+    assert sv[col.PAPER_IMPACT] > 10 * col.FLAT_FIT

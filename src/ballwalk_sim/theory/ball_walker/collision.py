@@ -375,11 +375,18 @@ def solve_small_qp(
     return solve_lsq_qp(R, c, C, d)
 
 
+# a singular value of the fit (29) below this fraction of the largest is a flat direction (the
+# rigid-lump map has one: a swing velocity that changes no post-impact rate); it is given this
+# weight, so the QP stays strictly convex and well conditioned. The paper's map's smallest
+# singular value is ~1e-4 of the largest (measured), far above: its fit is unchanged.
+FLAT_FIT = 1e-6
+
+
 def whiten(R: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """w = S u with |R w + c|^2 = |u + g_u|^2 + const (thin SVD of R, no squaring of its
-    condition number); returns (S, g_u)."""
+    condition number; a flat direction weighted FLAT_FIT); returns (S, g_u)."""
     U, sv, Vt = np.linalg.svd(R, full_matrices=False)
-    sv = np.maximum(sv, 1e-14 * max(float(sv.max(initial=0.0)), 1e-300))
+    sv = np.maximum(sv, FLAT_FIT * max(float(sv.max(initial=0.0)), 1e-300))
     return Vt.T / sv, U.T @ c
 
 
@@ -412,9 +419,12 @@ def solve_lsq_qp(
         else:
             return status, None
     u = _polish(Hu, gu, Cu, du, u)
-    if np.min(Cu @ u - du) < -1e-7:
-        return "qp_infeasible", S @ u
-    return status, S @ u
+    w = S @ u
+    # feasibility in the problem's own units (rows of C normalized), not only the whitened ones
+    row = np.maximum(np.linalg.norm(C, axis=1), 1e-300)
+    if np.min(Cu @ u - du) < -1e-7 or np.min((C @ w - d) / row) < -1e-7:
+        return "qp_infeasible", w
+    return status, w
 
 
 def _proxqp(H, g, C, d) -> tuple[str, np.ndarray | None]:

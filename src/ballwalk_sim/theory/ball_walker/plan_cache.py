@@ -29,8 +29,9 @@ from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
+# 8: the fit QP with a flat direction (rigid-lump) regularized and checked in its own units;
 # 7: collision.impact_model ("paper" | "rigid-lump"); 6: realizability constraints; 5: npz + JSON
-CACHE_VERSION = "bw-plan-7"
+CACHE_VERSION = "bw-plan-8"
 DEFAULT_STARTS = 100
 _MEMORY: dict[str, GaitPlan] = {}
 
