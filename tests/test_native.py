@@ -127,3 +127,16 @@ def test_object_velocity_and_contact_friction_read_as_the_bindings_do():
     mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, ref[1], 0)
     ref[2, 0] = d.contact.friction[0, 0]
     assert np.array_equal(out, ref) and np.abs(ref[:2]).max() > 0 and ref[2, 0] > 0
+
+
+def test_package_kernels_are_stamped_with_every_package_source():
+    """A kernel's cache entry depends on the sources of the compiled functions it calls: the
+    rimless wheel's loop (sim/) is stamped with its law's file (control/) too."""
+    from ballwalk_sim.sim import rimless_wheel
+
+    impl = rimless_wheel._loop_kernel._cache._impl
+    assert isinstance(impl.locator, native._PackageStamped)
+    files = {path for path, _, _ in impl.locator.get_source_stamp()}
+    assert {"control/rimless_wheel.py", "sim/rimless_wheel.py", "native.py"} <= files
+    # kernels outside the package (this file's) keep numba's own per-file stamp
+    assert not isinstance(_compiled._cache._impl.locator, native._PackageStamped)

@@ -15,14 +15,17 @@ without ``fastmath``, which this project never sets).
 from __future__ import annotations
 
 import ctypes
+import functools
 import glob
 import os
+from pathlib import Path
 
 import llvmlite.binding
 import mujoco
 import numpy as np
 from llvmlite import ir
 from numba import types
+from numba.core import caching
 from numba.extending import intrinsic
 
 _u64, _int, _void = types.uint64, types.intc, types.void
@@ -200,3 +203,57 @@ CONTACT_POS, CONTACT_FRAME = LAYOUT["CONTACT_POS"], LAYOUT["CONTACT_FRAME"]
 CONTACT_DIM, CONTACT_GEOM = LAYOUT["CONTACT_DIM"], LAYOUT["CONTACT_GEOM"]
 CONTACT_FRICTION = LAYOUT["CONTACT_FRICTION"]
 CONTACT_EFC_ADDRESS = LAYOUT["CONTACT_EFC_ADDRESS"]
+
+
+# --- the compiled kernels' cache: valid only for the sources they were compiled from ------------
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+@functools.cache
+def package_stamp() -> tuple:
+    """(path, mtime, size) of every source file of the package, read once per process.
+
+    numba's cache (``cache=True``) stamps a kernel's entry with its own file only, so a kernel
+    that calls a compiled function of another file (the rimless wheel's loop calls its law in
+    control/) would keep running the old callee after that file changed (checked: it does).
+    The locators below stamp the package's kernels with every package source instead: any
+    change recompiles them on their next use.
+    """
+    return tuple(
+        (str(p.relative_to(_PACKAGE)), st.st_mtime_ns, st.st_size)
+        for p in sorted(_PACKAGE.rglob("*.py"))
+        for st in (p.stat(),)
+    )
+
+
+class _PackageStamped:
+    """Mixin of a numba cache locator: the package stamp, for the package's files only."""
+
+    def get_source_stamp(self):
+        return package_stamp()
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not Path(py_file).resolve().is_relative_to(_PACKAGE):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+class _PackageUserProvidedLocator(_PackageStamped, caching.UserProvidedCacheLocator):
+    """$NUMBA_CACHE_DIR, stamped with the package."""
+
+
+class _PackageInTreeLocator(_PackageStamped, caching.InTreeCacheLocator):
+    """__pycache__ beside the source, stamped with the package."""
+
+
+class _PackageUserWideLocator(_PackageStamped, caching.UserWideCacheLocator):
+    """The user-wide cache (a read-only install), stamped with the package."""
+
+
+caching.CacheImpl._locator_classes[:0] = [
+    _PackageUserProvidedLocator,
+    _PackageInTreeLocator,
+    _PackageUserWideLocator,
+]
