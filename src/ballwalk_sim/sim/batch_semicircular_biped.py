@@ -2,12 +2,13 @@
 
 ``BipedSim``'s loop is compiled (``sim.semicircular_biped_kernel``): a row of a batch runs its
 scenario's whole rollout in machine code, returning to Python only at impacts, so a batch is
-the rows' rollouts one after the other (``walkers.semicircular_biped``'s own parts; the step
-logs are the single path's by construction). Row by row rather than in lockstep: on one thread
-lockstep gains nothing once no Python runs between the physics steps (one ``mj_step`` per row
-either way), and one row's MjData stays in cache for its whole run; the lockstep
-``mujoco.batch`` mirror this replaces ran at 0.19-0.21 of open-loop ``mujoco.rollout``
-(its two probes per step were full ``Batch.forward`` passes, collision included).
+the rows' rollouts one after the other (``sim.semicircular_biped_rollout``'s parts and
+rollout, the walker's own; the step logs are the single path's by construction). Row by row
+rather than in lockstep: on one thread lockstep gains nothing once no Python runs between the
+physics steps (one ``mj_step`` per row either way), and one row's MjData stays in cache for
+its whole run; the lockstep ``mujoco.batch`` mirror this replaces ran at 0.19-0.21 of
+open-loop ``mujoco.rollout`` (its two probes per step were full ``Batch.forward`` passes,
+collision included).
 """
 
 from __future__ import annotations
@@ -43,8 +44,6 @@ class SemicircularBipedRows:
     ) -> list[RolloutResult]:
         """Each row's rollout to its end (or ``max_physics_steps``), in order; ``stats``:
         'physics_steps' (all rows) and 'loop_s' (s)."""
-        from ballwalk_sim.walkers import semicircular_biped as walker  # plots etc.: only here
-
         t0 = time.perf_counter()
         out = []
         for s, parts, error in zip(self.scenarios, self.parts, self.errors):
@@ -53,7 +52,9 @@ class SemicircularBipedRows:
                 continue
             _, plant, controller, start = parts
             out.append(
-                walker.rollout(s, plant, controller, start, max_physics_steps=max_physics_steps)
+                sim_rollout.scenario_rollout(
+                    s, plant, controller, start, max_physics_steps=max_physics_steps
+                )
             )
         if stats is not None:
             stats["physics_steps"] = float(sum(r.summary.get("physics_steps", 0) for r in out))

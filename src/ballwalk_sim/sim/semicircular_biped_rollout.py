@@ -201,3 +201,27 @@ def rollout(
     start_sim(sim, start)
     recs = sim.run(steps, max_physics_steps)
     return rollout_result(sim, recs, plant, controller, passive, trace)
+
+
+def scenario_rollout(
+    scenario: Scenario,
+    plant: Plant,
+    controller: BipedOutputFollowing,
+    plan: BipedStart,
+    record_trace: bool = False,
+    max_physics_steps: int | None = None,
+) -> RolloutResult:
+    """MuJoCo from ``plan`` for ``scenario.steps`` impacts (noise and push of the scenario;
+    ``max_physics_steps``: at most that many physics steps)."""
+    return rollout(
+        plant,
+        controller,
+        plan,
+        scenario.steps,
+        passive=AsanoOptions.of(scenario).passive,
+        noise_sigma=scenario.noise_sigma,
+        seed=scenario.seed,
+        push=scenario.push,
+        record_trace=record_trace,
+        max_physics_steps=max_physics_steps,
+    )

@@ -33,7 +33,6 @@ from ballwalk_sim.cli_common import (
     stability_rows,
     tset_rollout_scenario,
 )
-from ballwalk_sim.control.semicircular_biped import BipedOutputFollowing
 from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.formatting import MISSING
 from ballwalk_sim.jsonio import write_json_atomic
@@ -44,7 +43,6 @@ from ballwalk_sim.params.semicircular_biped import (
     make_plant,
     params_from_model,
 )
-from ballwalk_sim.plant import Plant
 from ballwalk_sim.plots.biped import plot_fig7, plot_fig8
 from ballwalk_sim.sim import semicircular_biped_rollout as sim_rollout
 from ballwalk_sim.sim.asano_options import OPTION_TYPES, AsanoOptions
@@ -52,7 +50,6 @@ from ballwalk_sim.sim.prediction import Prediction, output_following_phase
 from ballwalk_sim.sim.result import NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.sim.semicircular_biped_prediction import biped_prediction
-from ballwalk_sim.sim.semicircular_biped_rollout import BipedStart
 from ballwalk_sim.theory import semicircular_biped as sb
 
 NAME = "biped"
@@ -91,28 +88,7 @@ make_controller = sim_rollout.scenario_controller
 plan = sim_rollout.plan
 
 
-def rollout(
-    scenario: Scenario,
-    plant: Plant,
-    controller: BipedOutputFollowing,
-    plan: BipedStart,
-    record_trace: bool = False,
-    max_physics_steps: int | None = None,
-) -> RolloutResult:
-    """MuJoCo from ``plan`` for ``scenario.steps`` impacts (noise and push of the scenario;
-    ``max_physics_steps``: at most that many physics steps)."""
-    return sim_rollout.rollout(
-        plant,
-        controller,
-        plan,
-        scenario.steps,
-        passive=AsanoOptions.of(scenario).passive,
-        noise_sigma=scenario.noise_sigma,
-        seed=scenario.seed,
-        push=scenario.push,
-        record_trace=record_trace,
-        max_physics_steps=max_physics_steps,
-    )
+rollout = sim_rollout.scenario_rollout
 
 
 _parts = sim_rollout.scenario_parts
