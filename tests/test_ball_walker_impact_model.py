@@ -12,12 +12,14 @@ share beta I2 of the swing leg turns at the swing rate b_c-, off by beta I2 (b_c
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 
+from ballwalk_sim.jsonio import dumps
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
-from ballwalk_sim.sim.ball_walker_setup import controller_spec
+from ballwalk_sim.sim.ball_walker_setup import controller_spec, run_mujoco
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker import dynamics as dyn
@@ -178,3 +180,27 @@ def test_rigid_lump_fit_has_a_flat_direction_and_its_qp_keeps_the_cones(case) ->
             assert status == "qp_infeasible"
     assert sv[col.RIGID_LUMP] < 1e-12
     assert sv[col.PAPER_IMPACT] > 10 * col.FLAT_FIT
+
+
+@pytest.mark.slow
+def test_contact_swing_with_the_rigid_lump_map_meets_mujocos_impulse() -> None:
+    """The contact swing walking a rigid-lump plan (paper walker, bounded realizable linear plan,
+    0.02 rad/s): MuJoCo's F1 against the collision model applied to the measured pre-impact
+    state, the run's own (rigid-lump) map. Measured over 100 steps: median 0.043, max 0.27
+    relative (the paper's map on its own plan: 0.475 median over 20 steps at 0.05 rad/s)."""
+    options = {
+        "swing": "contact",
+        "bounded": True,
+        "starts": 30,
+        "speed": 0.02,
+        "impact_model": "rigid-lump",
+    }
+    res = json.loads(dumps(run_mujoco(Scenario("ball-walker", steps=5, options=options)).to_json()))
+    assert res["impact_model"] == col.RIGID_LUMP
+    assert res["status"] == "ok"
+    errs = []
+    for s in res["steps"]:
+        f, fm = np.asarray(s["impulses"]["F1"]), np.asarray(s["impulses_model"]["F1"])
+        errs.append(np.linalg.norm(f - fm) / np.linalg.norm(fm))
+    print(f"F1 relative error per step: {np.round(errs, 3)}")
+    assert np.median(errs) < 0.1
