@@ -24,21 +24,20 @@ from typing import Any
 
 import numpy as np
 
+from ballwalk_sim.resources import cache_dir
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
-CACHE_VERSION = "bw-plan-6"  # 6: realizability constraints; 5: npz + JSON entries
+# 8: the fit QP with a flat direction (rigid-lump) regularized and checked in its own units;
+# 7: collision.impact_model ("paper" | "rigid-lump"); 6: realizability constraints; 5: npz + JSON
+CACHE_VERSION = "bw-plan-8"
 DEFAULT_STARTS = 100
 _MEMORY: dict[str, GaitPlan] = {}
 
 
 def _cache_dir() -> Path | None:
-    root = os.environ.get("BALLWALK_CACHE", "")
-    if root.lower() == "off":
-        return None
-    base = Path(root) if root else Path.home() / ".cache" / "ballwalk-sim"
-    return base / "plans"
+    return cache_dir("plans")
 
 
 def plan_key(
