@@ -101,19 +101,18 @@ def walk_to_touchdown(setup: Setup, step: int = 0) -> tuple[BallWalkerRun, Swing
         raise BallwalkError("the impact experiment needs the contact swing (--swing contact)")
     run = BallWalkerRun(setup.plant, setup.theory, setup.options)
     x_start = run.begin()
-    for i in range(step + 1):
-        start = run.start_step(i, x_start)
-        sp = run.contact.plan_swing(x_start)
-        if sp.error is not None:
-            raise BallwalkError(f"impact experiment: step {i}: {sp.error}")
-        fail = run.contact.phase(i)
-        if fail is not None:
-            raise BallwalkError(f"impact experiment: step {i}: {fail[1]}")
-        if i < step:
-            rec, end = run.finish_step(start, sp)
-            if end is not None:
-                raise BallwalkError(f"impact experiment: {end[1]}")
-            x_start = rec.x_plus
+    for i in range(step):  # the earlier steps whole (single support and exchange)
+        rec, end = run.walk_step(i, x_start)
+        if end is not None:
+            raise BallwalkError(f"impact experiment: {end[1]}")
+        x_start = rec.x_plus
+    run.start_step(step, x_start)
+    sp = run.contact.plan_swing(x_start)
+    if sp.error is not None:
+        raise BallwalkError(f"impact experiment: step {step}: {sp.error}")
+    fail = run.contact.phase(step)
+    if fail is not None:
+        raise BallwalkError(f"impact experiment: step {step}: {fail[1]}")
     return run, sp, run.obs.leg_state(run.d, run.stance)
 
 
