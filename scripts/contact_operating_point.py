@@ -6,6 +6,8 @@ the linear model's walk (same plan, bounds, noise and seed) and the rigid nonlin
 
   python scripts/contact_operating_point.py [--variant long-sole] [--speed 0.02]
       [--step-time 0.6] [--steps 100] [--nonlinear-steps 100] [--cases nominal,a,b] [--out F]
+      [--impact-model paper|rigid-lump] [--reset-model linear|nonlinear]
+      [--swing-mass none|lumped] [--resets on,off]
 
 Defaults: the validation's CONTACT_POINT. --out: the runs as JSON (validate's mujoco_runs.json
 format).
@@ -30,6 +32,9 @@ from ballwalk_sim.analysis.ball_walker_validation import (
     run_with_predictions,
 )
 from ballwalk_sim.jsonio import write_json_atomic
+from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
+from ballwalk_sim.theory.ball_walker.params import SWING_MASS_MODELS
+from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
 
 
 def main() -> int:
@@ -42,16 +47,27 @@ def main() -> int:
     ap.add_argument("--nonlinear-steps", type=int, default=100)
     ap.add_argument("--cases", default="nominal,a,b")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--impact-model", choices=IMPACT_MODELS, default=None)
+    ap.add_argument("--reset-model", choices=RESET_MODELS, default="linear")
+    ap.add_argument("--swing-mass", choices=SWING_MASS_MODELS, default="none")
+    ap.add_argument("--resets", default="on,off", help="reset on, off or both")
     a = ap.parse_args()
+    options = {"reset_model": a.reset_model, "swing_mass": a.swing_mass}
+    if a.impact_model is not None:
+        options["impact_model"] = a.impact_model
     point = OperatingPoint(a.variant, a.speed, a.step_time, a.starts)
     by_name = {c.name: c for c in CASES}
     runs = []
     for name in a.cases.split(","):
-        for reset in (True, False):
+        for reset in [r == "on" for r in a.resets.split(",")]:
             t0 = time.perf_counter()
-            sc = point_scenario(point, by_name[name], reset, a.steps)
+            sc = point_scenario(point, by_name[name], reset, a.steps, **options)
             mj, lin, nl = run_with_predictions(sc, a.nonlinear_steps)
-            label = f"{point.label} / {name} / contact / reset {'on' if reset else 'off'}"
+            label = (
+                f"{point.label} / {name} / contact / reset {'on' if reset else 'off'} / "
+                f"impact {mj.summary.get('impact_model')} / reset model {a.reset_model} / "
+                f"swing mass {a.swing_mass}"
+            )
             rel = impulse_relative_errors(mj.to_json()["steps"])
             case = point_case(by_name[name], point)
             run = {
@@ -62,6 +78,9 @@ def main() -> int:
                 "step_time": point.step_time,
                 "swing": "contact",
                 "reset": reset,
+                "impact_model": mj.summary.get("impact_model"),
+                "reset_model": a.reset_model,
+                "swing_mass": a.swing_mass,
                 "mujoco": mj.to_json(),
                 "linear": lin.to_json(),
                 "nonlinear": nl,
@@ -73,6 +92,7 @@ def main() -> int:
                 "mujoco": [mj.status, m.get("steps_completed"), m.get("mean_speed"), mj.message],
                 "linear": [lin.status, lin.summary.get("steps_completed")],
                 "linear_speed": lin.summary.get("mean_speed"),
+                "speed_ratio": (m.get("mean_speed") or 0.0) / case.speed,
                 "nonlinear": nl,
                 "post_impact_error_max": m.get("post_impact_error_max"),
                 "post_impact_error_median": m.get("post_impact_error_median"),

@@ -257,9 +257,10 @@ def point_case(case: Case, point: OperatingPoint) -> Case:
 
 
 def point_scenario(
-    point: OperatingPoint, case: Case, reset: bool, steps: int, seed: int = 0
+    point: OperatingPoint, case: Case, reset: bool, steps: int, seed: int = 0, **options: Any
 ) -> Scenario:
-    """The contact-mode Scenario of ``case`` at ``point`` (its variant, speed, T, starts)."""
+    """The contact-mode Scenario of ``case`` at ``point`` (its variant, speed, T, starts),
+    with further scenario ``options`` (e.g. impact_model, reset_model, swing_mass)."""
     return case_scenario(
         point_case(case, point),
         "contact",
@@ -269,6 +270,7 @@ def point_scenario(
         point.variant,
         step_time=point.step_time,
         starts=point.starts,
+        **options,
     )
 
 

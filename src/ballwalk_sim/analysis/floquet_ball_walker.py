@@ -185,6 +185,7 @@ def ball_walker_floquet(
         {
             "variant": o.variant,
             "impact_model": o.impact_model,
+            "swing_mass": o.swing_mass,
             "swing": o.swing,
             "reset": o.reset,
             "speed": o.speed,

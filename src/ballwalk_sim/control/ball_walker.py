@@ -390,7 +390,8 @@ class Actuation:
 class StanceLQR:
     """Stance law u = K (x* - x), x* = 0 (eq. (3)) with the nominal K; u = [tau2, f].
 
-    The leg actuator adds the static support force m2 g of the nominal model to f, as the
+    The leg actuator adds the static support force m2 g of the nominal model to f (with a
+    swing leg in the model, ``--swing-mass lumped``: (m2 + m_swing) g; the caller's m2_g), as the
     linear model's f is the deviation from it. tau2 acts on theta2 = b - alpha.
     """
 

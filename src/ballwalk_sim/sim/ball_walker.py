@@ -105,7 +105,7 @@ class BallWalkerRun:
         pn, pp = theory.p_nom, theory.p_plant
         self.obs = Observer(self.m, self.lay, pp.r0, pp.L0)
         self.placer = Placer(self.m, self.lay)
-        self.lqr = StanceLQR(theory.K, pn.m2 * pn.g, self.lay, self.act)
+        self.lqr = StanceLQR(theory.K, pn.m_carried * pn.g, self.lay, self.act)
         self.monitor = StepMonitor(self.m, self.lay, pp.r0, pp.l_heel, pp.l_toe)
         self.dt = float(self.m.opt.timestep)
         self.nsub = max(1, round(theory.period / self.dt))

@@ -2,9 +2,8 @@
 
 Option names are the Scenario ``options`` keys (and the CLI flags of `ballwalk rollout
 ball-walker`): speed (rad/s), step_time (s), linear, reset, bounded, swing, starts, model,
-workers, control_period (s), speed_correction, reset_bounded, plan_model, impact_model. Bad
-input is a
-one-line ``BallwalkError``.
+workers, control_period (s), speed_correction, reset_bounded, plan_model, impact_model,
+swing_mass. Bad input is a one-line ``BallwalkError``.
 """
 
 from __future__ import annotations
@@ -19,6 +18,7 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import SOLE_MARGIN
+from ballwalk_sim.theory.ball_walker.params import SWING_MASS_MODELS
 from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
 from ballwalk_sim.variants import PAPER
 
@@ -45,6 +45,7 @@ OPTION_NAMES = (
     "plan_rate_box",  # nonlinear plan: |theta0..2 dot| bound of x0 (rad/s; None: the paper's)
     "realizable",  # plan with the single-support realizability constraints (default: MuJoCo)
     "impact_model",  # collision map of plan, reset and kinematic impact: "paper" | "rigid-lump"
+    "swing_mass",  # swing leg in the single-support model: "none" (paper) | "lumped" (contact)
 )
 
 
@@ -106,6 +107,12 @@ class BallWalkerOptions:
     # and the kinematic swing's impact: "paper" (17b) as written | "rigid-lump"; None: the spec's
     # (setup_for stores the one in effect)
     impact_model: str | None = None
+    # the swing leg in the controller's single-support model (plan, K, Phi(T), nonlinear step,
+    # reset; ``params.with_swing_mass``): "none" = the paper's massless swing leg; "lumped" =
+    # the real swing leg (its mass and inertia read from the MjModel) rigid with the lump,
+    # hanging along the stance leg. Contact swing (or the linear model) only: the kinematic
+    # swing leg is massless in MuJoCo
+    swing_mass: str = "none"
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -150,6 +157,16 @@ class BallWalkerOptions:
             raise BallwalkError(
                 f"--impact-model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
             )
+        swing_mass = str(o.get("swing_mass") or "none")
+        if swing_mass not in SWING_MASS_MODELS:
+            raise BallwalkError(
+                f"--swing-mass must be one of {', '.join(SWING_MASS_MODELS)}, got '{swing_mass}'"
+            )
+        if swing_mass != "none" and swing == "kinematic" and not o.get("linear"):
+            raise BallwalkError(
+                f"--swing-mass {swing_mass} needs --swing contact (the kinematic swing leg is "
+                "massless in MuJoCo)"
+            )
         rate_box = o.get("plan_rate_box")
         speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
         step_time = check_positive(o.get("step_time", DEFAULT_STEP_TIME), "step time")
@@ -181,4 +198,5 @@ class BallWalkerOptions:
             init_perturbation={k: float(v) for k, v in s.init_perturbation.items()},
             variant=s.variant,
             impact_model=None if impact_model is None else str(impact_model),
+            swing_mass=swing_mass,
         )

@@ -25,7 +25,12 @@ from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
 from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import committed_start_plan, get_nonlinear_plan
-from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.params import (
+    MODEL,
+    PARAMETERS,
+    BallWalkerParams,
+    with_swing_mass,
+)
 from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, get_plan
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
@@ -88,6 +93,8 @@ def setup_for(scenario: Scenario) -> Setup:
     o = BallWalkerOptions.from_scenario(scenario)
     plant = plant_for(scenario)
     p_nom = nominal_params(scenario)
+    if o.swing_mass != "none":  # the real swing leg in the single-support model of both
+        p_nom = with_swing_mass(p_nom, nominal_plant(scenario).model, o.swing_mass)
     cspec = controller_spec(scenario)
     o = dataclasses.replace(o, impact_model=cspec.collision.impact_model)
     plan = None
@@ -112,9 +119,10 @@ def setup_for(scenario: Scenario) -> Setup:
             plan = get_nonlinear_plan(
                 p_nom, cspec, plan, o.plan_box, o.plan_rate_box, sole_margin=o.sole_margin
             )
+    p_plant = with_swing_mass(BallWalkerParams.from_model(plant.model), plant.model, o.swing_mass)
     theory = build_theory(
         p_nom,
-        BallWalkerParams.from_model(plant.model),
+        p_plant,
         cspec,
         plan,
         step_time=o.step_time,
@@ -152,6 +160,7 @@ def run_linear(
     )
     result.summary["variant"] = o.variant
     result.summary["impact_model"] = o.impact_model
+    result.summary["swing_mass"] = o.swing_mass
     return result
 
 
@@ -172,6 +181,7 @@ def no_gait_result(setup: Setup) -> RolloutResult | None:
         "swing": opts.swing,
         "plan_model": opts.plan_model,
         "impact_model": opts.impact_model,
+        "swing_mass": opts.swing_mass,
     }
     return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
 
@@ -191,7 +201,12 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
     try:
         return BallWalkerRun(setup.plant, theory, opts, record_trace).run()
     except mujoco.FatalError as exc:  # pragma: no cover - MuJoCo aborts are statuses
-        summary = {"sim": "mujoco", "variant": opts.variant, "impact_model": opts.impact_model}
+        summary = {
+            "sim": "mujoco",
+            "variant": opts.variant,
+            "impact_model": opts.impact_model,
+            "swing_mass": opts.swing_mass,
+        }
         return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], summary)
 
 

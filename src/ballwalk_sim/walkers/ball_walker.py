@@ -15,7 +15,9 @@ Scenario options (``sim.ball_walker_options.BallWalkerOptions``): speed (rad/s, 
 step_time (s, 0.5), linear (bool: the paper's linear model instead of MuJoCo), reset (Section V
 on, default true), bounded (bounded qc- plan, default true; false = paper-literal), swing
 ('kinematic' | 'contact', MuJoCo only), starts (random starts of the plan, default 100), model
-(MJCF path), workers, control_period, speed_correction, reset_bounded, plan_model.
+(MJCF path), workers, control_period, speed_correction, reset_bounded, plan_model,
+impact_model, swing_mass ('none' | 'lumped': the swing leg in the controller's single-support
+model, contact swing only).
 """
 
 from __future__ import annotations
@@ -71,7 +73,13 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, plan_gait
 from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
-from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
+from ballwalk_sim.theory.ball_walker.params import (
+    MODEL,
+    PARAMETERS,
+    SWING_MASS_MODELS,
+    BallWalkerParams,
+    with_swing_mass,
+)
 from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 from ballwalk_sim.variants import PAPER, check_variant
@@ -89,6 +97,7 @@ OPTIONS: dict[str, Any] = {
     "swing": tuple(SWING_MODES),
     "plan_model": tuple(PLAN_MODELS),
     "impact_model": tuple(IMPACT_MODELS),
+    "swing_mass": tuple(SWING_MASS_MODELS),
 }
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 NOMINAL_PARAMETERS = True  # Scenario.nominal sets plant and controller (sim.ball_walker_setup)
@@ -158,7 +167,7 @@ def _plan_cli(args: argparse.Namespace) -> int:
     model = args.model or MODEL
     check_variant(args.variant, NAME)
     plant = load_plant(model, PARAMETERS, overrides, args.variant)
-    p = BallWalkerParams.from_model(plant.model)
+    p = with_swing_mass(BallWalkerParams.from_model(plant.model), plant.model, args.swing_mass)
     cspec = with_impact_model(load_controller_spec(args.controller), args.impact_model)
     if args.realizable:
         cspec = dataclasses.replace(cspec, gait=dataclasses.replace(cspec.gait, realizable=True))
@@ -187,6 +196,7 @@ def _plan_cli(args: argparse.Namespace) -> int:
     rows = [
         ["variant", args.variant],
         ["impact model", cspec.collision.impact_model],
+        ["swing mass", args.swing_mass],
         ["mode", "bounded" if plan.bounded else "unbounded (paper-literal)"],
         ["starts", st["starts"]],
         ["fraction E < 1e-8", st["fraction_below_1e-8"]],
@@ -228,7 +238,8 @@ def plan_json(plan: GaitPlan, variant: str) -> dict[str, Any]:
     body = plan.to_json()
     body.pop("wall_s", None)
     impact_model = plan.spec.collision.impact_model if plan.spec is not None else None
-    return {"variant": variant, "impact_model": impact_model, **body}
+    swing_mass = "lumped" if plan.params is not None and plan.params.m_swing else "none"
+    return {"variant": variant, "impact_model": impact_model, "swing_mass": swing_mass, **body}
 
 
 def with_impact_model(cspec: BallWalkerSpec, impact_model: str | None) -> BallWalkerSpec:
@@ -237,6 +248,18 @@ def with_impact_model(cspec: BallWalkerSpec, impact_model: str | None) -> BallWa
         return cspec
     coll = dataclasses.replace(cspec.collision, impact_model=impact_model)
     return dataclasses.replace(cspec, collision=coll)
+
+
+def add_swing_mass_option(parser: argparse.ArgumentParser) -> None:
+    """``--swing-mass none|lumped``: the swing leg in the controller's single-support model."""
+    parser.add_argument(
+        "--swing-mass",
+        choices=SWING_MASS_MODELS,
+        default="none",
+        help="swing leg in the single-support model of plan, LQR, Phi(T), nonlinear step and "
+        "reset: none (the paper's massless swing leg, the default) or lumped (the MJCF's swing "
+        "leg rigid with the lump, hanging along the stance leg; contact swing only)",
+    )
 
 
 def add_impact_model_option(parser: argparse.ArgumentParser) -> None:
@@ -288,6 +311,7 @@ def rollout_scenario(args: argparse.Namespace) -> Scenario:
         plan_rate_box=args.plan_rate_box,
         realizable=False if args.no_realizability else None,
         impact_model=args.impact_model,
+        swing_mass=None if args.swing_mass == "none" else args.swing_mass,
     )
 
 
@@ -327,6 +351,7 @@ def register_cli(commands) -> None:
     )
     add_variant_option(pl, NAME)
     add_impact_model_option(pl)
+    add_swing_mass_option(pl)
     pl.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pl.add_argument("--out", type=Path, default=None, help="write plan.json, Fig. 4 and 5 here")
     add_plant_options(pl)
@@ -336,6 +361,7 @@ def register_cli(commands) -> None:
     add_rollout_options(ro, steps=100)
     add_variant_option(ro, NAME)
     add_impact_model_option(ro)
+    add_swing_mass_option(ro)
     ro.add_argument("--linear", action="store_true", help="the paper's linear model")
     ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")

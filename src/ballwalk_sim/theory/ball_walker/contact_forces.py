@@ -7,8 +7,9 @@ friction cone. The forces follow from linear-momentum balance of the rigid model
 (Newton's second law, world frame, x forward, y up, g along -y):
 
 - cylinder on the foot (acting on everything above the cylinder: foot m1 with its CoM at the
-  ankle, lump m2; the ankle torque and the leg force are internal there)
-  F1 = m1 (a_A + g e_y) + m2 (a_M + g e_y);
+  ankle, lump m2, and a swing leg m_swing at S where the model has one; the ankle torque and
+  the leg force are internal there)
+  F1 = m1 (a_A + g e_y) + m2 (a_M + g e_y) [+ m_swing (a_S + g e_y)];
 - floor on the cylinder (the whole walker; the cylinder's centre moves with a_c = (r0
   theta0'', 0) when rolling)  F0 = m0 (a_c + g e_y) + F1.
 
@@ -42,6 +43,9 @@ def contact_forces(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndar
     g = p.g
     F1x = p.m1 * acc["aA"][..., 0] + p.m2 * acc["aM"][..., 0]
     F1y = p.m1 * (acc["aA"][..., 1] + g) + p.m2 * (acc["aM"][..., 1] + g)
+    if p.m_swing:  # the swing leg hangs from the lump (dynamics module docstring)
+        F1x = F1x + p.m_swing * acc["aS"][..., 0]
+        F1y = F1y + p.m_swing * (acc["aS"][..., 1] + g)
     a = acc["a"]
     sa, ca = np.sin(a), np.cos(a)
     N1 = F1x * sa + F1y * ca
@@ -52,9 +56,10 @@ def contact_forces(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndar
 
 
 def static_forces(p: BallWalkerParams) -> np.ndarray:
-    """Closed form at rest upright (x = 0, u = 0): N1 = (m1 + m2) g, N0 = (m0 + m1 + m2) g,
-    no tangential force (N)."""
-    return np.array([(p.m1 + p.m2) * p.g, 0.0, (p.m0 + p.m1 + p.m2) * p.g, 0.0])
+    """Closed form at rest upright (x = 0, u = 0): N1 = (m1 + m2 + m_swing) g,
+    N0 = (m0 + m1 + m2 + m_swing) g, no tangential force (N)."""
+    above = p.m1 + p.m2 + p.m_swing
+    return np.array([above * p.g, 0.0, (p.m0 + p.m1 + p.m2 + p.m_swing) * p.g, 0.0])
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,12 @@ u = [tau2 (ankle torque, N m), f (leg force beyond the static m2 g, N)].
 Kinematics (no slip): cylinder centre c = (r0 theta0, r0); contact angle a = theta0 + theta1;
 ankle pA = c + r0 (sin a - theta1 cos a, cos a + theta1 sin a); lump mass
 pM = pA + L (sin b, cos b), b = a + theta2; the lump (m2, I2) rotates with the leg (angle b).
+
+Swing leg (``params.with_swing_mass``; the paper's model has none): with m_swing > 0 the swing
+leg is a rigid part of the lump, its CoM d_swing below the hip along the stance leg,
+pS = pM - d_swing (sin b, cos b) = pA + (L - d_swing) (sin b, cos b), its inertia I_swing turning
+with b: a second lump at e = L0 - d_swing + l from the ankle. The stance leg's static force is
+then (m2 + m_swing) g (``BallWalkerParams.m_carried``).
 """
 
 from __future__ import annotations
@@ -37,7 +43,7 @@ def mass_matrix_linear(p: BallWalkerParams) -> np.ndarray:
     M2 = p.m2 * p.L0 * L1 + p.I2
     M3 = p.m2 * p.L0**2 + p.I2
     inertia = p.I0 + p.I1 + p.I2
-    return np.array(
+    M = np.array(
         [
             [M1 + inertia, M2 + p.I1, M2, 0.0],
             [M2 + p.I1, M3 + p.I1, M3, 0.0],
@@ -45,6 +51,21 @@ def mass_matrix_linear(p: BallWalkerParams) -> np.ndarray:
             [0.0, 0.0, 0.0, p.m2],
         ]
     )
+    if p.m_swing:
+        M += _swing_mass_linear(p)
+    return M
+
+
+def _swing_mass_linear(p: BallWalkerParams) -> np.ndarray:
+    """The swing leg's part of M at the upright state (module docstring): m_swing v v^T on the
+    ankle-relative lever v = (2 r0 + e0, e0, e0, 0), m_swing on l and I_swing on b, with
+    e0 = L0 - d_swing (the lump's terms of (1) with m2, I2, L0 -> m_swing, I_swing, e0)."""
+    e0 = p.L0 - p.d_swing
+    v = np.array([2.0 * p.r0 + e0, e0, e0, 0.0])
+    eb = np.array([1.0, 1.0, 1.0, 0.0])
+    out = p.m_swing * np.outer(v, v) + p.I_swing * np.outer(eb, eb)
+    out[3, 3] += p.m_swing
+    return out
 
 
 def stiffness_linear(p: BallWalkerParams) -> np.ndarray:
@@ -52,6 +73,9 @@ def stiffness_linear(p: BallWalkerParams) -> np.ndarray:
     the ankle, a restoring stiffness the printed G misses). k = m2 g L0, G1 = (m1 + m2) g r0."""
     k = p.m2 * p.g * p.L0
     G1 = (p.m1 + p.m2) * p.g * p.r0
+    if p.m_swing:  # the swing leg: a second lump at e0 = L0 - d_swing (module docstring)
+        k += p.m_swing * p.g * (p.L0 - p.d_swing)
+        G1 += p.m_swing * p.g * p.r0
     return -np.array(
         [
             [G1 + k, k, k, 0.0],
@@ -110,10 +134,13 @@ def jacobians(p: BallWalkerParams, theta: np.ndarray) -> dict[str, np.ndarray]:
     )
     Jb = np.array([1.0, 1.0, 1.0, 0.0])
     JM = JA + np.array([[L * cb, L * cb, L * cb, sb], [-L * sb, -L * sb, -L * sb, cb]])
+    e = L - p.d_swing  # the swing leg's CoM from the ankle along the leg
+    JS = JA + np.array([[e * cb, e * cb, e * cb, sb], [-e * sb, -e * sb, -e * sb, cb]])
     return {
         "c": Jc,
         "A": JA,
         "M": JM,
+        "S": JS,
         "th0": np.array([1.0, 0.0, 0.0, 0.0]),
         "a": np.array([1.0, 1.0, 0.0, 0.0]),
         "b": Jb,
@@ -123,7 +150,7 @@ def jacobians(p: BallWalkerParams, theta: np.ndarray) -> dict[str, np.ndarray]:
 def mass_matrix(p: BallWalkerParams, theta: np.ndarray) -> np.ndarray:
     """Configuration-dependent mass matrix of the nonlinear model (4x4)."""
     J = jacobians(p, theta)
-    return (
+    M = (
         p.m0 * J["c"].T @ J["c"]
         + p.I0 * np.outer(J["th0"], J["th0"])
         + p.m1 * J["A"].T @ J["A"]
@@ -131,19 +158,28 @@ def mass_matrix(p: BallWalkerParams, theta: np.ndarray) -> np.ndarray:
         + p.m2 * J["M"].T @ J["M"]
         + p.I2 * np.outer(J["b"], J["b"])
     )
+    if p.m_swing:
+        M += p.m_swing * J["S"].T @ J["S"] + p.I_swing * np.outer(J["b"], J["b"])
+    return M
 
 
 def potential(p: BallWalkerParams, theta: np.ndarray) -> float:
     """Gravitational potential energy (J), floor at y = 0."""
     pos = positions(p, theta)
-    return p.g * (p.m0 * pos["c"][1] + p.m1 * pos["pA"][1] + p.m2 * pos["pM"][1])
+    V = p.g * (p.m0 * pos["c"][1] + p.m1 * pos["pA"][1] + p.m2 * pos["pM"][1])
+    if p.m_swing:
+        V += p.g * p.m_swing * (pos["pM"][1] - p.d_swing * np.cos(pos["b"]))
+    return V
 
 
 def gravity_force(p: BallWalkerParams, theta: np.ndarray) -> np.ndarray:
     """Generalized gravity force dV/dtheta (4,) (analytic, via the Jacobians)."""
     J = jacobians(p, theta)
     down = np.array([0.0, 1.0])
-    return p.g * (p.m0 * down @ J["c"] + p.m1 * down @ J["A"] + p.m2 * down @ J["M"])
+    out = p.g * (p.m0 * down @ J["c"] + p.m1 * down @ J["A"] + p.m2 * down @ J["M"])
+    if p.m_swing:
+        out += p.g * p.m_swing * down @ J["S"]
+    return out
 
 
 def bias_force(
@@ -158,7 +194,8 @@ def bias_force(
     Jm = jacobians(p, theta - h * thetadot)
     J = jacobians(p, theta)
     out = np.zeros(4)
-    for key, mass in (("A", p.m1), ("M", p.m2)):
+    masses = (("A", p.m1), ("M", p.m2)) + ((("S", p.m_swing),) if p.m_swing else ())
+    for key, mass in masses:
         jdot_qdot = (Jp[key] - Jm[key]) @ thetadot / (2.0 * h)
         out += mass * J[key].T @ jdot_qdot
     return out
@@ -168,10 +205,11 @@ def nonlinear_rhs(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndarr
     """xdot of the nonlinear single-support model; u = [tau2, f] with f beyond the static m2 g.
 
     M(theta) theta'' + C(theta, thetadot) + dV/dtheta = [0, 0, tau2, f + m2 g], so that the
-    upright state with u = 0 is an equilibrium (the static leg force balances the lump).
+    upright state with u = 0 is an equilibrium (the static leg force balances the lump and the
+    swing leg, ``m_carried``).
     """
     theta, thetadot = x[:4], x[4:]
-    tau = np.array([0.0, 0.0, u[0], u[1] + p.m2 * p.g])
+    tau = np.array([0.0, 0.0, u[0], u[1] + p.m_carried * p.g])
     qdd = np.linalg.solve(
         mass_matrix(p, theta), tau - bias_force(p, theta, thetadot) - gravity_force(p, theta)
     )

@@ -45,8 +45,9 @@ def rhs_batch(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def accelerations(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
     """Batched single-support accelerations: theta'' ('qdd', (..., 4)) and the world
-    accelerations (m/s^2, x forward, y up) of the ankle ('aA') and the lump mass ('aM')
-    (..., 2), a = J theta'' + Jdot thetadot; 'a' is the contact angle theta0 + theta1 (rad)."""
+    accelerations (m/s^2, x forward, y up) of the ankle ('aA'), the lump mass ('aM') and, with a
+    swing leg (m_swing > 0, ``dynamics``), its CoM ('aS') (..., 2), a = J theta'' + Jdot
+    thetadot; 'a' is the contact angle theta0 + theta1 (rad)."""
     t0, t1, t2, l = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
     w0, w1, w2, wl = x[..., 4], x[..., 5], x[..., 6], x[..., 7]
     r0, L = p.r0, p.L0 + l
@@ -76,25 +77,42 @@ def accelerations(p: BallWalkerParams, x: np.ndarray, u: np.ndarray) -> dict[str
     rhs = -p.m2 * (JMt @ hM[..., None])[..., 0] - p.m1 * (JAt @ hA[..., None])[..., 0]
     rhs -= p.g * p.m1 * JA[..., 1, :]  # gravity (the cylinder's height is fixed)
     rhs -= p.g * p.m2 * JM[..., 1, :]
+    if p.m_swing:  # the swing leg, rigid with the lump (dynamics module docstring)
+        e = L - p.d_swing
+        ecb, esb = e * cb, e * sb
+        JS = np.zeros_like(JM)
+        JS[..., 0, 0], JS[..., 0, 1], JS[..., 0, 2], JS[..., 0, 3] = a00 + ecb, a01 + ecb, ecb, sb
+        JS[..., 1, 0], JS[..., 1, 1], JS[..., 1, 2], JS[..., 1, 3] = a10 - esb, a11 - esb, -esb, cb
+        hS = np.stack(
+            [hA0 + 2.0 * wl * bd * cb - esb * bd2, hA1 - 2.0 * wl * bd * sb - ecb * bd2], -1
+        )
+        JSt = np.swapaxes(JS, -1, -2)
+        M = M + p.m_swing * (JSt @ JS)
+        rhs -= p.m_swing * (JSt @ hS[..., None])[..., 0] + p.g * p.m_swing * JS[..., 1, :]
     rhs[..., 2] += u[..., 0]
-    rhs[..., 3] += u[..., 1] + p.m2 * p.g
+    rhs[..., 3] += u[..., 1] + p.m_carried * p.g
     qdd = np.linalg.solve(M, rhs[..., None])[..., 0]
     aA = (JA @ qdd[..., None])[..., 0] + hA
     aM = (JM @ qdd[..., None])[..., 0] + hM
-    return {"qdd": qdd, "aA": aA, "aM": aM, "a": a}
+    out = {"qdd": qdd, "aA": aA, "aM": aM, "a": a}
+    if p.m_swing:
+        out["aS"] = (JS @ qdd[..., None])[..., 0] + hS
+    return out
 
 
 @functools.lru_cache(maxsize=64)
 def _const_inertia(p: BallWalkerParams) -> np.ndarray:
     """The configuration-independent part of M: cylinder (m0 r0^2 + I0) on theta0, the foot
-    inertia I1 on a = theta0 + theta1 and the lump's I2 on b = a + theta2 (4x4; cached per
-    parameter set, read-only, instead of once per RK4 stage)."""
+    inertia I1 on a = theta0 + theta1 and the lump's I2 (and a swing leg's I_swing) on
+    b = a + theta2 (4x4; cached per parameter set, read-only, instead of once per RK4 stage)."""
     e0, ea, eb = np.eye(4)[0], np.array([1.0, 1, 0, 0]), np.array([1.0, 1, 1, 0])
     out = (
         (p.m0 * p.r0**2 + p.I0) * np.outer(e0, e0)
         + p.I1 * np.outer(ea, ea)
         + p.I2 * np.outer(eb, eb)
     )
+    if p.m_swing:
+        out += p.I_swing * np.outer(eb, eb)
     out.setflags(write=False)
     return out
 

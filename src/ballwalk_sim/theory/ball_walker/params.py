@@ -7,7 +7,7 @@ collects what the paper's model needs (SI units: m, kg, kg m^2, m/s^2).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import mujoco
 import numpy as np
@@ -43,6 +43,12 @@ class BallWalkerParams:
     I2: float
     L0: float
     g: float
+    # the swing leg in the single-support model (``with_swing_mass``; 0: the paper's massless
+    # swing leg): its mass (kg), its inertia about its own CoM (kg m^2) and its CoM's distance
+    # below the hip (m), the leg held rigid with the lump along the stance leg
+    m_swing: float = 0.0
+    I_swing: float = 0.0
+    d_swing: float = 0.0
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> BallWalkerParams:
@@ -52,8 +58,18 @@ class BallWalkerParams:
         return cls(**values)
 
     def key(self) -> tuple[float, ...]:
-        """Hashable tuple of the values (for caches)."""
-        return tuple(float(v) for v in asdict(self).values())
+        """Hashable tuple of the values (for caches); the swing-leg fields only where the swing
+        leg has mass, so the paper's model keeps its keys (and its cached plans)."""
+        values = asdict(self)
+        if not self.m_swing:
+            for name in SWING_FIELDS:
+                values.pop(name)
+        return tuple(float(v) for v in values.values())
+
+    @property
+    def m_carried(self) -> float:
+        """Mass the stance leg carries above the ankle (kg): the lump and the swing leg."""
+        return self.m2 + self.m_swing if self.m_swing else self.m2
 
     @property
     def theta1_limits(self) -> tuple[float, float]:
@@ -62,6 +78,54 @@ class BallWalkerParams:
 
 
 _FIELDS_FROM_TABLE = ("r0", "m0", "I0", "m1", "I1", "l_heel", "l_toe", "m2", "I2", "L0")
+SWING_FIELDS = ("m_swing", "I_swing", "d_swing")
+# the swing leg's mass in the controller's single-support model: "none" (the paper's massless
+# swing leg) | "lumped" (the swing leg rigid with the lump, hanging along the stance leg)
+SWING_MASS_MODELS = ("none", "lumped")
+
+
+def swing_leg_inertia(model: mujoco.MjModel) -> tuple[float, float, float]:
+    """The swing leg as the compiled model has it, at qpos0 (leg along the torso's axis, slide
+    and ankle at 0): the mass of the bodies below the hip (kg), their inertia about their joint
+    CoM and the y axis (kg m^2) and that CoM's distance below the hip (m).
+
+    Read through MuJoCo: subtree mass, subtree CoM (``mj_comPos``) and the hip's diagonal of the
+    joint-space mass matrix (``mj_fullM``: I_cm + m |r|^2 about the hip axis, less armature).
+    Both legs must agree (one model serves either stance); a CoM off the leg axis is an error."""
+    d = mujoco.MjData(model)
+    mujoco.mj_forward(model, d)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, M)
+    legs = []
+    for foot in FEET:
+        body = model.body(foot).id
+        hip = model.joint("hip_" + foot.split("_")[1])
+        mass = float(model.body_subtreemass[body])
+        r = d.subtree_com[body] - d.xanchor[hip.id]
+        if abs(r[0]) > 1e-9 * max(1.0, abs(r[2])):
+            raise BallwalkError(f"swing leg {foot}: CoM {r[0]:.3g} m off the leg axis")
+        dof = int(model.jnt_dofadr[hip.id])
+        inertia = float(M[dof, dof] - model.dof_armature[dof]) - mass * float(r[0] ** 2 + r[2] ** 2)
+        legs.append((mass, inertia, float(-r[2])))
+    if not np.allclose(legs[0], legs[1], rtol=1e-12, atol=1e-12):
+        raise BallwalkError(f"the two legs differ ({legs[0]} vs {legs[1]}): no single swing leg")
+    return legs[0]
+
+
+def with_swing_mass(
+    p: BallWalkerParams, model: mujoco.MjModel, swing_mass: str
+) -> BallWalkerParams:
+    """``p`` with the swing leg of ``model`` in its single-support model (``SWING_MASS_MODELS``):
+    "none" returns ``p`` unchanged (the paper); "lumped" sets m_swing, I_swing, d_swing from
+    ``swing_leg_inertia`` (the collision model keeps its own swing foot m1, I1)."""
+    if swing_mass == "none":
+        return p
+    if swing_mass != "lumped":
+        raise BallwalkError(
+            f"swing mass model must be one of {', '.join(SWING_MASS_MODELS)}, got '{swing_mass}'"
+        )
+    m, inertia, dist = swing_leg_inertia(model)
+    return replace(p, m_swing=m, I_swing=inertia, d_swing=dist)
 
 
 # --- readers / writers for the geometry ------------------------------------------------------
