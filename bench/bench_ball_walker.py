@@ -1,12 +1,20 @@
 """Ball walker in MuJoCo: throughput with the full controller against raw mj_step, and the
 time of one Section V reset.
 
-Prints physics steps per second of a kinematic-swing rollout (the compiled stance loop:
-observer, LQR, monitor; the support exchange every T in Python), of raw ``mj_step`` on the
-same compiled model from the same initial state (constant static-support ctrl, C loop
-``mj_step(m, d, n)``) and of open-loop ``mujoco.rollout`` (one thread) of the same chunks,
-measured in the same run; the ratios (target >= 0.5 of raw ``mj_step``), the stance loop's
-own rate (the exchanges' time left out) and the wall time of one reset (IK + QP (41)).
+Prints physics steps per second of a rollout with the full controller (either swing mode:
+the single support is one compiled loop a step, ``sim.ball_walker_loop`` (kinematic) or
+``sim.ball_walker_contact_loop`` (contact: observer, LQR, monitor, swing servo, touchdown
+detection); the support exchange, the reset and the touchdown location in Python), of raw
+``mj_step`` on the same compiled model from the same initial state (constant static-support
+ctrl, C loop ``mj_step(m, d, n)``) and of open-loop ``mujoco.rollout`` (one thread) of the
+same chunks, measured in the same run; the ratios (target >= 0.5 of raw ``mj_step``), the
+single support's own rate (the exchanges' time left out) and the wall time of one reset
+(IK + QP (41)).
+
+The kinematic swing walks the paper's walker on the paper-literal plan (the bounded plan
+falls in step 0, see README); the contact swing its operating point
+(``analysis.ball_walker_validation.CONTACT_POINT``: long-sole, 0.1 rad/s, T 0.6 s, bounded
+plan, reset on), nominal.
 
     python bench/bench_ball_walker.py [--steps 10] [--swing kinematic|contact] [--clock cpu]
 
@@ -28,6 +36,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from ballwalk_sim.analysis.ball_walker_validation import CASES, CONTACT_POINT, point_scenario
 from ballwalk_sim.sim.ball_walker import BallWalkerRun
 from ballwalk_sim.sim.ball_walker_setup import setup_for
 from ballwalk_sim.sim.scenario import Scenario
@@ -52,12 +61,12 @@ def main() -> None:
     ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = ap.parse_args()
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
-    # kinematic swing on the paper-literal plan (the bounded plan falls in step 0, see README)
-    scenario = Scenario(
-        "ball-walker",
-        steps=args.steps,
-        options={"swing": args.swing, "bounded": args.swing == "contact"},
-    )
+    if args.swing == "contact":
+        scenario = point_scenario(CONTACT_POINT, CASES[0], True, args.steps)
+    else:  # the paper-literal plan (the bounded plan falls in step 0, see README)
+        scenario = Scenario(
+            "ball-walker", steps=args.steps, options={"swing": "kinematic", "bounded": False}
+        )
     setup = setup_for(scenario)
     opts, plant, theory = setup.options, setup.plant, setup.theory
     if theory.x0 is None:
@@ -68,7 +77,9 @@ def main() -> None:
     for _ in range(args.repeat):
         run = BallWalkerRun(plant, theory, opts)
         stance_s = [0.0]
-        phase = run.stance_phase
+        owner = run.contact if args.swing == "contact" else run
+        name = "phase" if args.swing == "contact" else "stance_phase"
+        phase = getattr(owner, name)
 
         def timed(step, phase=phase, acc=stance_s):
             t = clock()
@@ -76,13 +87,13 @@ def main() -> None:
             acc[0] += clock() - t
             return out
 
-        run.stance_phase = timed
+        setattr(owner, name, timed)
         t0 = clock()
         res = run.run()
         wall = clock() - t0
         n = res.summary["physics_steps"]
         full.append(n / wall)
-        stance.append(n / stance_s[0] if args.swing == "kinematic" else float("nan"))
+        stance.append(n / stance_s[0])
         resets += [w for s in res.timing_json()["steps"] if (w := s.get("reset_wall_s"))]
         # raw mj_step on the same model, same contacts and locks: from the plan's initial
         # state with the static leg force, in 0.1 s chunks (before the uncontrolled walker
@@ -120,10 +131,11 @@ def main() -> None:
         roll.append(nchunk * chunk / (clock() - t0))
     f, r = float(np.median(full)), float(np.median(raw))
     ro, sl = float(np.median(roll)), float(np.median(stance))
+    print(f"swing {args.swing}, variant {scenario.variant}, {args.steps} steps")
     print(f"status of the benchmarked rollout: {res.status} ({len(res.steps)} steps)")
     print(f"clock: {args.clock}, median of {args.repeat} repeats")
     print(f"full controller:  {f:,.0f} physics steps/s")
-    print(f"stance loop only: {sl:,.0f} physics steps/s (the support exchanges left out)")
+    print(f"single support:   {sl:,.0f} physics steps/s (the support exchanges left out)")
     print(f"raw mj_step:      {r:,.0f} physics steps/s (contacts at chunk end: {ncon[-1]})")
     print(f"mujoco.rollout:   {ro:,.0f} physics steps/s (the same chunks, one thread)")
     print(f"ratio full/raw:   {f / r:.3f}  (target >= 0.5); full/rollout {f / ro:.3f}")

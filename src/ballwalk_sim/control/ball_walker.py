@@ -28,7 +28,7 @@ import numpy as np
 
 from ballwalk_sim import native
 from ballwalk_sim.errors import BallwalkError
-from ballwalk_sim.numerics import quintic_derivatives, quintic_zero_accel
+from ballwalk_sim.numerics import quintic_zero_accel
 
 LEGS = ("a", "b")
 
@@ -450,10 +450,61 @@ def leg_coordinates(
     return q, qd
 
 
+# SwingServo.spec: (t0, t1) of the plan (s), the lift (m), the swing leg's slide sign, the
+# exponent 2 of the lift's (1 - s)^2 (read from data so LLVM keeps Python's pow call), gears
+SERVO_T0, SERVO_T1, SERVO_LIFT, SERVO_SIGN, SERVO_TWO = range(5)
+SERVO_GEAR = 5  # hip, slide, ankle motor gears at SERVO_GEAR + 0..2
+
+
+@numba.njit(cache=True)
+def servo_reference(coef, spec, t, ref):
+    """``SwingServo.reference`` into ref (3, 3): rows q, qd, qdd of the swing joints (hip,
+    slide, ankle) at time t (s) from the quintic coefficients coef (3, 6) in
+    s = (t - t0) / (t1 - t0) (clamped to [0, 1]; ``numerics.quintic_derivatives``' Horner
+    sums), the slide shortened by lift * 16 s^2 (1 - s)^2 (zero rate at both ends)."""
+    t0 = spec[SERVO_T0]
+    D = spec[SERVO_T1] - t0
+    s = min(max((t - t0) / D, 0.0), 1.0)
+    for j in range(3):
+        c0, c1, c2, c3, c4, c5 = (
+            coef[j, 0],
+            coef[j, 1],
+            coef[j, 2],
+            coef[j, 3],
+            coef[j, 4],
+            coef[j, 5],
+        )
+        ref[0, j] = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        ref[1, j] = (c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))) / D
+        ref[2, j] = (2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))) / (D * D)
+    bump = 16.0 * s * s * (1 - s) ** spec[SERVO_TWO]
+    dbump = 32.0 * s * (1 - s) * (1 - 2 * s) / D
+    ddbump = 32.0 * (1 - 6 * s + 6 * s * s) / (D * D)
+    lift = spec[SERVO_SIGN] * spec[SERVO_LIFT]
+    ref[0, 1] -= lift * bump
+    ref[1, 1] -= lift * dbump
+    ref[2, 1] -= lift * ddbump
+
+
+@numba.njit(cache=True)
+def servo_command(coef, spec, gains, ids, qpos, qvel, qfrc_bias, ctrl, t, ref):
+    """``SwingServo.apply`` of an active plan: the swing leg's hip, slide and ankle ctrl at
+    time t (s), PD on the reference (``servo_reference`` into the scratch ref (3, 3)) with
+    MuJoCo's bias force and the reference acceleration as feedforward. gains (3, 3): rows
+    kp, kd, inertia; ids: qpos addresses (3), dof addresses (3), actuators (3)."""
+    servo_reference(coef, spec, t, ref)
+    for j in range(3):
+        q, v = qpos[ids[j]], qvel[ids[3 + j]]
+        tau = gains[0, j] * (ref[0, j] - q) + gains[1, j] * (ref[1, j] - v)
+        tau = tau + qfrc_bias[ids[3 + j]] + gains[2, j] * ref[2, j]
+        ctrl[ids[6 + j]] = tau / spec[SERVO_GEAR + j]
+
+
 class SwingServo:
     """Swing-leg servo: quintic joint references (hip, slide, ankle) from the lift-off state to
     the touchdown pose and velocity at time t1, with a lift of the foot mid-swing; PD with
-    MuJoCo's bias force and the reference acceleration as feedforward.
+    MuJoCo's bias force and the reference acceleration as feedforward (``servo_command``,
+    compiled: the contact swing's compiled loop runs the same code).
 
     Gains: Kp = I w^2, Kd = 2 I w per joint with I the leg's inertia about that joint
     (m1 L0^2 + I1 at the hip, m1 on the slide, I1 at the ankle), w in rad/s.
@@ -474,11 +525,14 @@ class SwingServo:
         self.inertia = np.array([m1 * L0 * L0 + I1, m1, I1])
         self.kp = self.inertia * omega * omega
         self.kd = 2.0 * self.inertia * omega
+        self.gains = np.array([self.kp, self.kd, self.inertia])
         self.lift = lift
-        self.t0 = 0.0
-        self.t1 = 1.0
-        self.coef = [np.zeros(6) for _ in range(3)]  # per joint: c0..c5 in s = (t - t0) / (t1 - t0)
+        self.coef = np.zeros((3, 6))  # per joint: c0..c5 in s = (t - t0) / (t1 - t0)
+        self.spec = np.zeros(SERVO_GEAR + 3)
+        self.ids = np.zeros(9, dtype=np.int64)
+        self._ref = np.zeros((3, 3))
         self.leg = 1
+        self.t0, self.t1 = 0.0, 1.0
         self.active = False
 
     def plan(
@@ -494,40 +548,46 @@ class SwingServo:
         """Quintic per joint with zero end accelerations (times in s, joint units)."""
         self.leg, self.t0, self.t1 = leg, float(t0), float(max(t1, t0 + 1e-3))
         D = self.t1 - self.t0
-        self.coef = [
-            quintic_zero_accel(a, ad * D, b, bd * D) for a, ad, b, bd in zip(q0, qd0, q1, qd1)
-        ]
+        for j, (a, ad, b, bd) in enumerate(zip(q0, qd0, q1, qd1)):
+            self.coef[j] = quintic_zero_accel(a, ad * D, b, bd * D)
+        L, act = self.lay.legs[leg], self.act
+        sign = L.leg_sign
+        gears = (act.gear_hip[leg], act.gear_leg[leg], act.gear_ankle[leg])
+        self.spec[:] = (self.t0, self.t1, self.lift, sign, 2.0, *gears)
+        self.ids[:] = (
+            L.hip_q,
+            L.leg_q,
+            L.ankle_q,
+            L.hip_v,
+            L.leg_v,
+            L.ankle_v,
+            act.hip[leg],
+            act.leg[leg],
+            act.ankle[leg],
+        )
         self.active = True
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd) of the swing joints at time t (clamped to the plan's interval)."""
-        D = self.t1 - self.t0
-        s = min(max((t - self.t0) / D, 0.0), 1.0)
-        q, qd, qdd = (np.array(v) for v in zip(*(quintic_derivatives(c, s) for c in self.coef)))
-        qd /= D
-        qdd /= D * D
-        # lift: shorten the leg by lift * 16 s^2 (1 - s)^2 (zero rate at both ends)
-        sign = self.lay.legs[self.leg].leg_sign
-        bump = 16.0 * s * s * (1 - s) ** 2
-        dbump = 32.0 * s * (1 - s) * (1 - 2 * s) / D
-        ddbump = 32.0 * (1 - 6 * s + 6 * s * s) / (D * D)
-        q[1] -= sign * self.lift * bump
-        qd[1] -= sign * self.lift * dbump
-        qdd[1] -= sign * self.lift * ddbump
-        return q, qd, qdd
+        ref = np.zeros((3, 3))
+        servo_reference(self.coef, self.spec, float(t), ref)
+        return ref[0], ref[1], ref[2]
 
     def apply(self, data: mujoco.MjData, t: float) -> None:
         """Write the swing leg's hip, slide and ankle commands to ctrl."""
-        L, act, leg = self.lay.legs[self.leg], self.act, self.leg
+        act, leg = self.act, self.leg
         if not self.active:
             data.ctrl[act.hip[leg]] = data.ctrl[act.leg[leg]] = data.ctrl[act.ankle[leg]] = 0.0
             return
-        q_ref, qd_ref, qdd_ref = self.reference(t)
-        dofs = (L.hip_v, L.leg_v, L.ankle_v)
-        q = np.array([data.qpos[L.hip_q], data.qpos[L.leg_q], data.qpos[L.ankle_q]])
-        qd = np.array([data.qvel[d] for d in dofs])
-        bias = np.array([data.qfrc_bias[d] for d in dofs])
-        tau = self.kp * (q_ref - q) + self.kd * (qd_ref - qd) + bias + self.inertia * qdd_ref
-        data.ctrl[act.hip[leg]] = tau[0] / act.gear_hip[leg]
-        data.ctrl[act.leg[leg]] = tau[1] / act.gear_leg[leg]
-        data.ctrl[act.ankle[leg]] = tau[2] / act.gear_ankle[leg]
+        servo_command(
+            self.coef,
+            self.spec,
+            self.gains,
+            self.ids,
+            data.qpos,
+            data.qvel,
+            data.qfrc_bias,
+            data.ctrl,
+            float(t),
+            self._ref,
+        )

@@ -28,6 +28,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -149,6 +150,50 @@ class BallWalkerRun:
         """This control period's ankle-torque noise (N m), from the run's seeded generator."""
         sigma = self.opts.noise_sigma
         return sigma * self.rng.standard_normal() if sigma > 0 else 0.0
+
+    def noise_block(self, n: int) -> tuple[np.ndarray, Callable[[int], None]]:
+        """The next n control periods' ankle-torque noise (N m) drawn ahead for a compiled
+        loop, and ``settle(used)``: leaves the run's generator as if only the first ``used``
+        had been drawn (period by period, as ``noise``: the same stream)."""
+        sigma = self.opts.noise_sigma
+        if not sigma > 0:
+            return np.zeros(n), lambda used: None
+        rng = self.rng
+        state = rng.bit_generator.state
+        block = sigma * rng.standard_normal(n)
+
+        def settle(used: int) -> None:
+            if used < n:
+                rng.bit_generator.state = state
+                rng.standard_normal(used)
+
+        return block, settle
+
+    def stance_params(self) -> tuple[tuple[int, ...], tuple[float, ...]]:
+        """The compiled loops' common parameters of the current stance leg: (cylinder, torso,
+        foot, sole, cylinder geom, floor, ankle actuator, leg actuator) and (r0, L0, heel, toe
+        (m), m2 g (N), ankle and leg ctrl scales, control period (s))."""
+        lay, st, p = self.lay, self.stance, self.th.p_plant
+        leg = lay.legs[st]
+        ia, sa, il, sl = self.lqr._map[st]
+        ints = (lay.cylinder, lay.torso, leg.foot, leg.sole, lay.cylinder_geom, lay.floor, ia, il)
+        floats = (p.r0, p.L0, p.l_heel, p.l_toe, self.lqr.m2_g, sa, sl, self.period)
+        return ints, floats
+
+    def record_rows(self, rec_t: np.ndarray, rec_q: np.ndarray, count: int, step: int) -> None:
+        """Offer a compiled loop's first ``count`` trace rows (time s, qpos) to the recorder."""
+        nq = self.nq_trace
+        for t, q in zip(rec_t[:count].tolist(), rec_q[:count]):
+            self.recorder.maybe_record(t, q[:nq], step)
+
+    def phase_failure(self, code: int, value: float) -> tuple[str, str]:
+        """(status, message) of a compiled single support's failure code (``failure``; value:
+        the failing check's) at the data's time; a divergence after the contact point left the
+        sole is that fall."""
+        status, msg = failure(code, float(self.d.time), value)
+        if code not in (OFF_SOLE, NO_CONTACT) and self.monitor.off_sole_since is not None:
+            return FALL, f"contact point off the sole, then {msg}"
+        return status, msg
 
     def set_stance(self, stance: int) -> None:
         """Switch to the model copy for this stance leg and set the equalities (locks)."""
@@ -365,22 +410,18 @@ class BallWalkerRun:
     def stance_phase(self, step: int) -> tuple[str, str] | None:
         """Single support for the step time T (kinematic) under the LQR law: the compiled
         loop (``sim.ball_walker_loop.stance``), control_period's steps period by period."""
-        m, d, st = self.m, self.d, self.stance
+        m, d = self.m, self.d
         self.monitor.start(float(d.time))
         n = self.n_ctrl
-        sigma = self.opts.noise_sigma
-        noise = sigma * self.rng.standard_normal(n) if sigma > 0 else np.zeros(n)
-        lay, leg, p = self.lay, self.lay.legs[st], self.th.p_plant
-        ia, sa, il, sl = self.lqr._map[st]
+        noise, _ = self.noise_block(n)  # every period's value is used
         push = self.opts.push
         kick = push is not None and push[0] == step
         record = self.recorder is not None
-        bodies = (lay.cylinder, lay.torso, leg.foot, leg.sole, lay.cylinder_geom, lay.floor)
-        ints = np.array((*bodies, ia, il, self.nsub, n, kick, record), dtype=np.int64)
+        ints, floats = self.stance_params()
+        ints = np.array((*ints, self.nsub, n, kick, record), dtype=np.int64)
         f_push = push[1] / self.dt if kick else 0.0
-        sw_sign = self.lay.legs[1 - st].leg_sign
-        floats = np.array((p.r0, p.L0, p.l_heel, p.l_toe, self.lqr.m2_g, sa, sl, self.period))
-        floats = np.append(floats, (f_push, sw_sign))
+        sw_sign = self.lay.legs[1 - self.stance].leg_sign
+        floats = np.array((*floats, f_push, sw_sign))
         views = (d.xpos, d.xipos, d.xmat, d.qpos, d.qvel, d.ctrl, d.xfrc_applied)
         uses = np.zeros((n // MONITOR_EVERY + 1, USE_FIELDS))
         rec_t = np.zeros(n if record else 0)
@@ -406,14 +447,8 @@ class BallWalkerRun:
         )
         self.monitor.fold_uses(uses[: int(out[2])])
         if record:
-            for t, q in zip(rec_t[: int(out[3])].tolist(), rec_q[: int(out[3])]):
-                self.recorder.maybe_record(t, q, step)
-        if code == OK_CODE:
-            return None
-        status, msg = failure(code, float(d.time), float(out[1]))
-        if code not in (OFF_SOLE, NO_CONTACT) and self.monitor.off_sole_since is not None:
-            return FALL, f"contact point off the sole, then {msg}"
-        return status, msg
+            self.record_rows(rec_t, rec_q, int(out[3]), step)
+        return None if code == OK_CODE else self.phase_failure(code, float(out[1]))
 
     def cylinder_state(self) -> tuple[np.ndarray, float]:
         """Cylinder centre (x, z) and rotation (rad, clockwise positive)."""

@@ -21,9 +21,12 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from ballwalk_sim import native
 from ballwalk_sim.control.ball_walker import leg_coordinates, named_id
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.sim import ball_walker_contact_loop as cloop
 from ballwalk_sim.sim.ball_walker_mjcf import LOCK_LUMP, LUMP_HALF, LUMP_HINGE
-from ballwalk_sim.sim.ball_walker_monitor import MONITOR_EVERY, check_state
+from ballwalk_sim.sim.ball_walker_monitor import MONITOR_EVERY, USE_FIELDS
 from ballwalk_sim.sim.ball_walker_record import MujocoImpact
 from ballwalk_sim.sim.result import FALL
 from ballwalk_sim.theory.ball_walker.collision import solve_impact
@@ -173,52 +176,62 @@ class ContactSwing:
     def phase(self, step: int) -> tuple[str, str] | None:
         """Single support until the swing sole touches the cylinder (real MuJoCo contact).
 
-        Coarse (one control period per call) until 40 ms before T, then physics step by
-        physics step so the touchdown is caught in the step it happens (control still ZOH)."""
+        Coarse (one control period a pass) until ``FINE_WINDOW`` before T, then physics step
+        by physics step so the touchdown is caught in the step it happens (control still
+        ZOH): the compiled loop ``sim.ball_walker_contact_loop.single_support``, called again
+        while its buffers fill; then ``locate_touchdown``."""
         run = self.run
-        m, d = run.m, run.d
+        m, d, servo = run.m, run.d, run.servo
+        if not servo.active:
+            raise BallwalkError("contact swing phase without a swing plan")
         T = run.opts.step_time
         run.monitor.start(float(d.time))
-        k = 0
-        fine_from = run.t_step_start + T - FINE_WINDOW
-        earliest = run.t_step_start + 0.5 * T
-        while d.time < fine_from:
-            fail = run.control_period(step, k, 0.0)
-            k += 1
-            if fail is not None:
-                return fail
-        n = 0
-        nsub = run.nsub
+        push = run.opts.push
+        kick = push is not None and push[0] == step
+        record = run.recorder is not None
+        ints, floats = run.stance_params()
+        sole = run.lay.legs[1 - run.stance].sole
+        ints = np.array((*ints, run.nsub, kick, record, sole), dtype=np.int64)
+        t0 = run.t_step_start
+        window = (t0 + T - FINE_WINDOW, t0 + 0.5 * T, t0 + 1.5 * T)
+        floats = np.array((*floats, push[1] / run.dt if kick else 0.0, *window))
+        n = run.n_ctrl * 3 // 2 + 4  # the control periods up to the touchdown deadline, 1.5 T
+        uses = np.zeros((n // MONITOR_EVERY + 2, USE_FIELDS))
+        rows = round(1.5 * T / run.dt) + 4 if record else 0
+        rec_t, rec_q = np.zeros(rows), np.zeros((rows, m.nq))
+        views = (d.xpos, d.xipos, d.xmat, d.qpos, d.qvel, d.ctrl, d.xfrc_applied)
+        views = (*views, d.warning.number, d.qfrc_bias)
+        pos, out = np.zeros(6, dtype=np.int64), np.zeros(1)
         while True:
-            if d.time > run.t_step_start + 1.5 * T:
-                return FALL, f"swing foot did not touch down by t = {d.time:.3f} s"
-            if n % (nsub * MONITOR_EVERY) == nsub * MONITOR_EVERY - 1:
-                msg = run.monitor.sample_contacts(m, d, run.stance)
-                if msg is not None:
-                    return FALL, msg
-            mujoco.mj_step1(m, d)
-            if d.time >= earliest and self.touchdown():
-                self.locate_touchdown()
-                return None
-            if n % nsub == 0:
-                x = run.obs.leg_state(d, run.stance)
-                u = run.lqr.command(x, run.noise())
-                msg = run.monitor.sample(m, d, run.stance, x, float(u[0]), run.period)
-                if msg is not None:
-                    return FALL, msg
-                p = run.th.p_plant
-                full = (n // nsub) % MONITOR_EVERY == 0
-                fail = check_state(d, run.lay, x, p.r0, p.L0, full)
-                if fail is not None:
-                    if run.monitor.off_sole_since is not None:
-                        return FALL, f"contact point off the sole, then {fail[1]}"
-                    return fail
-                run.lqr.apply(d, run.stance, u)
-            run.servo.apply(d, float(d.time))
-            mujoco.mj_step2(m, d)
-            if run.recorder is not None:
-                run.recorder.maybe_record(float(d.time), d.qpos[: run.nq_trace], step)
-            n += 1
+            noise, settle = run.noise_block(n)
+            code = cloop.single_support(
+                *native.addresses(m, d),
+                ints,
+                floats,
+                views,
+                run.lqr.K,
+                noise,
+                (servo.coef, servo.spec, servo.gains, servo.ids),
+                run.monitor.state,
+                uses,
+                rec_t,
+                rec_q,
+                pos,
+                out,
+            )
+            settle(int(pos[cloop.NOISE_AT]))
+            run.monitor.fold_uses(uses[: pos[cloop.USE_AT]])
+            if record:
+                run.record_rows(rec_t, rec_q, int(pos[cloop.REC_AT]), step)
+            pos[cloop.NOISE_AT] = pos[cloop.USE_AT] = pos[cloop.REC_AT] = 0
+            if code != cloop.BUFFERS:
+                break
+        if code == cloop.TOUCHDOWN:
+            self.locate_touchdown()
+            return None
+        if code == cloop.SWING_LATE:
+            return FALL, f"swing foot did not touch down by t = {d.time:.3f} s"
+        return run.phase_failure(code, float(out[0]))
 
     def _contact_impulses(self, acc: dict[str, np.ndarray]) -> None:
         """Add this physics step's contact forces times dt (world x, z; on the cylinder's
