@@ -198,3 +198,41 @@ def test_mujoco_single_support_step_with_the_real_swing_leg() -> None:
     assert one["err_nonlinear_massless"] > 3.0 * one["err_nonlinear"]
     assert one["swing_hold_error"] < 1e-3
     assert abs(one["slip_floor"]) < 1e-5
+
+
+@pytest.mark.slow
+def test_lumped_swing_mass_at_the_contact_point_walks_step_0_then_falls_as_its_model_says():
+    """Measured negative result (``--swing-mass lumped`` at ``CONTACT_POINT``: long-sole,
+    0.1 rad/s, T 0.6 s, nominal, reset on, paper impact map; a fresh 30-start plan ~1 min).
+
+    Step 0 rolls at the plan's speed (measured 1.018 of it; main's massless-swing model: 0.78)
+    and x+ lands 0.166 off x0* (massless: 1.16), but the stance foot leaves the cylinder early
+    in step 1. The cause is in the plan, not in the model: MuJoCo follows the lumped rigid
+    model (tests above), and the lumped model itself, run from MuJoCo's x+, all but unloads
+    the stance foot (normal force down to 10 N, under the plan's 100 N margin; from x+ rounded
+    to 3 digits it goes to -91 N: the step is that sensitive). The plan is
+    realizable only on its linear trajectory (the linear plan's check): the nonlinear step from
+    x0* rocks the foot at up to 15 rad/s (linear: 5.7) and its normal force falls to 77 N."""
+    from ballwalk_sim.analysis.ball_walker_validation import CASES, CONTACT_POINT, point_scenario
+    from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
+    from ballwalk_sim.sim.result import FALL
+    from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
+
+    setup = setup_for(point_scenario(CONTACT_POINT, CASES[0], True, 3, swing_mass="lumped"))
+    th = setup.theory
+    res = mujoco_rollout(setup)
+    assert res.summary["swing_mass"] == "lumped"
+    assert res.status == FALL and len(res.steps) == 1
+    assert "stance foot left the cylinder" in res.message
+    step0 = res.to_json()["steps"][0]
+    assert step0["roll"] / step0["duration"] == pytest.approx(CONTACT_POINT.speed, rel=0.03)
+    assert step0["x_plus_error"] < 0.25
+
+    def min_normal_force(x: np.ndarray) -> float:
+        traj = step_flow(th.p_nom, th.K, x, th.step_time, th.period, deriv=False).traj[:, 0]
+        return float(contact_forces(th.p_nom, traj, -(traj @ th.K.T))[:, 0].min())
+
+    margin = th.cspec.gait.normal_force_min
+    assert min_normal_force(np.asarray(step0["x_plus"])) < 0.2 * margin
+    assert min_normal_force(th.x0) < margin
+    assert setup.theory.plan.stats["realizability"]["min_normal_force_sole"] > 500.0

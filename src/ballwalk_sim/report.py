@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import inspect
 import json
 import platform
 import sys
@@ -43,6 +44,7 @@ from ballwalk_sim.render import save_frame
 from ballwalk_sim.report_pages import headline, html_page, markdown_page, rel_path
 from ballwalk_sim.sim.rundir import save_run
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.params import SWING_MASS_MODELS
 from ballwalk_sim.variants import PAPER, known_variants, load_variant
 
 # Short default rollout rendered for a walker whose validate() returned no video:
@@ -158,11 +160,13 @@ def validate_all(
     command: str = "",
     embed: bool = False,
     variant: str = PAPER,
+    swing_mass: str = "none",
 ) -> ValidationReport:
     """Run the walkers, render their videos, write summary.json, summary.md and index.html.
 
     ``variant``: a named model variant (models/variants/) for the walker it belongs to; the
-    other walkers run their paper model."""
+    other walkers run their paper model. ``swing_mass`` (the ball walker's ``--swing-mass``):
+    passed to the walkers whose ``validate`` takes it."""
 
     out_dir = Path(out_dir)
     registry = walkers.available()
@@ -187,7 +191,7 @@ def validate_all(
         # walkers may print; keep stdout clean for --json (their output goes to stderr)
         with contextlib.redirect_stdout(sys.stderr):
             own = variant if name == owner else PAPER
-            outcome = _validate_one(name, registry[name], out_dir, quick, own)
+            outcome = _validate_one(name, registry[name], out_dir, quick, own, swing_mass)
             if video and outcome.section is not None:
                 _ensure_video(outcome, registry[name], out_dir, quick, own)
         outcomes.append(outcome)
@@ -209,7 +213,7 @@ def validate_all(
 
 
 def _validate_one(
-    name: str, module, out_dir: Path, quick: bool, variant: str = PAPER
+    name: str, module, out_dir: Path, quick: bool, variant: str = PAPER, swing_mass: str = "none"
 ) -> WalkerOutcome:
 
     outcome = WalkerOutcome(name, variant=variant)
@@ -218,7 +222,9 @@ def _validate_one(
     start, r0 = time.perf_counter(), render.STATS.seconds
     try:
         # only a walker with variants takes the argument (the others run their paper model)
-        kwargs = {} if variant == PAPER else {"variant": variant}
+        kwargs: dict[str, Any] = {} if variant == PAPER else {"variant": variant}
+        if swing_mass != "none" and "swing_mass" in inspect.signature(module.validate).parameters:
+            kwargs["swing_mass"] = swing_mass
         with _figure_problems(outcome):
             section = module.validate(walker_dir, quick=quick, **kwargs)
         if not isinstance(section, ValidationSection):
@@ -434,6 +440,7 @@ def _handle(args: argparse.Namespace) -> int:
     command = "ballwalk validate" + (" --quick" if args.quick else "") + f" --out {args.out}"
     command += "".join(f" --walker {w}" for w in args.walker)
     command += "" if args.variant == PAPER else f" --variant {args.variant}"
+    command += "" if args.swing_mass == "none" else f" --swing-mass {args.swing_mass}"
     report = validate_all(
         args.out,
         quick=args.quick,
@@ -442,6 +449,7 @@ def _handle(args: argparse.Namespace) -> int:
         command=command,
         embed=args.embed,
         variant=args.variant,
+        swing_mass=args.swing_mass,
     )
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     if args.json:
@@ -465,6 +473,14 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         choices=known_variants(),
         default=PAPER,
         help="named model variant of the walker it belongs to (models/variants/; default: paper)",
+    )
+    p.add_argument(
+        "--swing-mass",
+        choices=SWING_MASS_MODELS,
+        default="none",
+        help="ball walker: the swing leg in the controller's single-support model of the "
+        "contact-mode runs (none: the paper's massless swing leg; lumped: the MJCF's swing leg "
+        "rigid with the lump)",
     )
     p.add_argument(
         "--embed", action="store_true", help="inline the PNGs into index.html (one-file report)"

@@ -359,9 +359,12 @@ def _point_rows(label: str, mj: RolloutResult, nl: dict[str, Any] | None) -> lis
 
 
 def validate_mujoco(
-    out_dir: Path, quick: bool = False, variant: str = PAPER
+    out_dir: Path, quick: bool = False, variant: str = PAPER, swing_mass: str = "none"
 ) -> tuple[list[ComparisonRow], list[Path]]:
     """MuJoCo ball walker against the linear model on the model ``variant``: (rows, figures).
+    ``swing_mass`` (``--swing-mass``): the controller's single-support model of the contact-mode
+    runs (their labels name it unless it is the paper's "none"); the kinematic runs keep the
+    paper's massless swing leg.
 
     quick: the model read-back (M, G), one single-support step against the rigid nonlinear
     model, and 10 kinematic-swing steps (nominal, reset on). Full: every case (nominal, a, b)
@@ -428,7 +431,11 @@ def validate_mujoco(
     steps = 10 if quick else 100
     runs = []
     plan_cases = validation_runs(quick)
+    lumped = swing_mass != "none"
+    mass_label = f" / swing mass {swing_mass}" if lumped else ""
     for case, swing, reset, extra in plan_cases:
+        if lumped and swing == "contact":
+            extra = {**extra, "swing_mass": swing_mass}
         sc = case_scenario(case, swing, reset, steps, variant=variant, **extra)
         plan_kind = "paper-literal plan" if extra.get("bounded") is False else "bounded plan"
         if extra.get("realizable") is False:
@@ -437,6 +444,7 @@ def validate_mujoco(
             f"{variant}, {case.speed:g} rad/s / {case.name} / {swing} / {plan_kind} / reset "
             f"{'on' if reset else 'off'}"
             + (" / speed-corrected" if extra.get("speed_correction") else "")
+            + (mass_label if swing == "contact" else "")
         )
         try:
             mj, lin, _ = run_with_predictions(sc)
@@ -449,9 +457,10 @@ def validate_mujoco(
         # the contact mode where it walks: the operating point, nominal, reset on, with the
         # rigid nonlinear model's prediction (its first NONLINEAR_STEPS steps) beside
         case = point_case(CASES[0], CONTACT_POINT)
-        label = f"{CONTACT_POINT.label} / nominal / contact / bounded plan / reset on"
+        label = f"{CONTACT_POINT.label} / nominal / contact / bounded plan / reset on{mass_label}"
         try:
-            sc = point_scenario(CONTACT_POINT, CASES[0], True, steps)
+            mass = {"swing_mass": swing_mass} if lumped else {}
+            sc = point_scenario(CONTACT_POINT, CASES[0], True, steps, **mass)
             mj, lin, nl = run_with_predictions(sc, NONLINEAR_STEPS)
         except BallwalkError as exc:
             rows.append(_error_row(label, exc))

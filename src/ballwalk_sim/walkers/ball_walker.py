@@ -475,10 +475,11 @@ def linear_cases(quick: bool) -> list[dict[str, Any]]:
     return cases
 
 
-def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
+def validate(out_dir: Path, quick: bool = False, variant: str = PAPER, swing_mass: str = "none"):
     """Linear-model rows (plan statistics, 100-step walks, disturbance cases) plus the MuJoCo
     rows of ``analysis.ball_walker_validation.validate_mujoco``, all on the model ``variant``
-    (every row names it unless it is the paper's)."""
+    (every row names it unless it is the paper's); ``swing_mass`` (``--swing-mass``): the
+    controller's model of the contact-mode runs."""
     from ballwalk_sim.walkers import ValidationSection  # the registry imports this module
 
     out_dir = Path(out_dir)
@@ -609,7 +610,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                         row.figure = str(figures[-1])
             except Exception as exc:
                 notes.append(f"walk figure failed: {exc}")
-    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant)
+    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant, swing_mass)
     rows += list(mj_rows)
     figures += list(mj_figs)
     title = "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset and MuJoCo"
