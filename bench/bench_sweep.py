@@ -38,7 +38,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.sweep import results_dir, run_sweep
 from ballwalk_sim.sweep_spec import SweepSpec, load_sweep_spec
 
@@ -47,8 +46,11 @@ RAW_STEPS = 20_000
 CHUNK = 500
 
 
-def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
-    """The base scenario's plant and MjData at the walker's start state (None: no MuJoCo)."""
+def start_state(spec: SweepSpec) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
+    """The base scenario's plant and MjData at the walker's start state (None: no MuJoCo).
+    A ball-walker base without a gait (the contact-speed spec's paper 0.2 rad/s plan) times
+    the first case that has one."""
+    base = spec.base
     if base.walker == "rimless-wheel":
         from ballwalk_sim.control.rimless_wheel import load_controller_spec
         from ballwalk_sim.params import rimless_wheel as rw
@@ -84,9 +86,12 @@ def start_state(base: Scenario) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
 
         from ballwalk_sim.sim.ball_walker_setup import setup_for
 
-        setup = setup_for(base)
-        run = raw_start(setup.plant, setup.theory, setup.options)
-        return run.m, run.d
+        for scenario in (base, *(case.scenario for case in spec.expand())):
+            setup = setup_for(scenario)
+            if setup.theory.x0 is not None:
+                run = raw_start(setup.plant, setup.theory, setup.options)
+                return run.m, run.d
+        raise SystemExit("ball walker: no case of the spec has a gait to time raw mj_step from")
     raise SystemExit(f"{base.walker}: no start state known to this benchmark")
 
 
@@ -133,7 +138,7 @@ def reduced(spec: SweepSpec, n: int | None) -> SweepSpec:
 
 def measure(path: Path, workers: int, cases: int | None, engine: str) -> dict:
     spec = reduced(load_sweep_spec(path), cases)
-    state = start_state(spec.base)
+    state = start_state(spec)
     raw0 = raw_rate(*state) if state else None
     cpu0 = children_cpu()
     with tempfile.TemporaryDirectory() as tmp:
