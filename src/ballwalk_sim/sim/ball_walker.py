@@ -15,9 +15,11 @@ Two swing-leg modes (every result says which):
     velocity at T, and a real MuJoCo impact (``sim.ball_walker_contact``); support exchange
     when the swing sole's contact appears.
 
-The kinematic single support runs as one compiled loop per step (``sim.ball_walker_loop``);
-``control_period`` is the same period on the per-period Python API (the contact swing's coarse
-phase, the environment), built from the same compiled observer and checks.
+The single support runs as one compiled loop per step in either mode (kinematic:
+``sim.ball_walker_loop``; contact: ``sim.ball_walker_contact_loop`` through
+``ContactSwing.phase``); ``control_period`` is the same period on the per-period Python API (the
+environment, the tests' Python references), built from the same compiled observer, checks and
+swing servo.
 
 The run never builds a model or a plan: ``sim.ball_walker_setup`` assembles them.
 Frames: MuJoCo x forward, z up (the paper's y); clockwise angles = positive about +y.

@@ -165,46 +165,36 @@ def single_support(
             return SWING_LATE
         if _full(pos, noise, uses, rec_t, record):
             return BUFFERS
-        if pos[PHASE] == 0:  # one control period
+        coarse = pos[PHASE] == 0
+        if coarse:  # one control period
             k = pos[K_AT]
-            if k % MONITOR_EVERY == MONITOR_EVERY - 1:
-                code = _contacts(m, d, views, ints, f, mon, uses, pos)
-                if code != OK_CODE:
-                    return code
-            native.mj_step1(m, d)
-            full = k % MONITOR_EVERY == 0
+            sample, law, full = k % MONITOR_EVERY == MONITOR_EVERY - 1, True, k % MONITOR_EVERY == 0
+        else:  # one physics step
+            n = pos[N_AT]
+            sample, law = n % every == every - 1, n % nsub == 0
+            full = (n // nsub) % MONITOR_EVERY == 0
+        if sample:
+            code = _contacts(m, d, views, ints, f, mon, uses, pos)
+            if code != OK_CODE:
+                return code
+        native.mj_step1(m, d)  # (the time stays t)
+        if not coarse and t >= floats[EARLIEST]:
+            if swing_touches(d, ints[SWING_SOLE], ints[CYL_GEOM]):
+                return TOUCHDOWN
+        if law:
             code = _stance_law(m, d, views, ints, floats, K, noise, mon, pos, full, v, x, out)
             if code != OK_CODE:
                 return code
-            t = native.load_f64(d, native.DATA_TIME)
-            servo_command(coef, spec, gains, ids, qpos, qvel, qfrc_bias, ctrl, t, ref)
-            kick = ints[KICK] != 0 and k == 0
-            if kick:
-                xfrc[ints[TORSO], 0] = floats[PUSH]
-            native.mj_step2(m, d)
-            if kick:
-                xfrc[ints[TORSO], 0] = 0.0
+        servo_command(coef, spec, gains, ids, qpos, qvel, qfrc_bias, ctrl, t, ref)
+        kick = coarse and ints[KICK] != 0 and pos[K_AT] == 0
+        if kick:
+            xfrc[ints[TORSO], 0] = floats[PUSH]
+        native.mj_step2(m, d)
+        if kick:
+            xfrc[ints[TORSO], 0] = 0.0
+        if coarse:
             for _ in range(nsub - 1):
                 native.mj_step(m, d)
-            if record:
-                _record(d, qpos, rec_t, rec_q, pos)
-            pos[K_AT] = k + 1
-        else:  # one physics step
-            n = pos[N_AT]
-            if n % every == every - 1:
-                code = _contacts(m, d, views, ints, f, mon, uses, pos)
-                if code != OK_CODE:
-                    return code
-            native.mj_step1(m, d)
-            if t >= floats[EARLIEST] and swing_touches(d, ints[SWING_SOLE], ints[CYL_GEOM]):
-                return TOUCHDOWN
-            if n % nsub == 0:
-                full = (n // nsub) % MONITOR_EVERY == 0
-                code = _stance_law(m, d, views, ints, floats, K, noise, mon, pos, full, v, x, out)
-                if code != OK_CODE:
-                    return code
-            servo_command(coef, spec, gains, ids, qpos, qvel, qfrc_bias, ctrl, t, ref)
-            native.mj_step2(m, d)
-            if record:
-                _record(d, qpos, rec_t, rec_q, pos)
-            pos[N_AT] = n + 1
+        if record:
+            _record(d, qpos, rec_t, rec_q, pos)
+        pos[K_AT if coarse else N_AT] += 1
