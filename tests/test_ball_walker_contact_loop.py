@@ -88,9 +88,13 @@ def _same_state(a: BallWalkerRun, b: BallWalkerRun) -> None:
     assert np.array_equal(ta.step_index, tb.step_index)
 
 
-def test_compiled_contact_phase_equals_the_python_loop():
-    """Two steps with ankle noise and a push: touchdown, exchange and reset between them."""
+@pytest.mark.parametrize("block", [None, 7])
+def test_compiled_contact_phase_equals_the_python_loop(block):
+    """Two steps with ankle noise and a push: touchdown, exchange and reset between them; the
+    loop's buffers a whole step long, or 7 long (it returns and resumes ~200 times a step,
+    its noise block drawn ahead and the generator settled each time)."""
     a, b = _runs(steps=2, seed=1, noise_sigma=0.3, push=Push(0, 0.5))
+    a.contact.block = block
     xa, xb = a.begin(), b.begin()
     assert np.array_equal(xa, xb)
     for i in range(2):

@@ -53,6 +53,9 @@ class ContactSwing:
 
     def __init__(self, run: BallWalkerRun) -> None:
         self.run = run
+        # the compiled single support's buffer length (noise values, trace rows); None: a
+        # whole step's (a test sets a few, so the loop returns and resumes many times)
+        self.block: int | None = None
         if run.opts.swing != "contact":
             return
         m = run.m
@@ -195,9 +198,11 @@ class ContactSwing:
         t0 = run.t_step_start
         window = (t0 + T - FINE_WINDOW, t0 + 0.5 * T, t0 + 1.5 * T)
         floats = np.array((*floats, push[1] / run.dt if kick else 0.0, *window))
-        n = run.n_ctrl * 3 // 2 + 4  # the control periods up to the touchdown deadline, 1.5 T
+        # buffers: the control periods up to the touchdown deadline 1.5 T (noise) and the
+        # physics steps (trace rows), or ``block`` of each
+        n = self.block or run.n_ctrl * 3 // 2 + 4
         uses = np.zeros((n // MONITOR_EVERY + 2, USE_FIELDS))
-        rows = round(1.5 * T / run.dt) + 4 if record else 0
+        rows = (self.block or round(1.5 * T / run.dt) + 4) if record else 0
         rec_t, rec_q = np.zeros(rows), np.zeros((rows, m.nq))
         views = (d.xpos, d.xipos, d.xmat, d.qpos, d.qvel, d.ctrl, d.xfrc_applied)
         views = (*views, d.warning.number, d.qfrc_bias)
