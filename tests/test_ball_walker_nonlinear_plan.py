@@ -10,7 +10,12 @@ from ballwalk_sim.plant import load_plant
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.dynamics import nonlinear_rhs
 from ballwalk_sim.theory.ball_walker.lqr import design_lqr
-from ballwalk_sim.theory.ball_walker.nonlinear_flow import rhs_batch, step_flow
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import (
+    complex_step_points,
+    flow_batch,
+    rhs_batch,
+    step_flow,
+)
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
     NonlinearGaitProblem,
     get_nonlinear_plan,
@@ -38,6 +43,31 @@ def test_batched_rhs_is_the_nonlinear_model(model):
     for x, u, xd in zip(X, U, batch):
         ref = nonlinear_rhs(p, x, u)
         assert np.max(np.abs(xd - ref)) < 1e-8 * max(1.0, np.max(np.abs(ref)))
+
+
+def test_compiled_flow_is_the_numpy_rk4_of_the_batched_rhs(model):
+    """The compiled closed-loop step (nonlinear_flow_kernel) is the RK4 of rhs_batch under the
+    zero-order-hold LQR law: same states and same complex-step derivatives, to rounding."""
+    p, _, K = model
+    X = complex_step_points(X0)
+    _, traj = flow_batch(p, K, X, 0.05, 1e-3, 2)
+    h, x, ref = 5e-4, X.copy(), [X]
+    for _ in range(50):
+        u = -(x @ K.T)
+        for _ in range(2):
+            k1 = rhs_batch(p, x, u)
+            k2 = rhs_batch(p, x + 0.5 * h * k1, u)
+            k3 = rhs_batch(p, x + 0.5 * h * k2, u)
+            k4 = rhs_batch(p, x + h * k3, u)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        ref.append(x)
+    ref = np.stack(ref)
+    np.testing.assert_allclose(traj.real, ref.real, rtol=0, atol=1e-12)
+    scale = np.max(np.abs(ref.imag))
+    np.testing.assert_allclose(traj.imag, ref.imag, rtol=0, atol=1e-11 * scale)
+    real_xf, real_traj = flow_batch(p, K, X0, 0.05, 1e-3, 2)  # real in, real out
+    assert real_traj.dtype == np.float64 and real_traj.shape == (51, 8)
+    np.testing.assert_allclose(real_xf, ref[-1, 0].real, rtol=0, atol=1e-12)
 
 
 def test_step_flow_jacobian_is_the_finite_difference_one(model):

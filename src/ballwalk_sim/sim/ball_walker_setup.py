@@ -24,7 +24,11 @@ from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
 from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
-from ballwalk_sim.theory.ball_walker.nonlinear_gait import committed_start_plan, get_nonlinear_plan
+from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
+    committed_start_plan,
+    get_nonlinear_plan,
+    get_widened_nonlinear_plan,
+)
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, get_plan
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
@@ -102,13 +106,25 @@ def setup_for(scenario: Scenario) -> Setup:
             o.plan_rate_box,
             o.sole_margin,
         )
+    # a rate box or x0 box given: the nonlinear plan continues from its own widened linear
+    # starts (no multistart linear plan needed)
+    widened = o.plan_rate_box is not None or o.plan_box != "auto"
+    if plan is None and o.plan_model == "nonlinear" and widened:
+        plan = get_widened_nonlinear_plan(
+            p_nom,
+            cspec,
+            o.speed,
+            o.step_time,
+            o.bounded,
+            o.plan_box,
+            o.plan_rate_box,
+            o.sole_margin,
+        )
     if plan is None:
         starts = o.starts or DEFAULT_STARTS
         plan = get_plan(p_nom, cspec, o.speed, o.step_time, o.bounded, starts, 0, o.workers)
-        # the nonlinear plan continues from the linear optima, or (a rate box or x0 box
-        # given) from its own widened linear starts
-        widened = o.plan_rate_box is not None or o.plan_box != "auto"
-        if o.plan_model == "nonlinear" and (plan.best is not None or widened):
+        # the nonlinear plan continues from the linear optima
+        if o.plan_model == "nonlinear" and plan.best is not None:
             plan = get_nonlinear_plan(
                 p_nom, cspec, plan, o.plan_box, o.plan_rate_box, sole_margin=o.sole_margin
             )

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ballwalk_sim.theory.ball_walker.nonlinear_flow_kernel import flow_kernel
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 
 H_CS = 1e-20  # complex step
@@ -109,23 +110,19 @@ def flow_batch(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Closed-loop step from x0 (..., 8) for T (a whole number of control periods).
 
-    Returns x(T) (..., 8) and the state at every control instant k period, k = 0..n (n+1, ..., 8).
-    """
+    Returns x(T) (..., 8) and the state at every control instant k period, k = 0..n (n+1, ..., 8),
+    complex where x0 is. The loop is compiled (``nonlinear_flow_kernel``, the model of
+    ``accelerations`` per state); ``rhs_batch`` stays its numpy reference."""
     n = round(T / period)
-    h = period / substeps
-    x = np.array(x0)
-    traj = [x]
-    Kt = np.asarray(K, float).T
-    for _ in range(n):
-        u = -(x @ Kt)
-        for _ in range(substeps):
-            k1 = rhs_batch(p, x, u)
-            k2 = rhs_batch(p, x + 0.5 * h * k1, u)
-            k3 = rhs_batch(p, x + 0.5 * h * k2, u)
-            k4 = rhs_batch(p, x + h * k3, u)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        traj.append(x)
-    return x, np.stack(traj, 0)
+    x = np.asarray(x0)
+    X = np.ascontiguousarray(x.reshape(-1, 8), dtype=np.complex128)
+    prm = np.array([p.r0, p.m1, p.m2, p.L0, p.g])
+    K = np.ascontiguousarray(K, dtype=float)
+    traj = flow_kernel(prm, _const_inertia(p), K, X, n, period / substeps, int(substeps))
+    traj = traj.reshape((n + 1, *x.shape))
+    if not np.iscomplexobj(x):
+        traj = np.ascontiguousarray(traj.real)
+    return traj[-1], traj
 
 
 @dataclass

@@ -333,6 +333,25 @@ def linear_starts_widened(
     return _lowest_distinct([o for o in optima if o.exact], n)
 
 
+def _nonlinear_key(tag: str, *parts: Any) -> str:
+    """Plan-cache key of a nonlinear plan (code version, the continuation's settings, parts)."""
+    import hashlib
+
+    from ballwalk_sim.theory.ball_walker import plan_cache as pc
+
+    text = repr(
+        (
+            pc.CACHE_VERSION,
+            "nonlinear-5",  # 5: the compiled flow kernel (rounding-level change of every step)
+            SUBSTEPS,
+            HOMOTOPY_DS,
+            HOMOTOPY_DS_MIN,
+            *parts,
+        )
+    )
+    return tag + hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
 def get_nonlinear_plan(
     p: BallWalkerParams,
     spec: BallWalkerSpec,
@@ -342,39 +361,57 @@ def get_nonlinear_plan(
     sole_margin: float = SOLE_MARGIN,
 ) -> GaitPlan:
     """The nonlinear-model plan continued from linear optima (same speed, T, bounds): from
-    ``linear_plan`` (paper box) or, with ``rate_box``, from the linear problem with that rate
-    box; from the plan cache (memory and disk, as ``plan_cache``) or computed."""
-    import hashlib
-
+    ``linear_plan`` (paper box) or, with ``rate_box`` or a box other than "auto", from the
+    linear problem with that box (``get_widened_nonlinear_plan``, ``linear_plan`` unused but
+    for its speed, T and bounds); from the plan cache (memory and disk, as ``plan_cache``) or
+    computed."""
     from ballwalk_sim.theory.ball_walker import plan_cache as pc
 
     sp, T, bd = linear_plan.speed, linear_plan.step_time, linear_plan.bounded
-    text = repr(
-        (
-            pc.CACHE_VERSION,
-            "nonlinear-4",  # 4: this session's plan speed-ups moved the stalls in the last digits
-            sole_margin,
-            SUBSTEPS,
-            HOMOTOPY_DS,
-            HOMOTOPY_DS_MIN,
-            p.key(),
-            repr(spec),
-            sp,
-            T,
-            bd,
-            box,
-            rate_box,
-            [tuple(np.round(x, 12)) for x in linear_plan_starts(linear_plan)],
-        )
+    if rate_box is not None or box != "auto":
+        return get_widened_nonlinear_plan(p, spec, sp, T, bd, box, rate_box, sole_margin)
+    starts = linear_plan_starts(linear_plan)
+    key = _nonlinear_key(
+        "nl-",
+        sole_margin,
+        p.key(),
+        repr(spec),
+        sp,
+        T,
+        bd,
+        box,
+        rate_box,
+        [tuple(np.round(x, 12)) for x in starts],
     )
-    key = "nl-" + hashlib.sha256(text.encode()).hexdigest()[:20]
+    return pc.cached(
+        key,
+        lambda: plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box, sole_margin),
+    )
+
+
+def get_widened_nonlinear_plan(
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+    speed: float,
+    step_time: float,
+    bounded: bool,
+    box: str,
+    rate_box: float | None,
+    sole_margin: float = SOLE_MARGIN,
+) -> GaitPlan:
+    """The nonlinear plan continued from the linear problem's own optima with the x0 box
+    ``box`` and rates within +-``rate_box`` (rad/s; None: pi/2), seeded random linear starts
+    (``linear_starts_widened``): needs no multistart linear plan. Cached as every plan."""
+    from ballwalk_sim.theory.ball_walker import plan_cache as pc
+
+    sp, T, bd = float(speed), float(step_time), bool(bounded)
+    key = _nonlinear_key(
+        "nlw-", sole_margin, p.key(), repr(spec), sp, T, bd, box, rate_box, LINEAR_RANDOM_STARTS
+    )
 
     def compute() -> GaitPlan:
-        if rate_box is None and box == "auto":
-            starts = linear_plan_starts(linear_plan)
-        else:
-            rb = np.pi / 2 if rate_box is None else rate_box
-            starts = linear_starts_widened(p, spec, sp, T, bd, box, rb, sole_margin=sole_margin)
+        rb = np.pi / 2 if rate_box is None else rate_box
+        starts = linear_starts_widened(p, spec, sp, T, bd, box, rb, sole_margin=sole_margin)
         return plan_gait_nonlinear(p, spec, sp, T, starts, bd, box, rate_box, sole_margin)
 
     return pc.cached(key, compute)
@@ -403,7 +440,7 @@ def committed_start_plan(
     x = find_start(inputs)
     if x is None:
         return None
-    text = repr((pc.CACHE_VERSION, "nonlinear-start-1", SUBSTEPS, repr(spec), inputs, x.tolist()))
+    text = repr((pc.CACHE_VERSION, "nonlinear-start-2", SUBSTEPS, repr(spec), inputs, x.tolist()))
     key = "nls-" + hashlib.sha256(text.encode()).hexdigest()[:20]
     return pc.cached(
         key,
