@@ -10,12 +10,18 @@ Route (slow: minutes to tens of minutes on 2 cores), every stage on the rigid no
      realizability constraints on: a stage is 'name=value,...' of walker parameters
      (l_heel, l_toe, m1, I1, ...: replacing the variant's) and of the options
      nmin (gait.normal_force_min, N), margin (--sole-margin, rad), fu (gait.friction_use).
-The last stage must give an exact gait (E < gait.exact_tol) with its walker equal to the
-variant's (the file is refused otherwise); its inputs are what `find_start` matches.
+With --from-plan instead: the x0 of the CLI's own plan for these inputs (``--plan-model
+nonlinear --plan-box B --plan-rate-box R --sole-margin M``: ``get_widened_nonlinear_plan``,
+realizability on), so that runs with the start walk the gait the CLI plans without it.
+The last stage (or the plan) must give an exact gait (E < gait.exact_tol) with its walker
+equal to the variant's (the file is refused otherwise); its inputs are what `find_start`
+matches.
 
 Example (the long-sole-plus variant):
   python scripts/make_plan_start.py --variant long-sole-plus --stage l_heel=0.15,l_toe=0.20 \\
       --stage l_heel=0.20,l_toe=0.25
+  python scripts/make_plan_start.py --variant long-sole --from-plan --speed 0.1 \\
+      --step-time 0.6 --name long-sole-0.1-0.6
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from ballwalk_sim.plant import load_plant
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
     NonlinearGaitProblem,
     continue_to_nonlinear,
+    get_widened_nonlinear_plan,
     linear_starts_widened,
 )
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
@@ -58,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plan-box", default="sole")
     ap.add_argument("--plan-rate-box", type=float, default=6.0)
     ap.add_argument("--sole-margin", type=float, default=0.03)
+    ap.add_argument("--name", default=None, help="file name (default: the variant's)")
+    ap.add_argument("--from-plan", action="store_true", help="the CLI's plan's x0 (see doc)")
     ap.add_argument("--maxiter", type=int, default=200, help="Gauss-Newton iterations per stage")
     a = ap.parse_args(argv)
     p_var = BallWalkerParams.from_model(load_plant(MODEL, PARAMETERS, {}, a.variant).model)
@@ -87,6 +96,13 @@ def main(argv: list[str] | None = None) -> int:
         )
         return p, spec, margin, prob
 
+    if a.from_plan:
+        return _from_plan(
+            a,
+            p_var,
+            dataclasses.replace(base, gait=dataclasses.replace(base.gait, realizable=True)),
+            t0,
+        )
     p, spec, _, prob = problem(*stages[0], False)
     starts = linear_starts_widened(
         p, spec, a.speed, a.step_time, True, a.plan_box, a.plan_rate_box, n=1
@@ -112,11 +128,32 @@ def main(argv: list[str] | None = None) -> int:
         print("last stage: no exact gait on the variant's walker; nothing written")
         return 1
     inputs = PlanInputs.of(p, spec, a.speed, a.step_time, True, a.plan_box, a.plan_rate_box, margin)
-    name = a.variant.replace("-", "_")
+    _write(a, inputs, x, {"E": float(o.cost), "realizability": rz}, t0)
+    return 0
+
+
+def _write(a: argparse.Namespace, inputs: PlanInputs, x: np.ndarray, info: dict, t0: float) -> None:
+    name = (a.name or a.variant).replace("-", "_")
     cmd = "python scripts/make_plan_start.py " + " ".join(shlex.quote(v) for v in sys.argv[1:])
-    info = {"E": float(o.cost), "realizability": rz, "command": cmd}
-    write_start(STARTS_DIR / f"{name}.json", a.variant, inputs, x, info)
+    write_start(STARTS_DIR / f"{name}.json", a.variant, inputs, x, {**info, "command": cmd})
     print(f"wrote {STARTS_DIR / f'{name}.json'} ({time.perf_counter() - t0:.0f} s)")
+
+
+def _from_plan(a: argparse.Namespace, p: BallWalkerParams, spec, t0: float) -> int:
+    """Write the x0 of the CLI's widened nonlinear plan (``--from-plan``)."""
+    plan = get_widened_nonlinear_plan(
+        p, spec, a.speed, a.step_time, True, a.plan_box, a.plan_rate_box, a.sole_margin
+    )
+    if plan.best is None:
+        print(f"no exact gait: {plan.message}; nothing written")
+        return 1
+    b = plan.best
+    print(f"plan: E {b.cost:.3g}, x0 {np.round(b.x0, 4)} ({time.perf_counter() - t0:.0f} s)")
+    inputs = PlanInputs.of(
+        p, spec, a.speed, a.step_time, True, a.plan_box, a.plan_rate_box, a.sole_margin
+    )
+    info = {"E": float(b.cost), "realizability": plan.stats["realizability"]}
+    _write(a, inputs, b.x0, info, t0)
     return 0
 
 

@@ -1,0 +1,117 @@
+"""An exact, realizable gait (33) cyclic on the rigid nonlinear single-support model on the
+long-sole variant at the validation's contact operating point (0.1 rad/s, T 0.6 s), and its
+kinematic-swing walk in MuJoCo (issue: ball walker with real MuJoCo impacts, Build 0 and 2).
+
+The plan is the CLI's ``--plan-model nonlinear --plan-box sole --plan-rate-box 6
+--sole-margin 0.03`` plan, solved here from its committed warm start
+(theory/ball_walker/plan_starts/long_sole_0.1_0.6.json, scripts/make_plan_start.py
+--from-plan): seconds instead of the 80-100 s of the continuation. Its realizability is
+checked here on the NONLINEAR step's states (independently of the plan's own rows), and its
+cyclicity with an adaptive integrator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from ballwalk_sim.sim.ball_walker_setup import run_mujoco, setup_for
+from ballwalk_sim.sim.result import OK
+from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker import collision as col
+from ballwalk_sim.theory.ball_walker.contact_forces import RealizabilityLimits, contact_forces
+from ballwalk_sim.theory.ball_walker.dynamics import linear_model, nonlinear_rhs
+from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
+
+SPEED, T, MARGIN = 0.1, 0.6, 0.03
+PLAN = {
+    "plan_model": "nonlinear",
+    "plan_box": "sole",
+    "plan_rate_box": 6.0,
+    "sole_margin": MARGIN,
+    "speed": SPEED,
+    "step_time": T,
+    "bounded": True,
+}
+
+
+def _scenario(swing: str, steps: int = 100, **extra) -> Scenario:
+    return Scenario(
+        "ball-walker",
+        steps=steps,
+        variant="long-sole",
+        options={**PLAN, "swing": swing, "reset": True, **extra},
+    )
+
+
+@pytest.fixture(scope="module")
+def planned():
+    return setup_for(_scenario("kinematic", 1, reset_model="nonlinear"))
+
+
+def _adaptive_step(p, K, x0, period):
+    """The zero-order-hold LQR step by DOP853 on dynamics.nonlinear_rhs (reference)."""
+    x = np.array(x0, float)
+    for _ in range(round(T / period)):
+        u = -K @ x
+        x = solve_ivp(
+            lambda t, y, u=u: nonlinear_rhs(p, y, u),
+            (0.0, period),
+            x,
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-12,
+        ).y[:, -1]
+    return x
+
+
+@pytest.mark.slow
+def test_an_exact_realizable_nonlinear_gait_exists_at_the_contact_point(planned):
+    """Measured: E 1.7e-30 (threshold 1e-10), stance normal force >= 101.2 N along the
+    nonlinear step (margin 100 N), CoP margin 0.053 rad (asked 0.03). The forces the plan
+    reports are those of the nonlinear step's states, not of the linear Phi(k period) x0."""
+    th = planned.theory
+    plan, p, spec, K = th.plan, th.p_nom, th.cspec, th.K
+    assert plan.stats["plan_model"] == "nonlinear"
+    assert plan.best is not None and plan.best.exact, plan.message
+    x0 = plan.best.x0
+    assert plan.best.cost < spec.gait.exact_tol
+    period = spec.walk.control_period
+    f = step_flow(p, K, x0, T, period, 1, deriv=False)
+    xs = np.real(f.traj[:, 0])
+    F = contact_forces(p, xs, -(xs @ K.T))
+    lim = RealizabilityLimits(spec.gait.normal_force_min, spec.collision.mu, spec.gait.friction_use)
+    assert spec.gait.normal_force_min == 100.0
+    assert np.min(F[:, 0]) >= spec.gait.normal_force_min - 1e-6  # stance sole pushes
+    assert np.min(lim.rows(F)) >= -1e-6  # both normals and both friction cones
+    real = plan.stats["realizability"]
+    assert real["min_normal_force_sole"] == pytest.approx(np.min(F[:, 0]), abs=1e-9)
+    lm = linear_model(p)
+    lin = np.array([closed_loop_transition(lm.A, lm.B, K, k * period) @ x0 for k in range(len(xs))])
+    F_lin = contact_forces(p, lin, -(lin @ K.T))  # the linear step's: another number
+    assert abs(np.min(F_lin[:, 0]) - np.min(F[:, 0])) > 1.0
+    lo, hi = p.theta1_limits
+    assert f.theta1.min() >= lo + MARGIN - 1e-9 and f.theta1.max() <= hi - MARGIN + 1e-9
+    assert plan.stats["sole_margin_achieved"] >= MARGIN - 1e-9
+    # cyclic on the nonlinear model by an independent integrator (E of (24) + (29)); the
+    # plan's RK4 (one substep per 1 ms control period) is 6.7e-6 off DOP853 at x(T)
+    xf = _adaptive_step(p, K, x0, period)
+    assert np.max(np.abs(xf - f.xf)) < 2e-5
+    sysm = col.collision_system(p, x0[:4], xf, spec.collision.beta)
+    status, z, _ = col.fit_qp(p, sysm, x0[4:], spec.collision, spec.bounds)
+    assert status.startswith("ok")
+    r = col.selector_P() @ z - x0[4:]
+    assert 0.5 * float(r @ r) < 1e-8
+
+
+@pytest.mark.slow
+def test_kinematic_swing_walks_the_nonlinear_plan_100_steps_within_1_percent():
+    """Measured: 100 steps at 0.10008 rad/s (0.08 % off the plan's 0.1), post-impact error
+    max 3.6e-3, with the reset linearized about the nonlinear orbit (--reset-model
+    nonlinear)."""
+    r = run_mujoco(_scenario("kinematic", reset_model="nonlinear"))
+    assert r.status == OK, r.message
+    assert r.summary["steps_completed"] == 100
+    assert r.summary["plan_model"] == "nonlinear" and r.summary["variant"] == "long-sole"
+    assert abs(r.summary["mean_speed"] - SPEED) / SPEED < 0.01
