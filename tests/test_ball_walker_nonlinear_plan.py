@@ -45,10 +45,16 @@ def test_batched_rhs_is_the_nonlinear_model(model):
         assert np.max(np.abs(xd - ref)) < 1e-8 * max(1.0, np.max(np.abs(ref)))
 
 
-def test_compiled_flow_is_the_numpy_rk4_of_the_batched_rhs(model):
+@pytest.mark.parametrize("swing_leg", [False, True])
+def test_compiled_flow_is_the_numpy_rk4_of_the_batched_rhs(model, swing_leg):
     """The compiled closed-loop step (nonlinear_flow_kernel) is the RK4 of rhs_batch under the
-    zero-order-hold LQR law: same states and same complex-step derivatives, to rounding."""
+    zero-order-hold LQR law: same states and same complex-step derivatives, to rounding (the
+    paper's massless swing leg, and a swing leg with mass in the model)."""
+    import dataclasses
+
     p, _, K = model
+    if swing_leg:
+        p = dataclasses.replace(p, m_swing=8.0, I_swing=0.4, d_swing=0.5)
     X = complex_step_points(X0)
     _, traj = flow_batch(p, K, X, 0.05, 1e-3, 2)
     h, x, ref = 5e-4, X.copy(), [X]

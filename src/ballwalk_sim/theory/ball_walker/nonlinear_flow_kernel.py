@@ -2,7 +2,8 @@
 loop of ``nonlinear_flow.flow_batch``.
 
 Same model and arithmetic as ``nonlinear_flow.accelerations`` (planar Lagrangian of cylinder,
-foot rolling on it, ankle, prismatic leg, lump mass; no slip), written per state: the mass
+foot rolling on it, ankle, prismatic leg, lump mass, and a swing leg rigid with the lump where
+m_swing > 0; no slip), written per state: the mass
 matrix M = m2 JM^T JM + m1 JA^T JA + M_const and the velocity-product terms, then M qdd = rhs
 by Gaussian elimination without pivoting (M is symmetric positive definite; no pivot choice,
 so every operation is analytic and complex-step derivatives pass through exactly).
@@ -18,8 +19,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-# prm layout: r0, m1, m2, L0, g
-_R0, _M1, _M2, _L0, _G = range(5)
+# prm layout: r0, m1, m2, L0, g, m_swing, d_swing, m_carried (``kernel_params``)
+_R0, _M1, _M2, _L0, _G, _MS, _DS, _MC = range(8)
+
+
+def kernel_params(p) -> np.ndarray:
+    """The kernel's parameter vector of a ``BallWalkerParams`` (SI units)."""
+    return np.array([p.r0, p.m1, p.m2, p.L0, p.g, p.m_swing, p.d_swing, p.m_carried])
 
 
 @numba.njit(cache=True)
@@ -63,8 +69,21 @@ def _xdot(x, u0, u1, prm, Mc, out):
             - g * m1 * JA[1, i]
             - g * m2 * JM[1, i]
         )
+    ms = prm[_MS]
+    if ms != 0.0:  # the swing leg, rigid with the lump (``dynamics`` module docstring)
+        e = L - prm[_DS]
+        ecb, esb = e * cb, e * sb
+        JS = np.empty((2, 4), dtype=np.complex128)
+        JS[0, 0], JS[0, 1], JS[0, 2], JS[0, 3] = a00 + ecb, a01 + ecb, ecb, sb
+        JS[1, 0], JS[1, 1], JS[1, 2], JS[1, 3] = a10 - esb, a11 - esb, -esb, cb
+        hS0 = hA0 + 2.0 * wl * bd * cb - esb * bd2
+        hS1 = hA1 - 2.0 * wl * bd * sb - ecb * bd2
+        for i in range(4):
+            for j in range(4):
+                M[i, j] += ms * (JS[0, i] * JS[0, j] + JS[1, i] * JS[1, j])
+            r[i] -= ms * (JS[0, i] * hS0 + JS[1, i] * hS1) + g * ms * JS[1, i]
     r[2] += u0
-    r[3] += u1 + m2 * g
+    r[3] += u1 + prm[_MC] * g
     # Gaussian elimination, no pivoting (M symmetric positive definite)
     for k in range(4):
         for i in range(k + 1, 4):
