@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -103,30 +102,6 @@ def test_batched_model_and_contact_forces_carry_the_swing_leg() -> None:
     assert f[0] == pytest.approx((P.m1 + P.m2 + P.m_swing) * P.g, rel=1e-12)
 
 
-def test_lumped_model_conserves_energy() -> None:
-    """Unforced (u = 0, static leg force (m2 + m_swing) g) motion conserves
-    T + V - (m2 + m_swing) g l."""
-    from scipy.integrate import solve_ivp
-
-    x0 = np.array([0.02, -0.01, 0.01, 0.0, 0.1, -0.05, 0.0, 0.02])
-
-    def energy(x):
-        th, thd = x[:4], x[4:]
-        kinetic = 0.5 * thd @ dyn.mass_matrix(P, th) @ thd
-        return kinetic + dyn.potential(P, th) - P.m_carried * P.g * th[3]
-
-    sol = solve_ivp(
-        lambda t, x: dyn.nonlinear_rhs(P, x, np.zeros(2)),
-        (0, 0.3),
-        x0,
-        method="DOP853",
-        rtol=1e-11,
-        atol=1e-12,
-    )
-    e = [energy(x) for x in sol.y.T]
-    assert max(e) - min(e) < 1e-7 * abs(e[0])
-
-
 def test_mujoco_contact_model_reproduces_the_lumped_M_and_G() -> None:
     """MuJoCo's mass matrix and gravity Hessian of the contact-mode model (real 4 kg swing
     leg at its hip pose qpos0), pulled back to (theta0, theta1, theta2, l), are the lumped
@@ -137,50 +112,6 @@ def test_mujoco_contact_model_reproduces_the_lumped_M_and_G() -> None:
     assert _rel(M, lm.M) < 1e-6
     assert _rel(G, lm.G) < 1e-6
     assert _rel(M, lm0.M) > 0.01 and _rel(G, lm0.G) > 0.01
-
-
-def test_mujoco_potential_of_the_full_walker_is_the_lumped_G() -> None:
-    """Independently of the Placer: qpos of theta directly (stance leg a, both hips and the
-    swing joints at 0), MuJoCo's potential energy Hessian minus the static leg force's work,
-    and its mass matrix pulled back by finite differences of qpos (rel. 1e-4 / 1e-5)."""
-    m = PLANT.model
-    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    d = mujoco.MjData(m)
-    adr = {j: m.jnt_qposadr[m.joint(j).id] for j in ("cyl_x", "cyl_z", "cyl_rot")}
-    adr |= {j: m.jnt_qposadr[m.joint(j).id] for j in ("torso_x", "torso_z", "torso_pitch")}
-    adr |= {j: m.jnt_qposadr[m.joint(j).id] for j in ("leg_a", "ankle_a")}
-
-    def qpos(theta: np.ndarray) -> np.ndarray:
-        pos = dyn.positions(P, theta)
-        q = np.zeros(m.nq)
-        q[adr["cyl_x"]], q[adr["cyl_rot"]] = pos["c"][0], theta[0]
-        q[adr["torso_x"]] = pos["pM"][0]
-        q[adr["torso_z"]] = pos["pM"][1] - (2.0 * P.r0 + P.L0)  # torso body at 2 r0 + L0
-        q[adr["torso_pitch"]] = pos["b"]
-        q[adr["leg_a"]], q[adr["ankle_a"]] = theta[3], theta[2]
-        return q
-
-    h = 1e-6
-    J = np.array([(qpos(e) - qpos(-e)) / (2 * h) for e in np.eye(4) * h]).T
-    d.qpos[:] = qpos(np.zeros(4))
-    mujoco.mj_forward(m, d)
-    Mfull = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, Mfull)
-    lm = dyn.linear_model(P)
-    assert _rel(J.T @ Mfull @ J, lm.M) < 1e-5
-
-    def V(theta: np.ndarray) -> float:
-        d.qpos[:] = qpos(theta)
-        mujoco.mj_forward(m, d)
-        return float(d.energy[0]) - P.m_carried * P.g * theta[3]
-
-    hh = 1e-4
-    G = np.zeros((4, 4))
-    for i in range(4):
-        for j in range(4):
-            ei, ej = np.eye(4)[i] * hh, np.eye(4)[j] * hh
-            G[i, j] = (V(ei + ej) - V(ei - ej) - V(-ei + ej) + V(-ei - ej)) / (4 * hh * hh)
-    assert _rel(G, lm.G) < 1e-4
 
 
 @pytest.mark.slow

@@ -15,6 +15,7 @@ from ballwalk_sim.theory.ball_walker.params import (
     BallWalkerParams,
     load_params,
     nominal_params,
+    with_swing_mass,
 )
 
 P = nominal_params()
@@ -76,18 +77,23 @@ def test_nonlinear_model_linearizes_to_M_and_G() -> None:
     assert np.max(np.abs(B_fd - lm.B)) <= 1e-6 * np.max(np.abs(lm.B))
 
 
-def test_nonlinear_model_conserves_energy() -> None:
-    """Unforced (u = 0, static leg force = m2 g) motion conserves T + V - m2 g l."""
+@pytest.mark.parametrize("swing_mass", ["none", "lumped"])
+def test_nonlinear_model_conserves_energy(swing_mass: str) -> None:
+    """Unforced (u = 0, static leg force = m2 g; with the swing leg in the model,
+    ``--swing-mass lumped``, (m2 + m_swing) g) motion conserves T + V - m_carried g l."""
     from scipy.integrate import solve_ivp
 
+    model = plant.load_plant(MODEL, PARAMETERS, None).model
+    p = with_swing_mass(P, model, swing_mass)
     x0 = np.array([0.02, -0.01, 0.01, 0.0, 0.1, -0.05, 0.0, 0.02])
 
     def energy(x):
         th, thd = x[:4], x[4:]
-        return 0.5 * thd @ dyn.mass_matrix(P, th) @ thd + dyn.potential(P, th) - P.m2 * P.g * th[3]
+        kinetic = 0.5 * thd @ dyn.mass_matrix(p, th) @ thd
+        return kinetic + dyn.potential(p, th) - p.m_carried * p.g * th[3]
 
     sol = solve_ivp(
-        lambda t, x: dyn.nonlinear_rhs(P, x, np.zeros(2)),
+        lambda t, x: dyn.nonlinear_rhs(p, x, np.zeros(2)),
         (0, 0.3),
         x0,
         method="DOP853",
@@ -137,8 +143,17 @@ def _qpos_of_theta(m: mujoco.MjModel, theta: np.ndarray) -> np.ndarray:
     return q
 
 
-def test_mujoco_mass_matrix_and_potential_reproduce_M_and_G() -> None:
-    m = _model_without_swing_foot()
+@pytest.mark.parametrize("swing_mass", ["none", "lumped"])
+def test_mujoco_mass_matrix_and_potential_reproduce_M_and_G(swing_mass: str) -> None:
+    """qpos of theta directly (stance leg a, hip locked, swing joints at 0): MuJoCo's mass
+    matrix pulled back and its potential's Hessian are M, G of (1) - for the paper's model
+    with the swing foot made massless, and (``--swing-mass lumped``) for the MJCF's real swing
+    foot held at its hip pose (rel. 1e-5 / 1e-4)."""
+    if swing_mass == "none":
+        m, p = _model_without_swing_foot(), P
+    else:
+        m = plant.load_plant(MODEL, PARAMETERS, None).model
+        p = with_swing_mass(P, m, swing_mass)
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     d = mujoco.MjData(m)
     h = 1e-6
@@ -152,7 +167,7 @@ def test_mujoco_mass_matrix_and_potential_reproduce_M_and_G() -> None:
     Mfull = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, Mfull)
     M_pull = J.T @ Mfull @ J
-    lm = dyn.linear_model(P)
+    lm = dyn.linear_model(p)
     np.testing.assert_allclose(M_pull, lm.M, atol=1e-5 * np.abs(lm.M).max())
 
     def V(theta):
