@@ -143,7 +143,9 @@ def test_lumped_swing_mass_at_the_contact_point_walks_step_0_then_falls_as_its_m
     the stance foot (normal force down to 10 N, under the plan's 100 N margin; from x+ rounded
     to 3 digits it goes to -91 N: the step is that sensitive). The plan is
     realizable only on its linear trajectory (the linear plan's check): the nonlinear step from
-    x0* rocks the foot at up to 15 rad/s (linear: 5.7) and its normal force falls to 77 N."""
+    x0* rocks the foot at up to 15 rad/s (linear: 5.7) and its normal force falls to 77 N.
+    Step 0's x+ miss comes from the swing foot's motion along its path, which the lumped model
+    holds under the hip."""
     from ballwalk_sim.analysis.ball_walker_validation import CASES, CONTACT_POINT, point_scenario
     from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
     from ballwalk_sim.sim.result import FALL
@@ -166,4 +168,12 @@ def test_lumped_swing_mass_at_the_contact_point_walks_step_0_then_falls_as_its_m
     margin = th.cspec.gait.normal_force_min
     assert min_normal_force(np.asarray(step0["x_plus"])) < 0.2 * margin
     assert min_normal_force(th.x0) < margin
+    # what the lumped model leaves out: the swing foot's motion along its path. Held at its
+    # hip pose, the same step from x0* ends within 1.1e-3 of the model (rates included); on its
+    # path, MuJoCo's pre-impact state misses the model at the touchdown time by 0.38 rad/s
+    held = single_step_comparison(setup.plant, th.x0, th.step_time, swing="contact")
+    assert np.max(np.abs(held["x_mujoco"] - held["x_nonlinear"])) < 3e-3
+    t_touch = round(step0["time"] / th.period) * th.period
+    x_model = step_flow(th.p_nom, th.K, th.x0, t_touch, th.period, deriv=False).xf
+    assert np.max(np.abs(np.asarray(step0["x_minus"]) - x_model)) > 0.1
     assert setup.theory.plan.stats["realizability"]["min_normal_force_sole"] > 500.0
