@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ballwalk_sim.control.ball_walker_swing_reaction import OffsetPredictor
 from ballwalk_sim.theory.ball_walker.dynamics import com_position, linear_model
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
@@ -70,23 +69,13 @@ class TouchdownPlanner:
         correction."""
         self.roll_bias.append(measured - predicted)
 
-    def plan(
-        self,
-        x_now: np.ndarray,
-        t_in_step: float,
-        x_step_start: np.ndarray,
-        swing_offset: np.ndarray | None = None,
-    ) -> SwingPlan:
+    def plan(self, x_now: np.ndarray, t_in_step: float, x_step_start: np.ndarray) -> SwingPlan:
         """Touchdown configuration theta_c and pre-impact swing velocity qc- for this impact.
 
         Reset on: Section V (``swing_reset``: IK (34)-(35), QP (41)) with the nominal model from
         the measured state x_now at t_in_step into the step (the stance end state is predicted
         by Phi(T - t)). Reset off: the plan's qc- and the touchdown pose reached by IK from the
         plan's x0 (the leg must reach from the lump mass to the cylinder).
-
-        swing_offset: the swing reaction's share dx of the stance end state
-        (``ball_walker_swing_reaction``), added to the reset's prediction of this step and of
-        the next (reset on, t_in_step 0).
         """
         th = self.th
         T = self.step_time
@@ -101,9 +90,7 @@ class TouchdownPlanner:
                 th.cspec,
                 x_step_start=x_step_start,
                 bounded=self.reset_bounded,
-                predictor=th.reset_predictor
-                if swing_offset is None
-                else OffsetPredictor(th.reset_predictor, swing_offset),
+                predictor=th.reset_predictor,
             )
             wall = time.perf_counter() - t0
             # "ok" or "ok (active-set enumeration after proxqp failure)": a solved QP (41),

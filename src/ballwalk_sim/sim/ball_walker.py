@@ -239,14 +239,10 @@ class BallWalkerRun:
     # -- support exchange ---------------------------------------------------------------------
 
     def swing_plan(
-        self,
-        x_now: np.ndarray,
-        t_in_step: float,
-        x_step_start: np.ndarray,
-        swing_offset: np.ndarray | None = None,
+        self, x_now: np.ndarray, t_in_step: float, x_step_start: np.ndarray
     ) -> SwingPlan:
         """The controller's touchdown for this impact (``TouchdownPlanner.plan``)."""
-        return self.touchdown.plan(x_now, t_in_step, x_step_start, swing_offset)
+        return self.touchdown.plan(x_now, t_in_step, x_step_start)
 
     def impact_options(self, theta_c: np.ndarray) -> ImpactOptions:
         """Collision-model options for touchdown pose theta_c: cones, and the qc-/impulse

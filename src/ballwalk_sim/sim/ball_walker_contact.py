@@ -16,17 +16,12 @@ servo and monitor). Frames: MuJoCo x forward, z up; impulses in world (x, z), N 
 
 from __future__ import annotations
 
-import functools
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from ballwalk_sim.control.ball_walker import leg_coordinates, named_id
-from ballwalk_sim.control.ball_walker_swing_reaction import (
-    SwingGeometry,
-    SwingReactionPredictor,
-)
 from ballwalk_sim.sim.ball_walker_mjcf import LOCK_LUMP, LUMP_HALF, LUMP_HINGE
 from ballwalk_sim.sim.ball_walker_monitor import MONITOR_EVERY, check_state
 from ballwalk_sim.sim.ball_walker_record import MujocoImpact
@@ -109,47 +104,20 @@ class ContactSwing:
     def plan_swing(self, x_start: np.ndarray) -> SwingPlan:
         """Once per step: predict the stance end state x_sf = Phi(T) x_start (or the nonlinear
         step, plan_model nonlinear) with the nominal closed loop, run the reset (or take the
-        plan's qc-) and plan the servo's path to that touchdown pose and velocity at T.
-
-        swing_compensation "predict": first the servo's path to the plan's touchdown (x0's
-        pose, the plan's qc-), the swing reaction's share dx of the end state predicted along
-        it (``ball_walker_swing_reaction``), then the reset on x_sf + dx."""
+        plan's qc-) and plan the servo's path to that touchdown pose and velocity at T."""
         run = self.run
         x_sf = run.th.end_state(x_start)
-        dx = None
-        if run.opts.swing_compensation == "predict" and run.th.qc_minus is not None:
-            self._plan_servo(x_sf, run.th.x0[:4], run.th.qc_minus)
-            dx = self.reaction.offset(x_start, run.servo, run.t_step_start, self.geometry())
-            x_sf = x_sf + dx
-        sp = run.swing_plan(x_start, 0.0, x_start, dx)
+        sp = run.swing_plan(x_start, 0.0, x_start)
         if sp.error is not None:
             return sp
-        self._plan_servo(x_sf, sp.theta_c, sp.qc_minus)
-        return sp
-
-    def _plan_servo(self, x_sf: np.ndarray, theta_c: np.ndarray, qc_minus: np.ndarray) -> None:
-        """The servo's path from the swing leg's current joints to the touchdown (theta_c,
-        qc-) at T, the stance leg ending in x_sf."""
-        run = self.run
-        q1, qd1 = self.swing_joint_target(x_sf, theta_c, qc_minus)
+        q1, qd1 = self.swing_joint_target(x_sf, sp.theta_c, sp.qc_minus)
         sw = 1 - run.stance
         L = run.lay.legs[sw]
         q0 = run.leg_q(sw)
         qd0 = run.d.qvel[[L.hip_v, L.leg_v, L.ankle_v]].copy()
         t0 = float(run.d.time)
         run.servo.plan(sw, t0, q0, qd0, run.t_step_start + run.opts.step_time, q1, qd1)
-
-    def geometry(self) -> SwingGeometry:
-        """The current swing leg's joint-to-leg map (``SwingGeometry``)."""
-        run = self.run
-        L = run.lay.legs[1 - run.stance]
-        return SwingGeometry(run.hip_lock, L.leg_sign, L.ankle_sign)
-
-    @functools.cached_property
-    def reaction(self) -> SwingReactionPredictor:
-        """The swing reaction's prediction on the nominal model (swing_compensation)."""
-        th = self.run.th
-        return SwingReactionPredictor(th.p_nom, th.K, self.run.opts.step_time)
+        return sp
 
     def touchdown(self) -> bool:
         """True when the swing sole touches the cylinder (contacts of the current step1)."""

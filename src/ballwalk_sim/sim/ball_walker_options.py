@@ -2,8 +2,9 @@
 
 Option names are the Scenario ``options`` keys (and the CLI flags of `ballwalk rollout
 ball-walker`): speed (rad/s), step_time (s), linear, reset, bounded, swing, starts, model,
-workers, control_period (s), speed_correction, reset_bounded, plan_model, impact_model,
-swing_compensation. Bad input is a one-line ``BallwalkError``.
+workers, control_period (s), speed_correction, reset_bounded, plan_model, impact_model. Bad
+input is a
+one-line ``BallwalkError``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from ballwalk_sim.control.ball_walker_swing_reaction import SWING_COMPENSATIONS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.scenario import Scenario
@@ -45,7 +45,6 @@ OPTION_NAMES = (
     "plan_rate_box",  # nonlinear plan: |theta0..2 dot| bound of x0 (rad/s; None: the paper's)
     "realizable",  # plan with the single-support realizability constraints (default: MuJoCo)
     "impact_model",  # collision map of plan, reset and kinematic impact: "paper" | "rigid-lump"
-    "swing_compensation",  # contact swing: the swing foot's reaction in the reset ("predict")
 )
 
 
@@ -107,10 +106,6 @@ class BallWalkerOptions:
     # and the kinematic swing's impact: "paper" (17b) as written | "rigid-lump"; None: the spec's
     # (setup_for stores the one in effect)
     impact_model: str | None = None
-    # contact swing: "none" (the paper's controller) | "predict" (the real swing foot's reaction
-    # on the stance chain, predicted on the nominal model along the servo's path, added to the
-    # reset's step prediction; control.ball_walker_swing_reaction)
-    swing_compensation: str = "none"
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -155,16 +150,6 @@ class BallWalkerOptions:
             raise BallwalkError(
                 f"--impact-model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
             )
-        swing_comp = str(o.get("swing_compensation") or "none")
-        if swing_comp not in SWING_COMPENSATIONS:
-            raise BallwalkError(
-                f"--swing-compensation must be one of {', '.join(SWING_COMPENSATIONS)}, "
-                f"got '{swing_comp}'"
-            )
-        if swing_comp != "none" and swing != "contact":
-            raise BallwalkError(
-                "--swing-compensation applies to the contact swing only (--swing contact)"
-            )
         rate_box = o.get("plan_rate_box")
         speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
         step_time = check_positive(o.get("step_time", DEFAULT_STEP_TIME), "step time")
@@ -196,5 +181,4 @@ class BallWalkerOptions:
             init_perturbation={k: float(v) for k, v in s.init_perturbation.items()},
             variant=s.variant,
             impact_model=None if impact_model is None else str(impact_model),
-            swing_compensation=swing_comp,
         )

@@ -196,7 +196,6 @@ def summarize(
         "plan_model": opts.plan_model,
         "reset_model": opts.reset_model,
         "impact_model": opts.impact_model,
-        "swing_compensation": opts.swing_compensation,
         "speed_target": opts.speed,
         "step_time": opts.step_time,
         "noise_sigma": opts.noise_sigma,

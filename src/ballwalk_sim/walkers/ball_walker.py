@@ -42,7 +42,6 @@ from ballwalk_sim.cli_common import (
     scenario_from_args,
 )
 from ballwalk_sim.control.ball_walker import LEGS
-from ballwalk_sim.control.ball_walker_swing_reaction import SWING_COMPENSATIONS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
@@ -90,7 +89,6 @@ OPTIONS: dict[str, Any] = {
     "swing": tuple(SWING_MODES),
     "plan_model": tuple(PLAN_MODELS),
     "impact_model": tuple(IMPACT_MODELS),
-    "swing_compensation": tuple(SWING_COMPENSATIONS),
 }
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 NOMINAL_PARAMETERS = True  # Scenario.nominal sets plant and controller (sim.ball_walker_setup)
@@ -290,9 +288,6 @@ def rollout_scenario(args: argparse.Namespace) -> Scenario:
         plan_rate_box=args.plan_rate_box,
         realizable=False if args.no_realizability else None,
         impact_model=args.impact_model,
-        swing_compensation=None
-        if args.swing_compensation == "none"
-        else args.swing_compensation,
     )
 
 
@@ -341,14 +336,6 @@ def register_cli(commands) -> None:
     add_rollout_options(ro, steps=100)
     add_variant_option(ro, NAME)
     add_impact_model_option(ro)
-    ro.add_argument(
-        "--swing-compensation",
-        choices=SWING_COMPENSATIONS,
-        default="none",
-        help="contact swing: none (the paper's controller) or predict (the real swing foot's "
-        "reaction on the stance chain, predicted on the nominal model along the servo's path, "
-        "added to the reset's step prediction)",
-    )
     ro.add_argument("--linear", action="store_true", help="the paper's linear model")
     ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")
