@@ -1,5 +1,5 @@
 """The real swing foot's reaction on the ball walker's stance chain, predicted on the nominal
-model, and the reset's step prediction corrected by it (contact swing, option
+model, and the stance feed-forward that compensates it (contact swing, option
 ``swing_compensation``).
 
 Zheng & Yamane's single-support model has a massless swing leg; the contact swing's servoed
@@ -10,23 +10,20 @@ a_S its acceleration, alpha_w its angle), i.e. the generalized force
     Q = J_M^T F + J_b tau   on theta = [theta0, theta1, theta2, l]
 
 (J_M, J_b: the nominal Jacobians of the lump point and angle, ``dynamics.jacobians``).
-Measured in MuJoCo (contact mode, long-sole, T 0.6 s): its mean over a step is about
--6 N m on theta0 (the cylinder roll: unactuated) and -32 N on l, and a stance-actuator
-feed-forward cancelling its actuated part Q[2:4] (or its effect on the stance accelerations
-in least squares) does not bring the speed back, because what slows the walk is the
-unactuated part (the whole walker's centre of mass carried by a foot that swings forward).
+The compensation ``actuated`` (the controller knows the swing path it commands, the servo's
+reference, and the nominal model): at each step's start Q(s) is predicted along the stance
+leg's nominal closed-loop path Phi(s) x(0) and the servo's reference, and the stance law
+u = -K x (eq. (3)) gets the feed-forward u_ff(s) = -[Q_theta2(s), Q_l(s)] (ankle torque,
+leg force): the reaction's generalized force on the actuated coordinates is cancelled.
 
-What this module does instead ("predict"): the controller knows the swing path it commands
-(the servo's reference) and the nominal model, so it predicts Q(s) over the step and adds its
-effect to the reset's step prediction (the closed loop xdot = (A - B K) x + [0; M^-1 Q]):
-
-    x(T) = Phi(T) x(0) + dx,   dx = int_0^T Phi(T - s) [0; M^-1 Q(s)] ds
-
-for this step's pre-impact state and, the gait being cyclic, as the affine term of the next
-step's roll in the speed constraint (36): the reset (Section V) then chooses qc- so that the
-walk keeps its speed. What it cannot do: cancel the reaction during the step (the unactuated
-theta0/theta1 part has no actuator), or see a reaction the nominal model does not have (a
-plant m1 other than the nominal one).
+What it cannot do: cancel the unactuated part Q_theta0, Q_theta1 (no actuator acts on the
+cylinder roll or on the foot's roll on it: the swing foot moves the whole walker's centre of
+mass), or see a reaction the nominal model does not have (a plant m1 other than the nominal).
+Measured (contact mode, long-sole, T 0.6 s, 0.05 rad/s, rigid-lump): the mean of Q over a
+step is about -8 N m on theta0 and -33 N on l (the prediction within 10 % of MuJoCo's
+cfrc_int); cancelling the whole reaction (a diagnostic xfrc_applied on the lump, not
+realizable) brings the speed from 0.09 to 1.00 of the plan, this feed-forward to 0.12: the
+speed is lost through the unactuated part (README, ball walker, contact mode).
 
 Frames: the paper's (x forward, y up, clockwise angles positive) = MuJoCo (x, z, about +y).
 """
@@ -43,7 +40,7 @@ from ballwalk_sim.theory.ball_walker.dynamics import jacobians, linear_model, po
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 
-SWING_COMPENSATIONS = ("none", "predict")
+SWING_COMPENSATIONS = ("none", "actuated")
 SAMPLES = 121  # time samples of the step for the prediction (5 ms at T = 0.6 s)
 
 
@@ -111,8 +108,8 @@ def generalized_force(
 
 @dataclass(frozen=True)
 class SwingReactionPredictor:
-    """The swing reaction's effect dx on the stance end state (nominal model p, LQR K, step
-    time T): ``offset`` for one step's commanded swing path from its start state."""
+    """The swing foot's reaction Q(s) over one step (nominal model p, LQR K, step time T),
+    predicted for the swing path the servo commands (``reaction``)."""
 
     p: BallWalkerParams
     K: np.ndarray
@@ -120,18 +117,11 @@ class SwingReactionPredictor:
     samples: int = SAMPLES
 
     @cached_property
-    def _grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Times s_k (s), the closed-loop transitions Phi(s_k) (n, 8, 8) and the trapezoid
-        weights times Phi(T - s_k) [0; M^-1] (n, 8, 4)."""
+    def _grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times s_k (s) and the closed-loop transitions Phi(s_k) (n, 8, 8)."""
         lm = linear_model(self.p)
         s = np.linspace(0.0, self.T, self.samples)
-        phi = np.array([closed_loop_transition(lm.A, lm.B, self.K, t) for t in s])
-        w = np.full(self.samples, s[1] - s[0])
-        w[[0, -1]] *= 0.5
-        inject = np.zeros((8, 4))
-        inject[4:] = np.linalg.inv(lm.M)
-        gain = np.array([wk * phi[-1 - k] @ inject for k, wk in enumerate(w)])
-        return s, phi, gain
+        return s, np.array([closed_loop_transition(lm.A, lm.B, self.K, t) for t in s])
 
     def reaction(
         self, x_start: np.ndarray, servo: SwingReference, t_start: float, geo: SwingGeometry
@@ -139,34 +129,25 @@ class SwingReactionPredictor:
         """Times (s into the step) and the predicted Q(s) (n, 4) of the step that starts at
         time ``t_start`` in state ``x_start`` with the servo's reference as the swing path (the
         stance leg on its nominal closed-loop path Phi(s) x_start)."""
-        s, phi, _ = self._grid
+        s, phi = self._grid
         theta = (phi @ np.asarray(x_start, float))[:, :4]
         q = np.array([servo.reference(t_start + sk)[0] for sk in s])
         foot, alpha, hip = swing_foot_path(self.p, theta, q, geo)
         F, tau = hip_wrench(self.p, foot, alpha, hip, s)
         return s, generalized_force(self.p, theta, F, tau)
 
-    def offset(
-        self, x_start: np.ndarray, servo: SwingReference, t_start: float, geo: SwingGeometry
-    ) -> np.ndarray:
-        """dx = int_0^T Phi(T - s) [0; M^-1 Q(s)] ds (8,), the swing reaction's share of the
-        stance state at T."""
-        _, Q = self.reaction(x_start, servo, t_start, geo)
-        return np.einsum("kij,kj->i", self._grid[2], Q)
 
-
-@dataclass(frozen=True)
-class OffsetPredictor:
-    """A reset step predictor (``reset.StepPredictor``'s interface) with the swing reaction's
-    share dx added: to this step's end state and, the gait being cyclic, to the next step's
-    affine term (x(T) = c + dx + A x(0))."""
-
-    base: object
-    dx: np.ndarray
-
-    def affine(self, t_now: float) -> tuple[np.ndarray, np.ndarray]:
-        A, c = self.base.affine(t_now)
-        return A, c + self.dx
-
-    def end_state(self, x_now: np.ndarray, t_now: float) -> np.ndarray:
-        return self.base.end_state(x_now, t_now) + self.dx
+def feedforward_table(
+    predictor: SwingReactionPredictor,
+    mode: str,
+    x_start: np.ndarray,
+    servo: SwingReference,
+    t_start: float,
+    geo: SwingGeometry,
+) -> np.ndarray:
+    """The stance feed-forward [tau2 (N m), f (N)] of compensation ``mode`` at the predictor's
+    time samples (``SAMPLES`` over [0, T] from t_start, spacing T / (SAMPLES - 1))."""
+    if mode == "actuated":
+        _, Q = predictor.reaction(x_start, servo, t_start, geo)
+        return -Q[:, 2:4].copy()
+    raise ValueError(f"swing compensation must be one of {SWING_COMPENSATIONS}, not {mode!r}")

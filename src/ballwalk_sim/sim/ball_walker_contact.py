@@ -16,6 +16,7 @@ servo and monitor). Frames: MuJoCo x forward, z up; impulses in world (x, z), N 
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -23,6 +24,12 @@ import numpy as np
 
 from ballwalk_sim import native
 from ballwalk_sim.control.ball_walker import leg_coordinates, named_id
+from ballwalk_sim.control.ball_walker_swing_reaction import SAMPLES as SWING_SAMPLES
+from ballwalk_sim.control.ball_walker_swing_reaction import (
+    SwingGeometry,
+    SwingReactionPredictor,
+    feedforward_table,
+)
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim import ball_walker_contact_loop as cloop
 from ballwalk_sim.sim.ball_walker_mjcf import LOCK_LUMP, LUMP_HALF, LUMP_HINGE
@@ -53,6 +60,7 @@ class ContactSwing:
 
     def __init__(self, run: BallWalkerRun) -> None:
         self.run = run
+        self.ff = np.zeros((1, 2))  # the swing compensation's stance feed-forward table
         if run.opts.swing != "contact":
             return
         m = run.m
@@ -107,7 +115,8 @@ class ContactSwing:
     def plan_swing(self, x_start: np.ndarray) -> SwingPlan:
         """Once per step: predict the stance end state x_sf = Phi(T) x_start (or the nonlinear
         step, plan_model nonlinear) with the nominal closed loop, run the reset (or take the
-        plan's qc-) and plan the servo's path to that touchdown pose and velocity at T."""
+        plan's qc-) and plan the servo's path to that touchdown pose and velocity at T; with a
+        swing compensation, its stance feed-forward along that path (``feedforward``)."""
         run = self.run
         x_sf = run.th.end_state(x_start)
         sp = run.swing_plan(x_start, 0.0, x_start)
@@ -120,7 +129,17 @@ class ContactSwing:
         qd0 = run.d.qvel[[L.hip_v, L.leg_v, L.ankle_v]].copy()
         t0 = float(run.d.time)
         run.servo.plan(sw, t0, q0, qd0, run.t_step_start + run.opts.step_time, q1, qd1)
+        mode = run.opts.swing_compensation
+        if mode != "none":
+            geo = SwingGeometry(run.hip_lock, L.leg_sign, L.ankle_sign)
+            self.ff = feedforward_table(self.reaction, mode, x_start, run.servo, t0, geo)
         return sp
+
+    @functools.cached_property
+    def reaction(self) -> SwingReactionPredictor:
+        """The swing foot's reaction predicted on the nominal model (swing_compensation)."""
+        th = self.run.th
+        return SwingReactionPredictor(th.p_nom, th.K, self.run.opts.step_time)
 
     def touchdown(self) -> bool:
         """True when the swing sole touches the cylinder (contacts of the current step1)."""
@@ -191,10 +210,12 @@ class ContactSwing:
         record = run.recorder is not None
         ints, floats = run.stance_params()
         sole = run.lay.legs[1 - run.stance].sole
-        ints = np.array((*ints, run.nsub, kick, record, sole), dtype=np.int64)
+        ff_on = run.opts.swing_compensation != "none"
+        ints = np.array((*ints, run.nsub, kick, record, sole, ff_on), dtype=np.int64)
         t0 = run.t_step_start
         window = (t0 + T - FINE_WINDOW, t0 + 0.5 * T, t0 + 1.5 * T)
-        floats = np.array((*floats, push[1] / run.dt if kick else 0.0, *window))
+        ff_grid = (servo.t0, T / (SWING_SAMPLES - 1))
+        floats = np.array((*floats, push[1] / run.dt if kick else 0.0, *window, *ff_grid))
         n = run.n_ctrl * 3 // 2 + 4  # the control periods up to the touchdown deadline, 1.5 T
         uses = np.zeros((n // MONITOR_EVERY + 2, USE_FIELDS))
         rows = round(1.5 * T / run.dt) + 4 if record else 0
@@ -211,6 +232,7 @@ class ContactSwing:
                 views,
                 run.lqr.K,
                 noise,
+                self.ff,
                 (servo.coef, servo.spec, servo.gains, servo.ids),
                 run.monitor.state,
                 uses,

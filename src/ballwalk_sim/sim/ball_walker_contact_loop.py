@@ -41,8 +41,9 @@ from ballwalk_sim.sim.ball_walker_monitor import (
 TOUCHDOWN, SWING_LATE, BUFFERS = 20, 21, 22
 
 # ``single_support``'s integer and float parameters (indices into ``ints`` / ``floats``)
-CYL, TORSO, FOOT, SOLE, CYL_GEOM, FLOOR, IA, IL, NSUB, KICK, RECORD, SWING_SOLE = range(12)
+CYL, TORSO, FOOT, SOLE, CYL_GEOM, FLOOR, IA, IL, NSUB, KICK, RECORD, SWING_SOLE, FF_ON = range(13)
 R0, L0_, L_HEEL, L_TOE, M2G, SA, SL, PERIOD, PUSH, FINE_FROM, EARLIEST, LATEST = range(12)
+FF_T0, FF_DT = 12, 13  # the feed-forward table's first sample time and spacing (s)
 # ``pos``: where the loop is (phase 0 coarse / 1 fine, period k, fine step n) and how much of
 # each buffer it has filled (noise values used, contact samples, trace rows)
 PHASE, K_AT, N_AT, NOISE_AT, USE_AT, REC_AT = range(6)
@@ -94,9 +95,25 @@ def _contacts(m, d, views, ints, f, mon, uses, pos):
 
 
 @numba.njit(cache=True)
-def _stance_law(m, d, views, ints, floats, K, noise, mon, pos, full, v, x, out):
-    """Observer, u = -K x + noise, the monitor's sample and checks, the stance ctrl; returns
-    the failure code (its value in out[0]) or OK_CODE."""
+def feedforward(ff, t0, dt, t):
+    """The stance feed-forward table ff (n, 2) (samples t0 + k dt) at time t: linear between
+    samples, held outside them."""
+    z = (t - t0) / dt
+    n = ff.shape[0]
+    if z <= 0.0:
+        return ff[0, 0], ff[0, 1]
+    if z >= n - 1:
+        return ff[n - 1, 0], ff[n - 1, 1]
+    k = int(z)
+    a = z - k
+    return ff[k, 0] + a * (ff[k + 1, 0] - ff[k, 0]), ff[k, 1] + a * (ff[k + 1, 1] - ff[k, 1])
+
+
+@numba.njit(cache=True)
+def _stance_law(m, d, views, ints, floats, K, noise, ff, mon, pos, full, v, x, out):
+    """Observer, u = -K x + noise (+ the swing compensation's feed-forward when ints[FF_ON]),
+    the monitor's sample and checks, the stance ctrl; returns the failure code (its value in
+    out[0]) or OK_CODE."""
     xpos, xipos, xmat, qpos, qvel, ctrl, _, warning, _ = views
     cyl, torso = ints[CYL], ints[TORSO]
     r0, L0 = floats[R0], floats[L0_]
@@ -106,6 +123,10 @@ def _stance_law(m, d, views, ints, floats, K, noise, mon, pos, full, v, x, out):
     pos[NOISE_AT] += 1
     u1 = -u[1]
     t = native.load_f64(d, native.DATA_TIME)
+    if ints[FF_ON] != 0:
+        f0, f1 = feedforward(ff, floats[FF_T0], floats[FF_DT], t)
+        u0 += f0
+        u1 += f1
     code, s = sample_period(mon, x[1], u0, floats[PERIOD], t, r0, floats[L_HEEL], floats[L_TOE])
     if code != OK_CODE:
         out[0] = s
@@ -135,6 +156,7 @@ def single_support(
     views,
     K,
     noise,
+    ff,
     servo,
     mon,
     uses,
@@ -148,8 +170,10 @@ def single_support(
 
     views: the data's (xpos, xipos, xmat, qpos, qvel, ctrl, xfrc_applied, warning.number,
     qfrc_bias); servo: the swing servo's (coef, spec, gains, ids) (``SwingServo``); noise:
-    the block of per-period ankle-torque noise (N m); mon, uses: the monitor's state and the
-    contact samples' pair sums; rec_t, rec_q: trace rows (time, qpos) when ints[RECORD];
+    the block of per-period ankle-torque noise (N m); ff: the swing compensation's stance
+    feed-forward table [tau2, f] (N m, N; used when ints[FF_ON]); mon, uses: the monitor's
+    state and the contact samples' pair sums; rec_t, rec_q: trace rows (time, qpos) when
+    ints[RECORD];
     out: [the failing check's value]."""
     qpos, qvel, ctrl, xfrc, qfrc_bias = views[3], views[4], views[5], views[6], views[8]
     coef, spec, gains, ids = servo
@@ -173,7 +197,7 @@ def single_support(
                     return code
             native.mj_step1(m, d)
             full = k % MONITOR_EVERY == 0
-            code = _stance_law(m, d, views, ints, floats, K, noise, mon, pos, full, v, x, out)
+            code = _stance_law(m, d, views, ints, floats, K, noise, ff, mon, pos, full, v, x, out)
             if code != OK_CODE:
                 return code
             t = native.load_f64(d, native.DATA_TIME)
@@ -200,7 +224,9 @@ def single_support(
                 return TOUCHDOWN
             if n % nsub == 0:
                 full = (n // nsub) % MONITOR_EVERY == 0
-                code = _stance_law(m, d, views, ints, floats, K, noise, mon, pos, full, v, x, out)
+                code = _stance_law(
+                    m, d, views, ints, floats, K, noise, ff, mon, pos, full, v, x, out
+                )
                 if code != OK_CODE:
                     return code
             servo_command(coef, spec, gains, ids, qpos, qvel, qfrc_bias, ctrl, t, ref)

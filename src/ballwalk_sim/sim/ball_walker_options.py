@@ -3,7 +3,7 @@
 Option names are the Scenario ``options`` keys (and the CLI flags of `ballwalk rollout
 ball-walker`): speed (rad/s), step_time (s), linear, reset, bounded, swing, starts, model,
 workers, control_period (s), speed_correction, reset_bounded, plan_model, impact_model,
-swing_mass. Bad input is a one-line ``BallwalkError``.
+swing_mass, swing_compensation. Bad input is a one-line ``BallwalkError``.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ballwalk_sim.control.ball_walker_swing_reaction import SWING_COMPENSATIONS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_mjcf import SWING_MODES
 from ballwalk_sim.sim.scenario import Scenario
@@ -46,6 +47,7 @@ OPTION_NAMES = (
     "realizable",  # plan with the single-support realizability constraints (default: MuJoCo)
     "impact_model",  # collision map of plan, reset and kinematic impact: "paper" | "rigid-lump"
     "swing_mass",  # swing leg in the single-support model: "none" (paper) | "lumped" (contact)
+    "swing_compensation",  # contact swing: stance feed-forward against the swing foot's reaction
 )
 
 
@@ -113,6 +115,10 @@ class BallWalkerOptions:
     # hanging along the stance leg. Contact swing (or the linear model) only: the kinematic
     # swing leg is massless in MuJoCo
     swing_mass: str = "none"
+    # contact swing: "none" (the paper's law) | "actuated" | "endstate": a stance feed-forward
+    # against the real swing foot's reaction, predicted on the nominal model along the servo's
+    # path (control.ball_walker_swing_reaction)
+    swing_compensation: str = "none"
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
     @classmethod
@@ -157,6 +163,18 @@ class BallWalkerOptions:
             raise BallwalkError(
                 f"--impact-model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
             )
+        swing_comp = str(o.get("swing_compensation") or "none")
+        if swing_comp not in SWING_COMPENSATIONS:
+            raise BallwalkError(
+                f"--swing-compensation must be one of {', '.join(SWING_COMPENSATIONS)}, "
+                f"got '{swing_comp}'"
+            )
+        if swing_comp != "none" and (swing != "contact" or o.get("linear")):
+            raise BallwalkError("--swing-compensation needs --swing contact (a real swing foot)")
+        if swing_comp != "none" and o.get("swing_mass") not in (None, "none"):
+            raise BallwalkError(
+                "--swing-compensation and --swing-mass both model the swing leg: choose one"
+            )
         swing_mass = str(o.get("swing_mass") or "none")
         if swing_mass not in SWING_MASS_MODELS:
             raise BallwalkError(
@@ -199,4 +217,5 @@ class BallWalkerOptions:
             variant=s.variant,
             impact_model=None if impact_model is None else str(impact_model),
             swing_mass=swing_mass,
+            swing_compensation=swing_comp,
         )

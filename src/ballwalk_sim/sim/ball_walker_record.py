@@ -197,6 +197,7 @@ def summarize(
         "reset_model": opts.reset_model,
         "impact_model": opts.impact_model,
         "swing_mass": opts.swing_mass,
+        "swing_compensation": opts.swing_compensation,
         "speed_target": opts.speed,
         "step_time": opts.step_time,
         "noise_sigma": opts.noise_sigma,

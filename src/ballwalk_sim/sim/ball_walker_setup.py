@@ -182,6 +182,7 @@ def no_gait_result(setup: Setup) -> RolloutResult | None:
         "plan_model": opts.plan_model,
         "impact_model": opts.impact_model,
         "swing_mass": opts.swing_mass,
+        "swing_compensation": opts.swing_compensation,
     }
     return RolloutResult(WALKER, NO_GAIT, msg, [], summary)
 
@@ -206,6 +207,7 @@ def mujoco_rollout(setup: Setup, record_trace: bool = False) -> RolloutResult:
             "variant": opts.variant,
             "impact_model": opts.impact_model,
             "swing_mass": opts.swing_mass,
+            "swing_compensation": opts.swing_compensation,
         }
         return RolloutResult(WALKER, ERROR, f"MuJoCo: {exc}", [], summary)
 

@@ -44,6 +44,7 @@ from ballwalk_sim.cli_common import (
     scenario_from_args,
 )
 from ballwalk_sim.control.ball_walker import LEGS
+from ballwalk_sim.control.ball_walker_swing_reaction import SWING_COMPENSATIONS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
@@ -98,6 +99,7 @@ OPTIONS: dict[str, Any] = {
     "plan_model": tuple(PLAN_MODELS),
     "impact_model": tuple(IMPACT_MODELS),
     "swing_mass": tuple(SWING_MASS_MODELS),
+    "swing_compensation": tuple(SWING_COMPENSATIONS),
 }
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 NOMINAL_PARAMETERS = True  # Scenario.nominal sets plant and controller (sim.ball_walker_setup)
@@ -312,6 +314,7 @@ def rollout_scenario(args: argparse.Namespace) -> Scenario:
         realizable=False if args.no_realizability else None,
         impact_model=args.impact_model,
         swing_mass=None if args.swing_mass == "none" else args.swing_mass,
+        swing_compensation=None if args.swing_compensation == "none" else args.swing_compensation,
     )
 
 
@@ -362,6 +365,15 @@ def register_cli(commands) -> None:
     add_variant_option(ro, NAME)
     add_impact_model_option(ro)
     add_swing_mass_option(ro)
+    ro.add_argument(
+        "--swing-compensation",
+        choices=SWING_COMPENSATIONS,
+        default="none",
+        help="contact swing: a stance feed-forward against the real swing foot's reaction, "
+        "predicted on the nominal model along the servo's path: none (the paper's law), "
+        "actuated (its force on theta2 and l cancelled) or endstate (its effect on the "
+        "pre-impact state cancelled, least energy)",
+    )
     ro.add_argument("--linear", action="store_true", help="the paper's linear model")
     ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")

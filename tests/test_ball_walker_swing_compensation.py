@@ -1,0 +1,98 @@
+"""The contact swing's real swing foot on the stance chain (control.ball_walker_swing_reaction,
+analysis.ball_walker_swing_reaction): its reaction predicted on the nominal model along the
+servo's path against MuJoCo's own (cfrc_int), the stance feed-forward ``actuated`` cancelling
+it on the actuated coordinates, the option's default bit for bit the paper's law, and the
+measured finding: the speed is lost through the unactuated coordinates."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ballwalk_sim.analysis.ball_walker_impact import IMPACT_SCENARIO
+from ballwalk_sim.analysis.ball_walker_swing_reaction import SwingReactionProbe
+from ballwalk_sim.analysis.ball_walker_validation import CASES, OperatingPoint, point_scenario
+from ballwalk_sim.control.ball_walker_swing_reaction import SAMPLES
+from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.sim import ball_walker_contact_loop as cloop
+from ballwalk_sim.sim.ball_walker import BallWalkerRun
+from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
+from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
+
+RESIDUAL_TOL = 0.05  # |Q + u_ff| rms over |Q| rms on theta2 and l, after the lift-off
+
+
+def _with(scenario, steps: int | None = None, **options):
+    steps = scenario.steps if steps is None else steps
+    return dataclasses.replace(scenario, steps=steps, options={**scenario.options, **options})
+
+
+def test_bad_swing_compensation_is_a_one_line_error():
+    for opts, words in (
+        ({"swing": "contact", "swing_compensation": "full"}, "--swing-compensation must be"),
+        ({"swing": "kinematic", "swing_compensation": "actuated"}, "needs --swing contact"),
+        (
+            {"swing": "contact", "swing_compensation": "actuated", "swing_mass": "lumped"},
+            "choose one",
+        ),
+    ):
+        with pytest.raises(BallwalkError, match=words):
+            BallWalkerOptions.from_scenario(_with(IMPACT_SCENARIO, **opts))
+
+
+def test_none_is_the_paper_law_bit_for_bit_and_labelled():
+    a = mujoco_rollout(setup_for(IMPACT_SCENARIO))
+    b = mujoco_rollout(setup_for(_with(IMPACT_SCENARIO, swing_compensation="none")))
+    assert a.summary["swing_compensation"] == b.summary["swing_compensation"] == "none"
+    assert a.status == b.status and len(a.steps) == len(b.steps) == 1
+    assert np.array_equal(a.steps[0].x_minus, b.steps[0].x_minus)
+    assert np.array_equal(a.steps[0].x_plus, b.steps[0].x_plus)
+
+
+def test_feedforward_cancels_the_measured_reaction_on_the_actuated_coordinates():
+    """One single support with ``actuated``: MuJoCo's measured swing reaction on theta2 and l
+    plus the stance feed-forward (the nominal prediction along the servo's path) is within
+    RESIDUAL_TOL of the reaction (rms), from a quarter of the step to its end. Before that the
+    real old stance foot is still on the cylinder for ~50 ms (the measured reaction is its
+    static weight, m1 g on l) and leaves it with a spike the prediction does not have."""
+    s = setup_for(_with(IMPACT_SCENARIO, swing_compensation="actuated"))
+    run = BallWalkerRun(s.plant, s.theory, s.options)
+    with SwingReactionProbe(run) as probe:
+        x = run.begin()
+        run.start_step(0, x)
+        run.contact.plan_swing(x)
+        ff, t0 = run.contact.ff.copy(), run.servo.t0
+        assert run.contact.phase(0) is None
+    T = run.opts.step_time
+    t, Q = np.array(probe.times), np.array(probe.Q)
+    u = np.array([cloop.feedforward(ff, t0, T / (SAMPLES - 1), tk) for tk in t])
+    late = (t - t0 > 0.25 * T) & (t - t0 < 0.95 * T)
+    assert late.sum() > 1000
+    q = Q[late][:, 2:4]
+    rel = np.sqrt(np.mean((q + u[late]) ** 2, axis=0)) / np.sqrt(np.mean(q**2, axis=0))
+    assert np.all(rel < RESIDUAL_TOL), rel
+    mg = run.th.p_nom.m1 * run.th.p_nom.g  # the lift-off: the foot's weight only, on l
+    early = t - t0 < 0.03
+    assert abs(np.median(Q[early][:, 3]) + mg) < 0.05 * mg
+
+
+@pytest.mark.slow
+def test_the_speed_is_lost_through_the_unactuated_coordinates():
+    """Long-sole, 0.05 rad/s, T 0.6 s, rigid-lump, reset on, 8 steps (measured at 20 steps:
+    0.095 / 0.118 / 0.997 of the plan): cancelling the swing foot's whole reaction on the lump
+    (a diagnostic xfrc_applied, not realizable) restores the plan's speed; the paper's law and
+    the realizable feed-forward on the actuated coordinates do not."""
+    sc = point_scenario(OperatingPoint("long-sole", 0.05, 0.6, 30), CASES[0], True, 8)
+    sc = _with(sc, impact_model="rigid-lump")
+    ratio = {}
+    for mode, cancel in (("none", "none"), ("actuated", "none"), ("none", "reaction")):
+        s = setup_for(_with(sc, swing_compensation=mode))
+        run = BallWalkerRun(s.plant, s.theory, s.options)
+        with SwingReactionProbe(run, cancel):
+            r = run.run()
+        assert r.status == "ok" and len(r.steps) == 8, r.message
+        ratio[mode, cancel] = r.summary["mean_speed"] / 0.05
+    assert ratio["none", "reaction"] > 0.97, ratio
+    assert ratio["none", "none"] < 0.3 and ratio["actuated", "none"] < 0.3, ratio
