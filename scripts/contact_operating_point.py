@@ -7,7 +7,7 @@ the linear model's walk (same plan, bounds, noise and seed) and the rigid nonlin
   python scripts/contact_operating_point.py [--variant long-sole] [--speed 0.02]
       [--step-time 0.6] [--steps 100] [--nonlinear-steps 100] [--cases nominal,a,b] [--out F]
       [--impact-model paper|rigid-lump] [--reset-model linear|nonlinear]
-      [--swing-mass none|lumped] [--resets on,off]
+      [--swing-mass none|lumped] [--swing-compensation none|actuated] [--resets on,off]
 
 Defaults: the validation's CONTACT_POINT. --out: the runs as JSON (validate's mujoco_runs.json
 format).
@@ -31,6 +31,7 @@ from ballwalk_sim.analysis.ball_walker_validation import (
     point_scenario,
     run_with_predictions,
 )
+from ballwalk_sim.control.ball_walker_swing_reaction import SWING_COMPENSATIONS
 from ballwalk_sim.jsonio import write_json_atomic
 from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.params import SWING_MASS_MODELS
@@ -50,11 +51,14 @@ def main() -> int:
     ap.add_argument("--impact-model", choices=IMPACT_MODELS, default=None)
     ap.add_argument("--reset-model", choices=RESET_MODELS, default="linear")
     ap.add_argument("--swing-mass", choices=SWING_MASS_MODELS, default="none")
+    ap.add_argument("--swing-compensation", choices=SWING_COMPENSATIONS, default="none")
     ap.add_argument("--resets", default="on,off", help="reset on, off or both")
     a = ap.parse_args()
     options = {"reset_model": a.reset_model, "swing_mass": a.swing_mass}
     if a.impact_model is not None:
         options["impact_model"] = a.impact_model
+    if a.swing_compensation != "none":
+        options["swing_compensation"] = a.swing_compensation
     point = OperatingPoint(a.variant, a.speed, a.step_time, a.starts)
     by_name = {c.name: c for c in CASES}
     runs = []
@@ -66,7 +70,7 @@ def main() -> int:
             label = (
                 f"{point.label} / {name} / contact / reset {'on' if reset else 'off'} / "
                 f"impact {mj.summary.get('impact_model')} / reset model {a.reset_model} / "
-                f"swing mass {a.swing_mass}"
+                f"swing mass {a.swing_mass} / swing compensation {a.swing_compensation}"
             )
             rel = impulse_relative_errors(mj.to_json()["steps"])
             case = point_case(by_name[name], point)

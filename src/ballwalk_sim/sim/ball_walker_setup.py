@@ -161,6 +161,7 @@ def run_linear(
     result.summary["variant"] = o.variant
     result.summary["impact_model"] = o.impact_model
     result.summary["swing_mass"] = o.swing_mass
+    result.summary["swing_compensation"] = o.swing_compensation
     return result
 
 
