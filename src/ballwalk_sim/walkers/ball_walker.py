@@ -17,7 +17,8 @@ on, default true), bounded (bounded qc- plan, default true; false = paper-litera
 ('kinematic' | 'contact', MuJoCo only), starts (random starts of the plan, default 100), model
 (MJCF path), workers, control_period, speed_correction, reset_bounded, plan_model,
 impact_model, swing_mass ('none' | 'lumped': the swing leg in the controller's single-support
-model, contact swing only).
+model, contact swing only), swing_compensation ('none' | 'actuated': a stance feed-forward
+against the real swing foot's reaction, contact swing only).
 """
 
 from __future__ import annotations
