@@ -388,3 +388,23 @@ def test_embed_inlines_the_pngs(registry, tmp_path):
     assert len(uris) >= 3  # overview, the angle figure, the video poster
     assert all(base64.b64decode(u)[:8] == b"\x89PNG\r\n\x1a\n" for u in uris)
     assert "<img class='fig' src='toy-pendulum/" not in page
+
+
+def test_swing_mass_goes_only_to_a_walker_that_takes_it(tmp_path, monkeypatch):
+    """``validate --swing-mass`` (the ball walker's option) reaches a walker whose validate has
+    a swing_mass parameter and no other (the toy runs as without it)."""
+    seen: list[str] = []
+    taker = types.ModuleType("taker_walker")
+    taker.NAME = "taker"
+
+    def validate(out_dir, quick, swing_mass="none"):
+        seen.append(swing_mass)
+        raise ZeroDivisionError("stop here")
+
+    taker.validate = validate
+    taker.register_cli = lambda commands: None
+    monkeypatch.setattr(walkers, "available", lambda: {"taker": taker, report_toy.NAME: report_toy})
+    rep = report.validate_all(tmp_path, quick=True, video=False, swing_mass="lumped")
+    assert seen == ["lumped"]
+    by = {o.name: o for o in rep.outcomes}
+    assert by[report_toy.NAME].error is None and by["taker"].error is not None
