@@ -14,8 +14,11 @@ import time
 
 import numpy as np
 
+from ballwalk_sim.theory.ball_walker.lqr import design_lqr
+from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
     SOLE_MARGIN,
+    SUBSTEPS,
     linear_starts_widened,
     plan_gait_nonlinear,
 )
@@ -36,7 +39,15 @@ def main() -> None:
     ap.add_argument("--step-time", type=float, default=0.5)
     args = ap.parse_args()
     p = dataclasses.replace(nominal_params(), l_heel=args.heel, l_toe=args.toe)
-    spec = load_controller_spec()
+    base = load_controller_spec()  # realizability on, as every plan walked in MuJoCo
+    spec = dataclasses.replace(base, gait=dataclasses.replace(base.gait, realizable=True))
+    K = design_lqr(p, spec)
+    x_probe = np.zeros(8)
+    step_flow(p, K, x_probe, args.step_time, spec.walk.control_period, SUBSTEPS)  # compile
+    tf = time.perf_counter()
+    for _ in range(10):
+        step_flow(p, K, x_probe, args.step_time, spec.walk.control_period, SUBSTEPS)
+    flow_ms = (time.perf_counter() - tf) / 10 * 1e3
     t0 = time.perf_counter()
     starts = linear_starts_widened(
         p,
@@ -66,7 +77,8 @@ def main() -> None:
         f"nonlinear plan (heel {args.heel} m, toe {args.toe} m, rates +-{args.rate_box} rad/s, "
         f"sole margin {args.sole_margin} rad): linear starts {t1 - t0:.1f} s, continuation "
         f"{t2 - t1:.1f} s, total {total:.1f} s (target {TARGET_S:.0f} s, ratio "
-        f"{total / TARGET_S:.2f})"
+        f"{total / TARGET_S:.2f}); one nonlinear step with its complex-step Jacobian "
+        f"{flow_ms:.1f} ms"
     )
     if plan.best is None:
         print(f"  {plan.message}")

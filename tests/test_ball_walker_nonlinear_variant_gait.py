@@ -115,3 +115,31 @@ def test_kinematic_swing_walks_the_nonlinear_plan_100_steps_within_1_percent():
     assert r.summary["steps_completed"] == 100
     assert r.summary["plan_model"] == "nonlinear" and r.summary["variant"] == "long-sole"
     assert abs(r.summary["mean_speed"] - SPEED) / SPEED < 0.01
+
+
+POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s)
+IMPULSE_TOL = 0.2  # relative: MuJoCo's impact impulse vs the collision model on x-
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    run=False,
+    strict=True,
+    reason=(
+        "measured (nonlinear plan, --reset-model nonlinear, 100 steps asked): impact model "
+        "rigid-lump (its own exact plan): ok, 100 steps at 0.0389 rad/s (0.39 of plan; main's "
+        "bounded linear plan at this point: 0.63), post-impact error max 7.54, F1 impulse "
+        "median 0.019 / max 0.121 relative off the collision model; impact model paper: reset "
+        "QP infeasible at step 4 (0.0786 rad/s until then, post-impact max 4.91, F1 median "
+        "0.24 off). Kinematic swing on the same plan: 0.10008 rad/s, so the loss is the real "
+        "swing foot's (the lead's m1 sweep) and the real touchdown, not the plan"
+    ),
+)
+def test_contact_swing_walks_the_nonlinear_plan_within_the_issue_targets():
+    r = run_mujoco(_scenario("contact", reset_model="nonlinear", impact_model="rigid-lump"))
+    assert r.status == OK, r.message
+    assert abs(r.summary["mean_speed"] - SPEED) / SPEED < 0.02
+    assert r.summary["post_impact_error_max"] < POST_IMPACT_BOUND
+    for s in r.to_json()["steps"]:
+        mj, model = np.asarray(s["impulses"]["F1"]), np.asarray(s["impulses_model"]["F1"])
+        assert np.linalg.norm(mj - model) <= IMPULSE_TOL * np.linalg.norm(model)

@@ -24,7 +24,14 @@ PLAN = {
 }
 NO_REALIZABLE_GAIT = (
     "measured: no exact realizable gait cyclic on the nonlinear model on the long-sole variant "
-    "(heel 0.15 m, toe 0.20 m). The exact unconstrained gait (E 1.5e-23, x0 rates -4.04/+3.97 "
+    "(heel 0.15 m, toe 0.20 m) at 0.2 rad/s. The CLI's plan with these options "
+    "(scripts/nonlinear_gait_map.py, compiled flow, realizability along the nonlinear step) "
+    "ends at E 2.1e-6 / 1.7e-4 / 3.1e-5 for T 0.4 / 0.5 / 0.6 s (impact cone F1- active; "
+    "exact gaits end at blend 0.75 / 0.56 / 0.38 of linear -> nonlinear); at T 0.5 s with "
+    "200 Gauss-Newton iterations and blend steps down to 0.01: E 2.4e-6 (sole toe (31) "
+    "active). Exact realizable gaits exist at 0.05 and 0.1 rad/s (T 0.4-0.6 s) and 0.15 "
+    "rad/s T 0.6 s (test_ball_walker_nonlinear_variant_gait.py walks 0.1 rad/s T 0.6 s). "
+    "Earlier: the exact unconstrained gait (E 1.5e-23, x0 rates -4.04/+3.97 "
     "rad/s) needs the cylinder to pull: stance normal force -2265 N at t = 0, negative for 3 "
     "ms, sole friction rows violated for 6 ms (LQR ankle torque -489 N m at x0), and it uses "
     "theta1 in [-0.290, 0.390] of the sole's [-0.3, 0.4] (margin 0.01 < 0.03 rad). Started "

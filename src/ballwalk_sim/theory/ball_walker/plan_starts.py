@@ -4,10 +4,11 @@
 A start holds the x0 of an exact, realizable gait (33) on the rigid nonlinear model found by a
 slow route (continuation from the linear optima, then through parameter and option stages,
 minutes to tens of minutes on 2 cores) and the inputs it was found for: the nominal parameters
-(the variant's), speed, step time, bounds, the plan options (x0 box, rate box, sole margin) and
-the realizability limits. A plan whose inputs match exactly is solved from that x0 alone, on
-the nonlinear model, with no continuation (seconds): the start is only a warm start, the plan
-is still the optimizer's answer on this code (exactness and constraints are re-checked).
+(the variant's), speed, step time, bounds, the plan options (x0 box, rate box, sole margin),
+the realizability limits and the impact model. A plan whose inputs match exactly is solved
+from that x0 alone, on the nonlinear model, with no continuation (seconds): the start is only
+a warm start, the plan is still the optimizer's answer on this code (exactness and
+constraints are re-checked).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ class PlanInputs:
     normal_force_min: float
     friction_use: float
     mu: float
+    impact_model: str = "paper"  # collision.impact_model of the plan's problem
 
     @classmethod
     def of(
@@ -64,6 +66,7 @@ class PlanInputs:
             float(spec.gait.normal_force_min),
             float(spec.gait.friction_use),
             float(spec.collision.mu),
+            str(spec.collision.impact_model),
         )
 
     def matches(self, other: PlanInputs) -> bool:
