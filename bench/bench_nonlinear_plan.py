@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from ballwalk_sim.plant import load_plant
 from ballwalk_sim.theory.ball_walker.lqr import design_lqr
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
@@ -22,7 +23,7 @@ from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
     linear_starts_widened,
     plan_gait_nonlinear,
 )
-from ballwalk_sim.theory.ball_walker.params import nominal_params
+from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
 
 TARGET_S = 300.0
@@ -30,15 +31,18 @@ TARGET_S = 300.0
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--heel", type=float, default=0.15, help="l_heel of the plan's model (m)")
-    ap.add_argument("--toe", type=float, default=0.20, help="l_toe of the plan's model (m)")
+    ap.add_argument("--variant", default="long-sole", help="the plan's nominal model")
+    ap.add_argument("--heel", type=float, default=None, help="l_heel replacing the variant's (m)")
+    ap.add_argument("--toe", type=float, default=None, help="l_toe replacing the variant's (m)")
     ap.add_argument("--rate-box", type=float, default=6.0, help="x0 rate bound (rad/s)")
     ap.add_argument("--sole-margin", type=float, default=SOLE_MARGIN, help="rad")
     ap.add_argument("--box", default="sole", choices=("auto", "paper", "sole"))
     ap.add_argument("--speed", type=float, default=0.2)
     ap.add_argument("--step-time", type=float, default=0.5)
     args = ap.parse_args()
-    p = dataclasses.replace(nominal_params(), l_heel=args.heel, l_toe=args.toe)
+    p = BallWalkerParams.from_model(load_plant(MODEL, PARAMETERS, {}, args.variant).model)
+    sole = {"l_heel": args.heel, "l_toe": args.toe}
+    p = dataclasses.replace(p, **{k: v for k, v in sole.items() if v is not None})
     base = load_controller_spec()  # realizability on, as every plan walked in MuJoCo
     spec = dataclasses.replace(base, gait=dataclasses.replace(base.gait, realizable=True))
     K = design_lqr(p, spec)
@@ -74,7 +78,8 @@ def main() -> None:
     t2 = time.perf_counter()
     total = t2 - t0
     print(
-        f"nonlinear plan (heel {args.heel} m, toe {args.toe} m, rates +-{args.rate_box} rad/s, "
+        f"nonlinear plan ({args.variant}, heel {p.l_heel:.3f} m, toe {p.l_toe:.3f} m, "
+        f"rates +-{args.rate_box} rad/s, "
         f"sole margin {args.sole_margin} rad): linear starts {t1 - t0:.1f} s, continuation "
         f"{t2 - t1:.1f} s, total {total:.1f} s (target {TARGET_S:.0f} s, ratio "
         f"{total / TARGET_S:.2f}); one nonlinear step with its complex-step Jacobian "

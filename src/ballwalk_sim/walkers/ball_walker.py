@@ -388,7 +388,8 @@ def register_cli(commands) -> None:
         choices=("linear", "nonlinear"),
         default="linear",
         help="MuJoCo: gait (33) on the linear model (the paper) or on the rigid nonlinear "
-        "single-support model (measured: no exact gait on the paper's sole)",
+        "single-support model (measured: exact realizable gaits at 0.05-0.1 rad/s with "
+        "--plan-box sole --plan-rate-box 6, none at 0.2; README)",
     )
     ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
     ro.add_argument(
