@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from nonlinear_reference import adaptive_step
 
 from ballwalk_sim.plant import load_plant
 from ballwalk_sim.theory.ball_walker import collision as col
@@ -89,27 +89,11 @@ def test_step_flow_jacobian_is_the_finite_difference_one(model):
         np.testing.assert_allclose(f.dtheta1[:, k], (fp.theta1 - fm.theta1) / (2 * h), atol=1e-6)
 
 
-def _adaptive_step(p, K, x0, T=0.5, period=1e-3):
-    """The same zero-order-hold LQR step by DOP853 on dynamics.nonlinear_rhs (reference)."""
-    x = np.array(x0, float)
-    for _ in range(round(T / period)):
-        u = -K @ x
-        x = solve_ivp(
-            lambda t, y, u=u: nonlinear_rhs(p, y, u),
-            (0.0, period),
-            x,
-            method="DOP853",
-            rtol=1e-11,
-            atol=1e-13,
-        ).y[:, -1]
-    return x
-
-
 @pytest.mark.slow
 def test_step_flow_matches_an_adaptive_integrator(model):
     p, _, K = model
     f = step_flow(p, K, X0, 0.5, 1e-3, deriv=False)
-    assert np.max(np.abs(f.xf - _adaptive_step(p, K, X0))) < 1e-6
+    assert np.max(np.abs(f.xf - adaptive_step(p, K, X0))) < 1e-6
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +145,7 @@ def test_nonlinear_plan_is_cyclic_on_the_nonlinear_model(model, nonlinear_plan):
     _, plan = nonlinear_plan
     assert plan.best is not None, plan.message
     x0 = plan.best.x0
-    xf = _adaptive_step(p, K, x0)
+    xf = adaptive_step(p, K, x0)
     prob = NonlinearGaitProblem(p, spec, 0.2, 0.5, True)
     sysm = col.collision_system(p, x0[:4], xf, spec.collision.beta)
     status, z, _ = col.fit_qp(p, sysm, x0[4:], spec.collision, spec.bounds)
@@ -208,7 +192,7 @@ def test_a_longer_sole_admits_an_exact_nonlinear_gait(model):
     o, s = continue_to_nonlinear(prob, starts[0])
     print(f"s {s}; E {o.cost:.3g}; x0 {np.round(o.x0, 4)}; qc- {np.round(o.qc_minus, 4)}")
     assert s == 1.0 and o.exact
-    xf = _adaptive_step(p, K, o.x0)
+    xf = adaptive_step(p, K, o.x0)
     sysm = col.collision_system(p, o.x0[:4], xf, spec.collision.beta)
     status, z, _ = col.fit_qp(p, sysm, o.x0[4:], spec.collision, spec.bounds)
     r = prob.P @ z - o.x0[4:]

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from nonlinear_reference import adaptive_step
 
 from ballwalk_sim.sim.ball_walker_setup import run_mujoco, setup_for
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.contact_forces import RealizabilityLimits, contact_forces
-from ballwalk_sim.theory.ball_walker.dynamics import linear_model, nonlinear_rhs
+from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 
@@ -48,22 +48,6 @@ def _scenario(swing: str, steps: int = 100, **extra) -> Scenario:
 @pytest.fixture(scope="module")
 def planned():
     return setup_for(_scenario("kinematic", 1, reset_model="nonlinear"))
-
-
-def _adaptive_step(p, K, x0, period):
-    """The zero-order-hold LQR step by DOP853 on dynamics.nonlinear_rhs (reference)."""
-    x = np.array(x0, float)
-    for _ in range(round(T / period)):
-        u = -K @ x
-        x = solve_ivp(
-            lambda t, y, u=u: nonlinear_rhs(p, y, u),
-            (0.0, period),
-            x,
-            method="DOP853",
-            rtol=1e-10,
-            atol=1e-12,
-        ).y[:, -1]
-    return x
 
 
 @pytest.mark.slow
@@ -96,7 +80,7 @@ def test_an_exact_realizable_nonlinear_gait_exists_at_the_contact_point(planned)
     assert plan.stats["sole_margin_achieved"] >= MARGIN - 1e-9
     # cyclic on the nonlinear model by an independent integrator (E of (24) + (29)); the
     # plan's RK4 (one substep per 1 ms control period) is 6.7e-6 off DOP853 at x(T)
-    xf = _adaptive_step(p, K, x0, period)
+    xf = adaptive_step(p, K, x0, T, period, rtol=1e-10, atol=1e-12)
     assert np.max(np.abs(xf - f.xf)) < 2e-5
     sysm = col.collision_system(p, x0[:4], xf, spec.collision.beta)
     status, z, _ = col.fit_qp(p, sysm, x0[4:], spec.collision, spec.bounds)

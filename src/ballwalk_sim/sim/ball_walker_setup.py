@@ -102,31 +102,14 @@ def setup_for(scenario: Scenario) -> Setup:
     cspec = controller_spec(scenario)
     o = dataclasses.replace(o, impact_model=cspec.collision.impact_model)
     plan = None
+    inputs = (p_nom, cspec, o.speed, o.step_time, o.bounded, o.plan_box, o.plan_rate_box)
     if o.plan_model == "nonlinear":  # a committed warm start for these inputs (seconds)
-        plan = committed_start_plan(
-            p_nom,
-            cspec,
-            o.speed,
-            o.step_time,
-            o.bounded,
-            o.plan_box,
-            o.plan_rate_box,
-            o.sole_margin,
-        )
+        plan = committed_start_plan(*inputs, o.sole_margin)
     # a rate box or x0 box given: the nonlinear plan continues from its own widened linear
     # starts (no multistart linear plan needed)
     widened = o.plan_rate_box is not None or o.plan_box != "auto"
     if plan is None and o.plan_model == "nonlinear" and widened:
-        plan = get_widened_nonlinear_plan(
-            p_nom,
-            cspec,
-            o.speed,
-            o.step_time,
-            o.bounded,
-            o.plan_box,
-            o.plan_rate_box,
-            o.sole_margin,
-        )
+        plan = get_widened_nonlinear_plan(*inputs, o.sole_margin)
     if plan is None:
         starts = o.starts or DEFAULT_STARTS
         plan = get_plan(p_nom, cspec, o.speed, o.step_time, o.bounded, starts, 0, o.workers)
