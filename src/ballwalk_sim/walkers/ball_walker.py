@@ -17,7 +17,8 @@ on, default true), bounded (bounded qc- plan, default true; false = paper-litera
 ('kinematic' | 'contact', MuJoCo only), starts (random starts of the plan, default 100), model
 (MJCF path), workers, control_period, speed_correction, reset_bounded, plan_model,
 impact_model, swing_mass ('none' | 'lumped': the swing leg in the controller's single-support
-model, contact swing only).
+model, contact swing only), swing_compensation ('none' | 'actuated': a stance feed-forward
+against the real swing foot's reaction, contact swing only).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from ballwalk_sim.cli_common import (
     scenario_from_args,
 )
 from ballwalk_sim.control.ball_walker import LEGS
+from ballwalk_sim.control.ball_walker_swing_reaction import SWING_COMPENSATIONS
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.formatting import cell
 from ballwalk_sim.jsonio import write_json_atomic
@@ -98,6 +100,7 @@ OPTIONS: dict[str, Any] = {
     "plan_model": tuple(PLAN_MODELS),
     "impact_model": tuple(IMPACT_MODELS),
     "swing_mass": tuple(SWING_MASS_MODELS),
+    "swing_compensation": tuple(SWING_COMPENSATIONS),
 }
 INIT_PERTURBATION = STATE_NAMES  # added to the plan's initial state (MuJoCo runs)
 NOMINAL_PARAMETERS = True  # Scenario.nominal sets plant and controller (sim.ball_walker_setup)
@@ -312,6 +315,7 @@ def rollout_scenario(args: argparse.Namespace) -> Scenario:
         realizable=False if args.no_realizability else None,
         impact_model=args.impact_model,
         swing_mass=None if args.swing_mass == "none" else args.swing_mass,
+        swing_compensation=None if args.swing_compensation == "none" else args.swing_compensation,
     )
 
 
@@ -362,6 +366,15 @@ def register_cli(commands) -> None:
     add_variant_option(ro, NAME)
     add_impact_model_option(ro)
     add_swing_mass_option(ro)
+    ro.add_argument(
+        "--swing-compensation",
+        choices=SWING_COMPENSATIONS,
+        default="none",
+        help="contact swing: a stance feed-forward against the real swing foot's reaction, "
+        "predicted on the nominal model along the servo's path: none (the paper's law), "
+        "actuated (its force on theta2 and l cancelled) or endstate (its effect on the "
+        "pre-impact state cancelled, least energy)",
+    )
     ro.add_argument("--linear", action="store_true", help="the paper's linear model")
     ro.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="mean roll rate, rad/s")
     ro.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME, help="step time T, s")
@@ -476,10 +489,11 @@ def linear_cases(quick: bool) -> list[dict[str, Any]]:
     return cases
 
 
-def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
+def validate(out_dir: Path, quick: bool = False, variant: str = PAPER, swing_mass: str = "none"):
     """Linear-model rows (plan statistics, 100-step walks, disturbance cases) plus the MuJoCo
     rows of ``analysis.ball_walker_validation.validate_mujoco``, all on the model ``variant``
-    (every row names it unless it is the paper's)."""
+    (every row names it unless it is the paper's); ``swing_mass`` (``--swing-mass``): the
+    controller's model of the contact-mode runs."""
     from ballwalk_sim.walkers import ValidationSection  # the registry imports this module
 
     out_dir = Path(out_dir)
@@ -610,7 +624,7 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER):
                         row.figure = str(figures[-1])
             except Exception as exc:
                 notes.append(f"walk figure failed: {exc}")
-    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant)
+    mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant, swing_mass)
     rows += list(mj_rows)
     figures += list(mj_figs)
     title = "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset and MuJoCo"
