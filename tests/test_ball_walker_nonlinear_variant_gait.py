@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from nonlinear_reference import adaptive_step
 
 from ballwalk_sim.sim.ball_walker_setup import run_mujoco, setup_for
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker import collision as col
 from ballwalk_sim.theory.ball_walker.contact_forces import RealizabilityLimits, contact_forces
-from ballwalk_sim.theory.ball_walker.dynamics import linear_model, nonlinear_rhs
+from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 
@@ -48,22 +48,6 @@ def _scenario(swing: str, steps: int = 100, **extra) -> Scenario:
 @pytest.fixture(scope="module")
 def planned():
     return setup_for(_scenario("kinematic", 1, reset_model="nonlinear"))
-
-
-def _adaptive_step(p, K, x0, period):
-    """The zero-order-hold LQR step by DOP853 on dynamics.nonlinear_rhs (reference)."""
-    x = np.array(x0, float)
-    for _ in range(round(T / period)):
-        u = -K @ x
-        x = solve_ivp(
-            lambda t, y, u=u: nonlinear_rhs(p, y, u),
-            (0.0, period),
-            x,
-            method="DOP853",
-            rtol=1e-10,
-            atol=1e-12,
-        ).y[:, -1]
-    return x
 
 
 @pytest.mark.slow
@@ -96,7 +80,7 @@ def test_an_exact_realizable_nonlinear_gait_exists_at_the_contact_point(planned)
     assert plan.stats["sole_margin_achieved"] >= MARGIN - 1e-9
     # cyclic on the nonlinear model by an independent integrator (E of (24) + (29)); the
     # plan's RK4 (one substep per 1 ms control period) is 6.7e-6 off DOP853 at x(T)
-    xf = _adaptive_step(p, K, x0, period)
+    xf = adaptive_step(p, K, x0, T, period, rtol=1e-10, atol=1e-12)
     assert np.max(np.abs(xf - f.xf)) < 2e-5
     sysm = col.collision_system(p, x0[:4], xf, spec.collision.beta)
     status, z, _ = col.fit_qp(p, sysm, x0[4:], spec.collision, spec.bounds)
@@ -115,3 +99,31 @@ def test_kinematic_swing_walks_the_nonlinear_plan_100_steps_within_1_percent():
     assert r.summary["steps_completed"] == 100
     assert r.summary["plan_model"] == "nonlinear" and r.summary["variant"] == "long-sole"
     assert abs(r.summary["mean_speed"] - SPEED) / SPEED < 0.01
+
+
+POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s)
+IMPULSE_TOL = 0.2  # relative: MuJoCo's impact impulse vs the collision model on x-
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    run=False,
+    strict=True,
+    reason=(
+        "measured (nonlinear plan, --reset-model nonlinear, 100 steps asked): impact model "
+        "rigid-lump (its own exact plan): ok, 100 steps at 0.0389 rad/s (0.39 of plan; main's "
+        "bounded linear plan at this point: 0.63), post-impact error max 7.54, F1 impulse "
+        "median 0.019 / max 0.121 relative off the collision model; impact model paper: reset "
+        "QP infeasible at step 4 (0.0786 rad/s until then, post-impact max 4.91, F1 median "
+        "0.24 off). Kinematic swing on the same plan: 0.10008 rad/s, so the loss is the real "
+        "swing foot's (the lead's m1 sweep) and the real touchdown, not the plan"
+    ),
+)
+def test_contact_swing_walks_the_nonlinear_plan_within_the_issue_targets():
+    r = run_mujoco(_scenario("contact", reset_model="nonlinear", impact_model="rigid-lump"))
+    assert r.status == OK, r.message
+    assert abs(r.summary["mean_speed"] - SPEED) / SPEED < 0.02
+    assert r.summary["post_impact_error_max"] < POST_IMPACT_BOUND
+    for s in r.to_json()["steps"]:
+        mj, model = np.asarray(s["impulses"]["F1"]), np.asarray(s["impulses_model"]["F1"])
+        assert np.linalg.norm(mj - model) <= IMPULSE_TOL * np.linalg.norm(model)
