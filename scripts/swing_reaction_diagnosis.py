@@ -4,10 +4,13 @@ generalized force Q on the nominal model's coordinates [theta0, theta1, theta2, 
 work of the hip wrench through the nominal Jacobians of the lump point pM and angle b), the
 touchdown time against T, the servo's tracking error and qc- at touchdown, and the speed with
 diagnostic-only cancellations applied by xfrc_applied (``analysis.ball_walker_swing_reaction``:
-none, gravity, reaction, inertial). One JSON line per cancel.
+none, gravity, reaction, inertial; residual with --swing-mass lumped: only the part of the
+reaction the lumped swing model lacks, i.e. what a swing-PATH-aware model would add). One
+JSON line per cancel, with the F1 impulse's median relative error MuJoCo vs the collision model.
 
   python scripts/swing_reaction_diagnosis.py [--speed 0.1] [--step-time 0.6] [--steps 20]
-      [--impact-model paper] [--cancel none,gravity,reaction,inertial] [--swing-compensation M]
+      [--impact-model paper] [--cancel none,gravity,reaction,inertial,residual]
+      [--swing-compensation M] [--swing-mass none|lumped]
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import time
 
 import numpy as np
 
+from ballwalk_sim.analysis.ball_walker_contact_points import impulse_relative_errors
 from ballwalk_sim.analysis.ball_walker_swing_reaction import SwingReactionProbe
 from ballwalk_sim.analysis.ball_walker_validation import (
     CASES,
@@ -90,12 +94,13 @@ def main() -> int:
     ap.add_argument("--impact-model", default="paper")
     ap.add_argument("--cancel", default="none,gravity,reaction,inertial")
     ap.add_argument("--swing-compensation", default=None)
+    ap.add_argument("--swing-mass", default="none")
     ap.add_argument("--reset", default="on")
     a = ap.parse_args()
     point = OperatingPoint(a.variant, a.speed, a.step_time, CONTACT_POINT.starts)
     for cancel in a.cancel.split(","):
         sc = point_scenario(point, CASES[0], a.reset == "on", a.steps)
-        opts = {**sc.options, "impact_model": a.impact_model}
+        opts = {**sc.options, "impact_model": a.impact_model, "swing_mass": a.swing_mass}
         if a.swing_compensation:
             opts["swing_compensation"] = a.swing_compensation
         sc = dataclasses.replace(sc, options=opts)
@@ -110,11 +115,14 @@ def main() -> int:
         tt = diag.touch
         qs = np.array([t["Q_mean"] for t in tt if t["Q_mean"] is not None])
         qc = np.array([t["qc_err"] for t in tt if "qc_err" in t])
+        f1 = impulse_relative_errors(res.to_json()["steps"])
+        q_res = np.subtract(probe.Q, probe.Q_held) if probe.Q_held else None
         print(
             json.dumps(
                 {
                     "cancel": cancel,
                     "impact_model": a.impact_model,
+                    "swing_mass": a.swing_mass,
                     "speed_plan": a.speed,
                     "T": a.step_time,
                     "status": res.status,
@@ -123,6 +131,8 @@ def main() -> int:
                     "speed_ratio": (s.get("mean_speed") or 0.0) / a.speed,
                     "post_impact_error_max": s.get("post_impact_error_max"),
                     "post_impact_error_median": s.get("post_impact_error_median"),
+                    "F1_rel_error_median": float(np.median(f1)) if f1.size else None,
+                    "F1_rel_error_max": float(np.max(f1)) if f1.size else None,
                     "t_touchdown_minus_T_ms": [
                         round((t["t_touchdown"] - a.step_time) * 1e3, 2) for t in tt[:6]
                     ],
@@ -170,6 +180,9 @@ def main() -> int:
                     "Q_l_per_step": [round(t["Q_mean"][3], 1) for t in tt if t["Q_mean"]][:10],
                     "Q_rms": np.sqrt(np.mean(np.square(probe.Q), axis=0)).round(2).tolist()
                     if probe.Q
+                    else None,
+                    "Q_residual_rms": np.sqrt(np.mean(np.square(q_res), axis=0)).round(2).tolist()
+                    if q_res is not None
                     else None,
                     "wall_s": round(time.perf_counter() - t0, 1),
                 }

@@ -8,11 +8,16 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import pytest
 
 from ballwalk_sim.analysis.ball_walker_impact import IMPACT_SCENARIO
-from ballwalk_sim.analysis.ball_walker_swing_reaction import SwingReactionProbe
+from ballwalk_sim.analysis.ball_walker_swing_reaction import (
+    SwingReactionProbe,
+    held_wrench_on_lump,
+    hip_wrench_on_lump,
+)
 from ballwalk_sim.analysis.ball_walker_validation import CASES, OperatingPoint, point_scenario
 from ballwalk_sim.control.ball_walker_swing_reaction import SAMPLES
 from ballwalk_sim.errors import BallwalkError
@@ -20,6 +25,7 @@ from ballwalk_sim.sim import ball_walker_contact_loop as cloop
 from ballwalk_sim.sim.ball_walker import BallWalkerRun
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
+from ballwalk_sim.theory.ball_walker.params import swing_leg_inertia
 
 RESIDUAL_TOL = 0.1  # |Q + u_ff| rms over |Q| rms on theta2 and l after the lift-off (5.0, 1.6 %)
 
@@ -96,3 +102,32 @@ def test_the_speed_is_lost_through_the_unactuated_coordinates():
         ratio[mode, cancel] = r.summary["mean_speed"] / 0.05
     assert ratio["none", "reaction"] > 0.97, ratio
     assert ratio["none", "none"] < 0.3 and ratio["actuated", "none"] < 0.3, ratio
+
+
+def test_held_foot_wrench_is_mujocos_reaction_of_a_foot_frozen_at_the_lumped_pose():
+    """``held_wrench_on_lump`` (the lumped model's swing leg: closed-form rigid-body kinematics
+    of the torso's planar joints) equals MuJoCo's RNE demand of the swing foot (cfrc_int,
+    ``hip_wrench_on_lump``) when the foot's joints sit at qpos0 with zero rate and acceleration,
+    for random torso pitch, rates and accelerations; and the residual cancel needs the lumped
+    swing leg."""
+    s = setup_for(IMPACT_SCENARIO)
+    m = s.plant.model
+    d = mujoco.MjData(m)
+    _, _, dist = swing_leg_inertia(m)
+    torso, foot = m.body("torso").id, m.body("foot_b").id
+    frozen = [m.joint(j).dofadr[0] for j in ("hip_b", "leg_b", "ankle_b")]
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        d.qpos[:] = m.qpos0
+        d.qpos[m.joint("torso_pitch").qposadr[0]] = rng.uniform(-0.5, 0.5)
+        d.qvel[:], d.qacc[:] = rng.normal(size=m.nv), 5.0 * rng.normal(size=m.nv)
+        d.qvel[frozen] = d.qacc[frozen] = 0.0
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_rnePostConstraint(m, d)
+        F, tau = hip_wrench_on_lump(m, d, torso, foot)
+        Fh, tauh = held_wrench_on_lump(m, d, torso, foot, dist)
+        assert np.allclose(F, Fh, rtol=1e-10, atol=1e-9) and abs(tau - tauh) < 1e-9
+    with pytest.raises(ValueError, match="--swing-mass lumped"):
+        SwingReactionProbe(BallWalkerRun(s.plant, s.theory, s.options), "residual")

@@ -2,6 +2,11 @@
 (a diagnosis, not a controller): its reaction at the hip as a generalized force on the nominal
 model's coordinates [theta0, theta1, theta2, l], and diagnostic-only cancellations of it by
 ``xfrc_applied`` (``CANCELS``), to see how much of the contact mode's speed each part costs.
+``residual`` (with ``--swing-mass lumped``) cancels only what the lumped model lacks: the
+measured reaction less that of the foot held rigid with the lump at its lumped pose
+(``held_wrench_on_lump``), so the stance chain feels the controller's lumped swing leg: what
+the swing PATH (the foot moving relative to the lump) costs, a path-aware model could recover;
+what is still lost then is not the swing reaction's (impact, touchdown, plan, reset).
 
 ``SwingReactionProbe`` hooks MuJoCo's ``mjcb_control`` (called inside every ``mj_step1``, the
 compiled loops' too): there it measures the last physics step's reaction (MuJoCo's
@@ -31,7 +36,9 @@ if TYPE_CHECKING:  # the probe works on a run; imported for the annotation only
 # reaction  the swing foot's whole wrench on the lump cancelled at the hip: the stance chain
 #           feels no swing leg (not realizable: it acts on the unactuated coordinates too)
 # inertial  the reaction less its static-gravity part (m1 g at the hip and its moment)
-CANCELS = ("none", "gravity", "reaction", "inertial")
+# residual  the reaction less that of the foot held at the lumped pose (--swing-mass lumped:
+#           the part of the swing leg's reaction the controller's lumped model does not have)
+CANCELS = ("none", "gravity", "reaction", "inertial", "residual")
 
 
 def hip_wrench_on_lump(m: mujoco.MjModel, d: mujoco.MjData, torso: int, foot: int):
@@ -55,17 +62,41 @@ def gravity_wrench_on_lump(m: mujoco.MjModel, d: mujoco.MjData, torso: int, foot
     return np.array([0.0, -mg]), float(r[0] * mg)  # (r x F)_y = r_z F_x - r_x F_z, F_z = -mg
 
 
+def held_wrench_on_lump(
+    m: mujoco.MjModel, d: mujoco.MjData, torso: int, foot: int, d_swing: float
+) -> tuple[np.ndarray, float]:
+    """The swing foot's force (world x, z; N) and torque about the hip (+y, N m) on the lump
+    were it held rigid with the lump at the lumped model's pose (``params.with_swing_mass``:
+    its CoM d_swing below the hip along the torso's axis, turning with the torso): F = m1 (g -
+    a_S), tau = (r x F)_y - I1 bddot with a_S the held point's acceleration from the torso's
+    own planar joints (qacc, qvel: the same ingredients as ``hip_wrench_on_lump``)."""
+    dof = [int(m.joint(n).dofadr[0]) for n in ("torso_x", "torso_z", "torso_pitch")]
+    b = float(d.qpos[m.jnt_qposadr[m.joint("torso_pitch").id]])
+    bd, bdd = float(d.qvel[dof[2]]), float(d.qacc[dof[2]])
+    r = -d_swing * np.array([np.sin(b), np.cos(b)])  # held CoM from the hip (x, z)
+    a_s = d.qacc[dof[:2]] + np.array([-bdd * np.cos(b) + bd**2 * np.sin(b), 0.0]) * d_swing
+    a_s[1] += d_swing * (bdd * np.sin(b) + bd**2 * np.cos(b))
+    mass = float(m.body_mass[foot])
+    F = mass * (np.array([0.0, float(m.opt.gravity[2])]) - a_s)
+    tau = r[1] * F[0] - r[0] * F[1] - float(m.body_inertia[foot][1]) * bdd
+    return F, float(tau)
+
+
 class SwingReactionProbe:
     """Measures (and with ``cancel`` cancels) the swing foot's reaction during a run's single
     supports: ``times`` (s) and ``Q`` (nominal generalized force on theta, N m / N) per physics
-    step while the swing servo is active. Use as a context manager around ``run.run()``."""
+    step while the swing servo is active (``Q_held``: the held foot's, ``residual`` only).
+    Use as a context manager around ``run.run()``."""
 
     def __init__(self, run: BallWalkerRun, cancel: str = "none") -> None:
         if cancel not in CANCELS:
             raise ValueError(f"cancel must be one of {CANCELS}, not {cancel!r}")
+        if cancel == "residual" and not run.th.p_nom.m_swing:
+            raise ValueError("cancel 'residual' needs the lumped swing leg (--swing-mass lumped)")
         self.run, self.cancel = run, cancel
         self.times: list[float] = []
         self.Q: list[np.ndarray] = []
+        self.Q_held: list[np.ndarray] = []
 
     def __enter__(self) -> SwingReactionProbe:
         mujoco.set_mjcb_control(self.control)
@@ -90,10 +121,14 @@ class SwingReactionProbe:
         self.Q.append(J["M"].T @ F + J["b"] * tau)
         if self.cancel == "gravity":
             d.xfrc_applied[foot, 2] = float(m.body_mass[foot]) * -float(m.opt.gravity[2])
-        elif self.cancel in ("reaction", "inertial"):
+        elif self.cancel in ("reaction", "inertial", "residual"):
             if self.cancel == "inertial":
                 Fg, taug = gravity_wrench_on_lump(m, d, torso, foot)
                 F, tau = F - Fg, tau - taug
+            elif self.cancel == "residual":
+                Fh, tauh = held_wrench_on_lump(m, d, torso, foot, run.th.p_nom.d_swing)
+                self.Q_held.append(J["M"].T @ Fh + J["b"] * tauh)
+                F, tau = F - Fh, tau - tauh
             d.xfrc_applied[torso, 0] = -F[0]
             d.xfrc_applied[torso, 2] = -F[1]
             d.xfrc_applied[torso, 4] = -tau
