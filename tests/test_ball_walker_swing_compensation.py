@@ -131,3 +131,28 @@ def test_held_foot_wrench_is_mujocos_reaction_of_a_foot_frozen_at_the_lumped_pos
         assert np.allclose(F, Fh, rtol=1e-10, atol=1e-9) and abs(tau - tauh) < 1e-9
     with pytest.raises(ValueError, match="--swing-mass lumped"):
         SwingReactionProbe(BallWalkerRun(s.plant, s.theory, s.options), "residual")
+
+
+@pytest.mark.slow
+def test_cancelling_what_the_lumped_model_lacks_fixes_the_swing_not_the_walk():
+    """Long-sole, 0.1 rad/s, T 0.4 s, paper map, ``--swing-mass lumped``, reset on, 8 steps
+    (20 steps: speed / plan 0.809 -> 0.930, post-impact max 1.97 -> 1.46; 100 steps 0.805 ->
+    1.42, drifting): cancelling only the part of the swing reaction the lumped model lacks (a
+    diagnostic for a swing-path-aware model) brings the pre-impact rates theta1dot, theta2dot
+    onto the model's step prediction (median miss 0.32, 0.23 -> 0.025, 0.005 rad/s), but the
+    post-impact error stays far above the issue's 0.1 (1.97 -> 1.46: the paper collision map's
+    miss of MuJoCo's impact and the bounded reset)."""
+    sc = point_scenario(OperatingPoint("long-sole", 0.1, 0.4, 30), CASES[0], True, 8)
+    sc = _with(sc, impact_model="paper", swing_mass="lumped")
+    miss, post = {}, {}
+    for cancel in ("none", "residual"):
+        s = setup_for(sc)
+        run = BallWalkerRun(s.plant, s.theory, s.options)
+        with SwingReactionProbe(run, cancel):
+            r = run.run()
+        assert r.status == "ok" and len(r.steps) == 8, r.message
+        err = [np.abs(st.x_minus - run.th.end_state(st.x0))[5:7] for st in r.steps]
+        miss[cancel] = np.median(err, axis=0)
+        post[cancel] = r.summary["post_impact_error_max"]
+    assert np.all(miss["residual"] < 0.2 * miss["none"]), miss
+    assert post["residual"] > 0.5, post
