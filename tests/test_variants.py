@@ -7,6 +7,7 @@ import contextlib
 import io
 import json
 
+import numpy as np
 import pytest
 
 from ballwalk_sim.cli import main
@@ -83,3 +84,18 @@ def test_plan_json_names_its_variant():
         main(["plan", "ball-walker", "--variant", LONG, "--starts", "2", "--json"])
     plan = json.loads(out.getvalue())
     assert plan["variant"] == LONG
+
+
+def test_swing_servo_gains_come_from_the_nominal_model_not_the_plant():
+    """A plant-only foot-mass error (``params``) leaves the controller's swing servo gains at
+    the nominal model's: Kp = I w^2 with I = m1 L0^2 + I1 at the hip, m1 on the slide."""
+    from ballwalk_sim.sim.ball_walker import BallWalkerRun
+    from ballwalk_sim.sim.ball_walker_setup import setup_for
+
+    runs = []
+    for params in ({}, {"m1": 2.0}):
+        s = setup_for(Scenario("ball-walker", steps=1, params=params))
+        assert BallWalkerParams.from_model(s.plant.model).m1 == pytest.approx(params.get("m1", 4.0))
+        runs.append(BallWalkerRun(s.plant, s.theory, s.options))
+    assert np.array_equal(runs[0].servo.gains, runs[1].servo.gains)
+    assert runs[1].servo.inertia[1] == pytest.approx(runs[1].th.p_nom.m1)

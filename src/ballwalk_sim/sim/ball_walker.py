@@ -132,7 +132,8 @@ class BallWalkerRun:
             theory, opts.step_time, opts.reset, opts.reset_bounded, opts.speed_correction
         )
         self._partial: tuple[float, float] = (math.inf, -math.inf)
-        self.servo = SwingServo(self.lay, self.act, pp.m1, pp.I1, pp.L0)
+        # the servo's gains are the controller's: from the nominal model, not the plant
+        self.servo = SwingServo(self.lay, self.act, pn.m1, pn.I1, pn.L0)
         # the largest |ctrl| per actuator the compiled stance loop commanded (held over a
         # control period; N m, N): the ctrlrange check (tests/test_envs.py)
         self.ctrl_max = np.zeros(self.m.nu)
