@@ -1,11 +1,12 @@
-"""An exact, realizable gait (33) cyclic on the rigid nonlinear single-support model on the
-long-sole variant at the validation's contact operating point (0.1 rad/s, T 0.6 s), and its
-kinematic-swing walk in MuJoCo (issue: ball walker with real MuJoCo impacts, Build 0 and 2).
+"""Exact, realizable gaits (33) cyclic on the rigid nonlinear single-support model: on the
+long-sole variant at the validation's contact operating point (0.1 rad/s, T 0.6 s) and at
+0.15 rad/s T 0.6 s, and on the paper's walker at 0.1 rad/s T 0.5 s, and their kinematic-swing
+walks in MuJoCo (issue: ball walker with real MuJoCo impacts, Build 0 and 2).
 
-The plan is the CLI's ``--plan-model nonlinear --plan-box sole --plan-rate-box 6
---sole-margin 0.03`` plan, solved here from its committed warm start
-(theory/ball_walker/plan_starts/long_sole_0.1_0.6.json, scripts/make_plan_start.py
---from-plan): seconds instead of the 80-100 s of the continuation. Its realizability is
+The plans are the CLI's ``--plan-model nonlinear --plan-box sole --plan-rate-box 6
+--sole-margin 0.03`` plans, solved here from their committed warm starts
+(theory/ball_walker/plan_starts/*.json, scripts/make_plan_start.py --from-plan): seconds
+instead of the 50-130 s of the continuation. Its realizability is
 checked here on the NONLINEAR step's states (independently of the plan's own rows), and its
 cyclicity with an adaptive integrator."""
 
@@ -24,38 +25,45 @@ from ballwalk_sim.theory.ball_walker.dynamics import linear_model
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 
-SPEED, T, MARGIN = 0.1, 0.6, 0.03
-PLAN = {
-    "plan_model": "nonlinear",
-    "plan_box": "sole",
-    "plan_rate_box": 6.0,
-    "sole_margin": MARGIN,
-    "speed": SPEED,
-    "step_time": T,
-    "bounded": True,
-}
+MARGIN = 0.03
+# (variant, plan speed rad/s, T s): the measured exact realizable gaits with committed starts
+POINTS = [("long-sole", 0.1, 0.6), ("long-sole", 0.15, 0.6), ("paper", 0.1, 0.5)]
+SPEED = POINTS[0][1]  # the contact operating point (rad/s)
 
 
-def _scenario(swing: str, steps: int = 100, **extra) -> Scenario:
+def _scenario(
+    swing: str, steps: int = 100, point: tuple[str, float, float] = POINTS[0], **extra
+) -> Scenario:
+    variant, speed, step_time = point
     return Scenario(
         "ball-walker",
         steps=steps,
-        variant="long-sole",
-        options={**PLAN, "swing": swing, "reset": True, **extra},
+        variant=variant,
+        options={
+            "plan_model": "nonlinear",
+            "plan_box": "sole",
+            "plan_rate_box": 6.0,
+            "sole_margin": MARGIN,
+            "speed": speed,
+            "step_time": step_time,
+            "bounded": True,
+            "swing": swing,
+            "reset": True,
+            **extra,
+        },
     )
 
 
-@pytest.fixture(scope="module")
-def planned():
-    return setup_for(_scenario("kinematic", 1, reset_model="nonlinear"))
-
-
 @pytest.mark.slow
-def test_an_exact_realizable_nonlinear_gait_exists_at_the_contact_point(planned):
-    """Measured: E 1.7e-30 (threshold 1e-10), stance normal force >= 101.2 N along the
-    nonlinear step (margin 100 N), CoP margin 0.053 rad (asked 0.03). The forces the plan
-    reports are those of the nonlinear step's states, not of the linear Phi(k period) x0."""
-    th = planned.theory
+@pytest.mark.parametrize("point", POINTS, ids=lambda v: str(v))
+def test_an_exact_realizable_nonlinear_gait_exists(point):
+    """Measured (E, stance normal force minimum along the nonlinear step, CoP margin):
+    long-sole 0.1 / 0.6: 1.7e-30, 101.2 N, 0.053 rad; long-sole 0.15 / 0.6: 4.8e-30, 275 N,
+    0.046 rad; paper 0.1 / 0.5: 3.7e-30, 431 N, 0.063 rad (threshold 1e-10, margin 100 N,
+    asked 0.03 rad). The forces the plan reports are those of the nonlinear step's states,
+    not of the linear Phi(k period) x0."""
+    _, _, T = point
+    th = setup_for(_scenario("kinematic", 1, point, reset_model="nonlinear")).theory
     plan, p, spec, K = th.plan, th.p_nom, th.cspec, th.K
     assert plan.stats["plan_model"] == "nonlinear"
     assert plan.best is not None and plan.best.exact, plan.message
@@ -90,15 +98,17 @@ def test_an_exact_realizable_nonlinear_gait_exists_at_the_contact_point(planned)
 
 
 @pytest.mark.slow
-def test_kinematic_swing_walks_the_nonlinear_plan_100_steps_within_1_percent():
-    """Measured: 100 steps at 0.10008 rad/s (0.08 % off the plan's 0.1), post-impact error
-    max 3.6e-3, with the reset linearized about the nonlinear orbit (--reset-model
-    nonlinear)."""
-    r = run_mujoco(_scenario("kinematic", reset_model="nonlinear"))
+@pytest.mark.parametrize("point", POINTS, ids=lambda v: str(v))
+def test_kinematic_swing_walks_the_nonlinear_plan_100_steps_within_1_percent(point):
+    """Measured, with the reset linearized about the nonlinear orbit (--reset-model
+    nonlinear): long-sole 0.1 / 0.6: 0.10008 rad/s (post-impact error max 3.6e-3);
+    long-sole 0.15 / 0.6: 0.15005 (1.1e-3); paper 0.1 / 0.5: 0.10001 (1.9e-4)."""
+    variant, speed, _ = point
+    r = run_mujoco(_scenario("kinematic", 100, point, reset_model="nonlinear"))
     assert r.status == OK, r.message
     assert r.summary["steps_completed"] == 100
-    assert r.summary["plan_model"] == "nonlinear" and r.summary["variant"] == "long-sole"
-    assert abs(r.summary["mean_speed"] - SPEED) / SPEED < 0.01
+    assert r.summary["plan_model"] == "nonlinear" and r.summary["variant"] == variant
+    assert abs(r.summary["mean_speed"] - speed) / speed < 0.01
 
 
 POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s)
