@@ -37,8 +37,9 @@ _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 T_START, TH1_MIN, TH1_MAX, C_MIN, C_MAX, USE_FLOOR, USE_SOLE, ENERGY = range(8)
 OFF_SINCE, NO_CONTACT_SINCE, ON_SOLE, SAMPLES = range(8, 12)
 # a contact sample's pair sums for the friction use (StepMonitor.fold_uses): floor normal,
-# tangential, tangential, mu; the same for the stance sole
-USE_FIELDS = 8
+# tangential, tangential, mu; the same for the stance sole; the sample's time (s)
+USE_FIELDS = 9
+USE_SOLE_NORMAL, USE_TIME = 4, 8
 # failure codes of the checks (``failure`` words them)
 OK_CODE, NO_CONTACT, OFF_SOLE, NON_FINITE, OUT_OF_RANGE, BAD_QACC, LUMP_FELL = range(7)
 
@@ -115,6 +116,7 @@ def sample_contacts(m, d, xpos, xmat, foot, sole, cyl, floor, f, mon, use):
             so2 += f[2]
     use[0], use[1], use[2], use[3] = fl0, fl1, fl2, mu_fl
     use[4], use[5], use[6], use[7] = so0, so1, so2, mu_so
+    use[USE_TIME] = t
     lost = n_sole == 0
     mon[NO_CONTACT_SINCE] = _since(mon[NO_CONTACT_SINCE], lost, t)
     if lost and t - mon[NO_CONTACT_SINCE] > NO_CONTACT_TIME:
@@ -282,7 +284,7 @@ class StepMonitor:
         math.hypot: numba's is libm's, which differs in the last bit)."""
         s = self.state
         use_floor, use_sole = float(s[USE_FLOOR]), float(s[USE_SOLE])
-        for fl0, fl1, fl2, mu_fl, so0, so1, so2, mu_so in uses.tolist():
+        for fl0, fl1, fl2, mu_fl, so0, so1, so2, mu_so, _t in uses.tolist():
             if fl0 > MIN_NORMAL_FORCE:
                 use_floor = max(use_floor, math.hypot(fl1, fl2) / (mu_fl * fl0))
             if so0 > MIN_NORMAL_FORCE:

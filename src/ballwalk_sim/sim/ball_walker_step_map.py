@@ -23,11 +23,11 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from ballwalk_sim.plant import load_plant
 from ballwalk_sim.sim.ball_walker import BallWalkerRun
+from ballwalk_sim.sim.ball_walker_monitor import USE_SOLE_NORMAL, USE_TIME
 from ballwalk_sim.sim.ball_walker_options import STATE_NAMES, BallWalkerOptions
 from ballwalk_sim.sim.ball_walker_record import StepRecord
 from ballwalk_sim.sim.result import OK, RolloutResult
@@ -301,36 +301,26 @@ class ContactStepMap:
 
 
 class StanceForces:
-    """Records, each time the run's step monitor samples the contacts (every ``MONITOR_EVERY``
-    control periods, before ``mj_step1``, where the contact list and ``efc_force`` belong to the
-    same physics step), the time (s) and the total normal force of the stance sole's contacts
-    with the cylinder (N, ``mj_contactForce``; MuJoCo's contacts are one-sided, so this is >= 0:
-    it shows the margin). The start's placement sets the walker on the cylinder with no contact
-    force: ``normal_after`` leaves out that loading transient."""
+    """Records, at each of the run's contact samples (every ``MONITOR_EVERY`` control periods,
+    before ``mj_step1``, where the contact list and ``efc_force`` belong to the same physics
+    step; the compiled loops hand them to ``StepMonitor.fold_uses``), the time (s) and the
+    total normal force of the stance sole's contacts with the cylinder (N, ``mj_contactForce``
+    summed by the monitor; MuJoCo's contacts are one-sided, so this is >= 0: it shows the
+    margin). The start's placement sets the walker on the cylinder with no contact force:
+    ``normal_after`` leaves out that loading transient."""
 
     def __init__(self, run: BallWalkerRun) -> None:
         self.run = run
         self.normal: list[float] = []
         self.times: list[float] = []
-        self._sample = run.monitor.sample_contacts
-        run.monitor.sample_contacts = self.sample  # type: ignore[method-assign]
+        self._fold = run.monitor.fold_uses
+        run.monitor.fold_uses = self.fold  # type: ignore[method-assign]
 
-    def sample(self, model: mujoco.MjModel, data: mujoco.MjData, stance: int) -> str | None:
-        self.times.append(float(data.time))
-        self.normal.append(self.normal_force(model, data, stance))
-        return self._sample(model, data, stance)
+    def fold(self, uses: np.ndarray) -> None:
+        self.times.extend(uses[:, USE_TIME].tolist())
+        self.normal.extend(uses[:, USE_SOLE_NORMAL].tolist())
+        self._fold(uses)
 
     def normal_after(self, t: float) -> np.ndarray:
         """The normal forces (N) sampled after time t (s)."""
         return np.asarray(self.normal)[np.asarray(self.times) > t]
-
-    def normal_force(self, model: mujoco.MjModel, data: mujoco.MjData, stance: int) -> float:
-        """Total normal force (N) of the stance sole's contacts with the cylinder."""
-        lay, f, total = self.run.lay, np.zeros(6), 0.0
-        sole, cyl = lay.legs[stance].sole, lay.cylinder_geom
-        for i in range(data.ncon):
-            g = data.contact[i].geom
-            if {int(g[0]), int(g[1])} == {sole, cyl}:
-                mujoco.mj_contactForce(model, data, i, f)
-                total += float(f[0])
-        return total
