@@ -221,3 +221,25 @@ def test_a_longer_sole_admits_an_exact_nonlinear_gait(model):
             assert np.max(np.abs(rr.qc_minus - o.qc_minus)) < 1e-2
     print("reset at x0*: max |x+ - x0*|", errors)
     assert errors["nonlinear"] < 1e-2 and errors["linear"] > 1.0
+
+
+@pytest.mark.slow
+def test_a_warm_start_at_another_speed_is_solved_not_returned(model):
+    """An exact gait at 0.1 rad/s (the paper walker's committed warm start, E ~ 4e-30) as the
+    start of the 0.105 rad/s problem: E is zero there but (32) is off by (0.1 - 0.105) T =
+    -2.5e-3 rad. It must neither score exact nor come back as Gauss-Newton's "converged"
+    unchanged (the convergence test once ignored (27), (32)); solved, it is an exact gait at the
+    new speed. Measured: one step, x0 moved 0.0128, speed residual 2.5e-15 rad, E 3.3e-30."""
+    from ballwalk_sim.theory.ball_walker.plan_starts import PlanInputs, find_start
+
+    p, spec, _ = model
+    x = find_start(PlanInputs.of(p, spec, 0.1, 0.5, True, "sole", 6.0, 0.03))
+    assert x is not None
+    prob = NonlinearGaitProblem(p, spec, 0.105, 0.5, True, "sole", rate_box=6.0, sole_margin=0.03)
+    start = prob.score(x)
+    assert start.cost < 1e-20 and not start.exact
+    assert prob.speed_residual(x) == pytest.approx((0.1 - 0.105) * 0.5, abs=1e-12)
+    o = prob.solve_warm(x)
+    assert o.nlp_status == "converged" and o.exact, (o.nlp_status, o.cost, o.active)
+    assert abs(prob.speed_residual(o.x0)) < 1e-10
+    assert np.max(np.abs(o.x0 - x)) > 1e-3

@@ -12,6 +12,7 @@ if TYPE_CHECKING:  # the problem's type only: gait imports this module
     from ballwalk_sim.theory.ball_walker.gait import GaitProblem
 
 FORCE_SCREEN = 400.0  # N: realizability rows above this are left out of one Gauss-Newton QP
+EQ_TOL = 1e-10  # max |(27), (32) residual| of a converged Gauss-Newton point
 
 
 def violation(problem: GaitProblem, v: np.ndarray, with_eq: bool = True, tol: float = 0.0) -> float:
@@ -35,7 +36,10 @@ def gauss_newton(
     damping): each step solves the QP of the linearized residual, equalities (27), (32)
     and inequalities (cones, approach, (31), variable bounds) with proxqp; the cone and
     approach rows are elastic (l1 slack, the standard S-l1-QP), steps are accepted on the
-    l1 merit function. Zero-residual (exact) gaits converge quadratically."""
+    l1 merit function. Zero-residual (exact) gaits converge quadratically. "converged": E <
+    1e-22, the inequalities and the equalities (max |(27), (32)| < EQ_TOL) hold; a start with
+    E ~ 0 that violates the equalities (an exact gait of another speed) is solved on, the
+    merit then with their l1 violation added."""
     problem.sqp_bounds = problem.var_bounds()
     lo = np.array([b[0] if b[0] is not None else -1e20 for b in problem.sqp_bounds])
     hi = np.array([b[1] if b[1] is not None else 1e20 for b in problem.sqp_bounds])
@@ -44,9 +48,14 @@ def gauss_newton(
     nf = 1 if problem.realizable else 0  # one shared l-inf slack for the realizability rows
     nfr = problem.force_rows(v[:8])[0].shape[0]
 
+    # the equalities enter the l1 merit only once E ~ 0 with them violated (a warm start from
+    # another problem's exact gait, e.g. another speed): elsewhere the QP step's linearized
+    # (27), (32) and restore() carry them, and the merit stays E + inequality violation
+    with_eq = False
+
     def merit(w: np.ndarray) -> float:
         r, _ = problem.residual(w)
-        return 0.5 * float(r @ r) + mu_merit * violation(problem, w, False, 1e-13)
+        return 0.5 * float(r @ r) + mu_merit * violation(problem, w, with_eq, 1e-13)
 
     phi = merit(v)
     status = "max_iter"
@@ -67,8 +76,12 @@ def gauss_newton(
         g, Jg = g[keep], Jg[keep]
         nfk = int(np.sum(keep[nc : nc + nfr]))
         if 0.5 * r @ r < 1e-22 and violation(problem, v, False, 1e-12) < 1e-10:
-            status = "converged"
-            break
+            if np.max(np.abs(h)) < EQ_TOL:
+                status = "converged"
+                break
+            if not with_eq:
+                with_eq = True
+                phi = merit(v)
         Hx = Jr.T @ Jr + rho * np.eye(34)
         qx = Jr.T @ r
         blo, bhi = lo - v, hi - v
