@@ -18,8 +18,9 @@ walker parameters on top of the long-sole variant (e.g. '{"l_heel": 0.25, "l_toe
 --speed is then its speed constraint (36)). walk: the run (status,
 steps, speed, post-impact states, stance normal force, impulses MuJoCo vs collision model);
 floquet: |eigenvalues| of the central-difference dF/dx at the start (a fixed point: from
-fixed-point) beside the rigid nonlinear and the linear model's same step (stance, same IK
-touchdown, collision model); fixed-point: Newton on the start with the plan held;
+fixed-point; `ballwalk floquet ball-walker --swing contact --no-reset` does both) beside the
+rigid nonlinear and the linear model's same step (stance, same IK touchdown, collision model);
+fixed-point: Newton on the start with the plan held;
 sensitivity: max |F(s + h e_k) - F(s)| / h per k; solve: least squares on
 [F(s) - s, 10 (speed - V)] over s and the servo's qc- (scipy trf, FD Jacobian); search: random
 starts around (S, QC), walked --steps steps, the longest walk kept.
@@ -35,6 +36,7 @@ import time
 import numpy as np
 from scipy.optimize import least_squares
 
+from ballwalk_sim.analysis.floquet_ball_walker_contact import rigid_model_floquet
 from ballwalk_sim.sim.ball_walker_step_map import SERVO_QC, ContactStepMap
 
 
@@ -128,15 +130,10 @@ def main(argv: list[str]) -> int:
         mu = np.linalg.eigvals(J) if np.all(np.isfinite(J)) else None
         row["residual_max"] = None if rec is None else float(np.max(np.abs(rec.x_plus - start)))
         row["multipliers"] = None if mu is None else sorted(np.abs(mu).tolist(), reverse=True)
-        for model in ("nonlinear", "linear"):
-            xp = sm.model_step(s, qc, start, model)
-            Jm = sm.model_jacobian(s, qc, start, model)
-            row[f"{model}_model_residual_max"] = float(np.max(np.abs(xp - start)))
-            row[f"{model}_model_multipliers"] = (
-                sorted(np.abs(np.linalg.eigvals(Jm)).tolist(), reverse=True)
-                if np.all(np.isfinite(Jm))
-                else None
-            )
+        for model, m in rigid_model_floquet(sm, s, qc, start).items():
+            mult = m["multipliers"]
+            row[f"{model}_model_residual_max"] = m["residual_max"]
+            row[f"{model}_model_multipliers"] = None if mult is None else np.abs(mult).tolist()
     elif a.cmd == "fixed-point":
         t0 = time.perf_counter()
         fp = sm.fixed_point(s, qc, start, a.iters)

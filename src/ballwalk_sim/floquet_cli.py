@@ -6,11 +6,13 @@ import argparse
 from typing import Any
 
 from ballwalk_sim.analysis.floquet_ball_walker import ball_walker_floquet, ball_walker_scenario
+from ballwalk_sim.analysis.floquet_ball_walker_contact import contact_floquet
 from ballwalk_sim.analysis.floquet_biped import biped_floquet
 from ballwalk_sim.analysis.floquet_rimless_wheel import rimless_wheel_floquet
 from ballwalk_sim.cli_common import format_table, print_json
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import parse_param_overrides
+from ballwalk_sim.sim.ball_walker_options import DEFAULT_STEP_TIME
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.variants import PAPER, known_variants
 from ballwalk_sim.walkers.ball_walker import add_impact_model_option
@@ -26,7 +28,22 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         "--speed",
         type=float,
         default=0.2,
-        help="ball walker: the plan's mean roll rate (rad/s; kinematic swing, paper-literal plan)",
+        help="ball walker: the plan's mean roll rate (rad/s; kinematic swing: paper-literal "
+        "plan; contact: the bounded-qc- plan)",
+    )
+    f.add_argument(
+        "--step-time", type=float, default=DEFAULT_STEP_TIME, help="ball walker: step time T, s"
+    )
+    f.add_argument(
+        "--starts", type=int, default=None, help="ball walker: random starts of the plan (100)"
+    )
+    f.add_argument(
+        "--swing",
+        choices=("kinematic", "contact"),
+        default="kinematic",
+        help="ball walker: kinematic (the impact section of the massless swing leg, the "
+        "default) or contact (the MuJoCo step map of the servoed real swing foot, reset off: "
+        "needs --no-reset; multipliers beside the rigid nonlinear and linear models' same step)",
     )
     f.add_argument(
         "--no-reset", action="store_true", help="ball walker: Section V reset off (plan's qc-)"
@@ -55,12 +72,25 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         if args.walker != "biped":
             raise BallwalkError("--passive applies to the biped only")
         options = {"passive": True}
-    if args.walker != "ball-walker" and (
-        args.no_reset or args.speed != 0.2 or args.impact_model is not None
-    ):
-        raise BallwalkError("--speed, --no-reset and --impact-model apply to the ball walker only")
+    ball_walker_only = (
+        args.no_reset
+        or args.speed != 0.2
+        or args.impact_model is not None
+        or args.step_time != DEFAULT_STEP_TIME
+        or args.starts is not None
+        or args.swing != "kinematic"
+    )
+    if args.walker != "ball-walker" and ball_walker_only:
+        raise BallwalkError(
+            "--speed, --step-time, --starts, --swing, --no-reset and --impact-model apply to "
+            "the ball walker only"
+        )
     if args.walker == "ball-walker" and not args.speed > 0:
         raise BallwalkError(f"--speed must be positive, got {args.speed}")
+    if args.walker == "ball-walker" and not args.step_time > 0:
+        raise BallwalkError(f"--step-time must be positive, got {args.step_time}")
+    if args.walker == "ball-walker" and args.swing == "contact":
+        return _cmd_contact_floquet(args)
     scenario = Scenario(
         args.walker,
         params=parse_param_overrides(args.param),
@@ -68,7 +98,11 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         variant=args.variant,
     )
     if args.walker == "ball-walker":
-        scenario = ball_walker_scenario(args.speed, not args.no_reset, scenario.params)
+        scenario = ball_walker_scenario(
+            args.speed, not args.no_reset, scenario.params, step_time=args.step_time
+        )
+        if args.starts is not None:
+            scenario = scenario.with_(options={**scenario.options, "starts": args.starts})
         scenario = scenario.with_(variant=args.variant)
         if args.impact_model is not None:
             options = {**scenario.options, "impact_model": args.impact_model}
@@ -129,3 +163,57 @@ def _print_ball_walker_floquet(res: Any) -> None:
     print(f"linear model |multipliers|, chain rule (exact Phi_d x FD impact): {chain}")
     stance = ", ".join(f"{abs(m):.3g}" for m in pred["stance_multipliers"])
     print(f"single support alone |eig Phi_d|: {stance}")
+
+
+def _cmd_contact_floquet(args: argparse.Namespace) -> int:
+    """``ballwalk floquet ball-walker --swing contact --no-reset``: the contact-swing gait's
+    MuJoCo multipliers beside the rigid nonlinear and linear models' (reset off)."""
+    if not args.no_reset:
+        raise BallwalkError(
+            "--swing contact maps the reset-off step only (the Section V reset has no contact "
+            "Floquet map): add --no-reset"
+        )
+    if args.param:
+        raise BallwalkError(
+            "--swing contact takes the nominal plant only (the rigid models of the same step "
+            "are nominal): drop --param"
+        )
+    if args.impact_model not in (None, "paper"):
+        raise BallwalkError(
+            "--swing contact compares with the paper's collision model only: drop "
+            f"--impact-model {args.impact_model}"
+        )
+    res = contact_floquet(args.variant, args.speed, args.step_time, starts=args.starts)
+    if args.json:
+        print_json(res.to_dict())
+        return 0
+    x, nl, lin = res.extra, res.extra["prediction"], res.extra["linear_model"]
+    residuals = ", ".join(f"{r:.2g}" for r in x["newton_residuals"])
+    print(
+        f"ball-walker: MuJoCo step map (swing contact, reset off, variant {x['variant']}, "
+        f"impact model {x['impact_model']}, {x['speed']} rad/s, T {x['step_time']} s); "
+        f"Newton max|F(x) - x| {residuals}; {x['mujoco_evaluations']} MuJoCo steps"
+    )
+    rows = []
+    for i, m in enumerate(res.multipliers):
+        row = [i, float(m.real), float(m.imag), float(abs(m))]
+        for model in (nl, lin):
+            mm = model["multipliers"]
+            row.append(None if mm is None else float(abs(mm[i])))
+        rows.append(row)
+    print(format_table(["#", "real", "imag", "abs", "nonlinear abs", "linear abs"], rows))
+    print(
+        f"spectral radius: MuJoCo {res.spectral_radius:.6g}, rigid nonlinear model "
+        f"{_fmt(nl['spectral_radius'])}, linear model {_fmt(lin['spectral_radius'])} (the "
+        f"models' same step at the MuJoCo fixed point; their max|G(x*) - x*| "
+        f"{nl['residual_max']:.2g}, {lin['residual_max']:.2g})"
+    )
+    print(
+        f"FD error max|J(d) - J(d/2)| {res.fd_error:.2g}; multipliers change by "
+        f"{x['multipliers_fd_change']:.2g} with half the step"
+    )
+    return 0
+
+
+def _fmt(v: float | None) -> str:
+    return "-" if v is None else f"{v:.6g}"

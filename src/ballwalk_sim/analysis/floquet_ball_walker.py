@@ -44,11 +44,13 @@ def ball_walker_scenario(
     reset: bool = True,
     params: dict[str, float] | None = None,
     controller: str | None = None,
+    step_time: float = 0.5,
 ):
     """The scenario whose limit cycle the ball-walker Floquet analysis linearizes: the MuJoCo
-    walker in ``kinematic`` swing mode on the paper-literal (unbounded-qc-) plan, T = 0.5 s,
-    no noise, no push, and the paper's reset (no speed correction: its window of past roll
-    biases is a state outside the section, so the map would not be a function of x+)."""
+    walker in ``kinematic`` swing mode on the paper-literal (unbounded-qc-) plan, step time
+    ``step_time`` (s; the paper's 0.5), no noise, no push, and the paper's reset (no speed
+    correction: its window of past roll biases is a state outside the section, so the map
+    would not be a function of x+)."""
 
     return Scenario(
         "ball-walker",
@@ -59,7 +61,7 @@ def ball_walker_scenario(
             "swing": "kinematic",
             "bounded": False,
             "speed": float(speed),
-            "step_time": 0.5,
+            "step_time": float(step_time),
             "reset": bool(reset),
             "speed_correction": False,
         },

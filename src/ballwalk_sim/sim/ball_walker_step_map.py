@@ -78,9 +78,10 @@ class AffinePredictionTheory(Theory):
 class ContactStepMap:
     """F(s; qc-): one contact-swing MuJoCo step (reset off) from post-impact state s.
 
-    walker: walker parameters on top of the long-sole variant (e.g. l_heel, l_toe), the nominal
-    model of plant and controller; speed (rad/s) is the target of ``residual`` (and of the
-    reset's speed constraint (36)); step_time T (s). For walks beyond the map (``walk``):
+    walker: walker parameters on top of the model ``variant`` (default long-sole; e.g. l_heel,
+    l_toe), the nominal model of plant and controller; speed (rad/s) is the target of
+    ``residual`` (and of the reset's speed constraint (36)); step_time T (s). For walks beyond
+    the map (``walk``):
     plant_params perturb the plant only (model error, as ``--param``), noise_sigma (N m) and
     seed the ankle-torque noise, reset / reset_model the Section V reset (off for F).
     """
@@ -97,15 +98,18 @@ class ContactStepMap:
         seed: int = 0,
         reset: bool = False,
         reset_model: str = "linear",
+        variant: str = VARIANT,
     ) -> None:
+        self.variant = str(variant)
         self.walker = dict(walker or {})
         self.speed = float(speed)
         self.step_time = float(step_time)
         self.plant_params = dict(plant_params or {})
         self.noise_sigma, self.seed = float(noise_sigma), int(seed)
         self.reset, self.reset_model = bool(reset), str(reset_model)
-        nominal = load_plant(MODEL, PARAMETERS, self.walker, VARIANT)
-        self.plant = load_plant(MODEL, PARAMETERS, {**self.walker, **self.plant_params}, VARIANT)
+        nominal = load_plant(MODEL, PARAMETERS, self.walker, self.variant)
+        plant_values = {**self.walker, **self.plant_params}
+        self.plant = load_plant(MODEL, PARAMETERS, plant_values, self.variant)
         self.p = BallWalkerParams.from_model(nominal.model)
         self.p_plant = BallWalkerParams.from_model(self.plant.model)
         self.cspec = load_controller_spec()
@@ -136,7 +140,7 @@ class ContactStepMap:
         scenario = Scenario(
             "ball-walker",
             steps=steps,
-            variant=VARIANT,
+            variant=self.variant,
             noise_sigma=self.noise_sigma,
             seed=self.seed,
             init_perturbation=dict(start or {}),
