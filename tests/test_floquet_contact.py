@@ -22,7 +22,7 @@ def test_contact_floquet_at_the_operating_point_reproduces_the_readme(capsys):
     the multipliers are the README's: MuJoCo |mu| 0.3675, 0.3411, 0.2989 (pair), 0.062, ...,
     the rigid nonlinear model's same step 0.3278, the linear model's 0.3267 (spectral radii;
     stated tolerance 0.02). The MuJoCo map is stable and less contracting than the models'.
-    Measured 15 s in pytest (24 s in a first run; load 2.1-2.5 on 2 cores)."""
+    Measured 4-15 s in pytest, 24 s with a cold numba cache (load 2.1-2.8 on 2 cores)."""
     argv = ["floquet", "ball-walker", "--swing", "contact", "--no-reset", "--json"]
     argv += ["--variant", CONTACT_POINT.variant, "--speed", str(CONTACT_POINT.speed)]
     argv += ["--step-time", str(CONTACT_POINT.step_time), "--starts", str(CONTACT_POINT.starts)]
