@@ -541,3 +541,17 @@ def test_plan_json_has_no_timing_and_is_byte_identical(tmp_path, capsys):
     a, b = (tmp_path / d / "plan.json" for d in ("a", "b"))
     assert a.read_bytes() == b.read_bytes()
     assert json.loads((tmp_path / "a" / "timing.json").read_text())["wall_s"] > 0
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("plan", "ball-walker", "--step-time", "1e-300"),
+        ("rollout", "ball-walker", "--step-time", "0.01", "--steps", "1"),
+        ("floquet", "ball-walker", "--step-time", "1e-300"),
+    ],
+)
+def test_a_ball_walker_step_shorter_than_the_minimum_is_refused_before_planning(capsys, argv):
+    """A step time of 1e-300 s used to give a 'plan' whose failure showed only in MuJoCo's
+    step 0 (the lump fell at t = 0.000 s)."""
+    assert_user_error(capsys, *argv, says="at least 0.1 s")

@@ -12,7 +12,7 @@ from ballwalk_sim.analysis.floquet_rimless_wheel import rimless_wheel_floquet
 from ballwalk_sim.cli_common import format_table, print_json
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import parse_param_overrides
-from ballwalk_sim.sim.ball_walker_options import DEFAULT_STEP_TIME
+from ballwalk_sim.sim.ball_walker_options import DEFAULT_STEP_TIME, check_step_time
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.variants import PAPER, known_variants
 from ballwalk_sim.walkers.ball_walker import add_impact_model_option
@@ -87,8 +87,8 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         )
     if args.walker == "ball-walker" and not args.speed > 0:
         raise BallwalkError(f"--speed must be positive, got {args.speed}")
-    if args.walker == "ball-walker" and not args.step_time > 0:
-        raise BallwalkError(f"--step-time must be positive, got {args.step_time}")
+    if args.walker == "ball-walker":
+        check_step_time(args.step_time, "--step-time")
     if args.walker == "ball-walker" and args.swing == "contact":
         return _cmd_contact_floquet(args)
     scenario = Scenario(

@@ -58,6 +58,20 @@ def check_positive(v: Any, what: str) -> float:
     return float(v)
 
 
+# s: the shortest step a run or plan takes. The contact swing runs the step's last 0.04 s
+# (FINE_WINDOW) physics step by physics step and tests the touchdown from T/2 on, the servo's
+# quintic path needs the rest, and the paper's steps are 0.5 s; shorter is a typo, not a gait.
+MIN_STEP_TIME = 0.1
+
+
+def check_step_time(v: Any, what: str) -> float:
+    """``v`` as a float, or a one-line error unless it is a finite number >= MIN_STEP_TIME."""
+    T = check_positive(v, what)
+    if T < MIN_STEP_TIME:
+        raise BallwalkError(f"{what} must be at least {MIN_STEP_TIME} s, got {v}")
+    return T
+
+
 def bounded_default(linear: bool, swing: str) -> bool:
     """Which plan a run walks when ``bounded`` is not given: the bounded-qc- plan for the linear
     model and the contact swing (a real swing leg must produce its qc-), the paper-literal plan
@@ -187,7 +201,7 @@ class BallWalkerOptions:
             )
         rate_box = o.get("plan_rate_box")
         speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
-        step_time = check_positive(o.get("step_time", DEFAULT_STEP_TIME), "step time")
+        step_time = check_step_time(o.get("step_time", DEFAULT_STEP_TIME), "step time")
         return cls(
             swing=swing,
             speed=speed,

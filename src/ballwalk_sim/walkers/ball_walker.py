@@ -60,6 +60,7 @@ from ballwalk_sim.sim.ball_walker_options import (
     BallWalkerOptions,
     bounded_default,
     check_positive,
+    check_step_time,
 )
 from ballwalk_sim.sim.ball_walker_prediction import ball_walker_prediction
 from ballwalk_sim.sim.ball_walker_setup import (
@@ -175,7 +176,7 @@ def _plan_cli(args: argparse.Namespace) -> int:
     if args.realizable:
         cspec = dataclasses.replace(cspec, gait=dataclasses.replace(cspec.gait, realizable=True))
     check_positive(args.speed, "--speed")
-    check_positive(args.step_time, "--step-time")
+    check_step_time(args.step_time, "--step-time")
     plan = plan_gait(
         p,
         args.speed,
