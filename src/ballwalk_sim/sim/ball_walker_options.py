@@ -64,6 +64,13 @@ def check_positive(v: Any, what: str) -> float:
 MIN_STEP_TIME = 0.1
 
 
+def check_choice(value: Any, choices: tuple[str, ...], flag: str) -> Any:
+    """``value``, or a one-line error naming ``flag`` unless it is one of ``choices``."""
+    if value not in choices:
+        raise BallwalkError(f"{flag} must be one of {', '.join(choices)}, got '{value}'")
+    return value
+
+
 def check_step_time(v: Any, what: str) -> float:
     """``v`` as a float, or a one-line error unless it is a finite number >= MIN_STEP_TIME."""
     T = check_positive(v, what)
@@ -129,9 +136,9 @@ class BallWalkerOptions:
     # hanging along the stance leg. Contact swing (or the linear model) only: the kinematic
     # swing leg is massless in MuJoCo
     swing_mass: str = "none"
-    # contact swing: "none" (the paper's law) | "actuated" | "endstate": a stance feed-forward
-    # against the real swing foot's reaction, predicted on the nominal model along the servo's
-    # path (control.ball_walker_swing_reaction)
+    # contact swing: "none" (the paper's law) | "actuated": a stance feed-forward against the
+    # real swing foot's reaction, predicted on the nominal model along the servo's path
+    # (control.ball_walker_swing_reaction)
     swing_compensation: str = "none"
     init_perturbation: dict[str, float] = field(default_factory=dict)
 
@@ -142,9 +149,7 @@ class BallWalkerOptions:
         unknown = set(o) - set(OPTION_NAMES)
         if unknown:
             raise BallwalkError(f"unknown ball-walker option(s): {', '.join(sorted(unknown))}")
-        swing = str(o.get("swing") or "kinematic")
-        if swing not in SWING_MODES:
-            raise BallwalkError(f"--swing must be one of {', '.join(SWING_MODES)}, got '{swing}'")
+        swing = check_choice(str(o.get("swing") or "kinematic"), SWING_MODES, "--swing")
         for k in s.init_perturbation:
             if k not in STATE_NAMES:
                 raise BallwalkError(
@@ -154,16 +159,10 @@ class BallWalkerOptions:
             raise BallwalkError(f"--steps must be >= 1, got {s.steps}")
         if not (s.noise_sigma >= 0 and math.isfinite(s.noise_sigma)):
             raise BallwalkError(f"--noise must be >= 0, got {s.noise_sigma}")
-        plan_model = str(o.get("plan_model") or "linear")
-        if plan_model not in PLAN_MODELS:
-            raise BallwalkError(
-                f"--plan-model must be one of {', '.join(PLAN_MODELS)}, got '{plan_model}'"
-            )
-        reset_model = str(o.get("reset_model") or "linear")
-        if reset_model not in RESET_MODELS:
-            raise BallwalkError(
-                f"--reset-model must be one of {', '.join(RESET_MODELS)}, got '{reset_model}'"
-            )
+        plan_model = check_choice(str(o.get("plan_model") or "linear"), PLAN_MODELS, "--plan-model")
+        reset_model = check_choice(
+            str(o.get("reset_model") or "linear"), RESET_MODELS, "--reset-model"
+        )
         plan_box = str(o.get("plan_box") or "auto")
         if plan_box not in ("auto", "paper", "sole"):
             raise BallwalkError(f"--plan-box must be auto, paper or sole, got '{plan_box}'")
@@ -173,27 +172,20 @@ class BallWalkerOptions:
         ):
             raise BallwalkError(f"--sole-margin must be in [0, 0.5) rad, got {sole_margin}")
         impact_model = o.get("impact_model")
-        if impact_model is not None and impact_model not in IMPACT_MODELS:
-            raise BallwalkError(
-                f"--impact-model must be one of {', '.join(IMPACT_MODELS)}, got '{impact_model}'"
-            )
-        swing_comp = str(o.get("swing_compensation") or "none")
-        if swing_comp not in SWING_COMPENSATIONS:
-            raise BallwalkError(
-                f"--swing-compensation must be one of {', '.join(SWING_COMPENSATIONS)}, "
-                f"got '{swing_comp}'"
-            )
+        if impact_model is not None:
+            check_choice(impact_model, IMPACT_MODELS, "--impact-model")
+        swing_comp = check_choice(
+            str(o.get("swing_compensation") or "none"), SWING_COMPENSATIONS, "--swing-compensation"
+        )
         if swing_comp != "none" and (swing != "contact" or o.get("linear")):
             raise BallwalkError("--swing-compensation needs --swing contact (a real swing foot)")
         if swing_comp != "none" and o.get("swing_mass") not in (None, "none"):
             raise BallwalkError(
                 "--swing-compensation and --swing-mass both model the swing leg: choose one"
             )
-        swing_mass = str(o.get("swing_mass") or "none")
-        if swing_mass not in SWING_MASS_MODELS:
-            raise BallwalkError(
-                f"--swing-mass must be one of {', '.join(SWING_MASS_MODELS)}, got '{swing_mass}'"
-            )
+        swing_mass = check_choice(
+            str(o.get("swing_mass") or "none"), SWING_MASS_MODELS, "--swing-mass"
+        )
         if swing_mass != "none" and swing == "kinematic" and not o.get("linear"):
             raise BallwalkError(
                 f"--swing-mass {swing_mass} needs --swing contact (the kinematic swing leg is "
