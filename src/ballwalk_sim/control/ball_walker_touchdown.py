@@ -18,11 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.theory.ball_walker.dynamics import com_position, linear_model
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition
 from ballwalk_sim.theory.ball_walker.nominal import Theory
-from ballwalk_sim.theory.ball_walker.reset import inverse_kinematics, swing_reset
+from ballwalk_sim.theory.ball_walker.reset import ResetResult, inverse_kinematics, swing_reset
+from ballwalk_sim.theory.ball_walker.reset_identified import IDENTIFIED_RESETS
 
 BIAS_WINDOW = 5  # steps averaged by the reset's speed correction
 
@@ -81,23 +83,13 @@ class TouchdownPlanner:
         T = self.step_time
         if self.reset:
             t0 = time.perf_counter()
-            rr = swing_reset(
-                th.p_nom,
-                x_now,
-                t_in_step,
-                self._reset_plan(),
-                th.K,
-                th.cspec,
-                x_step_start=x_step_start,
-                bounded=self.reset_bounded,
-                predictor=th.reset_predictor,
-            )
+            rr = self._reset(x_now, t_in_step, x_step_start)
             wall = time.perf_counter() - t0
             # "ok" or "ok (active-set enumeration after proxqp failure)": a solved QP (41),
             # as the linear walk accepts it (theory.ball_walker.linear_walk)
             if rr.status.startswith("ok") and np.all(np.isfinite(rr.qc_minus)):
                 return SwingPlan(
-                    np.asarray(rr.predicted_x_plus[:4], float),
+                    np.asarray(rr.theta_c, float),  # the touchdown pose, IK (35)
                     np.asarray(rr.qc_minus, float),
                     np.asarray(rr.predicted_x_plus, float),
                     rr.status,
@@ -128,6 +120,30 @@ class TouchdownPlanner:
             "off",
             0.0,
             None if ok else "swing-leg IK failed",
+        )
+
+    def _reset(self, x_now: np.ndarray, t_in_step: float, x_step_start: np.ndarray) -> ResetResult:
+        """Section V on the theory's reset model (``reset_model``): the rigid predictions
+        (``swing_reset``) or the identified MuJoCo step (``identified_reset``, at the step's
+        start only: the contact swing plans its touchdown there)."""
+        th = self.th
+        if th.reset_model in IDENTIFIED_RESETS:
+            if th.identified is None or abs(t_in_step) > 1e-12:
+                raise BallwalkError(f"--reset-model {th.reset_model}: no identified MuJoCo step")
+            bounded = self.reset_bounded
+            bounded = (th.plan is None or th.plan.bounded) if bounded is None else bounded
+            reset = IDENTIFIED_RESETS[th.reset_model]
+            return reset(th.p_nom, x_now, self._reset_plan(), th.cspec, th.identified, bounded)
+        return swing_reset(
+            th.p_nom,
+            x_now,
+            t_in_step,
+            self._reset_plan(),
+            th.K,
+            th.cspec,
+            x_step_start=x_step_start,
+            bounded=self.reset_bounded,
+            predictor=th.reset_predictor,
         )
 
     def _reset_plan(self) -> GaitPlan:

@@ -21,6 +21,7 @@ from ballwalk_sim.theory.ball_walker.nominal import PLAN_MODELS
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import SOLE_MARGIN
 from ballwalk_sim.theory.ball_walker.params import SWING_MASS_MODELS
 from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
+from ballwalk_sim.theory.ball_walker.reset_identified import IDENTIFIED_RESETS
 from ballwalk_sim.variants import PAPER
 
 STATE_NAMES = ("theta0", "theta1", "theta2", "l", "theta0dot", "theta1dot", "theta2dot", "ldot")
@@ -118,7 +119,10 @@ class BallWalkerOptions:
     # The Section V reset (reset on) still predicts with the linear model either way.
     plan_model: str = "linear"
     model: str | None = None  # MJCF path (None: models/ball_walker.xml)
-    reset_model: str = "linear"  # the Section V reset's prediction: Phi or the nonlinear step
+    # the Section V reset's prediction: Phi, the nonlinear step, or the nominal MuJoCo contact
+    # step identified about the plan's orbit ("mujoco": Section V on it; "mujoco-deadbeat": the
+    # step-to-step fallback; contact swing; sim.ball_walker_mujoco_reset)
+    reset_model: str = "linear"
     sole_margin: float = SOLE_MARGIN  # rad, nonlinear plan's CoP margin (31)
     plan_box: str = "auto"  # nonlinear plan's x0 box
     plan_rate_box: float | None = None  # rad/s, nonlinear plan's x0 rate bound
@@ -163,6 +167,11 @@ class BallWalkerOptions:
         reset_model = check_choice(
             str(o.get("reset_model") or "linear"), RESET_MODELS, "--reset-model"
         )
+        if reset_model in IDENTIFIED_RESETS and swing != "contact" and not o.get("linear"):
+            raise BallwalkError(
+                f"--reset-model {reset_model} needs --swing contact (it is identified on "
+                "MuJoCo's contact step)"
+            )
         plan_box = str(o.get("plan_box") or "auto")
         if plan_box not in ("auto", "paper", "sole"):
             raise BallwalkError(f"--plan-box must be auto, paper or sole, got '{plan_box}'")

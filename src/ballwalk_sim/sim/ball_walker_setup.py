@@ -18,6 +18,7 @@ import numpy as np
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import Plant, load_plant
 from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun
+from ballwalk_sim.sim.ball_walker_mujoco_reset import identified_step
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
@@ -36,6 +37,7 @@ from ballwalk_sim.theory.ball_walker.params import (
     with_swing_mass,
 )
 from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, get_plan
+from ballwalk_sim.theory.ball_walker.reset_identified import IDENTIFIED_RESETS
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 
@@ -129,7 +131,18 @@ def setup_for(scenario: Scenario) -> Setup:
         plan_model=o.plan_model,
         reset_model=o.reset_model,
     )
-    return Setup(scenario, o, plant, theory)
+    return Setup(scenario, o, plant, identify_reset(scenario, o, theory))
+
+
+def identify_reset(scenario: Scenario, o: BallWalkerOptions, theory: Theory) -> Theory:
+    """The theory with the MuJoCo-identified reset pieces (``reset_model`` mujoco or
+    mujoco-deadbeat, contact swing, a plan): identified on the NOMINAL plant about the plan's orbit
+    (``sim.ball_walker_mujoco_reset``); otherwise ``theory`` unchanged."""
+    identified = o.reset_model in IDENTIFIED_RESETS
+    if not identified or o.swing != "contact" or o.linear or theory.x0 is None:
+        return theory
+    step = identified_step(nominal_plant(scenario), theory, o)
+    return dataclasses.replace(theory, identified=step)
 
 
 def run_linear(

@@ -84,6 +84,7 @@ from ballwalk_sim.theory.ball_walker.params import (
     with_swing_mass,
 )
 from ballwalk_sim.theory.ball_walker.plan_cache import get_plan
+from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 from ballwalk_sim.variants import PAPER, check_variant
 
@@ -408,10 +409,12 @@ def register_cli(commands) -> None:
     ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
     ro.add_argument(
         "--reset-model",
-        choices=("linear", "nonlinear"),
+        choices=RESET_MODELS,
         default="linear",
-        help="Section V's prediction: Phi(T) (the paper) or the rigid nonlinear step "
-        "linearized about the planned orbit",
+        help="Section V's prediction: Phi(T) (the paper), the rigid nonlinear step "
+        "linearized about the planned orbit, or mujoco (contact swing: the nominal MuJoCo "
+        "contact step's x- = c + A x identified about the plan's orbit, and the collision "
+        "model corrected by its measured offset there)",
     )
     ro.add_argument(
         "--sole-margin",

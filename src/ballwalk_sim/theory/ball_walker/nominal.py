@@ -20,6 +20,7 @@ from ballwalk_sim.theory.ball_walker.lqr import closed_loop_transition, design_l
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS, StepPredictor
+from ballwalk_sim.theory.ball_walker.reset_identified import IdentifiedStep
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
 PLAN_MODELS = ("linear", "nonlinear")
@@ -45,19 +46,26 @@ class Theory:
     step_time: float = 0.5  # s
     period: float = 1e-3  # s, control period of the nonlinear prediction (zero-order hold)
     # the step model of the Section V reset's prediction: "linear" (the paper's Phi) or
-    # "nonlinear" (the rigid nonlinear step linearized about the planned orbit, reset.py)
+    # "nonlinear" (the rigid nonlinear step linearized about the planned orbit, reset.py) or
+    # "mujoco" / "mujoco-deadbeat" (the nominal MuJoCo contact step identified about the plan's
+    # orbit, ``identified``: Section V on it / the step-to-step fallback, reset_identified)
     reset_model: str = "linear"
+    identified: IdentifiedStep | None = None  # sim.ball_walker_mujoco_reset (reset_model mujoco)
 
     @cached_property
     def reset_predictor(self) -> StepPredictor:
         """The reset's step model (``reset_model``) about the plan's x0."""
-        if self.reset_model == "linear" or self.x0 is None:
+        if self.reset_model != "nonlinear" or self.x0 is None:  # the identified: unused
             return StepPredictor.linear(self.p_nom, self.K, self.step_time)
         return StepPredictor.nonlinear(self.p_nom, self.K, self.step_time, self.x0, self.period)
 
     def end_state(self, x: np.ndarray) -> np.ndarray:
         """The stance leg's predicted state one step time T after x, by the plan's model:
-        Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x)."""
+        Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x); with
+        the MuJoCo step identified (reset_model mujoco, mujoco-deadbeat) its x- = c + A x, so
+        the swing servo, the reset and the roll prediction use the MuJoCo step's own."""
+        if self.identified is not None:
+            return self.identified.end_state(x)
         if self.plan_model == "linear":
             return self.phi_T @ x
         return step_flow(self.p_nom, self.K, x, self.step_time, self.period, deriv=False).xf

@@ -7,6 +7,8 @@ planned cyclic gait is recovered after a disturbance.
    x_sf = x*(T) + D(t_now) (x_now - x*(t_now)), D the Jacobian of the nonlinear flow from
    t_now to T along the plan's orbit x*(t) (at t = 0: the Jacobian at the plan's x0), and the
    next step in (36) and (39) is the affine x*(T) + D(0) (x - x0*) in place of Phi(T) x.
+   ``reset_model = "mujoco"`` (contact swing) identifies the step on MuJoCo instead
+   (``reset_identified``).
 2. IK (34)-(35): the swing leg's configuration theta_c0 with p_c(theta_c0) = p_sf, by damped
    least squares from the plan's theta* (J relative to the cylinder centre, spec correction).
 3. QP (41): min e_CoM (39) + e_state (40) over qdot subject to (37) = (27) + (36) and the cones
@@ -50,7 +52,7 @@ class ResetResult:
     gn_iterations: int = 0
 
 
-RESET_MODELS = ("linear", "nonlinear")
+RESET_MODELS = ("linear", "nonlinear", "mujoco", "mujoco-deadbeat")
 
 
 @dataclass
