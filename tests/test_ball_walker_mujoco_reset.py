@@ -11,6 +11,8 @@ Asserted as measured:
 - the fallback (step-to-step LQR on the identified Poincare map) holds the nominal gait with
   x+ within 0.03 of x0 (reset off: 0.17), and 100 steps in cases (a) and (b), though on an
   orbit of its own there (model error: x+ 1.5 / 4.1 off x0, 1.25 / 1.42 of the orbit's speed);
+- with the fallback on, the MuJoCo step map's fixed point lies within 0.03 of x0, its spectral
+  radius 0.42 (reset off 0.36, the identified model's closed loop 0.37);
 - Section V on the identified step falls (nominal: step 4; (a), (b): step 1): its speed
   constraint (36) pins the next step's roll through qc-, whose lever on that roll is
   ~0.006 rad per rad/s, so qc- leaves the range where the linearized step holds.
@@ -29,6 +31,7 @@ from ballwalk_sim.analysis.ball_walker_mujoco_reset import (
     setup_on_orbit,
 )
 from ballwalk_sim.analysis.ball_walker_validation import CASES, point_scenario
+from ballwalk_sim.analysis.floquet_ball_walker_reset import reset_floquet
 from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_mujoco_reset import NominalContactStep
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
@@ -126,3 +129,21 @@ def test_cases_with_the_identified_resets(case):
     assert db["mean_speed"] > 1.2 * ORBIT.speed
     # Section V on the identified step falls in step 1 (stance foot left the cylinder)
     assert sv["status"] == FALL and sv["steps_completed"] <= 1, sv["message"]
+
+
+@pytest.mark.slow
+def test_floquet_multipliers_with_the_deadbeat_reset_on():
+    res = reset_floquet("mujoco-deadbeat", orbit=ORBIT)
+    on, off = res.spectral_radius, res.extra["reset_off"]["spectral_radius"]
+    half = float(np.max(np.abs(res.extra["multipliers_half_delta"])))
+    half_off = float(np.max(np.abs(res.extra["reset_off"]["multipliers_half_delta"])))
+    pred = res.extra["prediction"]["spectral_radius"]
+    # measured: x <- F(x) converges to 2.5e-7 in 12 steps, the fixed point within 0.022 of x0
+    # (reset off: 0.17); reset on 0.420 (half step 0.416), reset off 0.357 (0.351), the
+    # identified model's closed loop 0.371: the feedback moves the fixed point onto the plan
+    # but does not speed the contraction (its lever is on the rates; the slowest mode is not)
+    assert res.residual < 1e-5
+    assert np.max(np.abs(res.fixed_point - ORBIT.x0)) < 0.03
+    assert abs(half - on) < 0.02 and abs(half_off - off) < 0.02, (on, half, off, half_off)
+    assert 0.38 < on < 0.46 and 0.32 < off < 0.40, (on, off)
+    assert abs(pred - off) < 0.05

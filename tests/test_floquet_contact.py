@@ -44,7 +44,9 @@ def test_contact_floquet_at_the_operating_point_reproduces_the_readme(capsys):
 @pytest.mark.parametrize(
     ("extra", "needle"),
     [
-        ([], "add --no-reset"),
+        ([], "--reset-model mujoco or mujoco-deadbeat"),
+        (["--reset-model", "nonlinear"], "--reset-model mujoco or mujoco-deadbeat"),
+        (["--no-reset", "--reset-model", "mujoco"], "exclude each other"),
         (["--no-reset", "--param", "m2=70"], "drop --param"),
         (["--no-reset", "--impact-model", "rigid-lump"], "drop --impact-model"),
         # a point with no gait (20 rad/s): the plan's own one-line reason
@@ -52,8 +54,9 @@ def test_contact_floquet_at_the_operating_point_reproduces_the_readme(capsys):
     ],
 )
 def test_contact_floquet_refusals_are_one_line_errors(extra, needle, capsys):
-    """What the contact Floquet map does not cover (the Section V reset on, model error, the
-    rigid-lump collision map) and a point without a gait: a one-line error, no traceback."""
+    """What the contact Floquet map does not cover (the reset on with a rigid prediction, model
+    error, the rigid-lump collision map) and a point without a gait: a one-line error, no
+    traceback."""
     assert cli.main(["floquet", "ball-walker", "--swing", "contact", *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("ballwalk: error:") and "\n" not in err

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+import numpy as np
+
+from ballwalk_sim.analysis.ball_walker_validation import OperatingPoint
 from ballwalk_sim.analysis.floquet_ball_walker import ball_walker_floquet, ball_walker_scenario
 from ballwalk_sim.analysis.floquet_ball_walker_contact import contact_floquet
+from ballwalk_sim.analysis.floquet_ball_walker_reset import reset_floquet
 from ballwalk_sim.analysis.floquet_biped import biped_floquet
 from ballwalk_sim.analysis.floquet_rimless_wheel import rimless_wheel_floquet
 from ballwalk_sim.cli_common import format_table, print_json
@@ -14,6 +18,8 @@ from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.plant import parse_param_overrides
 from ballwalk_sim.sim.ball_walker_options import DEFAULT_STEP_TIME, check_step_time
 from ballwalk_sim.sim.scenario import Scenario
+from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS
+from ballwalk_sim.theory.ball_walker.reset_identified import IDENTIFIED_RESETS
 from ballwalk_sim.variants import PAPER, known_variants
 from ballwalk_sim.walkers.ball_walker import add_impact_model_option
 
@@ -49,6 +55,14 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         "--no-reset", action="store_true", help="ball walker: Section V reset off (plan's qc-)"
     )
     f.add_argument(
+        "--reset-model",
+        choices=RESET_MODELS,
+        default="linear",
+        help="ball walker, --swing contact with the reset on: mujoco or mujoco-deadbeat (the "
+        "reset identified on the MuJoCo step; its feedback is in the map) on the MuJoCo orbit "
+        "of the bounded plan at --speed held",
+    )
+    f.add_argument(
         "--param",
         action="append",
         default=[],
@@ -79,11 +93,12 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         or args.step_time != DEFAULT_STEP_TIME
         or args.starts is not None
         or args.swing != "kinematic"
+        or args.reset_model != "linear"
     )
     if args.walker != "ball-walker" and ball_walker_only:
         raise BallwalkError(
-            "--speed, --step-time, --starts, --swing, --no-reset and --impact-model apply to "
-            "the ball walker only"
+            "--speed, --step-time, --starts, --swing, --no-reset, --reset-model and "
+            "--impact-model apply to the ball walker only"
         )
     if args.walker == "ball-walker" and not args.speed > 0:
         raise BallwalkError(f"--speed must be positive, got {args.speed}")
@@ -91,6 +106,8 @@ def _cmd_floquet(args: argparse.Namespace) -> int:
         check_step_time(args.step_time, "--step-time")
     if args.walker == "ball-walker" and args.swing == "contact":
         return _cmd_contact_floquet(args)
+    if args.reset_model != "linear":
+        raise BallwalkError("--reset-model applies to --swing contact (with the reset on)")
     scenario = Scenario(
         args.walker,
         params=parse_param_overrides(args.param),
@@ -168,11 +185,13 @@ def _print_ball_walker_floquet(res: Any) -> None:
 def _cmd_contact_floquet(args: argparse.Namespace) -> int:
     """``ballwalk floquet ball-walker --swing contact --no-reset``: the contact-swing gait's
     MuJoCo multipliers beside the rigid nonlinear and linear models' (reset off)."""
-    if not args.no_reset:
+    if not args.no_reset and args.reset_model not in IDENTIFIED_RESETS:
         raise BallwalkError(
-            "--swing contact maps the reset-off step only (the Section V reset has no contact "
-            "Floquet map): add --no-reset"
+            "--swing contact maps the reset-off step (--no-reset) or the reset identified on "
+            f"the MuJoCo step (--reset-model {' or '.join(IDENTIFIED_RESETS)})"
         )
+    if args.no_reset and args.reset_model != "linear":
+        raise BallwalkError("--no-reset and --reset-model exclude each other")
     if args.param:
         raise BallwalkError(
             "--swing contact takes the nominal plant only (the rigid models of the same step "
@@ -183,6 +202,8 @@ def _cmd_contact_floquet(args: argparse.Namespace) -> int:
             "--swing contact compares with the paper's collision model only: drop "
             f"--impact-model {args.impact_model}"
         )
+    if not args.no_reset:
+        return _cmd_reset_floquet(args)
     res = contact_floquet(args.variant, args.speed, args.step_time, starts=args.starts)
     if args.json:
         print_json(res.to_dict())
@@ -211,6 +232,35 @@ def _cmd_contact_floquet(args: argparse.Namespace) -> int:
     print(
         f"FD error max|J(d) - J(d/2)| {res.fd_error:.2g}; multipliers change by "
         f"{x['multipliers_fd_change']:.2g} with half the step"
+    )
+    return 0
+
+
+def _cmd_reset_floquet(args: argparse.Namespace) -> int:
+    """``ballwalk floquet ball-walker --swing contact --reset-model mujoco|mujoco-deadbeat``:
+    the contact gait's MuJoCo multipliers with the identified reset on, beside the reset-off
+    map's and the identified model's predicted closed loop."""
+    point = OperatingPoint(args.variant, args.speed, args.step_time, args.starts or 30)
+    res = reset_floquet(args.reset_model, point)
+    if args.json:
+        print_json(res.to_dict())
+        return 0
+    x, off, pred = res.extra, res.extra["reset_off"], res.extra["prediction"]
+    residuals = ", ".join(f"{r:.2g}" for r in x["iteration_residuals"])
+    print(
+        f"ball-walker: MuJoCo step map (swing contact, reset {x['reset_model']} on, variant "
+        f"{x['variant']}, orbit {x['orbit']}: {x['speed']:.4g} rad/s, T {x['step_time']} s); "
+        f"x <- F(x): max|F(x) - x| {residuals}; {x['mujoco_evaluations']} MuJoCo steps"
+    )
+    rows = []
+    for i, m in enumerate(res.multipliers):
+        others = [float(abs(off["multipliers"][i])), float(abs(pred["multipliers"][i]))]
+        rows.append([i, float(m.real), float(m.imag), float(abs(m)), *others])
+    print(format_table(["#", "real", "imag", "abs", "reset off abs", "predicted abs"], rows))
+    print(
+        f"spectral radius: reset on {res.spectral_radius:.4g} (half step "
+        f"{float(np.max(np.abs(x['multipliers_half_delta']))):.4g}), reset off "
+        f"{off['spectral_radius']:.4g}, identified model {pred['spectral_radius']:.4g}"
     )
     return 0
 

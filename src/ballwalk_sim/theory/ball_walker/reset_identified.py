@@ -212,7 +212,11 @@ def deadbeat_reset(
         lo, hi = qc_box(spec)
         q0 = step.qc[list(SERVO_QC)]
         C, d = np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([lo - q0, q0 - hi])
-    status, v = col.solve_lsq_qp(R, cc, C, d)
+    # inside the box the least squares' own solution (exact, smooth in x_start); else the QP
+    v = np.linalg.lstsq(R, -cc, rcond=None)[0]
+    status = "ok"
+    if np.any(C @ v < d):
+        status, v = col.solve_lsq_qp(R, cc, C, d)
     if v is None:
         return ResetResult(
             status, nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
