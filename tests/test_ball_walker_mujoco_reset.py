@@ -8,12 +8,12 @@ Asserted as measured:
 - the identified x- = c + A x_start and x+ = x+* + J dx + G dqc- predict a held-out MuJoCo step
   (perturbed start and qc-) far better than the rigid models (Phi(T) / the rigid nonlinear step,
   then the collision model);
-- the fallback (step-to-step LQR on the identified Poincare map) holds the nominal gait with
-  x+ within 0.03 of x0 (reset off: 0.17), and 100 steps in cases (a) and (b), though on an
-  orbit of its own there (model error: x+ 1.5 / 4.1 off x0, 1.25 / 1.42 of the orbit's speed);
+- the fallback (offset-free step-to-step LQR on the identified Poincare map) holds the nominal
+  gait with x+ within 0.04 of x0 (reset off: 0.18), and walks 100 steps in cases (a) and (b)
+  with x+ back near x0 after the first impacts, though faster than the orbit (1.19 / 1.5);
 - with the fallback on, the MuJoCo step map's fixed point lies within 0.03 of x0, its spectral
   radius 0.42 (reset off 0.36, the identified model's closed loop 0.37);
-- Section V on the identified step falls (nominal: step 4; (a), (b): step 1): its speed
+- Section V on the identified step falls (nominal: step 7; (a), (b): within 5): its speed
   constraint (36) pins the next step's roll through qc-, whose lever on that roll is
   ~0.006 rad per rad/s, so qc- leaves the range where the linearized step holds.
 """
@@ -108,10 +108,12 @@ def test_the_deadbeat_fallback_holds_the_nominal_gait_and_section_v_falls():
     sv = mujoco_rollout(orbit_setup("mujoco", steps))
     assert db.status == OK and db.summary["steps_completed"] == steps, db.message
     assert off.status == OK and off.summary["steps_completed"] == steps, off.message
-    # measured over 100 steps: max |x+ - x0| 0.0205 (deadbeat), 0.181 (reset off)
-    assert db.summary["post_impact_error_max"] < 0.03
+    # measured: max |x+ - x0| 0.032 in the first 3 steps, then <= 0.02 (median 0.007); reset
+    # off 0.181
+    err = np.array([s.x_plus_error for s in db.steps])
+    assert err.max() < 0.04 and err[5:].max() < 0.025 and np.median(err) < 0.01, err
     assert off.summary["post_impact_error_max"] > 0.15
-    assert abs(db.summary["mean_speed"] / ORBIT.speed - 1.0) < 0.02  # measured 1.012
+    assert abs(db.summary["mean_speed"] / ORBIT.speed - 1.0) < 0.01  # measured 1.001
     # Section V on the identified step: the contact point runs off the sole in step 4
     assert sv.status == FALL and sv.summary["steps_completed"] < 10, sv.message
 
@@ -122,13 +124,16 @@ def test_cases_with_the_identified_resets(case):
     resets = tuple(r for r in RESETS if r[0] in ("mujoco", "mujoco-deadbeat"))
     rows = {r["reset"]: r for r in orbit_cases(ORBIT, cases=(case,), resets=resets)}
     db, sv = rows["mujoco-deadbeat"]["mujoco"], rows["mujoco"]["mujoco"]
-    # the fallback walks 100 steps (measured), on an orbit of its own: the model error moves
-    # the plant's gait (x+ median 1.53 / 4.10 off x0, speed 1.25 / 1.42 of the orbit's)
+    # the fallback walks 100 steps (measured) with x+ back near x0 after the first impacts
+    # (median 0.038 / 0.09; the first impact, before any offset estimate: 1.55 / 3.75), but
+    # faster than the orbit (1.19 / 1.5 of its speed): the heavier lump's single support from
+    # the same start rolls farther, and qc- acts at the impact only
     assert db["status"] == OK and db["steps_completed"] == 100, db["message"]
-    assert db["post_impact_error_median"] > 1.0
-    assert db["mean_speed"] > 1.2 * ORBIT.speed
-    # Section V on the identified step falls in step 1 (stance foot left the cylinder)
-    assert sv["status"] == FALL and sv["steps_completed"] <= 1, sv["message"]
+    assert db["post_impact_error_median"] < 0.15, db
+    assert db["mean_speed"] > 1.1 * ORBIT.speed, db
+    # Section V on the identified step ends within 5 steps (stance foot left the cylinder or
+    # its QP infeasible)
+    assert sv["status"] != OK and sv["steps_completed"] < 5, sv
 
 
 @pytest.mark.slow

@@ -64,6 +64,11 @@ class TouchdownPlanner:
         self.reset_bounded = reset_bounded
         self.speed_correction = speed_correction
         self.roll_bias: list[float] = []
+        # the identified resets: x+ measured minus the x+ they predicted, per step; the median
+        # of the last BIAS_WINDOW is added to their prediction (offset-free: a model error's
+        # persistent x+ offset; the median passes over a single odd impact)
+        self.x_plus_bias: list[np.ndarray] = []
+        self._predicted_x_plus: np.ndarray | None = None
 
     def note_roll(self, measured: float, predicted: float) -> None:
         """One finished single support: cylinder roll measured and predicted by the plan's
@@ -132,8 +137,14 @@ class TouchdownPlanner:
                 raise BallwalkError(f"--reset-model {th.reset_model}: no identified MuJoCo step")
             bounded = self.reset_bounded
             bounded = (th.plan is None or th.plan.bounded) if bounded is None else bounded
+            if self._predicted_x_plus is not None:
+                self.x_plus_bias.append(np.asarray(x_now, float) - self._predicted_x_plus)
+            bias = np.median(self.x_plus_bias[-BIAS_WINDOW:], axis=0) if self.x_plus_bias else None
             reset = IDENTIFIED_RESETS[th.reset_model]
-            return reset(th.p_nom, x_now, self._reset_plan(), th.cspec, th.identified, bounded)
+            rr = reset(th.p_nom, x_now, self._reset_plan(), th.cspec, th.identified, bounded, bias)
+            if np.all(np.isfinite(rr.qc_minus)):  # the model's own x+ (the bias's reference)
+                self._predicted_x_plus = th.identified.post_impact(x_now, rr.qc_minus)
+            return rr
         return swing_reset(
             th.p_nom,
             x_now,

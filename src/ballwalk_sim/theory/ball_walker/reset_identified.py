@@ -60,10 +60,14 @@ class IdentifiedStep:
         """The predicted stance state at touchdown x- (8,)."""
         return self.c + self.A @ np.asarray(x_start, float)
 
-    def post_impact(self, x_start: np.ndarray, qc: np.ndarray) -> np.ndarray:
-        """The predicted post-impact state x+ (8,)."""
+    def post_impact(
+        self, x_start: np.ndarray, qc: np.ndarray, bias: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The predicted post-impact state x+ (8,), plus ``bias`` (the run's estimate of the
+        plant's persistent x+ offset from this nominal model; None: none)."""
         dx, dq = np.asarray(x_start, float) - self.x0, np.asarray(qc, float) - self.qc
-        return self.x_plus + self.J @ dx + self.G @ dq
+        xp = self.x_plus + self.J @ dx + self.G @ dq
+        return xp if bias is None else xp + np.asarray(bias, float)
 
     def cost_to_go(self, reg: float) -> np.ndarray:
         """P (8x8) of the discrete algebraic Riccati equation of e+ = J e + G v (v the servo's
@@ -93,10 +97,11 @@ def identified_reset(
     spec: BallWalkerSpec,
     step: IdentifiedStep,
     bounded: bool = True,
+    bias: np.ndarray | None = None,
 ) -> ResetResult:
     """Section V at the step's start from the measured start state x_start with the
     identified step (module docstring). plan: GaitPlan (its x0*, speed, T); bounded: the qc-
-    box in (41)."""
+    box in (41); bias: added to the predicted x+ (``IdentifiedStep.post_impact``)."""
     nan5 = np.full(5, np.nan)
     rs = spec.reset
     T = plan.step_time
@@ -113,7 +118,7 @@ def identified_reset(
         )
     # x+ = xp0 + Gs v, v = qc-[SERVO_QC] - qc*[SERVO_QC]
     Gs = step.G[:, SERVO_QC]
-    xp0 = step.post_impact(x_start, step.qc)
+    xp0 = step.post_impact(x_start, step.qc, bias)
     # next step x(T) = c + A x+; (36): x(T)[0] - x+[0] = speed T
     row = step.A[0] - np.eye(8)[0]
     Qa, ba = (row @ Gs)[None, :], np.array([plan.speed * T - step.c[0] - row @ xp0])
@@ -156,7 +161,7 @@ def identified_reset(
             break
     qc = step.qc.copy()
     qc[list(SERVO_QC)] += v_p + N @ w
-    xp = step.post_impact(x_start, qc)
+    xp = step.post_impact(x_start, qc, bias)
     theta_cf = step.c[:4] + An @ xp
     return ResetResult(
         status=status,
@@ -179,6 +184,7 @@ def deadbeat_reset(
     spec: BallWalkerSpec,
     step: IdentifiedStep,
     bounded: bool = True,
+    bias: np.ndarray | None = None,
     reg: float = DEADBEAT_REG,
 ) -> ResetResult:
     """The fallback of Section V (``--reset-model mujoco-deadbeat``): step-to-step feedback
@@ -186,7 +192,9 @@ def deadbeat_reset(
     G (qc- - qc-*), qc- by the bounded least squares min e' P e + reg |qc- - qc-*|^2 over the
     servo's entries, e = x+ - x0* predicted and P the map's LQR cost-to-go (``cost_to_go``;
     towards deadbeat as reg -> 0, as far as the three inputs reach); the touchdown pose by the
-    same IK (35) of the identified x- = c + A x_start. (36)-(40) are not used."""
+    same IK (35) of the identified x- = c + A x_start. (36)-(40) are not used. bias: added to
+    the predicted x+ (offset-free: the run's median x+ prediction error of the last steps, so a
+    model error's persistent offset is corrected too)."""
     nan5 = np.full(5, np.nan)
     rs = spec.reset
     xs = np.asarray(plan.best.x0, float)
@@ -199,7 +207,7 @@ def deadbeat_reset(
             "ik_failed", nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
         )
     Gs = step.G[:, SERVO_QC]
-    r0 = step.post_impact(x_start, step.qc) - xs  # x+ - x0* at qc-*
+    r0 = step.post_impact(x_start, step.qc, bias) - xs  # x+ - x0* at qc-*
     n = len(SERVO_QC)
     # the step's cost: the infinite-horizon LQR cost-to-go e' P e of the next start's error
     # (P of the discrete Riccati equation of (J, G), Q = I, R = reg I): the constrained
@@ -227,7 +235,7 @@ def deadbeat_reset(
         status=status,
         qc_config=col.swing_pose(p, theta_c),
         qc_minus=qc,
-        predicted_x_plus=step.post_impact(x_start, qc),
+        predicted_x_plus=step.post_impact(x_start, qc, bias),
         theta_c=theta_c,
         x_sf=x_sf,
         ik_iterations=ik_it,
