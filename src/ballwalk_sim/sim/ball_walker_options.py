@@ -39,7 +39,7 @@ OPTION_NAMES = (
     "control_period",
     "speed_correction",  # MuJoCo: the reset's speed corrected by the measured roll bias
     "reset_bounded",  # MuJoCo: qc-/impulse bounds in the reset and impact (None: as plan)
-    "plan_model",  # the model the plan is cyclic on ("linear" | "nonlinear")
+    "plan_model",  # the model the plan is cyclic on ("linear" | "nonlinear" | "mujoco")
     "reset_model",  # the reset's step model ("linear" Phi | "nonlinear" about the plan's orbit)
     "sole_margin",  # nonlinear plan: centre-of-pressure margin inside both sole limits (rad)
     "plan_box",  # nonlinear plan: x0 box "auto" | "paper" | "sole"
@@ -79,6 +79,26 @@ def check_step_time(v: Any, what: str) -> float:
     return T
 
 
+def check_mujoco_plan(o: dict[str, Any], swing: str, swing_mass: str, swing_comp: str) -> None:
+    """One-line errors for options a plan cyclic on MuJoCo's contact step cannot take: it is
+    the contact swing's plan (its qc- is the servoed foot's), bounded, on the packaged MJCF with
+    the paper's controller (no swing-leg model), made with the reset off."""
+    if swing != "contact" and not o.get("linear"):
+        raise BallwalkError(
+            "--plan-model mujoco is the contact swing's plan (MuJoCo's own impact): use --swing "
+            "contact (the kinematic swing's impact is the collision model's)"
+        )
+    if o.get("bounded") is False:
+        raise BallwalkError("--plan-model mujoco is a bounded plan (a servoed swing leg)")
+    if swing_mass != "none" or swing_comp != "none":
+        raise BallwalkError(
+            "--plan-model mujoco plans the paper's controller on MuJoCo (its swing foot is "
+            "MuJoCo's): drop --swing-mass / --swing-compensation"
+        )
+    if o.get("model") is not None:
+        raise BallwalkError("--plan-model mujoco plans on the packaged MJCF (no --model)")
+
+
 def bounded_default(linear: bool, swing: str) -> bool:
     """Which plan a run walks when ``bounded`` is not given: the bounded-qc- plan for the linear
     model and the contact swing (a real swing leg must produce its qc-), the paper-literal plan
@@ -115,7 +135,9 @@ class BallWalkerOptions:
     # model the plan (33) is cyclic on, and that predicts the stance end state for the swing
     # leg: "linear" (the paper's Phi(T)) or "nonlinear" (the rigid nonlinear single-support
     # model under the same LQR, theory nonlinear_gait, continued from the linear optima).
-    # The Section V reset (reset on) still predicts with the linear model either way.
+    # "mujoco": cyclic on MuJoCo's own contact step (sim.ball_walker_mujoco_plan; contact swing,
+    # the reset off while planning), its end state predicted as for "nonlinear".
+    # The Section V reset (reset on) predicts with its own reset_model either way.
     plan_model: str = "linear"
     model: str | None = None  # MJCF path (None: models/ball_walker.xml)
     reset_model: str = "linear"  # the Section V reset's prediction: Phi or the nonlinear step
@@ -191,6 +213,8 @@ class BallWalkerOptions:
                 f"--swing-mass {swing_mass} needs --swing contact (the kinematic swing leg is "
                 "massless in MuJoCo)"
             )
+        if plan_model == "mujoco":
+            check_mujoco_plan(o, swing, swing_mass, swing_comp)
         rate_box = o.get("plan_rate_box")
         speed = check_positive(o.get("speed", DEFAULT_SPEED), "speed")
         step_time = check_step_time(o.get("step_time", DEFAULT_STEP_TIME), "step time")

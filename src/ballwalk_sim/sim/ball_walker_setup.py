@@ -10,18 +10,21 @@ scenario walk the same optimum of the same nominal model.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from ballwalk_sim.errors import BallwalkError
+from ballwalk_sim.errors import BallwalkError, NoGaitError
 from ballwalk_sim.plant import Plant, load_plant
 from ballwalk_sim.sim.ball_walker import WALKER, BallWalkerRun
+from ballwalk_sim.sim.ball_walker_mujoco_plan import mujoco_gait_plan
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.result import ERROR, NO_GAIT, RolloutResult
 from ballwalk_sim.sim.scenario import Scenario
 from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
+from ballwalk_sim.theory.ball_walker.gait import GaitPlan
 from ballwalk_sim.theory.ball_walker.linear_walk import walk_linear
 from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_gait import (
@@ -35,7 +38,7 @@ from ballwalk_sim.theory.ball_walker.params import (
     BallWalkerParams,
     with_swing_mass,
 )
-from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, get_plan
+from ballwalk_sim.theory.ball_walker.plan_cache import DEFAULT_STARTS, cached, get_plan
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 
@@ -118,6 +121,8 @@ def setup_for(scenario: Scenario) -> Setup:
             plan = get_nonlinear_plan(
                 p_nom, cspec, plan, o.plan_box, o.plan_rate_box, sole_margin=o.sole_margin
             )
+        if o.plan_model == "mujoco":  # seeded from the bounded realizable linear plan
+            plan = get_mujoco_plan(nominal_plant(scenario), p_nom, cspec, plan, scenario)
     p_plant = with_swing_mass(BallWalkerParams.from_model(plant.model), plant.model, o.swing_mass)
     theory = build_theory(
         p_nom,
@@ -130,6 +135,72 @@ def setup_for(scenario: Scenario) -> Setup:
         reset_model=o.reset_model,
     )
     return Setup(scenario, o, plant, theory)
+
+
+MUJOCO_PLAN_CACHE = "mujoco-1"  # the MuJoCo plan's problem version (bump when it changes)
+
+
+def get_mujoco_plan(
+    nominal: Plant, p_nom: BallWalkerParams, cspec: BallWalkerSpec, seed: GaitPlan, scenario
+) -> GaitPlan:
+    """The plan cyclic on the nominal MuJoCo contact step (``mujoco_gait_plan``) from the rigid
+    plan ``seed``, from the plan cache (keyed also by MuJoCo's version, the compiled nominal
+    model's numbers and the planner's settings) or computed."""
+    from ballwalk_sim.sim import ball_walker_mujoco_plan as mp
+
+    m = nominal.model
+    model_bytes = b"".join(
+        np.ascontiguousarray(a).tobytes()
+        for a in (
+            m.opt.timestep,
+            m.geom_size,
+            m.geom_friction,
+            m.geom_solref,
+            m.geom_solimp,
+            m.body_mass,
+            m.body_inertia,
+            m.dof_damping,
+            m.actuator_gainprm,
+            m.actuator_biasprm,
+            m.actuator_ctrlrange,
+        )
+    )
+    best = seed.best
+    text = repr(
+        (
+            MUJOCO_PLAN_CACHE,
+            mujoco.__version__,
+            hashlib.sha256(model_bytes).hexdigest(),
+            p_nom.key(),
+            repr(cspec),
+            scenario.variant,
+            sorted(scenario.nominal.items()),
+            float(seed.speed),
+            float(seed.step_time),
+            (mp.WALK_STEPS, mp.SPEED_STEP, mp.SPEED_STEP_MIN, mp.MAX_ITER),
+            (mp.FIX_TOL, mp.SPEED_TOL),
+            None if best is None else tuple(np.round(best.x0, 12)),
+            None if best is None else tuple(np.round(best.qc_minus, 12)),
+        )
+    )
+    key = "mj-" + hashlib.sha256(text.encode()).hexdigest()[:20]
+    return cached(
+        key, lambda: mujoco_gait_plan(p_nom, cspec, seed, scenario.variant, scenario.nominal)
+    )
+
+
+def mujoco_plan(
+    variant: str, speed: float, step_time: float, **options
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The plan cyclic on the nominal MuJoCo contact step for (variant, speed rad/s, step time
+    s; ``options``: further Scenario options, e.g. starts): (x0 (8,), qc- (5,), the report
+    dict). NoGaitError (one line) when there is none."""
+    opts = {"swing": "contact", "plan_model": "mujoco", "reset": False, **options}
+    opts.update(speed=float(speed), step_time=float(step_time))
+    th = setup_for(Scenario("ball-walker", steps=1, variant=variant, options=opts)).theory
+    if th.x0 is None or th.qc_minus is None:
+        raise NoGaitError(getattr(th.plan, "message", "") or "no MuJoCo cyclic gait")
+    return np.asarray(th.x0, float), np.asarray(th.qc_minus, float), dict(th.plan.stats)
 
 
 def run_linear(

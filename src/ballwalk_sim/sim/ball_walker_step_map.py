@@ -39,13 +39,17 @@ from ballwalk_sim.theory.ball_walker.nominal import Theory, build_theory
 from ballwalk_sim.theory.ball_walker.nonlinear_flow import step_flow
 from ballwalk_sim.theory.ball_walker.params import MODEL, PARAMETERS, BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import StepPredictor, inverse_kinematics
-from ballwalk_sim.theory.ball_walker.spec import load_controller_spec
+from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec, load_controller_spec
 
 VARIANT = "long-sole"
 SERVO_QC = (2, 3, 4)  # indices of qc- the swing servo uses (alphadot, theta2dot, ldot)
 # central-difference steps of the step map's Jacobian: rad, rad, rad, m, rad/s, ..., m/s
 LOADING_TIME = 5e-3  # s after the start's placement before the stance contact force counts
 DELTA = np.array([1e-4, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3])
+# the stance end state the swing's touchdown is aimed at: "affine" (the rigid nonlinear step
+# linearized about x_ref, one affine model for every start) or "nonlinear" (the rigid nonlinear
+# step from each step's start, as a run with plan_model nonlinear or mujoco predicts it)
+PREDICTIONS = ("affine", "nonlinear")
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,8 @@ class ContactStepMap:
     the map (``walk``):
     plant_params perturb the plant only (model error, as ``--param``), noise_sigma (N m) and
     seed the ankle-torque noise, reset / reset_model the Section V reset (off for F).
+    prediction: the touchdown's stance end state (``PREDICTIONS``); cspec: the controller spec
+    (default controllers/ball_walker_lqr.toml).
     """
 
     def __init__(
@@ -99,7 +105,12 @@ class ContactStepMap:
         reset: bool = False,
         reset_model: str = "linear",
         variant: str = VARIANT,
+        prediction: str = "affine",
+        cspec: BallWalkerSpec | None = None,
     ) -> None:
+        if prediction not in PREDICTIONS:
+            raise ValueError(f"prediction must be one of {PREDICTIONS}, got '{prediction}'")
+        self.prediction = prediction
         self.variant = str(variant)
         self.walker = dict(walker or {})
         self.speed = float(speed)
@@ -112,7 +123,7 @@ class ContactStepMap:
         self.plant = load_plant(MODEL, PARAMETERS, plant_values, self.variant)
         self.p = BallWalkerParams.from_model(nominal.model)
         self.p_plant = BallWalkerParams.from_model(self.plant.model)
-        self.cspec = load_controller_spec()
+        self.cspec = cspec or load_controller_spec()
         self.x_ref = np.asarray(x_ref, float)
         self.period = float(self.cspec.walk.control_period)
         base = self._theory(self.x_ref, np.zeros(5))
@@ -161,9 +172,10 @@ class ContactStepMap:
     ) -> BallWalkerRun:
         """The MuJoCo run (not started) of ``steps`` contact-swing steps with the plan (x0 = s,
         qc-) and the reset off, from ``start`` (default s)."""
-        base = self._theory(s, qc)
-        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(Theory)}
-        th = AffinePredictionTheory(**fields, pred_A=self.pred_A, pred_c=self.pred_c)
+        th = self._theory(s, qc)
+        if self.prediction == "affine":
+            fields = {f.name: getattr(th, f.name) for f in dataclasses.fields(Theory)}
+            th = AffinePredictionTheory(**fields, pred_A=self.pred_A, pred_c=self.pred_c)
         offset = None
         if start is not None:
             d = np.asarray(start, float) - np.asarray(s, float)

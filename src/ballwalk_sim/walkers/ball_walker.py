@@ -162,7 +162,78 @@ def video_scenario(quick: bool) -> Scenario:
 # --- CLI ----------------------------------------------------------------------------------------
 
 
+def _mujoco_plan_cli(args: argparse.Namespace) -> int:
+    """`plan ball-walker --plan-model mujoco`: the plan cyclic on the nominal MuJoCo contact
+    step (``sim.ball_walker_mujoco_plan``), its report as the plan JSON or a table."""
+    from ballwalk_sim.errors import NoGaitError
+
+    if args.unbounded or args.swing_mass != "none" or args.model:
+        raise BallwalkError(
+            "--plan-model mujoco is the bounded contact-swing plan on the packaged MJCF: drop "
+            "--unbounded / --swing-mass / --model"
+        )
+    check_variant(args.variant, NAME)
+    options: dict[str, Any] = {
+        "swing": "contact",
+        "plan_model": "mujoco",
+        "reset": False,
+        "speed": args.speed,
+        "step_time": args.step_time,
+        "starts": args.starts,
+        "workers": args.workers,
+    }
+    if args.impact_model is not None:
+        options["impact_model"] = args.impact_model
+    nominal = parse_param_overrides(args.param)
+    scenario = Scenario(
+        NAME,
+        steps=1,
+        variant=args.variant,
+        nominal=nominal,
+        controller=args.controller,
+        options=options,
+    )
+    plan = setup_for(scenario).theory.plan
+    if plan is None or plan.best is None:
+        raise NoGaitError(getattr(plan, "message", "") or "no MuJoCo cyclic gait")
+    if args.out is not None:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(out / "plan.json", plan_json(plan, args.variant))
+        write_json_atomic(out / "timing.json", {"wall_s": plan.wall_s})
+    if args.json:
+        print_json(plan_json(plan, args.variant))
+        return 0
+    st = plan.stats
+    rows = [
+        ["variant", args.variant],
+        ["plan model", "mujoco (cyclic on the nominal MuJoCo contact step, reset off)"],
+        ["speed target / walk (rad/s)", (st["speed_target"], st["speed"])],
+        ["max |x+ - x0| of the walk's cycle", st["cycle_residual_max"]],
+        ["max |F(x0) - x0|, one step from rest", st["step_from_rest_residual_max"]],
+        ["max |x0 - rigid seed x0|", st["x0_minus_seed_max"]],
+        ["min stance normal force (N)", st["stance_normal_force_min"]],
+        [
+            "worst friction ratio sole, floor",
+            (st["friction_ratio_sole_max"], st["friction_ratio_floor_max"]),
+        ],
+        ["theta1 range / sole limits (rad)", (st["theta1_range"], st["sole_limits"])],
+        ["sole margin (rad)", st["sole_margin_achieved"]],
+        ["nonlinear model: max |G(x0) - x0|, speed", tuple(st["nonlinear_model"].values())],
+        ["linear model: max |G(x0) - x0|, speed", tuple(st["linear_model"].values())],
+        ["MuJoCo walks / start", (st["mujoco_evaluations"], st.get("start"))],
+        ["wall time (s)", plan.wall_s],
+    ]
+    print(format_table(["quantity", "value"], rows))
+    b = plan.best
+    print(f"x0 = {np.array2string(b.x0, precision=5)}")
+    print(f"qc- = {np.array2string(b.qc_minus, precision=4)}")
+    return 0
+
+
 def _plan_cli(args: argparse.Namespace) -> int:
+    if args.plan_model == "mujoco":
+        return _mujoco_plan_cli(args)
     if args.starts < 1:
         raise BallwalkError(f"--starts must be >= 1, got {args.starts}")
     if args.workers < 1:
@@ -357,6 +428,14 @@ def register_cli(commands) -> None:
     add_variant_option(pl, NAME)
     add_impact_model_option(pl)
     add_swing_mass_option(pl)
+    pl.add_argument(
+        "--plan-model",
+        choices=("linear", "mujoco"),
+        default="linear",
+        help="linear: problem (33) on the paper's linear model (the default); mujoco: the "
+        "contact swing's plan cyclic on the nominal MuJoCo contact step (reset off), seeded "
+        "from the bounded realizable linear plan (--starts of it)",
+    )
     pl.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pl.add_argument("--out", type=Path, default=None, help="write plan.json, Fig. 4 and 5 here")
     add_plant_options(pl)
@@ -399,11 +478,13 @@ def register_cli(commands) -> None:
     )
     ro.add_argument(
         "--plan-model",
-        choices=("linear", "nonlinear"),
+        choices=PLAN_MODELS,
         default="linear",
-        help="MuJoCo: gait (33) on the linear model (the paper) or on the rigid nonlinear "
+        help="MuJoCo: gait (33) on the linear model (the paper), on the rigid nonlinear "
         "single-support model (measured: exact realizable gaits at 0.05-0.1 rad/s with "
-        "--plan-box sole --plan-rate-box 6, none at 0.2; README)",
+        "--plan-box sole --plan-rate-box 6, none at 0.2; README) or on the nominal MuJoCo "
+        "contact step itself (mujoco: --swing contact, seeded from the bounded linear plan, "
+        "made with the reset off; README)",
     )
     ro.add_argument("--starts", type=int, default=None, help="random starts of the plan (100)")
     ro.add_argument(

@@ -22,7 +22,10 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import RESET_MODELS, StepPredictor
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
 
-PLAN_MODELS = ("linear", "nonlinear")
+# the model gait (33) is cyclic on: the paper's linear model, the rigid nonlinear single-support
+# model, or MuJoCo's contact step itself (sim.ball_walker_mujoco_plan; the stance end state is
+# then predicted by the nonlinear step, as for "nonlinear")
+PLAN_MODELS = ("linear", "nonlinear", "mujoco")
 
 
 @dataclass(frozen=True)
@@ -41,7 +44,7 @@ class Theory:
     x0: np.ndarray | None  # the plan's initial state (best exact optimum), rad, m, rad/s, m/s
     qc_minus: np.ndarray | None  # its pre-impact swing velocity [xdot, ydot, alphadot, ...]
     phi_T: np.ndarray  # Phi(T) of the nominal closed loop
-    plan_model: str = "linear"  # model the plan is cyclic on: "linear" | "nonlinear"
+    plan_model: str = "linear"  # model the plan is cyclic on: PLAN_MODELS
     step_time: float = 0.5  # s
     period: float = 1e-3  # s, control period of the nonlinear prediction (zero-order hold)
     # the step model of the Section V reset's prediction: "linear" (the paper's Phi) or
@@ -57,7 +60,8 @@ class Theory:
 
     def end_state(self, x: np.ndarray) -> np.ndarray:
         """The stance leg's predicted state one step time T after x, by the plan's model:
-        Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x)."""
+        Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x;
+        plan models nonlinear and mujoco)."""
         if self.plan_model == "linear":
             return self.phi_T @ x
         return step_flow(self.p_nom, self.K, x, self.step_time, self.period, deriv=False).xf
