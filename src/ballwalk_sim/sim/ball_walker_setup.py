@@ -115,6 +115,8 @@ def setup_for(scenario: Scenario) -> Setup:
     widened = o.plan_rate_box is not None or o.plan_box != "auto"
     if plan is None and o.plan_model == "nonlinear" and widened:
         plan = get_widened_nonlinear_plan(*inputs, o.sole_margin)
+    if o.plan_model == "mujoco":  # seeded from the bounded realizable linear plan
+        plan = mujoco_plan_for(scenario, o, p_nom, cspec)
     if plan is None:
         starts = o.starts or DEFAULT_STARTS
         plan = get_plan(p_nom, cspec, o.speed, o.step_time, o.bounded, starts, 0, o.workers)
@@ -123,8 +125,6 @@ def setup_for(scenario: Scenario) -> Setup:
             plan = get_nonlinear_plan(
                 p_nom, cspec, plan, o.plan_box, o.plan_rate_box, sole_margin=o.sole_margin
             )
-        if o.plan_model == "mujoco":  # seeded from the bounded realizable linear plan
-            plan = get_mujoco_plan(nominal_plant(scenario), p_nom, cspec, plan, scenario)
     p_plant = with_swing_mass(BallWalkerParams.from_model(plant.model), plant.model, o.swing_mass)
     theory = build_theory(
         p_nom,
@@ -148,6 +148,25 @@ def identify_reset(scenario: Scenario, o: BallWalkerOptions, theory: Theory) -> 
         return theory
     step = identified_step(nominal_plant(scenario), theory, o)
     return dataclasses.replace(theory, identified=step)
+
+
+def mujoco_plan_for(
+    scenario: Scenario, o: BallWalkerOptions, p_nom: BallWalkerParams, cspec: BallWalkerSpec
+) -> GaitPlan:
+    """The plan cyclic on MuJoCo's contact step for the scenario (``get_mujoco_plan``), seeded
+    from the bounded realizable linear plan. MuJoCo's impact is its own, so the plan does not
+    depend on the collision model: the seed is planned with the paper's map whatever the
+    scenario's ``impact_model`` (which still sets the records' collision-model comparison),
+    and with the realizability constraints unless the scenario turns them off."""
+    realizable = True if o.realizable is None else o.realizable  # --no-realizability kept
+    cspec = dataclasses.replace(
+        cspec,
+        collision=dataclasses.replace(cspec.collision, impact_model="paper"),
+        gait=dataclasses.replace(cspec.gait, realizable=realizable),
+    )
+    starts = o.starts or DEFAULT_STARTS
+    seed = get_plan(p_nom, cspec, o.speed, o.step_time, True, starts, 0, o.workers)
+    return get_mujoco_plan(nominal_plant(scenario), p_nom, cspec, seed, scenario)
 
 
 MUJOCO_PLAN_CACHE = "mujoco-1"  # the MuJoCo plan's problem version (bump when it changes)
