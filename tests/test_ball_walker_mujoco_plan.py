@@ -76,7 +76,7 @@ def test_the_mujoco_plan_is_cyclic_on_the_contact_walk_and_realizable(plan):
     spec = setup_for(_scenario()).theory.cspec
     assert rep["plan_model"] == "mujoco" and rep["variant"] == VARIANT
     assert rep["cycle_residual_max"] <= mp.FIX_TOL
-    assert abs(rep["speed"] / SPEED - 1) <= mp.SPEED_TOL
+    assert abs(rep["walk_speed"] / SPEED - 1) <= mp.SPEED_TOL
     assert np.allclose(rep["x0"], x0) and np.allclose(rep["qc_minus"], qc)
     assert mp.within_bounds(qc, spec)
     assert rep["stance_normal_force_min"] >= spec.gait.normal_force_min

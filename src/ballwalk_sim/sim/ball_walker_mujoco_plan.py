@@ -261,7 +261,7 @@ def plan_on_mujoco(
         "plan_model": "mujoco",
         "variant": sm.variant,
         "speed_target": float(speed),
-        "speed": final.speed,
+        "walk_speed": final.speed,
         "cycle_residual_max": float(np.max(np.abs(final.r[:8]))),
         "walk_steps": cyc.steps,
         "continuation_stages": stages,

@@ -169,7 +169,7 @@ def mujoco_plan_for(
     return get_mujoco_plan(nominal_plant(scenario), p_nom, cspec, seed, scenario)
 
 
-MUJOCO_PLAN_CACHE = "mujoco-1"  # the MuJoCo plan's problem version (bump when it changes)
+MUJOCO_PLAN_CACHE = "mujoco-2"  # the MuJoCo plan problem version (2: report key walk_speed)
 
 
 def get_mujoco_plan(

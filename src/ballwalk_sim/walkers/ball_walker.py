@@ -198,10 +198,7 @@ def _mujoco_plan_cli(args: argparse.Namespace) -> int:
     if plan is None or plan.best is None:
         raise NoGaitError(getattr(plan, "message", "") or "no MuJoCo cyclic gait")
     if args.out is not None:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(out / "plan.json", plan_json(plan, args.variant))
-        write_json_atomic(out / "timing.json", {"wall_s": plan.wall_s})
+        write_plan_json(plan, Path(args.out), args.variant)
     if args.json:
         print_json(plan_json(plan, args.variant))
         return 0
@@ -209,7 +206,7 @@ def _mujoco_plan_cli(args: argparse.Namespace) -> int:
     rows = [
         ["variant", args.variant],
         ["plan model", "mujoco (cyclic on the nominal MuJoCo contact step, reset off)"],
-        ["speed target / walk (rad/s)", (st["speed_target"], st["speed"])],
+        ["speed target / walk (rad/s)", (st["speed_target"], st["walk_speed"])],
         ["max |x+ - x0| of the walk's cycle", st["cycle_residual_max"]],
         ["max |F(x0) - x0|, one step from rest", st["step_from_rest_residual_max"]],
         ["max |x0 - rigid seed x0|", st["x0_minus_seed_max"]],
@@ -350,11 +347,16 @@ def add_impact_model_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[Path]:
-    """plan.json, timing.json (wall time, s) and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
+def write_plan_json(plan: GaitPlan, out: Path, variant: str = PAPER) -> None:
+    """plan.json and timing.json (wall time, s) in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "plan.json", plan_json(plan, variant))
     write_json_atomic(out / "timing.json", {"wall_s": plan.wall_s})
+
+
+def write_plan_outputs(plan: GaitPlan, out: Path, variant: str = PAPER) -> list[Path]:
+    """plan.json, timing.json (wall time, s) and the paper's Fig. 4 / Fig. 5 PNGs in ``out``."""
+    write_plan_json(plan, out, variant)
     return [fig4_cost(plan, out / "fig4_cost.png"), fig5_energy(plan, out / "fig5_energy.png")]
 
 
