@@ -19,18 +19,20 @@ import numpy as np
 from ballwalk_sim.analysis.ball_walker_contact_points import impulse_relative_errors
 from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.formatting import cell
-from ballwalk_sim.sim.ball_walker_setup import mujoco_plan, run_mujoco
+from ballwalk_sim.sim.ball_walker_setup import mujoco_plan, mujoco_rollout, setup_for
 from ballwalk_sim.sim.scenario import Scenario
 
 COLUMNS = (
     "variant | T (s) | plan speed | plan: cycle residual, from rest | MuJoCo: status, steps, "
     "speed | of plan | x+ err max / median | F1 rel. err median: rigid-lump, paper | "
     "min normal force (N), sole margin (rad) | nonlinear model: max abs(G(x0) - x0), speed | "
-    "linear model: max abs(G(x0) - x0), speed"
+    "linear model: max abs(G(x0) - x0), speed | single support vs MuJoCo's x-: nonlinear, "
+    "linear | rigid-lump map vs MuJoCo's x+"
 )
 
 
 def walk(variant: str, speed: float, step_time: float, steps: int, impact_model: str):
+    """The contact walk of the MuJoCo plan (reset off, nominal) and its setup."""
     options = {
         "swing": "contact",
         "plan_model": "mujoco",
@@ -39,7 +41,26 @@ def walk(variant: str, speed: float, step_time: float, steps: int, impact_model:
         "step_time": step_time,
         "impact_model": impact_model,
     }
-    return run_mujoco(Scenario("ball-walker", steps=steps, variant=variant, options=options))
+    setup = setup_for(Scenario("ball-walker", steps=steps, variant=variant, options=options))
+    return mujoco_rollout(setup), setup
+
+
+def model_gaps(result, setup) -> dict:
+    """Per rigid model, what separates it from MuJoCo over the walk's steps (max-norm): its
+    single-support end state from each step's measured start against MuJoCo's x-, and the
+    collision model (the run's impact map) on MuJoCo's measured x- and qc- against MuJoCo's x+."""
+    th = setup.theory
+    steps = [s for s in result.steps if s.x_plus is not None and s.impact is not None]
+    out = {
+        f"{name}_x_minus_error_max": float(
+            max(np.max(np.abs(f(np.asarray(s.x0)) - s.x_minus)) for s in steps)
+        )
+        for name, f in (("nonlinear", th.end_state), ("linear", lambda x: th.phi_T @ x))
+    }
+    out["collision_x_plus_error_max"] = float(
+        max(np.max(np.abs(s.impact.x_plus_collision - s.x_plus)) for s in steps)
+    )
+    return out
 
 
 def point(variant: str, speed: float, step_time: float, steps: int) -> dict:
@@ -50,9 +71,10 @@ def point(variant: str, speed: float, step_time: float, steps: int) -> dict:
         return {"variant": variant, "speed": speed, "step_time": step_time, "no_gait": str(exc)}
     out = {"variant": variant, "speed": speed, "step_time": step_time, "plan": rep}
     for model in ("rigid-lump", "paper"):
-        r = walk(variant, speed, step_time, steps if model == "rigid-lump" else 10, model)
+        r, setup = walk(variant, speed, step_time, steps if model == "rigid-lump" else 10, model)
         rel = impulse_relative_errors(r.to_json()["steps"])
         out[model] = {
+            **model_gaps(r, setup),
             "status": r.status,
             "message": r.message,
             "steps": len(r.steps),
@@ -68,7 +90,7 @@ def point(variant: str, speed: float, step_time: float, steps: int) -> dict:
 def row(p: dict) -> str:
     head = f"| {p['variant']} | {p['step_time']} | {p['speed']} | "
     if "no_gait" in p:
-        return head + f"no gait: {p['no_gait']} |" + " |" * 8
+        return head + f"no gait: {p['no_gait']} |" + " |" * 10
     rep, w, pw = p["plan"], p["rigid-lump"], p["paper"]
     ratio = w["mean_speed"] / p["speed"] if w["mean_speed"] else None
     nl, lin = rep["nonlinear_model"], rep["linear_model"]
@@ -81,7 +103,10 @@ def row(p: dict) -> str:
         f"{cell(rep['stance_normal_force_min'], '.0f')}, "
         f"{cell(rep['sole_margin_achieved'], '.3f')} | "
         f"{cell(nl['residual_max'], '.3g')}, {cell(nl['speed'], '.4f')} | "
-        f"{cell(lin['residual_max'], '.3g')}, {cell(lin['speed'], '.4f')} |"
+        f"{cell(lin['residual_max'], '.3g')}, {cell(lin['speed'], '.4f')} | "
+        f"{cell(w['nonlinear_x_minus_error_max'], '.2f')}, "
+        f"{cell(w['linear_x_minus_error_max'], '.2f')} | "
+        f"{cell(w['collision_x_plus_error_max'], '.2f')} |"
     )
 
 

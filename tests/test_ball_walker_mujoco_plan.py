@@ -83,6 +83,7 @@ def test_the_mujoco_plan_is_cyclic_on_the_contact_walk_and_realizable(plan):
     assert rep["friction_ratio_sole_max"] <= spec.gait.friction_use
     assert rep["friction_ratio_floor_max"] <= spec.gait.friction_use
     assert rep["sole_margin_achieved"] > 0
+    assert rep["realizable"]
     # the rigid models do not repeat this x0: what separates MuJoCo from each prediction
     assert rep["nonlinear_model"]["residual_max"] > 10 * rep["cycle_residual_max"]
     assert rep["linear_model"]["residual_max"] > 10 * rep["cycle_residual_max"]

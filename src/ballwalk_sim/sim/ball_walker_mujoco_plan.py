@@ -83,7 +83,8 @@ def find_start(inputs: dict, path: Path = STARTS_FILE) -> np.ndarray | None:
 @dataclass(frozen=True)
 class MujocoPlan:
     """The plan: x0 (8,), qc- (5,) and the report (JSON-ready: residuals, speed, forces,
-    sole margin, evaluations, wall time)."""
+    sole margin, ``realizable`` (MuJoCo's stance normal force >= gait.normal_force_min,
+    friction within gait.friction_use, theta1 inside the sole), evaluations, wall time)."""
 
     x0: np.ndarray
     qc_minus: np.ndarray
@@ -272,6 +273,15 @@ def plan_on_mujoco(
         "x0_minus_seed_max": float(np.max(np.abs(z[:8] - seed_x0))),
     }
     report.update(plan_checks(sm, z[:8], qc))
+    g = spec.gait
+    force = report["stance_normal_force_min"]
+    report["realizable"] = bool(
+        force is not None
+        and force >= g.normal_force_min
+        and max(report["friction_ratio_sole_max"], report["friction_ratio_floor_max"])
+        <= g.friction_use
+        and report["sole_margin_achieved"] > 0
+    )
     report["mujoco_evaluations"] = int(sm.evaluations - n0)
     report["wall_s"] = float(time.perf_counter() - t0)
     return MujocoPlan(z[:8].copy(), qc, report)

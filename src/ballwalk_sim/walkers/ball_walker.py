@@ -217,6 +217,7 @@ def _mujoco_plan_cli(args: argparse.Namespace) -> int:
         ],
         ["theta1 range / sole limits (rad)", (st["theta1_range"], st["sole_limits"])],
         ["sole margin (rad)", st["sole_margin_achieved"]],
+        ["realizable (force, friction, sole)", st["realizable"]],
         ["nonlinear model: max |G(x0) - x0|, speed", tuple(st["nonlinear_model"].values())],
         ["linear model: max |G(x0) - x0|, speed", tuple(st["linear_model"].values())],
         ["MuJoCo walks / start", (st["mujoco_evaluations"], st.get("start"))],
