@@ -59,8 +59,8 @@ def register_cli(top: argparse._SubParsersAction) -> None:
         choices=RESET_MODELS,
         default="linear",
         help="ball walker, --swing contact with the reset on: mujoco or mujoco-deadbeat (the "
-        "reset identified on the MuJoCo step; its feedback is in the map) on the MuJoCo orbit "
-        "of the bounded plan at --speed held",
+        "reset identified on the MuJoCo step; its feedback is in the map) on the plan cyclic on "
+        "the MuJoCo step at --speed (--plan-model mujoco)",
     )
     f.add_argument(
         "--param",
@@ -249,7 +249,7 @@ def _cmd_reset_floquet(args: argparse.Namespace) -> int:
     residuals = ", ".join(f"{r:.2g}" for r in x["iteration_residuals"])
     print(
         f"ball-walker: MuJoCo step map (swing contact, reset {x['reset_model']} on, variant "
-        f"{x['variant']}, orbit {x['orbit']}: {x['speed']:.4g} rad/s, T {x['step_time']} s); "
+        f"{x['variant']}, MuJoCo plan {x['speed']:.4g} rad/s, T {x['step_time']} s); "
         f"x <- F(x): max|F(x) - x| {residuals}; {x['mujoco_evaluations']} MuJoCo steps"
     )
     rows = []
@@ -258,9 +258,12 @@ def _cmd_reset_floquet(args: argparse.Namespace) -> int:
         rows.append([i, float(m.real), float(m.imag), float(abs(m)), *others])
     print(format_table(["#", "real", "imag", "abs", "reset off abs", "predicted abs"], rows))
     print(
-        f"spectral radius: reset on {res.spectral_radius:.4g} (half step "
+        f"period {x['period']} (fixed point: 1; 2: a 2-cycle, multipliers of F o F); spectral "
+        f"radius: reset on {res.spectral_radius:.4g} (half step "
         f"{float(np.max(np.abs(x['multipliers_half_delta']))):.4g}), reset off "
-        f"{off['spectral_radius']:.4g}, identified model {pred['spectral_radius']:.4g}"
+        f"{off['spectral_radius']:.4g}, identified model {pred['spectral_radius']:.4g}; per "
+        f"step: {x['per_step_radius']:.4g}, {off['per_step_radius']:.4g}, "
+        f"{pred['per_step_radius']:.4g}"
     )
     return 0
 

@@ -5,9 +5,12 @@ F(x) is one nominal MuJoCo contact step from the post-impact state x with the re
 qc- from x at the step's start, so dF/dx at its fixed point holds the reset's step-to-step
 feedback. Beside it: the same map with the reset off (the servo's target on the same identified
 prediction) and the multipliers the identified model predicts for the closed loop (the
-deadbeat's unconstrained law on x+ = x+* + J dx + G dqc-). The plan is a MuJoCo orbit
-(``analysis.ball_walker_mujoco_reset.development_orbit``). Section coordinates: the post-impact
-state (rad, m, rad/s, m/s).
+deadbeat's unconstrained law on x+ = x+* + J dx + G dqc-). The plan is cyclic on the nominal
+MuJoCo step (``--plan-model mujoco``). Where x <- F(x) settles on a 2-cycle instead of a fixed
+point, the multipliers are those of F o F over the cycle (``period`` 2; ``per_step_radius`` the
+spectral radius to the power 1/period). A one-step map holds no offset estimate (the deadbeat's
+x+ bias starts at zero in each of its runs). Section coordinates: the post-impact state (rad, m,
+rad/s, m/s).
 """
 
 from __future__ import annotations
@@ -16,13 +19,8 @@ import dataclasses
 
 import numpy as np
 
-from ballwalk_sim.analysis.ball_walker_mujoco_reset import (
-    ORBIT_POINT,
-    Orbit,
-    development_orbit,
-    setup_on_orbit,
-)
-from ballwalk_sim.analysis.ball_walker_validation import CASES, OperatingPoint, point_scenario
+from ballwalk_sim.analysis.ball_walker_mujoco_reset import MUJOCO_POINT, point_setup
+from ballwalk_sim.analysis.ball_walker_validation import CASES, OperatingPoint
 from ballwalk_sim.analysis.floquet import FloquetResult, linear_map_multipliers
 from ballwalk_sim.analysis.floquet_ball_walker import BALL_WALKER_LABELS
 from ballwalk_sim.analysis.floquet_ball_walker_contact import NEWTON_TOL
@@ -45,6 +43,7 @@ from ballwalk_sim.theory.ball_walker.reset_identified import (
 # DELTA three times the reset-off step map's (rad, m, rad/s, m/s)
 DELTA = 3.0 * MAP_DELTA
 OFFSETS = (-3.0, -2.0, -1.0, 1.0, 2.0, 3.0)
+PERIOD_TOL = 1e-3  # max |F(F(x)) - x| (section units) at which x is on a 2-cycle
 
 
 class ResetStepMap:
@@ -106,54 +105,82 @@ def predicted_closed_loop(step: IdentifiedStep, reg: float = DEADBEAT_REG) -> np
 
 def reset_floquet(
     reset_model: str = "mujoco-deadbeat",
-    point: OperatingPoint = ORBIT_POINT,
-    orbit: Orbit | None = None,
+    point: OperatingPoint = MUJOCO_POINT,
     iters: int = 12,
+    half_step: bool = True,
 ) -> FloquetResult:
     """The contact gait's MuJoCo multipliers with the identified reset on (module docstring),
-    its reset-off multipliers and the identified model's predicted ones in ``extra``.
+    its reset-off multipliers and the identified model's predicted ones in ``extra``;
+    half_step: also the Jacobians with half the step (the finite-difference error; False: J's
+    own in their place).
     BallwalkError (one line) when a step fails or the reset model is not an identified one."""
     if reset_model not in IDENTIFIED_RESETS:
         raise BallwalkError(
             f"the contact Floquet map with the reset on needs --reset-model "
             f"{' or '.join(IDENTIFIED_RESETS)}, not {reset_model}"
         )
-    orbit = orbit or development_orbit(point)
+    on = ResetStepMap(point_setup(point, CASES[0], True, 1, 0, reset_model))
+    off = ResetStepMap(point_setup(point, CASES[0], False, 1, 0, reset_model))
+    plan = on.setup.theory.plan
+    x, history = on.fixed_point(on.x0, iters)
+    # the orbit's points: a fixed point, or a 2-cycle x -> F(x) -> x (measured on the plan at
+    # 0.09 rad/s: the iteration alternates, max |F(x) - x| 0.055, |F(F(x)) - x| < 1e-4)
+    points = [x]
+    if history[-1] >= NEWTON_TOL:
+        fx = on(x)
+        ffx = None if fx is None else on(fx)
+        if ffx is None or np.max(np.abs(ffx - x)) > PERIOD_TOL:
+            raise BallwalkError(
+                f"the contact step map with the reset on has no fixed point or 2-cycle near "
+                f"the plan (x <- F(x) ends at max|F(x) - x| {history[-1]:.3g})"
+            )
+        points.append(fx)
 
-    def setup(reset: bool) -> Setup:
-        sc = point_scenario(point, CASES[0], reset, 1, reset_model=reset_model)
-        return setup_on_orbit(sc, orbit)
+    def monodromy(m: ResetStepMap, delta: np.ndarray) -> np.ndarray:
+        M = np.eye(8)
+        for pt in points:  # d(F o ... o F)/dx = J(x_p) ... J(x_1)
+            M = m.jacobian(pt, delta) @ M
+        return M
 
-    on, off = ResetStepMap(setup(True)), ResetStepMap(setup(False))
-    x, history = on.fixed_point(orbit.x0, iters)
-    J, J_half, J_off = on.jacobian(x), on.jacobian(x, DELTA / 2), off.jacobian(x)
-    J_off_half = off.jacobian(x, DELTA / 2)
+    J, J_off = monodromy(on, DELTA), monodromy(off, DELTA)
+    J_half = monodromy(on, DELTA / 2) if half_step else J
+    J_off_half = monodromy(off, DELTA / 2) if half_step else J_off
     if not all(np.all(np.isfinite(m)) for m in (J, J_half, J_off, J_off_half)):
         raise BallwalkError("a contact step near the fixed point fails (no Jacobian)")
     step = on.setup.theory.identified
+    period = len(points)
     mult, mult_half = linear_map_multipliers(J), linear_map_multipliers(J_half)
-    pred = linear_map_multipliers(predicted_closed_loop(step))
+    closed = np.linalg.matrix_power(predicted_closed_loop(step), period)
+    pred = linear_map_multipliers(closed)
+
+    def per_step(m: np.ndarray) -> float:
+        return float(np.max(np.abs(m))) ** (1.0 / period)
+
     extra = {
         "swing": "contact",
         "variant": point.variant,
         "reset": True,
         "reset_model": reset_model,
-        "orbit": orbit.label,
-        "speed": orbit.speed,
+        "plan_model": "mujoco",
+        "speed": plan.speed,
         "step_time": point.step_time,
-        "plan_x0": orbit.x0,
-        "plan_qc_minus": orbit.qc,
-        "fixed_point_minus_plan_x0": x - orbit.x0,
+        "plan_x0": on.x0,
+        "plan_qc_minus": on.setup.theory.qc_minus,
+        "fixed_point_minus_plan_x0": x - on.x0,
+        "period": period,
+        "cycle_minus_plan_x0": [pt - on.x0 for pt in points],
+        "per_step_radius": per_step(mult),
         "iteration_residuals": history,
         "multipliers_half_delta": mult_half,
         "multipliers_fd_change": float(np.max(np.abs(np.abs(mult) - np.abs(mult_half)))),
         "mujoco_evaluations": on.evaluations + off.evaluations,
         "map": f"MuJoCo step map (contact swing, reset {reset_model} on, plan held)",
         "reset_off": {
-            "model": "the same MuJoCo step, reset off (servo target on the identified x-)",
+            "model": "the same MuJoCo step, reset off",
             "multipliers": linear_map_multipliers(J_off),
             "multipliers_half_delta": linear_map_multipliers(J_off_half),
             "spectral_radius": float(np.max(np.abs(linear_map_multipliers(J_off)))),
+            "per_step_radius": per_step(linear_map_multipliers(J_off)),
             "jacobian": J_off,
         },
         "prediction": {
@@ -161,6 +188,7 @@ def reset_floquet(
             "unconstrained law",
             "multipliers": pred,
             "spectral_radius": float(np.max(np.abs(pred))),
+            "per_step_radius": per_step(pred),
             "open_loop_multipliers": linear_map_multipliers(step.J),
         },
     }

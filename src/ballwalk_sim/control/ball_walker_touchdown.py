@@ -141,7 +141,9 @@ class TouchdownPlanner:
                 self.x_plus_bias.append(np.asarray(x_now, float) - self._predicted_x_plus)
             bias = np.median(self.x_plus_bias[-BIAS_WINDOW:], axis=0) if self.x_plus_bias else None
             reset = IDENTIFIED_RESETS[th.reset_model]
-            rr = reset(th.p_nom, x_now, self._reset_plan(), th.cspec, th.identified, bounded, bias)
+            pose = th.end_state(np.asarray(x_now, float))  # as the orbit was identified
+            plan = self._reset_plan()
+            rr = reset(th.p_nom, x_now, plan, th.cspec, th.identified, bounded, bias, pose)
             if np.all(np.isfinite(rr.qc_minus)):  # the model's own x+ (the bias's reference)
                 self._predicted_x_plus = th.identified.post_impact(x_now, rr.qc_minus)
             return rr

@@ -5,17 +5,17 @@ Ball", Section V predicts the stance leg's state at touchdown (5) and the post-i
 the collision model (17)-(29). In the contact swing both are off MuJoCo's step (the real 4 kg
 swing foot's reaction on the stance, MuJoCo's soft impact). Here both are taken from the NOMINAL
 model's MuJoCo contact step (never the perturbed plant: model-error scenarios perturb the plant
-only) about the plan's orbit, the step from the plan's x0 with the reset off and the plan's qc-
-(``IdentifiedStep``, ``theory.ball_walker.reset_identified``):
+only) about the plan's orbit, the step from the plan's x0 with the reset off and the plan's qc-,
+the swing servo's touchdown target planned from the plan model's own prediction as in the run
+(``Theory.end_state``; ``IdentifiedStep``, ``theory.ball_walker.reset_identified``):
 
-(i)  x- = c + A x_start: A by central differences of MuJoCo's single support (start x0 +- h e_k)
-     with the servo's target held at the touchdown planned from x-* itself (``touchdown_state``),
+(i)  x- = c + A x_start: A by central differences of MuJoCo's single support (start x0 +- h e_k),
      c = x-* - A x0 (exact on the orbit);
 (ii) x+ = x+* + J (x_start - x0) + G (qc- - qc-*): MuJoCo's step linearized, central
-     differences over the start (the servo's target following the prediction (i), as in the run)
-     and over the servo's qc- entries (the other two do not reach the servo: zero columns).
+     differences over the start (the same steps as (i)) and over the servo's qc- entries (the
+     other two do not reach the servo: zero columns).
 
-One identification per plan (~26 contact steps, ~1 s), cached on disk beside the plans
+One identification per plan (23 contact steps, ~1 s), cached on disk beside the plans
 (``IDENT_VERSION``, keyed by the compiled nominal model, the plan and the options that change
 the MuJoCo step). Units: rad, m, s; states [theta0, theta1, theta2, l, rates].
 """
@@ -36,24 +36,21 @@ from ballwalk_sim.resources import cache_dir
 from ballwalk_sim.sim.ball_walker import BallWalkerRun
 from ballwalk_sim.sim.ball_walker_options import STATE_NAMES
 from ballwalk_sim.sim.ball_walker_record import StepRecord
-from ballwalk_sim.sim.ball_walker_step_map import AffinePredictionTheory
 from ballwalk_sim.sim.result import OK
 from ballwalk_sim.theory.ball_walker.nominal import Theory
 from ballwalk_sim.theory.ball_walker.reset_identified import SERVO_QC, IdentifiedStep
 
-IDENT_VERSION = "bw-mjreset-1"
+IDENT_VERSION = "bw-mjreset-2"  # 2: the servo's target from the plan model's prediction
 # central-difference steps of A (rad, rad, rad, m, rad/s, ..., m/s)
 DELTA = np.array([1e-4, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3])
 DELTA_QC = 1e-3  # rad/s, m/s: central-difference step of G over qc-
-TOUCHDOWN_ITERS = 4  # passes that make the servo's touchdown target consistent with x-*
-TOUCHDOWN_TOL = 1e-8  # max |x-(pass) - x-(previous)| at which the target is consistent
 _MEMORY: dict[str, IdentifiedStep] = {}
 
 
 @dataclass(frozen=True)
 class OrbitStep:
-    """One nominal MuJoCo contact step (reset off) from ``x_start`` with the servo's target
-    planned from ``x_target`` (the predicted x-): its x- and x+ (8,), roll (rad), duration (s)."""
+    """One nominal MuJoCo contact step (reset off) from ``x_start``: its x- and x+ (8,), roll
+    (rad), duration (s)."""
 
     x_start: np.ndarray
     x_minus: np.ndarray
@@ -64,13 +61,13 @@ class OrbitStep:
 
 class NominalContactStep:
     """The nominal model's MuJoCo contact step with the reset off (the plan's qc-), the swing
-    servo heading to the touchdown planned from a given x- (a constant prediction)."""
+    servo heading to the touchdown planned from the plan model's prediction (as in the run)."""
 
     def __init__(self, plant: Plant, theory: Theory, options) -> None:
         self.plant = plant  # the NOMINAL plant (no --param)
-        fields = {f.name: getattr(theory, f.name) for f in dataclasses.fields(Theory)}
-        fields.update(p_plant=theory.p_nom, reset_model="linear", identified=None)
-        self.fields = fields
+        self.theory = dataclasses.replace(
+            theory, p_plant=theory.p_nom, reset_model="linear", identified=None
+        )
         self.opts = dataclasses.replace(
             options,
             reset=False,
@@ -83,24 +80,12 @@ class NominalContactStep:
         self.x0 = np.asarray(theory.x0, float)
         self.evaluations = 0
 
-    def step(
-        self,
-        x_start: np.ndarray,
-        x_target: np.ndarray,
-        A: np.ndarray | None = None,
-        qc: np.ndarray | None = None,
-    ) -> OrbitStep | None:
-        """The step from ``x_start`` with the servo's target planned from the prediction
-        x- = x_target + A x_start (A None: zero, the target held) and the swing's qc- (None:
-        the plan's). None when it fails (fall, no touchdown)."""
-        fields = dict(self.fields)
+    def step(self, x_start: np.ndarray, qc: np.ndarray | None = None) -> OrbitStep | None:
+        """The step from ``x_start`` with the swing's qc- (None: the plan's). None when it
+        fails (fall, no touchdown)."""
+        th = self.theory
         if qc is not None:
-            fields["qc_minus"] = np.asarray(qc, float)
-        th = AffinePredictionTheory(
-            **fields,
-            pred_A=np.zeros((8, 8)) if A is None else np.asarray(A, float),
-            pred_c=np.asarray(x_target, float),
-        )
+            th = dataclasses.replace(th, qc_minus=np.asarray(qc, float))
         d = np.asarray(x_start, float) - self.x0
         offset = {n: float(v) for n, v in zip(STATE_NAMES, d) if v != 0.0}
         opts = dataclasses.replace(self.opts, init_perturbation=offset)
@@ -118,21 +103,6 @@ class NominalContactStep:
         )
 
 
-def touchdown_state(ns: NominalContactStep, x_guess: np.ndarray) -> OrbitStep:
-    """The orbit's step from x0 with the servo's target planned from its own x-: fixed-point
-    passes x_target <- x-(x0; x_target) from ``x_guess`` (the plan model's prediction)."""
-    target = np.asarray(x_guess, float)
-    for _ in range(TOUCHDOWN_ITERS):
-        st = ns.step(ns.x0, target)
-        if st is None:
-            raise BallwalkError("reset model mujoco: the nominal contact step from x0 fails")
-        moved = float(np.max(np.abs(st.x_minus - target)))
-        target = st.x_minus
-        if moved < TOUCHDOWN_TOL:
-            break
-    return st
-
-
 def identify(plant: Plant, theory: Theory, options) -> IdentifiedStep:
     """(i) A, c and (ii) J, G of the nominal MuJoCo contact step about the plan's orbit
     (module docstring); ``plant`` must be the nominal plant."""
@@ -140,29 +110,25 @@ def identify(plant: Plant, theory: Theory, options) -> IdentifiedStep:
         raise BallwalkError("reset model mujoco: no plan to identify the MuJoCo step about")
     ns = NominalContactStep(plant, theory, options)
     x0, qc = ns.x0, np.asarray(theory.qc_minus, float)
-    orbit = touchdown_state(ns, theory.end_state(x0))
+    orbit = ns.step(x0)
 
-    def central(plus: tuple, minus: tuple, h: float) -> tuple[OrbitStep, OrbitStep]:
+    def central(plus: tuple, minus: tuple) -> tuple[OrbitStep, OrbitStep]:
         hi, lo = ns.step(*plus), ns.step(*minus)
-        if hi is None or lo is None:
+        if orbit is None or hi is None or lo is None:
             raise BallwalkError("reset model mujoco: a contact step near the plan's orbit fails")
         return hi, lo
 
     eye8, eye5 = np.eye(8), np.eye(5)
-    A = np.zeros((8, 8))
-    for k in range(8):  # the servo's target held at the orbit's touchdown
+    A, J, G = np.zeros((8, 8)), np.zeros((8, 8)), np.zeros((8, 5))
+    for k in range(8):
         h = DELTA[k]
-        hi, lo = central((x0 + h * eye8[k], orbit.x_minus), (x0 - h * eye8[k], orbit.x_minus), h)
+        hi, lo = central((x0 + h * eye8[k],), (x0 - h * eye8[k],))
         A[:, k] = (hi.x_minus - lo.x_minus) / (2.0 * h)
-    c = orbit.x_minus - A @ x0
-    J, G = np.zeros((8, 8)), np.zeros((8, 5))
-    for k in range(8):  # the servo's target following the prediction (i), as in the run
-        h = DELTA[k]
-        hi, lo = central((x0 + h * eye8[k], c, A), (x0 - h * eye8[k], c, A), h)
         J[:, k] = (hi.x_plus - lo.x_plus) / (2.0 * h)
+    c = orbit.x_minus - A @ x0
     for k in SERVO_QC:
         h = DELTA_QC
-        hi, lo = central((x0, c, A, qc + h * eye5[k]), (x0, c, A, qc - h * eye5[k]), h)
+        hi, lo = central((x0, qc + h * eye5[k]), (x0, qc - h * eye5[k]))
         G[:, k] = (hi.x_plus - lo.x_plus) / (2.0 * h)
     return IdentifiedStep(A, c, x0, qc, orbit.x_plus, J, G)
 

@@ -65,11 +65,8 @@ class Theory:
     def end_state(self, x: np.ndarray) -> np.ndarray:
         """The stance leg's predicted state one step time T after x, by the plan's model:
         Phi(T) x (linear) or the nonlinear single-support step (nominal model, u = -K x;
-        plan models nonlinear and mujoco); with the MuJoCo step identified (reset_model
-        mujoco, mujoco-deadbeat) its x- = c + A x, so the swing servo, the reset and the roll
-        prediction use the MuJoCo step's own."""
-        if self.identified is not None:
-            return self.identified.end_state(x)
+        plan models nonlinear and mujoco). The identified resets keep it for the touchdown
+        pose and the servo: the plan's orbit is walked, and identified, with it."""
         if self.plan_model == "linear":
             return self.phi_T @ x
         return step_flow(self.p_nom, self.K, x, self.step_time, self.period, deriv=False).xf

@@ -38,6 +38,10 @@ SERVO_QC = (2, 3, 4)  # the qc- entries the swing servo takes (alphadot, theta2d
 # ((rad/s)^2 per (rad/s)^2): weight of |qc- - qc-*|^2 in the deadbeat fallback, keeping qc- where
 # the linearization holds
 DEADBEAT_REG = 1e-3
+# the deadbeat's trust region about qc-* (alphadot, theta2dot rad/s; ldot m/s): where the
+# linearized step holds (measured on the MuJoCo plan at 0.09 rad/s, case (b): with 1, 1, 0.3 the
+# second step overshoots x0 by 3 rad/s and the walk falls in step 2; with these it walks 100)
+TRUST = np.array([0.5, 0.5, 0.15])
 
 
 @dataclass(frozen=True)
@@ -98,10 +102,13 @@ def identified_reset(
     step: IdentifiedStep,
     bounded: bool = True,
     bias: np.ndarray | None = None,
+    x_pose: np.ndarray | None = None,
 ) -> ResetResult:
     """Section V at the step's start from the measured start state x_start with the
     identified step (module docstring). plan: GaitPlan (its x0*, speed, T); bounded: the qc-
-    box in (41); bias: added to the predicted x+ (``IdentifiedStep.post_impact``)."""
+    box in (41); bias: added to the predicted x+ (``IdentifiedStep.post_impact``); x_pose: the
+    stance state the touchdown pose is placed for by IK (35) (default the identified x-; the
+    run passes the plan model's prediction, with which the orbit was walked and identified)."""
     nan5 = np.full(5, np.nan)
     rs = spec.reset
     T = plan.step_time
@@ -109,8 +116,9 @@ def identified_reset(
     x_start = np.asarray(x_start, float)
     x_sf = step.end_state(x_start)
     # (34)-(35)
+    pose = x_sf if x_pose is None else np.asarray(x_pose, float)
     theta_c, ik_it, ik_ok = inverse_kinematics(
-        p, com_position(p, x_sf[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
+        p, com_position(p, pose[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
     )
     if not ik_ok:
         return ResetResult(
@@ -185,6 +193,7 @@ def deadbeat_reset(
     step: IdentifiedStep,
     bounded: bool = True,
     bias: np.ndarray | None = None,
+    x_pose: np.ndarray | None = None,
     reg: float = DEADBEAT_REG,
 ) -> ResetResult:
     """The fallback of Section V (``--reset-model mujoco-deadbeat``): step-to-step feedback
@@ -194,13 +203,14 @@ def deadbeat_reset(
     towards deadbeat as reg -> 0, as far as the three inputs reach); the touchdown pose by the
     same IK (35) of the identified x- = c + A x_start. (36)-(40) are not used. bias: added to
     the predicted x+ (offset-free: the run's median x+ prediction error of the last steps, so a
-    model error's persistent offset is corrected too)."""
+    model error's persistent offset is corrected too); x_pose: as ``identified_reset``."""
     nan5 = np.full(5, np.nan)
     rs = spec.reset
     xs = np.asarray(plan.best.x0, float)
     x_sf = step.end_state(x_start)
+    pose = x_sf if x_pose is None else np.asarray(x_pose, float)
     theta_c, ik_it, ik_ok = inverse_kinematics(
-        p, com_position(p, x_sf[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
+        p, com_position(p, pose[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
     )
     if not ik_ok:
         return ResetResult(
@@ -215,11 +225,14 @@ def deadbeat_reset(
     L = np.linalg.cholesky(step.cost_to_go(reg)).T
     R = np.vstack([L @ Gs, np.sqrt(reg) * np.eye(n)])
     cc = np.concatenate([L @ r0, np.zeros(n)])
-    C, d = np.zeros((0, n)), np.zeros(0)
+    # the box: the trust region |v| <= TRUST about qc-* (where the linearized step holds),
+    # within the qc- bounds when bounded
+    q0 = step.qc[list(SERVO_QC)]
+    lo, hi = -TRUST, TRUST
     if bounded:
-        lo, hi = qc_box(spec)
-        q0 = step.qc[list(SERVO_QC)]
-        C, d = np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([lo - q0, q0 - hi])
+        qlo, qhi = qc_box(spec)
+        lo, hi = np.maximum(lo, qlo - q0), np.minimum(hi, qhi - q0)
+    C, d = np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([lo, -hi])
     # inside the box the least squares' own solution (exact, smooth in x_start); else the QP
     v = np.linalg.lstsq(R, -cc, rcond=None)[0]
     status = "ok"
