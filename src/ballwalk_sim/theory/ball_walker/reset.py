@@ -52,6 +52,23 @@ class ResetResult:
     gn_iterations: int = 0
 
 
+def failed(
+    status: str, theta_c: np.ndarray, x_sf: np.ndarray, ik_it: int, gn_it: int = 0
+) -> ResetResult:
+    """A reset that found no touchdown (IK or QP failure): NaN command."""
+    nan5 = np.full(5, np.nan)
+    return ResetResult(
+        status,
+        nan5,
+        nan5,
+        np.full(8, np.nan),
+        theta_c,
+        x_sf,
+        ik_iterations=ik_it,
+        gn_iterations=gn_it,
+    )
+
+
 RESET_MODELS = ("linear", "nonlinear", "mujoco", "mujoco-deadbeat")
 
 
@@ -217,16 +234,7 @@ def swing_reset(
         c = np.concatenate([np.sqrt(Wp) * c0, np.sqrt(Ws) * (Pz - rate_ref)])
         status, w_new = col.solve_lsq_qp(R, c, Cw, dw)
         if w_new is None:
-            return ResetResult(
-                status,
-                nan5,
-                nan5,
-                np.full(8, np.nan),
-                theta_c,
-                x_sf,
-                ik_iterations=ik_it,
-                gn_iterations=gn_it,
-            )
+            return failed(status, theta_c, x_sf, ik_it, gn_it)
         step = np.max(np.abs(w_new - w))
         w = w_new
         if step < rs.gn_tol * max(1.0, float(np.max(np.abs(w)))):

@@ -30,6 +30,7 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import (
     ResetResult,
     com_jacobian,
+    failed,
     inverse_kinematics,
 )
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
@@ -94,6 +95,22 @@ def qc_box(spec: BallWalkerSpec) -> tuple[np.ndarray, np.ndarray]:
     return -hi, hi
 
 
+def touchdown_pose(
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+    xs: np.ndarray,
+    x_sf: np.ndarray,
+    x_pose: np.ndarray | None,
+) -> tuple[np.ndarray, int, bool]:
+    """IK (34)-(35): the touchdown pose theta_c placing the swing leg at the CoM of ``x_pose``
+    (default x_sf), from the plan's x0* ``xs``; (theta_c, iterations, converged)."""
+    rs = spec.reset
+    pose = x_sf if x_pose is None else np.asarray(x_pose, float)
+    return inverse_kinematics(
+        p, com_position(p, pose[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
+    )
+
+
 def identified_reset(
     p: BallWalkerParams,
     x_start: np.ndarray,
@@ -109,21 +126,14 @@ def identified_reset(
     box in (41); bias: added to the predicted x+ (``IdentifiedStep.post_impact``); x_pose: the
     stance state the touchdown pose is placed for by IK (35) (default the identified x-; the
     run passes the plan model's prediction, with which the orbit was walked and identified)."""
-    nan5 = np.full(5, np.nan)
     rs = spec.reset
     T = plan.step_time
     xs = np.asarray(plan.best.x0, float)
     x_start = np.asarray(x_start, float)
     x_sf = step.end_state(x_start)
-    # (34)-(35)
-    pose = x_sf if x_pose is None else np.asarray(x_pose, float)
-    theta_c, ik_it, ik_ok = inverse_kinematics(
-        p, com_position(p, pose[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
-    )
+    theta_c, ik_it, ik_ok = touchdown_pose(p, spec, xs, x_sf, x_pose)
     if not ik_ok:
-        return ResetResult(
-            "ik_failed", nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
-        )
+        return failed("ik_failed", theta_c, x_sf, ik_it)
     # x+ = xp0 + Gs v, v = qc-[SERVO_QC] - qc*[SERVO_QC]
     Gs = step.G[:, SERVO_QC]
     xp0 = step.post_impact(x_start, step.qc, bias)
@@ -153,16 +163,7 @@ def identified_reset(
         cc = np.concatenate([np.sqrt(Wp) * c0, np.sqrt(Ws) * (xp0[4:] + Gs[4:] @ v_p - rate_ref)])
         status, w_new = col.solve_lsq_qp(R, cc, C, d)
         if w_new is None:
-            return ResetResult(
-                status,
-                nan5,
-                nan5,
-                np.full(8, np.nan),
-                theta_c,
-                x_sf,
-                ik_iterations=ik_it,
-                gn_iterations=gn_it,
-            )
+            return failed(status, theta_c, x_sf, ik_it, gn_it)
         move = float(np.max(np.abs(w_new - w)))
         w = w_new
         if move < rs.gn_tol * max(1.0, float(np.max(np.abs(w)))):
@@ -204,18 +205,11 @@ def deadbeat_reset(
     same IK (35) of the identified x- = c + A x_start. (36)-(40) are not used. bias: added to
     the predicted x+ (offset-free: the run's median x+ prediction error of the last steps, so a
     model error's persistent offset is corrected too); x_pose: as ``identified_reset``."""
-    nan5 = np.full(5, np.nan)
-    rs = spec.reset
     xs = np.asarray(plan.best.x0, float)
     x_sf = step.end_state(x_start)
-    pose = x_sf if x_pose is None else np.asarray(x_pose, float)
-    theta_c, ik_it, ik_ok = inverse_kinematics(
-        p, com_position(p, pose[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
-    )
+    theta_c, ik_it, ik_ok = touchdown_pose(p, spec, xs, x_sf, x_pose)
     if not ik_ok:
-        return ResetResult(
-            "ik_failed", nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
-        )
+        return failed("ik_failed", theta_c, x_sf, ik_it)
     Gs = step.G[:, SERVO_QC]
     r0 = step.post_impact(x_start, step.qc, bias) - xs  # x+ - x0* at qc-*
     n = len(SERVO_QC)
@@ -239,9 +233,7 @@ def deadbeat_reset(
     if np.any(C @ v < d):
         status, v = col.solve_lsq_qp(R, cc, C, d)
     if v is None:
-        return ResetResult(
-            status, nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
-        )
+        return failed(status, theta_c, x_sf, ik_it)
     qc = step.qc.copy()
     qc[list(SERVO_QC)] += v
     return ResetResult(
