@@ -120,7 +120,9 @@ def nonlinear_prediction(setup: Setup) -> dict[str, Any]:
     """The rigid nonlinear single-support model's walk of the setup (same plan, K, plant
     parameters, touchdown, collision model and reset; no ankle-torque noise: the nonlinear
     walk has none), summarized as the linear walk is: status, steps completed, mean speed
-    (rad/s), theta1 range (rad). A step whose contact point leaves the sole ends it (fall)."""
+    (rad/s), theta1 range (rad), and the post-impact error max |x+ - x0| to the plan's x0 over
+    its impacts (x+: the next step's first state). A step whose contact point leaves the sole
+    ends it (fall)."""
     states, status = nonlinear_walk(setup, start_state(setup))
     lo, hi = setup.theory.p_plant.theta1_limits
     T = setup.options.step_time
@@ -142,6 +144,8 @@ def nonlinear_prediction(setup: Setup) -> dict[str, Any]:
         roll += float(xs[-1, 0] - xs[0, 0])
     if status == DIVERGED:  # the diverged step's states are not in the walk
         message = f"state diverged in step {done}"
+    x0 = np.asarray(setup.theory.x0, float)
+    post = [float(np.max(np.abs(by_step[k][0] - x0))) for k in sorted(by_step)[1 : done + 1]]
     return {
         "sim": "nonlinear",
         "status": status,
@@ -150,4 +154,5 @@ def nonlinear_prediction(setup: Setup) -> dict[str, Any]:
         "mean_speed": roll / (done * T) if done else None,
         "theta1_min": t1[0] if np.isfinite(t1[0]) else None,
         "theta1_max": t1[1] if np.isfinite(t1[1]) else None,
+        "post_impact_error_max": max(post) if post else None,
     }

@@ -712,6 +712,10 @@ def validate(out_dir: Path, quick: bool = False, variant: str = PAPER, swing_mas
     mj_rows, mj_figs = validate_mujoco(out_dir / "mujoco", quick, variant, swing_mass)
     rows += list(mj_rows)
     figures += list(mj_figs)
+    side = out_dir / "mujoco" / "mujoco_side_by_side.md"
+    if side.is_file():  # the paper's walker beside the variant, the MuJoCo runs in one table
+        notes.append("**MuJoCo: the paper's walker and the variant side by side**\n")
+        notes.append(side.read_text())
     title = "Ball walker (Zheng & Yamane): linear model, collision QP, gait, reset and MuJoCo"
     if variant != PAPER:
         title += f", variant {variant}"
