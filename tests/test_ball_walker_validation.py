@@ -12,7 +12,7 @@ import pytest
 
 from ballwalk_sim.analysis import ball_walker_validation as bv
 from ballwalk_sim.analysis.ball_walker_contact_points import impulse_relative_errors
-from ballwalk_sim.analysis.compare import MUJOCO_VS_PREDICTION, REPORTED
+from ballwalk_sim.analysis.compare import MUJOCO_VS_PREDICTION, REPORTED, ComparisonRow
 from ballwalk_sim.sim.ball_walker_options import BallWalkerOptions
 from ballwalk_sim.sim.ball_walker_setup import mujoco_rollout, setup_for
 from ballwalk_sim.sim.result import FALL, NO_GAIT, OK, RolloutResult
@@ -115,6 +115,28 @@ def test_the_side_by_side_table_sets_the_paper_walker_beside_the_variant():
     assert "| ok, 100, 0.0900 | ok, 100, 0.0900 | ok, 100, 0.0900 |" in variant
     assert "| 0.05 / - / 0.13 |" in variant  # the linear walk recorded no x+
     assert all(line.count("|") == lines[0].count("|") for line in lines)
+
+
+def test_a_runs_verdict_counts_its_asserted_rows_and_names_the_misses():
+    def row(q, measured, tol):
+        return ComparisonRow(
+            walker="ball-walker",
+            quantity=q,
+            predicted=0.0,
+            measured=measured,
+            tolerance=tol,
+            tolerance_kind="abs",
+        )
+
+    rows = [
+        row("run A: steps survived", 0.0, 0.0),
+        row("run A: post-impact", 2.4, 0.1),
+        row("run A: theta1 max", 0.3, None),
+        row("run AB: steps survived", 5.0, 0.0),
+    ]
+    assert bv.run_verdict("run A", rows) == "1 of 2 confirmed (not: post-impact)"
+    assert bv.run_verdict("run AB", rows) == "0 of 1 confirmed (not: steps survived)"
+    assert bv.run_verdict("run B", rows) == "reported"
 
 
 @pytest.fixture(scope="module")

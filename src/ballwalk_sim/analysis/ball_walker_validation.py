@@ -589,16 +589,28 @@ def paper_map_row(label: str, setup: Setup, mj: RolloutResult) -> ComparisonRow:
     return impulse_row(label, run, "paper", None, note)
 
 
+def run_verdict(label: str, rows: list[ComparisonRow]) -> str:
+    """'k of n confirmed' over the asserted (MuJoCo vs prediction) rows of the run ``label``,
+    naming the rows not confirmed; 'reported' when none of its rows is asserted."""
+    mine = [r for r in rows if r.quantity.startswith(f"{label}: ") and r.tolerance is not None]
+    if not mine:
+        return "reported"
+    bad = [r.quantity.split(": ", 1)[1] for r in mine if not r.passed]
+    ok = len(mine) - len(bad)
+    return f"{ok} of {len(mine)} confirmed" + (f" (not: {'; '.join(bad)})" if bad else "")
+
+
 def side_by_side_table(runs: list[dict[str, Any]]) -> str:
     """Markdown table of the paper's walker and the variant side by side: per run MuJoCo's
     status, steps and mean speed beside the linear and rigid nonlinear models' walks of the
     same plan, the post-impact error max |x+ - x0*| (MuJoCo / linear / nonlinear), MuJoCo's
-    sole use (heel, toe) and, where it did not walk, the cause. The paper's cases (a), (b) are
+    sole use (heel, toe), the run's verdict (``run_verdict``) and, where it did not walk, the
+    cause. The paper's cases (a), (b) are
     left to the full table (``comparison_table``)."""
     head = (
         "| walker | run | MuJoCo: status, steps, speed (rad/s) | linear model | nonlinear "
         "model | post-impact max: MuJoCo / linear / nonlinear | sole used (heel, toe) | "
-        "cause |\n|---|---|---|---|---|---|---|---|\n"
+        "verdict | cause |\n|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in runs:
@@ -622,7 +634,8 @@ def side_by_side_table(runs: list[dict[str, Any]]) -> str:
             f"| {walker} | {r['speed']:g} rad/s, T {r.get('step_time', 0.5):g} s / {run} | "
             f"{sss(m)} | {sss(lin)} | {sss(nl)} | "
             f"{post} | {cell(m.get('sole_use_heel'), '.2f')}, "
-            f"{cell(m.get('sole_use_toe'), '.2f')} | {r.get('cause', '')} |"
+            f"{cell(m.get('sole_use_toe'), '.2f')} | {r.get('verdict', '')} | "
+            f"{r.get('cause', '')} |"
         )
     return head + "\n".join(lines) + "\n"
 
@@ -761,6 +774,8 @@ def validate_mujoco(
         plan_rows, plan_runs = mujoco_plan_section(steps)
         rows += plan_rows
         runs += plan_runs
+    for run in runs:
+        run["verdict"] = run_verdict(run["label"], rows)
     write_json_atomic(out / "mujoco_runs.json", runs)
     (out / "mujoco_table.md").write_text(comparison_table(runs))
     (out / "mujoco_side_by_side.md").write_text(side_by_side_table(runs))
