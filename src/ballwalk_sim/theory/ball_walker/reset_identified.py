@@ -30,6 +30,7 @@ from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.reset import (
     ResetResult,
     com_jacobian,
+    failed,
     inverse_kinematics,
 )
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
@@ -38,6 +39,10 @@ SERVO_QC = (2, 3, 4)  # the qc- entries the swing servo takes (alphadot, theta2d
 # ((rad/s)^2 per (rad/s)^2): weight of |qc- - qc-*|^2 in the deadbeat fallback, keeping qc- where
 # the linearization holds
 DEADBEAT_REG = 1e-3
+# the deadbeat's trust region about qc-* (alphadot, theta2dot rad/s; ldot m/s): where the
+# linearized step holds (measured on the MuJoCo plan at 0.09 rad/s, case (b): with 1, 1, 0.3 the
+# second step overshoots x0 by 3 rad/s and the walk falls in step 2; with these it walks 100)
+TRUST = np.array([0.5, 0.5, 0.15])
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,22 @@ def qc_box(spec: BallWalkerSpec) -> tuple[np.ndarray, np.ndarray]:
     return -hi, hi
 
 
+def touchdown_pose(
+    p: BallWalkerParams,
+    spec: BallWalkerSpec,
+    xs: np.ndarray,
+    x_sf: np.ndarray,
+    x_pose: np.ndarray | None,
+) -> tuple[np.ndarray, int, bool]:
+    """IK (34)-(35): the touchdown pose theta_c placing the swing leg at the CoM of ``x_pose``
+    (default x_sf), from the plan's x0* ``xs``; (theta_c, iterations, converged)."""
+    rs = spec.reset
+    pose = x_sf if x_pose is None else np.asarray(x_pose, float)
+    return inverse_kinematics(
+        p, com_position(p, pose[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
+    )
+
+
 def identified_reset(
     p: BallWalkerParams,
     x_start: np.ndarray,
@@ -98,24 +119,21 @@ def identified_reset(
     step: IdentifiedStep,
     bounded: bool = True,
     bias: np.ndarray | None = None,
+    x_pose: np.ndarray | None = None,
 ) -> ResetResult:
     """Section V at the step's start from the measured start state x_start with the
     identified step (module docstring). plan: GaitPlan (its x0*, speed, T); bounded: the qc-
-    box in (41); bias: added to the predicted x+ (``IdentifiedStep.post_impact``)."""
-    nan5 = np.full(5, np.nan)
+    box in (41); bias: added to the predicted x+ (``IdentifiedStep.post_impact``); x_pose: the
+    stance state the touchdown pose is placed for by IK (35) (default the identified x-; the
+    run passes the plan model's prediction, with which the orbit was walked and identified)."""
     rs = spec.reset
     T = plan.step_time
     xs = np.asarray(plan.best.x0, float)
     x_start = np.asarray(x_start, float)
     x_sf = step.end_state(x_start)
-    # (34)-(35)
-    theta_c, ik_it, ik_ok = inverse_kinematics(
-        p, com_position(p, x_sf[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
-    )
+    theta_c, ik_it, ik_ok = touchdown_pose(p, spec, xs, x_sf, x_pose)
     if not ik_ok:
-        return ResetResult(
-            "ik_failed", nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
-        )
+        return failed("ik_failed", theta_c, x_sf, ik_it)
     # x+ = xp0 + Gs v, v = qc-[SERVO_QC] - qc*[SERVO_QC]
     Gs = step.G[:, SERVO_QC]
     xp0 = step.post_impact(x_start, step.qc, bias)
@@ -145,16 +163,7 @@ def identified_reset(
         cc = np.concatenate([np.sqrt(Wp) * c0, np.sqrt(Ws) * (xp0[4:] + Gs[4:] @ v_p - rate_ref)])
         status, w_new = col.solve_lsq_qp(R, cc, C, d)
         if w_new is None:
-            return ResetResult(
-                status,
-                nan5,
-                nan5,
-                np.full(8, np.nan),
-                theta_c,
-                x_sf,
-                ik_iterations=ik_it,
-                gn_iterations=gn_it,
-            )
+            return failed(status, theta_c, x_sf, ik_it, gn_it)
         move = float(np.max(np.abs(w_new - w)))
         w = w_new
         if move < rs.gn_tol * max(1.0, float(np.max(np.abs(w)))):
@@ -185,6 +194,7 @@ def deadbeat_reset(
     step: IdentifiedStep,
     bounded: bool = True,
     bias: np.ndarray | None = None,
+    x_pose: np.ndarray | None = None,
     reg: float = DEADBEAT_REG,
 ) -> ResetResult:
     """The fallback of Section V (``--reset-model mujoco-deadbeat``): step-to-step feedback
@@ -194,18 +204,12 @@ def deadbeat_reset(
     towards deadbeat as reg -> 0, as far as the three inputs reach); the touchdown pose by the
     same IK (35) of the identified x- = c + A x_start. (36)-(40) are not used. bias: added to
     the predicted x+ (offset-free: the run's median x+ prediction error of the last steps, so a
-    model error's persistent offset is corrected too)."""
-    nan5 = np.full(5, np.nan)
-    rs = spec.reset
+    model error's persistent offset is corrected too); x_pose: as ``identified_reset``."""
     xs = np.asarray(plan.best.x0, float)
     x_sf = step.end_state(x_start)
-    theta_c, ik_it, ik_ok = inverse_kinematics(
-        p, com_position(p, x_sf[:4]), xs[:4], rs.ik_damping, rs.ik_tol, rs.ik_max_iter
-    )
+    theta_c, ik_it, ik_ok = touchdown_pose(p, spec, xs, x_sf, x_pose)
     if not ik_ok:
-        return ResetResult(
-            "ik_failed", nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
-        )
+        return failed("ik_failed", theta_c, x_sf, ik_it)
     Gs = step.G[:, SERVO_QC]
     r0 = step.post_impact(x_start, step.qc, bias) - xs  # x+ - x0* at qc-*
     n = len(SERVO_QC)
@@ -215,20 +219,21 @@ def deadbeat_reset(
     L = np.linalg.cholesky(step.cost_to_go(reg)).T
     R = np.vstack([L @ Gs, np.sqrt(reg) * np.eye(n)])
     cc = np.concatenate([L @ r0, np.zeros(n)])
-    C, d = np.zeros((0, n)), np.zeros(0)
+    # the box: the trust region |v| <= TRUST about qc-* (where the linearized step holds),
+    # within the qc- bounds when bounded
+    q0 = step.qc[list(SERVO_QC)]
+    lo, hi = -TRUST, TRUST
     if bounded:
-        lo, hi = qc_box(spec)
-        q0 = step.qc[list(SERVO_QC)]
-        C, d = np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([lo - q0, q0 - hi])
+        qlo, qhi = qc_box(spec)
+        lo, hi = np.maximum(lo, qlo - q0), np.minimum(hi, qhi - q0)
+    C, d = np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([lo, -hi])
     # inside the box the least squares' own solution (exact, smooth in x_start); else the QP
     v = np.linalg.lstsq(R, -cc, rcond=None)[0]
     status = "ok"
     if np.any(C @ v < d):
         status, v = col.solve_lsq_qp(R, cc, C, d)
     if v is None:
-        return ResetResult(
-            status, nan5, nan5, np.full(8, np.nan), theta_c, x_sf, ik_iterations=ik_it
-        )
+        return failed(status, theta_c, x_sf, ik_it)
     qc = step.qc.copy()
     qc[list(SERVO_QC)] += v
     return ResetResult(
