@@ -25,8 +25,8 @@ from ballwalk_sim.sim.scenario import Scenario
 COLUMNS = (
     "variant | T (s) | plan speed | plan: cycle residual, from rest | MuJoCo: status, steps, "
     "speed | of plan | x+ err max / median | F1 rel. err median: rigid-lump, paper | "
-    "min normal force (N), sole margin (rad) | nonlinear model: max abs(G(x0) - x0), speed | "
-    "linear model: max abs(G(x0) - x0), speed | single support vs MuJoCo's x-: nonlinear, "
+    "min normal force (N), sole margin (rad) | nonlinear model: max abs(G(x0) - x0) paper / "
+    "rigid-lump map, speed | linear model: the same | single support vs MuJoCo's x-: nonlinear, "
     "linear | rigid-lump map vs MuJoCo's x+"
 )
 
@@ -102,8 +102,10 @@ def row(p: dict) -> str:
         f" | {cell(w['f1_rel_median'], '.3f')}, {cell(pw['f1_rel_median'], '.2f')} | "
         f"{cell(rep['stance_normal_force_min'], '.0f')}, "
         f"{cell(rep['sole_margin_achieved'], '.3f')} | "
-        f"{cell(nl['residual_max'], '.3g')}, {cell(nl['speed'], '.4f')} | "
-        f"{cell(lin['residual_max'], '.3g')}, {cell(lin['speed'], '.4f')} | "
+        f"{cell(nl['residual_max'], '.3g')} / {cell(nl['residual_max_rigid_lump'], '.3g')}, "
+        f"{cell(nl['speed'], '.4f')} | "
+        f"{cell(lin['residual_max'], '.3g')} / {cell(lin['residual_max_rigid_lump'], '.3g')}, "
+        f"{cell(lin['speed'], '.4f')} | "
         f"{cell(w['nonlinear_x_minus_error_max'], '.2f')}, "
         f"{cell(w['linear_x_minus_error_max'], '.2f')} | "
         f"{cell(w['collision_x_plus_error_max'], '.2f')} |"

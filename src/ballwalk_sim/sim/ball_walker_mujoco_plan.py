@@ -37,6 +37,7 @@ import numpy as np
 from ballwalk_sim.errors import NoGaitError
 from ballwalk_sim.sim.ball_walker_step_map import SERVO_QC, ContactStepMap
 from ballwalk_sim.sim.result import OK
+from ballwalk_sim.theory.ball_walker.collision import IMPACT_MODELS
 from ballwalk_sim.theory.ball_walker.gait import GaitPlan, Optimum
 from ballwalk_sim.theory.ball_walker.params import BallWalkerParams
 from ballwalk_sim.theory.ball_walker.spec import BallWalkerSpec
@@ -291,7 +292,9 @@ def plan_checks(sm: ContactStepMap, x0: np.ndarray, qc: np.ndarray) -> dict:
     """What the plan's walk (``WALK_STEPS`` steps from x0) carries: the stance sole's minimum
     normal force (N) and worst friction ratios, the theta1 range and its margin inside the
     sole limits (rad), the one-step residual from rest max |F(x0) - x0| (``ContactStepMap``)
-    and the rigid models' step from x0 with qc- (max |G(x0) - x0| and their speed, rad/s)."""
+    and the rigid models' step from x0 with qc- (max |G(x0) - x0| with the plan's collision
+    map, the paper's, and with each other map, e.g. residual_max_rigid_lump; their
+    single-support speed, rad/s)."""
     w, normal = sm.walk_measured(x0, qc, WALK_STEPS)
     lo, hi = sm.p.theta1_limits
     th_min = min(st.theta1_min for st in w.steps)
@@ -309,14 +312,26 @@ def plan_checks(sm: ContactStepMap, x0: np.ndarray, qc: np.ndarray) -> dict:
         if rest is None
         else float(np.max(np.abs(rest.x_plus - x0))),
     }
+    th = sm._theory(x0, qc)
+    maps = {}
+    for impact_model in IMPACT_MODELS:  # the rigid step under each collision map
+        coll = dataclasses.replace(sm.cspec.collision, impact_model=impact_model)
+        maps[impact_model] = dataclasses.replace(sm.cspec, collision=coll)
+    spec = sm.cspec
     for model in ("nonlinear", "linear"):
-        xp = sm.model_step(x0, qc, x0, model)
-        th = sm._theory(x0, qc)
         xf = th.phi_T @ x0 if model == "linear" else th.end_state(x0)
-        out[f"{model}_model"] = {
-            "residual_max": float(np.max(np.abs(xp - x0))),
-            "speed": float((xf[0] - x0[0]) / sm.step_time),
-        }
+        entry: dict = {"speed": float((xf[0] - x0[0]) / sm.step_time)}
+        for impact_model, mspec in maps.items():
+            sm.cspec = mspec
+            xp = sm.model_step(x0, qc, x0, model)
+            key = (
+                "residual_max"
+                if impact_model == spec.collision.impact_model
+                else (f"residual_max_{impact_model.replace('-', '_')}")
+            )
+            entry[key] = float(np.max(np.abs(xp - x0)))
+        sm.cspec = spec
+        out[f"{model}_model"] = entry
     return out
 
 

@@ -169,7 +169,7 @@ def mujoco_plan_for(
     return get_mujoco_plan(nominal_plant(scenario), p_nom, cspec, seed, scenario)
 
 
-MUJOCO_PLAN_CACHE = "mujoco-3"  # the MuJoCo plan problem version (3: report realizable)
+MUJOCO_PLAN_CACHE = "mujoco-4"  # the MuJoCo plan problem version (4: rigid steps per map)
 
 
 def get_mujoco_plan(

@@ -163,6 +163,13 @@ def video_scenario(quick: bool) -> Scenario:
 # --- CLI ----------------------------------------------------------------------------------------
 
 
+def _rigid_step(stats: dict[str, Any], model: str) -> tuple:
+    """(max |G(x0) - x0| with the paper's and the rigid-lump map, single-support speed) of the
+    MuJoCo plan's report for rigid ``model``."""
+    e = stats[f"{model}_model"]
+    return e["residual_max"], e["residual_max_rigid_lump"], e["speed"]
+
+
 def _mujoco_plan_cli(args: argparse.Namespace) -> int:
     """`plan ball-walker --plan-model mujoco`: the plan cyclic on the nominal MuJoCo contact
     step (``sim.ball_walker_mujoco_plan``), its report as the plan JSON or a table."""
@@ -218,8 +225,10 @@ def _mujoco_plan_cli(args: argparse.Namespace) -> int:
         ["theta1 range / sole limits (rad)", (st["theta1_range"], st["sole_limits"])],
         ["sole margin (rad)", st["sole_margin_achieved"]],
         ["realizable (force, friction, sole)", st["realizable"]],
-        ["nonlinear model: max |G(x0) - x0|, speed", tuple(st["nonlinear_model"].values())],
-        ["linear model: max |G(x0) - x0|, speed", tuple(st["linear_model"].values())],
+        *(
+            [f"{m} model: max |G(x0) - x0| paper / rigid-lump map, speed", _rigid_step(st, m)]
+            for m in ("nonlinear", "linear")
+        ),
         ["MuJoCo walks / start", (st["mujoco_evaluations"], st.get("start"))],
         ["wall time (s)", plan.wall_s],
     ]
