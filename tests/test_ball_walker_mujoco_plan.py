@@ -129,3 +129,22 @@ def test_mujocos_impulse_matches_the_paper_collision_map(plan):
     r = run_mujoco(_scenario(10, impact_model="paper"))
     assert r.status == "ok"
     assert np.median(impulse_relative_errors(r.to_json()["steps"])) <= IMPULSE_TOL
+
+
+@pytest.mark.slow
+def test_plan_cli_prints_the_mujoco_plans_report(plan, capsys):
+    """`ballwalk plan ball-walker --plan-model mujoco --json`: the report in the plan JSON."""
+    import json
+
+    from ballwalk_sim.cli import main
+
+    argv = ["plan", "ball-walker", "--plan-model", "mujoco", "--variant", VARIANT]
+    argv += ["--speed", str(SPEED), "--step-time", str(STEP_TIME), "--starts", str(STARTS)]
+    assert main([*argv, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["plan_model"] == "mujoco" and out["variant"] == VARIANT
+    assert np.allclose(out["best"]["x0"], plan[0])
+    assert out["cycle_residual_max"] <= mp.FIX_TOL and out["realizable"] is True
+    assert main([*argv, "--unbounded"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--plan-model mujoco" in err and "\n" not in err

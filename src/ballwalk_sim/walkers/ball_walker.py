@@ -163,6 +163,17 @@ def video_scenario(quick: bool) -> Scenario:
 # --- CLI ----------------------------------------------------------------------------------------
 
 
+def emit_plan(plan: GaitPlan, args: argparse.Namespace, write: Callable[..., Any]) -> bool:
+    """`plan`'s --out (``write(plan, out, variant)``) and --json; True when the JSON was
+    printed (the table is not)."""
+    if args.out is not None:
+        write(plan, Path(args.out), args.variant)
+    if args.json:
+        print_json(plan_json(plan, args.variant))
+        return True
+    return False
+
+
 def _rigid_step(stats: dict[str, Any], model: str) -> tuple:
     """(max |G(x0) - x0| with the paper's and the rigid-lump map, single-support speed) of the
     MuJoCo plan's report for rigid ``model``."""
@@ -204,10 +215,7 @@ def _mujoco_plan_cli(args: argparse.Namespace) -> int:
     plan = setup_for(scenario).theory.plan
     if plan is None or plan.best is None:
         raise NoGaitError(getattr(plan, "message", "") or "no MuJoCo cyclic gait")
-    if args.out is not None:
-        write_plan_json(plan, Path(args.out), args.variant)
-    if args.json:
-        print_json(plan_json(plan, args.variant))
+    if emit_plan(plan, args, write_plan_json):
         return 0
     st = plan.stats
     rows = [
@@ -270,10 +278,7 @@ def _plan_cli(args: argparse.Namespace) -> int:
         from ballwalk_sim.errors import NoGaitError
 
         raise NoGaitError(plan.message or f"no exact cyclic gait among {args.starts} starts")
-    if args.out is not None:
-        write_plan_outputs(plan, Path(args.out), args.variant)
-    if args.json:
-        print_json(plan_json(plan, args.variant))
+    if emit_plan(plan, args, write_plan_outputs):
         return 0
     st = plan.stats
     rows = [
