@@ -89,9 +89,10 @@ NONLINEAR_STEPS = 100
 
 # The contact mode on its own plan: gait (33) made cyclic on the nominal MuJoCo contact step
 # (``plan_model`` "mujoco", sim.ball_walker_mujoco_plan: servoed real swing foot, MuJoCo's own
-# impact, the reset off while planning). Speed: the highest at which that plan's 100-step
-# contact walk (reset off) was measured within 2 % of the plan when it was built (main d09c41e:
-# 0.09 rad/s, 0.998 of the plan; its committed warm start, sim/mujoco_plan_starts.json)
+# impact, the reset off while planning). Speed: the highest at T 0.6 s whose plan's 100-step
+# contact walk (reset off) is within 2 % of the plan (measured 0.998; the continuation stalls at
+# 0.0925-0.0966 rad/s: README "The plan cyclic on MuJoCo's contact step"), the committed warm
+# start of sim/mujoco_plan_starts.json
 MUJOCO_PLAN_POINT = OperatingPoint("long-sole", 0.09, 0.6)
 # its runs' options: the plan, and the collision model MuJoCo's impulses are asserted against
 # (rigid-lump: the lump rigid with the stance leg, as in MuJoCo; the paper's map is reported)
