@@ -130,11 +130,12 @@ def test_a_runs_verdict_counts_its_asserted_rows_and_names_the_misses():
 
     rows = [
         row("run A: steps survived", 0.0, 0.0),
-        row("run A: post-impact", 2.4, 0.1),
+        row("run A: post-impact max|x+ - x0*|", 2.4, 0.1),
         row("run A: theta1 max", 0.3, None),
         row("run AB: steps survived", 5.0, 0.0),
     ]
-    assert bv.run_verdict("run A", rows) == "1 of 2 confirmed (not: post-impact)"
+    # a table cell: no '|' in it
+    assert bv.run_verdict("run A", rows) == "1 of 2 confirmed (not: post-impact max abs(x+ - x0*))"
     assert bv.run_verdict("run AB", rows) == "0 of 1 confirmed (not: steps survived)"
     assert bv.run_verdict("run B", rows) == "reported"
 

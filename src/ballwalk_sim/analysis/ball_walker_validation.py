@@ -10,6 +10,7 @@ linear model's walk of the same plan, plant, noise and seed.
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -596,7 +597,12 @@ def run_verdict(label: str, rows: list[ComparisonRow]) -> str:
     mine = [r for r in rows if r.quantity.startswith(f"{label}: ") and r.tolerance is not None]
     if not mine:
         return "reported"
-    bad = [r.quantity.split(": ", 1)[1] for r in mine if not r.passed]
+    # a table cell: |v| written abs(v)
+    bad = [
+        re.sub(r"\s*\|([^|]*)\|", r" abs(\1)", r.quantity.split(": ", 1)[1])
+        for r in mine
+        if not r.passed
+    ]
     ok = len(mine) - len(bad)
     return f"{ok} of {len(mine)} confirmed" + (f" (not: {'; '.join(bad)})" if bad else "")
 
