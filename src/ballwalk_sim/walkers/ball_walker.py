@@ -492,7 +492,9 @@ def register_cli(commands) -> None:
         choices=("kinematic", "contact"),
         default="kinematic",
         help="MuJoCo swing-leg mode: kinematic (massless leg, impact from the collision model; "
-        "the default: the contact mode does not walk yet, see README) or contact",
+        "the default, the paper's configuration) or contact (real swing foot and MuJoCo's "
+        "impact; at its plan's speed only with --plan-model mujoco --no-reset, on long-sole "
+        "up to 0.09 rad/s; README)",
     )
     ro.add_argument(
         "--plan-model",
