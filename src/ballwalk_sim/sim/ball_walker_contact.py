@@ -17,6 +17,7 @@ servo and monitor). Frames: MuJoCo x forward, z up; impulses in world (x, z), N 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -64,6 +65,9 @@ class ContactSwing:
         # the compiled single support's buffer length (noise values, trace rows); None: a
         # whole step's (a test sets a few, so the loop returns and resumes many times)
         self.block: int | None = None
+        # called as hook(phase) after every mj_step1 of the support exchange (phase "touchdown",
+        # "impact" or "rejoin"; ``analysis.ball_walker_rejoin``); None: nothing
+        self.step_hook: Callable[[str], None] | None = None
         if run.opts.swing != "contact":
             return
         m = run.m
@@ -291,11 +295,17 @@ class ContactSwing:
         acc = {k: np.zeros(2) for k in ("F0", "F1", "F2")}
         for j in range(steps):
             if j:
-                mujoco.mj_step1(m, d)
+                self._step1("impact")
             mujoco.mj_step2(m, d)
             self._contact_impulses(acc)
-        mujoco.mj_step1(m, d)
+        self._step1("impact")
         return acc
+
+    def _step1(self, phase: str) -> None:
+        """``mj_step1`` of the support exchange, then ``step_hook`` (if any)."""
+        mujoco.mj_step1(self.run.m, self.run.d)
+        if self.step_hook is not None:
+            self.step_hook(phase)
 
     def lump_rates(self) -> np.ndarray:
         """Angular rates (rad/s, about +y) of the torso and of the lump half."""
@@ -328,7 +338,7 @@ class ContactSwing:
         run.servo.active = False
         run.servo.apply(d, float(d.time))
         self.impact_locks(lump)
-        mujoco.mj_step1(m, d)  # the impact step's constraints with the impact's locks
+        self._step1("touchdown")  # the impact step's constraints with the impact's locks
         acc = self.impact_window(window)
         x_impact = run.obs.leg_state(d, new)
         w_before = self.lump_rates()
@@ -337,11 +347,11 @@ class ContactSwing:
         run.set_stance(new)
         for j in range(window):
             if j:
-                mujoco.mj_step1(m, d)
+                self._step1("rejoin")
             x = run.obs.leg_state(d, new)
             run.lqr.apply(d, new, run.lqr.command(x))
             mujoco.mj_step2(m, d)
-        mujoco.mj_step1(m, d)
+        self._step1("rejoin")
         # the lump bodies that did not rotate with the new leg during the window re-join it
         rejoined = {"split": [0], "old-hip": [0, 1], "both-hips": []}[lump]
         inertia = [m.body_inertia[lay.torso][1], m.body_inertia[self.lump][1]]

@@ -20,6 +20,7 @@ MODEL = "ball_walker.xml"
 FEET = ("foot_a", "foot_b")
 SOLES = ("sole_a", "sole_b")
 CONTACT_GEOMS = ("floor", "cylinder_geom", "sole_a", "sole_b")
+SOLE_GEOMS = ("sole_a", "sole_b")
 
 
 @dataclass(frozen=True)
@@ -249,6 +250,13 @@ PARAMETERS: dict[str, Parameter] = {
             plant.geom_friction(CONTACT_GEOMS),
         ),
         parameter("gravity", "m/s^2", "magnitude of gravity", plant.gravity()),
+        parameter(
+            "sole_dampratio",
+            "-",
+            "contact damping ratio (solref[1]) of both soles; MuJoCo averages it with the "
+            "cylinder's in the sole-cylinder contact",
+            plant.geom_solref_dampratio(SOLE_GEOMS),
+        ),
     )
 }
 
