@@ -148,3 +148,20 @@ def test_plan_cli_prints_the_mujoco_plans_report(plan, capsys):
     assert main([*argv, "--unbounded"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--plan-model mujoco" in err and "\n" not in err
+
+
+@pytest.mark.slow
+def test_rollout_linear_walks_the_linear_model_from_the_mujoco_plan(plan):
+    """`rollout --linear --plan-model mujoco` is the linear model's prediction of the MuJoCo
+    plan: its first step starts at the plan's x0 (it used to drop --plan-model and silently
+    walk the linear plan instead)."""
+    from ballwalk_sim.cli import build_parser
+    from ballwalk_sim.walkers.ball_walker import rollout_scenario, run_scenario
+
+    argv = ["rollout", "ball-walker", "--linear", "--plan-model", "mujoco", "--steps", "2"]
+    argv += ["--variant", VARIANT, "--speed", str(SPEED), "--step-time", str(STEP_TIME)]
+    argv += ["--starts", str(STARTS)]
+    sc = rollout_scenario(build_parser().parse_args(argv))
+    assert sc.options["plan_model"] == "mujoco" and sc.options["linear"] is True
+    r = run_scenario(sc)
+    assert r.status == "ok" and np.allclose(r.steps[0].x0, plan[0], atol=1e-12)

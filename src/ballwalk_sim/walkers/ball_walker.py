@@ -396,7 +396,7 @@ def rollout_scenario(args: argparse.Namespace) -> Scenario:
         reset=not args.no_reset,
         bounded=_rollout_bounded(args),
         swing=None if args.linear else args.swing,
-        plan_model=None if args.linear or args.plan_model == "linear" else args.plan_model,
+        plan_model=None if args.plan_model == "linear" else args.plan_model,
         starts=args.starts,
         reset_model=None if args.reset_model == "linear" else args.reset_model,
         sole_margin=args.sole_margin,
@@ -417,7 +417,8 @@ def _rollout_cli(args: argparse.Namespace) -> int:
     s = result.summary
     human = (
         f"{NAME} ({'linear model' if args.linear else 'MuJoCo ' + str(args.swing)}, "
-        f"variant {args.variant}): "
+        f"variant {args.variant}, plan model {args.plan_model}, reset "
+        f"{'off' if args.no_reset else args.reset_model}): "
         f"{result.status} after {len(result.steps)} steps; mean speed "
         f"{cell(s.get('mean_speed'), '.6g')} rad/s (target {args.speed}); theta1 in "
         f"[{cell(s.get('theta1_min'), '.4g')}, {cell(s.get('theta1_max'), '.4g')}] "
