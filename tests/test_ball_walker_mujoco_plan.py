@@ -118,6 +118,25 @@ def test_the_contact_mode_walks_the_mujoco_plan_at_its_speed(walk_rigid_lump):
 
 
 @pytest.mark.slow
+def test_the_plan_continued_to_0_0925_walks_100_steps_within_2_percent():
+    """The fastest committed T 0.6 s plan: 0.0925 rad/s, continued from the 0.09 plan's start
+    (scripts/make_mujoco_plan_start.py --from-speed 0.09; measured: cycle 6.2e-5, normal force
+    >= 159 N, sole margin 0.060 rad; 100 steps at 0.0922 rad/s, 0.997 of the plan, x+ max 0.083).
+    Beyond it the continuation stalls (the walk residual jumps, test_ball_walker_rejoin_jump.py)
+    and the plan reached at 0.0965 from the linear plan at 0.1 unloads the stance foot (0 N) and
+    falls in step 9."""
+    speed = 0.0925
+    _, _, rep = mujoco_plan(VARIANT, speed, STEP_TIME, starts=STARTS)
+    assert rep["start"] == "committed warm start" and rep["realizable"]
+    assert rep["cycle_residual_max"] <= mp.FIX_TOL
+    r = run_mujoco(_scenario(100, impact_model="rigid-lump", speed=speed))
+    s = r.summary
+    assert r.status == "ok" and len(r.steps) == 100, r.message
+    assert abs(s["mean_speed"] / speed - 1) <= SPEED_TOL
+    assert s["post_impact_error_max"] <= POST_IMPACT_BOUND
+
+
+@pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     reason="measured 0.62 median relative F1 error against the paper's collision map (17b) on "

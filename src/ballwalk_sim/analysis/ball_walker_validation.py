@@ -90,10 +90,10 @@ NONLINEAR_STEPS = 100
 
 # The contact mode on its own plan: gait (33) made cyclic on the nominal MuJoCo contact step
 # (``plan_model`` "mujoco", sim.ball_walker_mujoco_plan: servoed real swing foot, MuJoCo's own
-# impact, the reset off while planning). Speed: the highest at T 0.6 s whose plan's 100-step
-# contact walk (reset off) is within 2 % of the plan (measured 0.998; the continuation stalls at
-# 0.0925-0.0966 rad/s: README "The plan cyclic on MuJoCo's contact step"), the committed warm
-# start of sim/mujoco_plan_starts.json
+# impact, the reset off while planning). Speed: 0.09 rad/s at T 0.6 s, whose plan's 100-step
+# contact walk (reset off) is within 2 % of the plan (measured 0.998), the committed warm start of
+# sim/mujoco_plan_starts.json; the highest such speed is 0.0925 (0.997; the continuation stalls
+# there, and the plan at 0.0965 falls: README "The plan cyclic on MuJoCo's contact step")
 MUJOCO_PLAN_POINT = OperatingPoint("long-sole", 0.09, 0.6)
 # its runs' options: the plan, and the collision model MuJoCo's impulses are asserted against
 # (rigid-lump: the lump rigid with the stance leg, as in MuJoCo; the paper's map is reported)
