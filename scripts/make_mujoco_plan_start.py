@@ -32,9 +32,10 @@ from ballwalk_sim.sim.ball_walker_step_map import SERVO_QC, ContactStepMap
 from ballwalk_sim.sim.scenario import Scenario
 
 
-def plan_from_seed(variant: str, speed: float, step_time: float, seed_speed: float):
+def plan_from_seed(variant: str, speed: float, step_time: float, seed_speed: float, start=None):
     """The MuJoCo plan at ``speed`` by the continuation from the bounded realizable linear plan
-    at ``seed_speed`` (rad/s): (x0, qc-, report)."""
+    at ``seed_speed`` (rad/s), or from ``start`` (a z near the answer) with that seed:
+    (x0, qc-, report)."""
     options = {"swing": "contact", "bounded": True, "speed": seed_speed, "step_time": step_time}
     th = setup_for(Scenario("ball-walker", steps=1, variant=variant, options=options)).theory
     if th.x0 is None or th.qc_minus is None:
@@ -42,7 +43,7 @@ def plan_from_seed(variant: str, speed: float, step_time: float, seed_speed: flo
     sm = ContactStepMap(
         th.x0, {}, speed, step_time, variant=variant, prediction="nonlinear", cspec=th.cspec
     )
-    mp = plan_on_mujoco(sm, th.x0, th.qc_minus, speed, th.cspec)
+    mp = plan_on_mujoco(sm, th.x0, th.qc_minus, speed, th.cspec, start)
     return mp.x0, mp.qc_minus, mp.report
 
 
@@ -54,15 +55,7 @@ def plan_from_start(variant: str, speed: float, step_time: float, from_speed: fl
     start = find_start(start_inputs(variant, p, from_speed, step_time))
     if start is None:
         raise NoGaitError(f"no committed start at {from_speed} rad/s, T {step_time} s")
-    options = {"swing": "contact", "bounded": True, "speed": speed, "step_time": step_time}
-    th = setup_for(Scenario("ball-walker", steps=1, variant=variant, options=options)).theory
-    if th.x0 is None or th.qc_minus is None:
-        raise NoGaitError(f"no bounded linear plan at {speed} rad/s")
-    sm = ContactStepMap(
-        th.x0, {}, speed, step_time, variant=variant, prediction="nonlinear", cspec=th.cspec
-    )
-    mp = plan_on_mujoco(sm, th.x0, th.qc_minus, speed, th.cspec, start)
-    return mp.x0, mp.qc_minus, mp.report
+    return plan_from_seed(variant, speed, step_time, speed, start)
 
 
 def main() -> int:
