@@ -66,15 +66,19 @@ def main() -> int:
     ap.add_argument("--seed-speed", type=float, default=None, help="rad/s (default: --speed)")
     ap.add_argument("--from-speed", type=float, default=None, help="rad/s, a committed start")
     a = ap.parse_args()
-    if a.from_speed is not None:
-        x0, qc, rep = plan_from_start(a.variant, a.speed, a.step_time, a.from_speed)
-    elif a.seed_speed is None:
-        x0, qc, rep = mujoco_plan(a.variant, a.speed, a.step_time)
-        if rep.get("start") == "committed warm start":
-            print("already committed:", json.dumps(rep["start"]))
-            return 0
-    else:
-        x0, qc, rep = plan_from_seed(a.variant, a.speed, a.step_time, a.seed_speed)
+    try:
+        if a.from_speed is not None:
+            x0, qc, rep = plan_from_start(a.variant, a.speed, a.step_time, a.from_speed)
+        elif a.seed_speed is None:
+            x0, qc, rep = mujoco_plan(a.variant, a.speed, a.step_time)
+            if rep.get("start") == "committed warm start":
+                print("already committed:", json.dumps(rep["start"]))
+                return 0
+        else:
+            x0, qc, rep = plan_from_seed(a.variant, a.speed, a.step_time, a.seed_speed)
+    except NoGaitError as exc:
+        print(f"error: {exc}")
+        return 1
     p = nominal_params(Scenario("ball-walker", variant=a.variant))
     inputs = start_inputs(a.variant, p, a.speed, a.step_time)
     z = np.r_[x0, qc[list(SERVO_QC)]].tolist()
