@@ -85,8 +85,21 @@ POST_IMPACT_BOUND = 0.1  # max |x+ - x0*| over the run (rad, m, rad/s, m/s)
 IMPULSE_TOL = 0.2  # relative: MuJoCo's impact impulse vs the collision model on x-
 
 
+# at 0.2 rad/s no plan of any model walks the contact mode; below it the plan cyclic on the
+# nominal MuJoCo contact walk does (test_ball_walker_mujoco_plan.py)
+NO_CONTACT_GAIT_AT_0P2 = NO_REALIZABLE_GAIT + (
+    ". The plan cyclic on the nominal MuJoCo contact walk (--plan-model mujoco) walks 100 "
+    "contact steps within 2 % at 0.09 and 0.0925 rad/s (T 0.6 s; 0.997-0.998 of plan, x+ max "
+    "0.054 / 0.083, F1 0.028 / 0.032 off the rigid-lump map), 0.085 (T 0.5 s) and 0.068 "
+    "(T 0.4 s), but its speed continuation stalls at 0.0925-0.0966 rad/s: the walk's x+ jumps "
+    "(theta1dot 0.054 for a 2e-5 rad/s start change) where the new sole re-touches the "
+    "cylinder after bouncing in the impact window (tests/test_ball_walker_rejoin_jump.py); "
+    "the 0.0965 plan from the 0.1 rad/s seed unloads the stance foot (0 N) and falls in step 9"
+)
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(run=False, strict=True, reason=NO_REALIZABLE_GAIT)
+@pytest.mark.xfail(run=False, strict=True, reason=NO_CONTACT_GAIT_AT_0P2)
 def test_variant_contact_mode_walks_100_steps_within_2_percent():
     import numpy as np
 

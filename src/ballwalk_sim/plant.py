@@ -259,7 +259,7 @@ def geom_solref_timeconst(geoms: tuple[str, ...]) -> tuple[Reader, Writer]:
 
 def geom_solref_dampratio(geoms: tuple[str, ...]) -> tuple[Reader, Writer]:
     """Contact damping ratio (-) of the named geoms' solref (time constant kept)."""
-    return _geom_solref_entry(geoms, 1, "contact_dampratio")
+    return _geom_solref_entry(geoms, 1, "solref damping ratio")
 
 
 def parameter(name: str, unit: str, doc: str, rw: tuple[Reader, Writer]) -> Parameter:
