@@ -137,6 +137,26 @@ def test_the_plan_continued_to_0_0925_walks_100_steps_within_2_percent():
 
 
 @pytest.mark.slow
+def test_a_lighter_foot_walks_its_mujoco_plan_faster_than_the_long_sole():
+    """The long-sole-light-foot variant (m1 1 kg, I1 0.0125 kg m^2 on both feet; long-sole: 4 kg,
+    0.05): its plan at 0.098 rad/s, T 0.6 s (committed start: make_mujoco_plan_start.py
+    --seed-speed 0.1; measured: cycle 4.7e-7, normal force >= 145 N, sole margin 0.156 rad),
+    above the long-sole's fastest 0.0925, walks 100 steps at 0.0980 rad/s (1.000 of the plan),
+    x+ max 0.0060. Beyond it: the plan continued to 0.1005 falls in step 35 (x+ drifts to 0.84)."""
+    variant, speed = "long-sole-light-foot", 0.098
+    _, _, rep = mujoco_plan(variant, speed, STEP_TIME, starts=STARTS)
+    assert rep["start"] == "committed warm start" and rep["realizable"]
+    assert rep["cycle_residual_max"] <= mp.FIX_TOL
+    scenario = _scenario(100, impact_model="rigid-lump", speed=speed).with_(variant=variant)
+    r = run_mujoco(scenario)
+    s = r.summary
+    assert r.status == "ok" and len(r.steps) == 100, r.message
+    assert s["variant"] == variant
+    assert abs(s["mean_speed"] / speed - 1) <= SPEED_TOL
+    assert s["post_impact_error_max"] <= POST_IMPACT_BOUND
+
+
+@pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     reason="measured 0.62 median relative F1 error against the paper's collision map (17b) on "

@@ -26,7 +26,7 @@ def test_long_sole_is_stated_once_as_data():
     v = load_variant(LONG)
     assert v.walker == "ball-walker" and v.model == MODEL
     assert v.params == {"l_heel": 0.15, "l_toe": 0.20}
-    assert known_variants() == [PAPER, LONG]
+    assert known_variants() == [PAPER, LONG, "long-sole-light-foot"]
     assert load_variant(PAPER).params == {}
 
 
@@ -59,7 +59,8 @@ def test_variant_is_the_nominal_model_and_param_perturbs_the_plant_only():
 
 
 def test_bad_variants_are_one_line_errors():
-    with pytest.raises(BallwalkError, match=r"unknown variant .short. \(known: paper, long-sole\)"):
+    known = r"\(known: paper, long-sole, long-sole-light-foot\)"
+    with pytest.raises(BallwalkError, match=r"unknown variant .short. " + known):
         Scenario("ball-walker", variant="short")
     with pytest.raises(BallwalkError, match="ball-walker variant, not one of rimless-wheel"):
         Scenario("rimless-wheel", variant=LONG)
