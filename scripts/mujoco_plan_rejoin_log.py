@@ -4,7 +4,7 @@ contacts (count, deepest penetration) and the new leg's rates, side by side, and
 
     python scripts/mujoco_plan_rejoin_log.py --speed 0.0925 --x0 ... --qc ... --delta -1e-5
 
---x0 / --qc: the plan (default: the committed long-sole 0.09 rad/s, T 0.6 s start); the second
+--x0 / --qc: the plan (default: the MuJoCo plan at --variant, --speed, --step-time); the second
 start adds --delta (rad/s) to the first one's theta1dot; --steps: the exchange logged is the
 last of that many steps.
 """
@@ -16,6 +16,7 @@ import argparse
 import numpy as np
 
 from ballwalk_sim.analysis.ball_walker_rejoin import exchange_log
+from ballwalk_sim.errors import BallwalkError
 from ballwalk_sim.sim.ball_walker_setup import mujoco_plan, setup_for
 from ballwalk_sim.sim.ball_walker_step_map import ContactStepMap
 from ballwalk_sim.sim.scenario import Scenario
@@ -33,10 +34,10 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=2)
     a = ap.parse_args()
     if a.x0 is None or a.qc is None:
-        x0, qc, _ = mujoco_plan(a.variant, 0.09, a.step_time)
+        x0, qc, _ = mujoco_plan(a.variant, a.speed, a.step_time)
     else:
         x0, qc = np.array(a.x0), np.array(a.qc)
-    opts = {"swing": "contact", "bounded": True, "speed": 0.09, "step_time": a.step_time}
+    opts = {"swing": "contact", "bounded": True, "speed": a.speed, "step_time": a.step_time}
     th = setup_for(Scenario("ball-walker", steps=1, variant=a.variant, options=opts)).theory
     sm = ContactStepMap(
         x0, {}, a.speed, a.step_time, variant=a.variant, prediction="nonlinear", cspec=th.cspec
@@ -59,4 +60,7 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except BallwalkError as exc:  # no gait, bad variant: one line, no traceback
+        raise SystemExit(f"mujoco_plan_rejoin_log: {exc}") from None
