@@ -20,6 +20,7 @@ from typing import Any
 from ballwalk_sim.analysis.ball_walker_contact_points import nonlinear_prediction
 from ballwalk_sim.analysis.ball_walker_validation import (
     CASES,
+    MUJOCO_PLAN_POINT,
     Case,
     OperatingPoint,
     point_case,
@@ -41,8 +42,8 @@ RESETS = (
     ("mujoco", True, "mujoco"),
     ("mujoco-deadbeat", True, "mujoco-deadbeat"),
 )
-# the MuJoCo plan's point (a committed warm start: seconds to plan) and its options
-MUJOCO_POINT = OperatingPoint("long-sole", 0.09, 0.6)
+# the MuJoCo plan's point (validate's, a committed warm start: seconds to plan) and its options
+MUJOCO_POINT = MUJOCO_PLAN_POINT
 PLAN = {"plan_model": "mujoco"}
 
 
