@@ -215,14 +215,8 @@ def _cmd_contact_floquet(args: argparse.Namespace) -> int:
         f"impact model {x['impact_model']}, {x['speed']} rad/s, T {x['step_time']} s); "
         f"Newton max|F(x) - x| {residuals}; {x['mujoco_evaluations']} MuJoCo steps"
     )
-    rows = []
-    for i, m in enumerate(res.multipliers):
-        row = [i, float(m.real), float(m.imag), float(abs(m))]
-        for model in (nl, lin):
-            mm = model["multipliers"]
-            row.append(None if mm is None else float(abs(mm[i])))
-        rows.append(row)
-    print(format_table(["#", "real", "imag", "abs", "nonlinear abs", "linear abs"], rows))
+    beside = {"nonlinear abs": nl["multipliers"], "linear abs": lin["multipliers"]}
+    print(_multiplier_table(res.multipliers, beside))
     print(
         f"spectral radius: MuJoCo {res.spectral_radius:.6g}, rigid nonlinear model "
         f"{_fmt(nl['spectral_radius'])}, linear model {_fmt(lin['spectral_radius'])} (the "
@@ -252,11 +246,8 @@ def _cmd_reset_floquet(args: argparse.Namespace) -> int:
         f"{x['variant']}, MuJoCo plan {x['speed']:.4g} rad/s, T {x['step_time']} s); "
         f"x <- F(x): max|F(x) - x| {residuals}; {x['mujoco_evaluations']} MuJoCo steps"
     )
-    rows = []
-    for i, m in enumerate(res.multipliers):
-        others = [float(abs(off["multipliers"][i])), float(abs(pred["multipliers"][i]))]
-        rows.append([i, float(m.real), float(m.imag), float(abs(m)), *others])
-    print(format_table(["#", "real", "imag", "abs", "reset off abs", "predicted abs"], rows))
+    beside = {"reset off abs": off["multipliers"], "predicted abs": pred["multipliers"]}
+    print(_multiplier_table(res.multipliers, beside))
     print(
         f"period {x['period']} (fixed point: 1; 2: a 2-cycle, multipliers of F o F); spectral "
         f"radius: reset on {res.spectral_radius:.4g} (half step "
@@ -266,6 +257,17 @@ def _cmd_reset_floquet(args: argparse.Namespace) -> int:
         f"{pred['per_step_radius']:.4g}"
     )
     return 0
+
+
+def _multiplier_table(multipliers: np.ndarray, beside: dict[str, np.ndarray | None]) -> str:
+    """The MuJoCo multipliers (real, imag, |mu|) with the moduli of other maps' multipliers
+    beside them, one column per ``beside`` entry ("-" where that map has none)."""
+    rows = []
+    for i, m in enumerate(multipliers):
+        row = [i, float(m.real), float(m.imag), float(abs(m))]
+        row += [None if mm is None else float(abs(mm[i])) for mm in beside.values()]
+        rows.append(row)
+    return format_table(["#", "real", "imag", "abs", *beside], rows)
 
 
 def _fmt(v: float | None) -> str:

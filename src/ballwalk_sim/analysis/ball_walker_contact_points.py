@@ -11,6 +11,7 @@ record (the same keys: status, message, summary, steps). Units: rad, rad/s, N s.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -116,13 +117,17 @@ def points_table(points: list[dict[str, Any]]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
-def nonlinear_prediction(setup: Setup) -> dict[str, Any]:
+def nonlinear_prediction(setup: Setup, steps: int | None = None) -> dict[str, Any]:
     """The rigid nonlinear single-support model's walk of the setup (same plan, K, plant
     parameters, touchdown, collision model and reset; no ankle-torque noise: the nonlinear
     walk has none), summarized as the linear walk is: status, steps completed, mean speed
     (rad/s), theta1 range (rad), and the post-impact error max |x+ - x0| to the plan's x0 over
     its impacts (x+: the next step's first state). A step whose contact point leaves the sole
-    ends it (fall)."""
+    ends it (fall). steps: the walk's length (default the setup's)."""
+    if steps is not None:
+        setup = dataclasses.replace(
+            setup, options=dataclasses.replace(setup.options, steps=int(steps))
+        )
     states, status = nonlinear_walk(setup, start_state(setup))
     lo, hi = setup.theory.p_plant.theta1_limits
     T = setup.options.step_time

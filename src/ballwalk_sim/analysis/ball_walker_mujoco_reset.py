@@ -14,7 +14,6 @@ Units: rad, rad/s, s.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 from ballwalk_sim.analysis.ball_walker_contact_points import nonlinear_prediction
@@ -84,10 +83,7 @@ def point_cases(
             su = point_setup(point, case, reset, steps, seed, model)
             mj, lin = mujoco_rollout(su), run_linear(su)
             if nonlinear_steps > 0 and (case.name, reset) not in nonlinear:
-                nl_setup = dataclasses.replace(
-                    su, options=dataclasses.replace(su.options, steps=nonlinear_steps)
-                )
-                nonlinear[case.name, reset] = nonlinear_prediction(nl_setup)
+                nonlinear[case.name, reset] = nonlinear_prediction(su, nonlinear_steps)
             rows.append(
                 {
                     "case": case.name,

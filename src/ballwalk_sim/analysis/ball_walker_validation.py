@@ -366,8 +366,7 @@ def setup_with_predictions(
     mj, lin = mujoco_rollout(setup), run_linear(setup)
     nl = None
     if nonlinear_steps > 0 and setup.theory.x0 is not None:
-        opts = dataclasses.replace(setup.options, steps=nonlinear_steps)
-        nl = nonlinear_prediction(dataclasses.replace(setup, options=opts))
+        nl = nonlinear_prediction(setup, nonlinear_steps)
     return mj, lin, nl
 
 
